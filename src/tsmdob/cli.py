@@ -1,0 +1,94 @@
+"""The ``tsmdob`` command: a thin layer over the library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import params as P
+from .analytics import format_summary, model_summary
+
+
+def _params_from(args) -> P.TSMParams:
+    if getattr(args, "config", None):
+        return P.load_config(args.config)
+    return P.load_preset(args.preset or "lee2025-real")
+
+
+def cmd_presets(args) -> int:
+    for name, (desc, _) in P.PRESETS.items():
+        print(f"{name:<18s} {desc}")
+    return 0
+
+
+def cmd_config_show(args) -> int:
+    p = P.load_preset(args.name)
+    sys.stdout.write(P.dumps_toml(P.params_to_dict(p), header=f"tsmdob parameters: {p.name}"))
+    return 0
+
+
+def cmd_model(args) -> int:
+    p = _params_from(args)
+    s = model_summary(p)
+    print(json.dumps(s, indent=2) if args.json else format_summary(p, s))
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from .reproduce import reproduce
+
+    reproduce(Path(args.out))
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from .reproduce import simulate_config
+
+    simulate_config(Path(args.config), Path(args.out))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="tsmdob", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    sp = sub.add_parser("presets", help="list the built-in parameter sets")
+    sp.set_defaults(func=cmd_presets)
+
+    sp = sub.add_parser("config", help="configuration files")
+    csub = sp.add_subparsers(dest="config_command", required=True)
+    cs = csub.add_parser("show", help="print a preset as a complete TOML file")
+    cs.add_argument("name")
+    cs.set_defaults(func=cmd_config_show)
+
+    sp = sub.add_parser("model", help="closed-form quantities of a parameter set")
+    g = sp.add_mutually_exclusive_group()
+    g.add_argument("--preset", help="preset name (default lee2025-real)")
+    g.add_argument("config", nargs="?", help="parameter TOML file")
+    sp.add_argument("--json", action="store_true", help="print JSON")
+    sp.set_defaults(func=cmd_model)
+
+    sp = sub.add_parser("reproduce", help="the paper's Figure 4: PI against PI+DOB")
+    sp.add_argument("--out", default="tsmdob-reproduce", help="output folder")
+    sp.set_defaults(func=cmd_reproduce)
+
+    sp = sub.add_parser("simulate", help="simulate a scenario from a TOML file")
+    sp.add_argument("config")
+    sp.add_argument("--out", default="tsmdob-simulate", help="output folder")
+    sp.set_defaults(func=cmd_simulate)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"tsmdob: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

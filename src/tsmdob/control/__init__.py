@@ -1,0 +1,16 @@
+"""Linear control theory on python-control objects: the first-order plant (7)-(9),
+PI (18), Q-filters (13)/(20) and the DOB loop of Figure 2."""
+
+from .dob import (
+           ControllerSS,
+           dob_controller,
+           nominal_closed_loop,
+           open_loop_controller,
+           pi_controller_ss,
+)
+from .plant_tf import FirstOrderCoefficients, first_order_coefficients, first_order_plant
+from .qfilter import QFilter, pi_controller
+
+__all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_plant",
+           "QFilter", "pi_controller", "ControllerSS", "dob_controller", "pi_controller_ss",
+           "open_loop_controller", "nominal_closed_loop"]

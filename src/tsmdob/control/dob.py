@@ -1,0 +1,98 @@
+"""The controller of Figure 2 as one state-space system with inputs (r, y) and
+outputs (u, d_hat), for simulation and export.
+
+    e = r - y,  u_c = C(s) e,  d_hat = Q P_n^-1 y - Q u,  u = u_c - d_hat.
+
+Q P_n^-1 is proper because nu_q >= nu, and Q is strictly proper, so the loop
+through d_hat has no algebraic part and the assembly below is exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from .qfilter import QFilter, pi_controller
+
+
+@dataclass(frozen=True)
+class ControllerSS:
+    """x' = A x + B [r, y];  [u, d_hat] = C x + D [r, y]."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    kind: str
+
+    @property
+    def nstates(self) -> int:
+        return self.A.shape[0]
+
+    def ss(self) -> control.StateSpace:
+        return control.ss(self.A, self.B, self.C, self.D, inputs=["r", "y"],
+                          outputs=["u", "d_hat"], name=self.kind)
+
+
+def _ssm(tf):
+    s = control.tf2ss(tf)
+    return (np.atleast_2d(s.A), np.atleast_2d(s.B), np.atleast_2d(s.C), np.atleast_2d(s.D))
+
+
+def open_loop_controller() -> ControllerSS:
+    """u = r: the reference is the voltage (V)."""
+    z = np.zeros((0, 0))
+    return ControllerSS(z, np.zeros((0, 2)), np.zeros((2, 0)), np.array([[1.0, 0.0], [0.0, 0.0]]),
+                        "open_loop")
+
+
+def pi_controller_ss(kp: float, ki: float) -> ControllerSS:
+    """PI (18) alone: x' = e, u = k_P e + k_I x."""
+    A = np.zeros((1, 1))
+    B = np.array([[1.0, -1.0]])
+    C = np.array([[ki], [0.0]])
+    D = np.array([[kp, -kp], [0.0, 0.0]])
+    return ControllerSS(A, B, C, D, "pi")
+
+
+def dob_controller(C_tf: control.TransferFunction, Pn: control.TransferFunction,
+                   Q: QFilter | control.TransferFunction) -> ControllerSS:
+    """PI (or any proper C) with the DOB of Figure 2, eqs. (11)-(13)."""
+    Qtf = Q.tf() if isinstance(Q, QFilter) else Q
+    Ac, Bc, Cc, Dc = _ssm(C_tf)
+    A1, B1, C1, D1 = _ssm(control.minreal(Qtf / Pn, verbose=False))  # Q P_n^-1, input y
+    A2, B2, C2, D2 = _ssm(Qtf)  # Q, input u
+    if np.any(D2 != 0.0):
+        raise ValueError("Q must be strictly proper (relative degree >= 1) for the DOB loop")
+    nc, n1, n2 = Ac.shape[0], A1.shape[0], A2.shape[0]
+    n = nc + n1 + n2
+    sc, s1, s2 = slice(0, nc), slice(nc, nc + n1), slice(nc + n1, n)
+    # u = Cc xc + Dc (r - y) - C1 x1 - D1 y + C2 x2
+    Cu = np.zeros((1, n))
+    Cu[:, sc], Cu[:, s1], Cu[:, s2] = Cc, -C1, C2
+    Du = np.array([[Dc[0, 0], -Dc[0, 0] - D1[0, 0]]])
+    Cd = np.zeros((1, n))
+    Cd[:, s1], Cd[:, s2] = C1, -C2
+    Dd = np.array([[0.0, D1[0, 0]]])
+    A = np.zeros((n, n))
+    B = np.zeros((n, 2))
+    A[sc, sc] = Ac
+    B[sc, :] = Bc @ np.array([[1.0, -1.0]])
+    A[s1, s1] = A1
+    B[s1, 1:2] = B1
+    A[s2, s2] = A2
+    A[s2, :] += B2 @ Cu
+    B[s2, :] += B2 @ Du
+    return ControllerSS(A, B, np.vstack([Cu, Cd]), np.vstack([Du, Dd]), "pi_dob")
+
+
+def nominal_closed_loop(Pn: control.TransferFunction,
+                        C_tf: control.TransferFunction) -> control.TransferFunction:
+    """y_n / r = P_n C / (1 + P_n C), the target of nominal performance recovery."""
+    return control.feedback(Pn * C_tf, 1)
+
+
+__all__ = ["ControllerSS", "open_loop_controller", "pi_controller_ss", "dob_controller",
+           "nominal_closed_loop", "pi_controller"]

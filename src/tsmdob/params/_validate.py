@@ -1,0 +1,63 @@
+"""Field checks shared by the parameter groups.
+
+Every check raises ``ValueError`` naming the field (``group.field``), the value
+and the rule, e.g. "tendon.mass_kg must be > 0, got -0.003".
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+
+def _fail(name: str, value, rule: str):
+    raise ValueError(f"{name} must be {rule}, got {value!r}")
+
+
+def real(name: str, value, *, allow_inf: bool = False) -> float:
+    """A finite real number (bool is refused: ``True`` is not a stiffness)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        _fail(name, value, "a real number")
+    value = float(value)
+    if math.isnan(value) or (math.isinf(value) and not allow_inf):
+        _fail(name, value, "finite")
+    return value
+
+
+def positive(name: str, value, *, allow_inf: bool = False) -> float:
+    value = real(name, value, allow_inf=allow_inf)
+    if not value > 0.0:
+        _fail(name, value, "> 0")
+    return value
+
+
+def nonnegative(name: str, value) -> float:
+    value = real(name, value)
+    if not value >= 0.0:
+        _fail(name, value, ">= 0")
+    return value
+
+
+def in_range(name: str, value, lo: float, hi: float, *, lo_open: bool = True) -> float:
+    value = real(name, value)
+    ok = (value > lo if lo_open else value >= lo) and value <= hi
+    if not ok:
+        _fail(name, value, f"in {'(' if lo_open else '['}{lo}, {hi}]")
+    return value
+
+
+def whole(name: str, value, minimum: int) -> int:
+    """A whole number >= minimum; a float with an integer value is refused too
+    (``20.0`` segments in a config file is almost always a typo for something)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        _fail(name, value, "a whole number")
+    value = int(value)
+    if value < minimum:
+        _fail(name, value, f">= {minimum}")
+    return value
+
+
+def choice(name: str, value, options: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in options:
+        _fail(name, value, "one of " + ", ".join(repr(o) for o in options))
+    return value

@@ -1,0 +1,302 @@
+"""Frozen, validated parameter groups, grouped as the paper groups them.
+
+SI units throughout; every field name carries its unit. Paper symbols are given
+beside each field. Derived quantities (k, T_pre, lambda, beta_0, ...) are
+properties, never stored, so they cannot disagree with the fields they come from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+
+from . import _validate as v
+
+__all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Controller", "TSMParams"]
+
+
+def _coerce(obj, group: str, rules: dict):
+    """Run each field through its rule and store the coerced value."""
+    for f in fields(obj):
+        rule = rules[f.name]
+        object.__setattr__(obj, f.name, rule(f"{group}.{f.name}", getattr(obj, f.name)))
+
+
+@dataclass(frozen=True)
+class Motor:
+    """DC motor and gearbox, Table 1 / Table 3, eqs. (1)-(2)."""
+
+    torque_constant_Nm_per_A: float  # K_t
+    back_emf_constant_Vs_per_rad: float  # K_e
+    resistance_ohm: float  # R_a
+    inductance_H: float  # L_a
+    gear_ratio: float  # n_g
+    efficiency: float  # eta, in (0, 1]
+    inertia_kg_m2: float  # J_tot = J_m n_g^2 + J_l, referred to the load shaft
+    damping_Nms_per_rad: float  # B_tot = B_m n_g^2 + B_l
+    continuous_torque_Nm: float  # continuous (stall) torque rating of the rotor, Sec. 2.1
+
+    def __post_init__(self):
+        _coerce(self, "motor", {
+            "torque_constant_Nm_per_A": v.positive,
+            "back_emf_constant_Vs_per_rad": v.nonnegative,
+            "resistance_ohm": v.positive,
+            "inductance_H": v.positive,
+            "gear_ratio": v.positive,
+            "efficiency": lambda n, x: v.in_range(n, x, 0.0, 1.0),
+            "inertia_kg_m2": v.positive,
+            "damping_Nms_per_rad": v.nonnegative,
+            "continuous_torque_Nm": v.positive,
+        })
+
+
+@dataclass(frozen=True)
+class Tendon:
+    """Tendon and its discrete-segment model, Table 2, eqs. (21)-(24), (A9)-(A10)."""
+
+    youngs_modulus_Pa: float  # E
+    area_m2: float  # A
+    length_m: float  # l, free length
+    segments: int  # f, number of segments (>= 2 for the chain of (21)-(24))
+    segment_mass_kg: float  # m, mass of one segment of length l/f
+    damping_Ns_per_m: float  # b, damper between neighbouring segments
+    pretension_N: float = 0.0  # T_0 of (A9): tension at free length (0 in the paper's sim)
+
+    def __post_init__(self):
+        _coerce(self, "tendon", {
+            "youngs_modulus_Pa": v.positive,
+            "area_m2": v.positive,
+            "length_m": v.positive,
+            "segments": lambda n, x: v.whole(n, x, 2),
+            "segment_mass_kg": v.positive,
+            "damping_Ns_per_m": v.nonnegative,
+            "pretension_N": v.nonnegative,
+        })
+
+    @property
+    def axial_stiffness_N(self) -> float:
+        """E A, N."""
+        return self.youngs_modulus_Pa * self.area_m2
+
+    @property
+    def segment_stiffness_N_per_m(self) -> float:
+        """k = E A f / l (Table 2)."""
+        return self.axial_stiffness_N * self.segments / self.length_m
+
+    @property
+    def segment_length_m(self) -> float:
+        return self.length_m / self.segments
+
+    @property
+    def segment_pretension_N(self) -> float:
+        """T_pre = k l / f, the springs' rest-length term of (22) (Table 2: 2e5 N)."""
+        return self.segment_stiffness_N_per_m * self.segment_length_m
+
+
+@dataclass(frozen=True)
+class Arc:
+    """One constant-curvature piece of the sheath route. ``radius_m = inf`` is straight."""
+
+    length_m: float
+    radius_m: float
+
+    def __post_init__(self):
+        _coerce(self, "route.arcs[]", {
+            "length_m": v.positive,
+            "radius_m": lambda n, x: v.positive(n, x, allow_inf=True),
+        })
+
+    @property
+    def wrap_rad(self) -> float:
+        return self.length_m / self.radius_m
+
+
+@dataclass(frozen=True)
+class SheathRoute:
+    """The sheath's centre line as consecutive arcs from the motor end, (A7)-(A8).
+
+    The route's total length must equal the tendon's free length (checked by
+    :class:`TSMParams`, relative tolerance 1e-9): the tendon lies in the sheath
+    along its whole length, as in the paper's Figure 1.
+    """
+
+    arcs: tuple[Arc, ...]
+
+    def __post_init__(self):
+        arcs = self.arcs
+        if isinstance(arcs, Arc):
+            arcs = (arcs,)
+        try:
+            arcs = tuple(arcs)
+        except TypeError:
+            raise ValueError(f"route.arcs must be a list of arcs, got {self.arcs!r}") from None
+        if not arcs:
+            raise ValueError("route.arcs must hold at least one arc, got []")
+        checked = []
+        for j, a in enumerate(arcs):
+            if isinstance(a, dict):
+                unknown = set(a) - {"length_m", "radius_m"}
+                if unknown or len(a) != 2:
+                    raise ValueError(
+                        f"route.arcs[{j}] must have exactly the keys length_m and radius_m, "
+                        f"got {sorted(a)}")
+                a = Arc(**a)
+            elif isinstance(a, tuple | list) and len(a) == 2:
+                a = Arc(*a)
+            if not isinstance(a, Arc):
+                raise ValueError(f"route.arcs[{j}] must be an Arc, got {a!r}")
+            checked.append(a)
+        object.__setattr__(self, "arcs", tuple(checked))
+
+    @classmethod
+    def single_arc(cls, length_m: float, radius_m: float) -> SheathRoute:
+        return cls((Arc(length_m, radius_m),))
+
+    @property
+    def length_m(self) -> float:
+        return math.fsum(a.length_m for a in self.arcs)
+
+    @property
+    def wrap_rad(self) -> float:
+        """Total wrap angle, the integral of 1/r(x) over the route (A7)."""
+        return math.fsum(a.wrap_rad for a in self.arcs)
+
+    def wrap_between(self, x0: float, x1: float) -> float:
+        """Wrap angle (rad) of the route between arc lengths x0 <= x1 (m)."""
+        total, start = 0.0, 0.0
+        for a in self.arcs:
+            end = start + a.length_m
+            lo, hi = max(x0, start), min(x1, end)
+            if hi > lo:
+                total += (hi - lo) / a.radius_m
+            start = end
+        return total
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Tendon-sheath friction: Coulomb coefficient and Dahl rest stiffness, eqs. (21), (A2)."""
+
+    coulomb_coefficient: float  # mu_c
+    dahl_stiffness_per_m: float  # sigma, slope of mu_d against displacement at mu_d = 0
+
+    def __post_init__(self):
+        _coerce(self, "friction", {
+            "coulomb_coefficient": v.nonnegative,
+            "dahl_stiffness_per_m": v.positive,
+        })
+
+
+@dataclass(frozen=True)
+class Link:
+    """Pulleys and the robot link, eqs. (3), (5), (7)."""
+
+    motor_pulley_radius_m: float  # rho_l
+    joint_pulley_radius_m: float  # rho_r
+    contact_length_m: float  # h, joint axis to contact point
+    joint_inertia_kg_m2: float = 0.0  # J_r (robot static in the paper's simulation)
+    joint_damping_Nms_per_rad: float = 0.0  # B_r
+
+    def __post_init__(self):
+        _coerce(self, "link", {
+            "motor_pulley_radius_m": v.positive,
+            "joint_pulley_radius_m": v.positive,
+            "contact_length_m": v.positive,
+            "joint_inertia_kg_m2": v.nonnegative,
+            "joint_damping_Nms_per_rad": v.nonnegative,
+        })
+
+    @property
+    def force_per_tension(self) -> float:
+        """F_ext / T_out = rho_r / h, eq. (3) at rest."""
+        return self.joint_pulley_radius_m / self.contact_length_m
+
+
+@dataclass(frozen=True)
+class Controller:
+    """PI gains (18) and Q-filter time constant (20), Table 4."""
+
+    proportional_gain_V_per_N: float  # k_P
+    integral_gain_V_per_Ns: float  # k_I
+    q_time_constant_s: float  # tau
+
+    def __post_init__(self):
+        _coerce(self, "controller", {
+            "proportional_gain_V_per_N": v.nonnegative,
+            "integral_gain_V_per_Ns": v.nonnegative,
+            "q_time_constant_s": v.positive,
+        })
+
+
+@dataclass(frozen=True)
+class TSMParams:
+    """A complete motor-driven tendon-sheath mechanism with its controller gains."""
+
+    motor: Motor
+    tendon: Tendon
+    route: SheathRoute
+    friction: Friction
+    link: Link
+    controller: Controller
+    name: str = field(default="custom", compare=False)
+
+    def __post_init__(self):
+        for f in fields(self):
+            if f.name == "name":
+                continue
+            want = f.type if isinstance(f.type, type) else globals()[f.type]
+            if not isinstance(getattr(self, f.name), want):
+                raise ValueError(
+                    f"{f.name} must be a {want.__name__}, got {type(getattr(self, f.name)).__name__}")
+        lr, lt = self.route.length_m, self.tendon.length_m
+        if not math.isclose(lr, lt, rel_tol=1e-9, abs_tol=0.0):
+            raise ValueError(
+                f"route length (sum of route.arcs[].length_m) must equal tendon.length_m "
+                f"within 1e-9 relative, got {lr!r} against {lt!r}")
+
+    def replace(self, **groups) -> TSMParams:
+        """A copy with whole groups replaced, e.g. ``p.replace(friction=Friction(...))``."""
+        return dataclasses.replace(self, **groups)
+
+    # ---- derived quantities -------------------------------------------------
+    @property
+    def friction_exponent(self) -> float:
+        """lambda = mu_c * (total wrap angle), (A13); mu l / r for one arc."""
+        return self.friction.coulomb_coefficient * self.route.wrap_rad
+
+    @property
+    def segment_wrap_rad(self):
+        """Wrap angle phi_i of each segment [(i-1) l/f, i l/f] (l/(r f) for one arc)."""
+        import numpy as np
+
+        f = self.tendon.segments
+        dx = self.tendon.segment_length_m
+        return np.array([self.route.wrap_between(i * dx, (i + 1) * dx) for i in range(f)])
+
+    @property
+    def torque_to_tension_N_per_A(self) -> float:
+        """T_in / i_a at stall: eta n_g K_t / rho_l, eq. (4) with theta_l'' = theta_l' = 0."""
+        m = self.motor
+        return m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A / self.link.motor_pulley_radius_m
+
+    @property
+    def beta0(self) -> float:
+        """beta_0 = eta n_g rho_r K_t exp(-lambda) / (rho_l h), eq. (17), N/A."""
+        return (self.torque_to_tension_N_per_A * math.exp(-self.friction_exponent)
+                * self.link.force_per_tension)
+
+    @property
+    def alpha1(self) -> float:
+        """alpha_1 = L_a, eq. (17)."""
+        return self.motor.inductance_H
+
+    @property
+    def alpha0(self) -> float:
+        """alpha_0 = R_a, eq. (17)."""
+        return self.motor.resistance_ohm
+
+    @property
+    def dc_gain_N_per_V(self) -> float:
+        """P(0) = beta_0 / alpha_0."""
+        return self.beta0 / self.alpha0

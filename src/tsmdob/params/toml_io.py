@@ -1,0 +1,137 @@
+"""TOML in and out with strict keys.
+
+Layout: one table per parameter group (``[motor]``, ``[tendon]``, ``[friction]``,
+``[link]``, ``[controller]``) and ``[route]`` with ``arcs = [{length_m, radius_m}, ...]``.
+Floats are written with ``repr`` so that reading a written file gives back
+exactly the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import MISSING, fields
+from pathlib import Path
+
+from .groups import Arc, Controller, Friction, Link, Motor, SheathRoute, Tendon, TSMParams
+
+__all__ = ["load_config", "save_config", "params_from_dict", "params_to_dict", "dumps_toml",
+           "read_toml"]
+
+GROUPS = {"motor": Motor, "tendon": Tendon, "friction": Friction, "link": Link,
+          "controller": Controller}
+PARAM_SECTIONS = ("motor", "tendon", "route", "friction", "link", "controller")
+
+
+class ConfigError(ValueError):
+    """A configuration file that cannot be used; the message names the key and the file."""
+
+
+def _group_from_table(cls, table, where: str):
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where} must be a table, got {table!r}")
+    names = [f.name for f in fields(cls)]
+    required = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]
+    unknown = sorted(set(table) - set(names))
+    if unknown:
+        raise ConfigError(f"unknown key {where}.{unknown[0]} (allowed: {', '.join(names)})")
+    missing = [n for n in required if n not in table]
+    if missing:
+        raise ConfigError(f"missing key {where}.{missing[0]}")
+    return cls(**table)
+
+
+def params_from_dict(data: dict, *, source: str = "config", name: str = "custom") -> TSMParams:
+    """Build :class:`TSMParams` from a dict shaped like the TOML file."""
+    try:
+        unknown = sorted(set(data) - set(PARAM_SECTIONS))
+        if unknown:
+            raise ConfigError(f"unknown section [{unknown[0]}] "
+                              f"(allowed: {', '.join(PARAM_SECTIONS)})")
+        for sec in PARAM_SECTIONS:
+            if sec not in data:
+                raise ConfigError(f"missing section [{sec}]")
+        groups = {sec: _group_from_table(cls, data[sec], sec) for sec, cls in GROUPS.items()}
+        route = data["route"]
+        if not isinstance(route, dict) or set(route) != {"arcs"}:
+            raise ConfigError(f"[route] must have exactly the key 'arcs', got {route!r}")
+        arcs = route["arcs"]
+        if not isinstance(arcs, list):
+            raise ConfigError(f"route.arcs must be an array of tables, got {arcs!r}")
+        route = SheathRoute(tuple(
+            _group_from_table(Arc, a, f"route.arcs[{j}]") for j, a in enumerate(arcs)))
+        return TSMParams(route=route, name=name, **groups)
+    except ValueError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def params_to_dict(params: TSMParams) -> dict:
+    out = {}
+    for sec in PARAM_SECTIONS:
+        group = getattr(params, sec)
+        if sec == "route":
+            out[sec] = {"arcs": [{"length_m": a.length_m, "radius_m": a.radius_m}
+                                 for a in group.arcs]}
+        else:
+            out[sec] = {f.name: getattr(group, f.name) for f in fields(group)}
+    return out
+
+
+def _value(x) -> str:
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, int):
+        return str(x)
+    if isinstance(x, float):
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return repr(x)
+    if isinstance(x, str):
+        return '"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(x, dict):
+        return "{ " + ", ".join(f"{k} = {_value(v)}" for k, v in x.items()) + " }"
+    if isinstance(x, list | tuple):
+        return "[" + ", ".join(_value(v) for v in x) + "]"
+    raise TypeError(f"cannot write {x!r} to TOML")
+
+
+def dumps_toml(data: dict, header: str = "") -> str:
+    """Write a dict of tables (one level; values scalars, lists or inline tables)."""
+    lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
+    for sec, table in data.items():
+        if lines:
+            lines.append("")
+        lines.append(f"[{sec}]")
+        for k, x in table.items():
+            lines.append(f"{k} = {_value(x)}")
+    return "\n".join(lines) + "\n"
+
+
+def read_toml(path) -> dict:
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+
+
+def load_config(path) -> TSMParams:
+    """Read parameters written by :func:`save_config` or ``tsmdob config show``."""
+    path = Path(path)
+    return params_from_dict(read_toml(path), source=str(path), name=path.stem)
+
+
+def save_config(params: TSMParams, path) -> Path:
+    """Write ``params`` as TOML; written to a temporary file first, so a failure
+    leaves nothing half-written."""
+    path = Path(path)
+    text = dumps_toml(params_to_dict(params),
+                      header=f"tsmdob parameters: {params.name}\nSI units; see field names")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,48 @@
+"""The command line as a user types it."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import tsmdob
+from tsmdob.cli import main
+
+KEYS = ["lambda", "segment_stiffness_N_per_m", "effective_stiffness_N_per_m", "backlash_m",
+        "beta0", "alpha1", "alpha0", "dc_gain_N_per_V"]
+
+
+@pytest.mark.parametrize("name", ["lee2025-real", "lee2025-nominal"])
+def test_model_json_keys_and_values(capsys, name):
+    assert main(["model", "--preset", name, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out) == KEYS
+    p = tsmdob.load_preset(name)
+    assert out["lambda"] == p.friction_exponent
+    assert out["beta0"] == p.beta0
+    assert out["segment_stiffness_N_per_m"] == 2e7
+    assert out["dc_gain_N_per_V"] == pytest.approx(p.beta0 / p.motor.resistance_ohm)
+
+
+def test_presets_and_config_show_round_trip(capsys, tmp_path):
+    assert main(["presets"]) == 0
+    listing = capsys.readouterr().out
+    assert "lee2025-real" in listing and "lee2025-nominal" in listing
+    assert main(["config", "show", "lee2025-nominal"]) == 0
+    path = tmp_path / "n.toml"
+    path.write_text(capsys.readouterr().out)
+    assert tsmdob.load_config(path) == tsmdob.load_preset("lee2025-nominal")
+    assert main(["model", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["lambda"] == pytest.approx(0.36)
+
+
+def test_bad_preset_is_a_clear_error(capsys):
+    assert main(["model", "--preset", "nope"]) == 2
+    assert "preset must be one of" in capsys.readouterr().err
+
+
+def test_console_script_runs():
+    out = subprocess.run([sys.executable, "-m", "tsmdob.cli", "model", "--json"],
+                         capture_output=True, text=True, check=True).stdout
+    assert list(json.loads(out)) == KEYS
