@@ -37,14 +37,14 @@ def cmd_model(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
+    from .scenario import reproduce
 
     reproduce(Path(args.out))
     return 0
 
 
 def cmd_simulate(args) -> int:
-    from .reproduce import simulate_config
+    from .scenario import simulate_config
 
     simulate_config(Path(args.config), Path(args.out))
     return 0

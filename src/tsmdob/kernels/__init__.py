@@ -1,0 +1,13 @@
+"""Numba engine: plain arrays and floats in and out. Nothing from the layers above
+is imported here; kernels compile on first call (``cache=True``), never at import."""
+
+from .trapezoid import (
+    COL,
+    NPAR,
+    PAR,
+    STATUS_MESSAGES,
+    dahl_update,
+    run_trapezoid,
+)
+
+__all__ = ["run_trapezoid", "dahl_update", "PAR", "NPAR", "COL", "STATUS_MESSAGES"]

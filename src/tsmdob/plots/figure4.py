@@ -1,0 +1,67 @@
+"""The layout of the paper's Figure 4: (a)-(d) without DOB, (e)-(h) with."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+import matplotlib.pyplot as plt  # noqa: E402
+
+#: Which T_i and F_d,i the tension and friction panels show (1-based; f = 20).
+REPRESENTATIVE_SEGMENTS = (1, 7, 14, 20)
+
+
+def _segments(result, segments):
+    f = result.segments
+    if segments is None:
+        segments = REPRESENTATIVE_SEGMENTS if f == 20 else sorted({1, max(1, f // 3),
+                                                                   max(1, 2 * f // 3), f})
+    return [s for s in segments if 1 <= s <= f]
+
+
+def plot_tracking(result, ax=None, label="F_ext"):
+    """r(t) and F_ext(t)."""
+    if ax is None:
+        _, ax = plt.subplots()
+    ax.plot(result.time, result.reference, "k--", lw=1.0, label="r")
+    ax.plot(result.time, result.force, lw=1.0, label=label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("force [N]")
+    ax.legend(loc="best", fontsize="small")
+    return ax.figure
+
+
+def plot_run_column(result, axes, letters="abcd", title="", segments=None):
+    """Four panels for one run: tracking, voltage (and d_hat), tensions, frictions."""
+    segs = _segments(result, segments)
+    a, b, c, d = axes
+    plot_tracking(result, ax=a)
+    b.plot(result.time, result.voltage, lw=1.0, label="u")
+    if result.meta.get("controller") == "pi_dob":
+        b.plot(result.time, result.d_hat, lw=1.0, label="d_hat")
+    b.set_ylabel("voltage [V]")
+    b.legend(loc="best", fontsize="small")
+    for s in segs:
+        c.plot(result.time, result.tension[:, s - 1], lw=1.0,
+               label="T_out" if s == result.segments else f"T_{s}")
+        d.plot(result.time, result.friction[:, s - 1], lw=1.0, label=f"F_d,{s}")
+    c.set_ylabel("tension [N]")
+    d.set_ylabel("friction [N]")
+    c.legend(loc="best", fontsize="small")
+    d.legend(loc="best", fontsize="small")
+    for ax, letter in zip(axes, letters, strict=True):
+        ax.set_title(f"({letter}) {title}", fontsize="small", loc="left")
+        ax.set_xlabel("time [s]")
+        ax.grid(True, lw=0.3)
+    return a.figure
+
+
+def figure4(pi_result, dob_result, segments=None, fig=None):
+    """8 panels: PI in the left column (a-d), PI+DOB in the right (e-h)."""
+    if fig is None:
+        fig = plt.figure(figsize=(11, 12))
+    axes = fig.subplots(4, 2, sharex=True)
+    plot_run_column(pi_result, axes[:, 0], "abcd", "PI", segments)
+    plot_run_column(dob_result, axes[:, 1], "efgh", "PI+DOB", segments)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,115 @@
+"""Simulation results: named channels with units, pandas, CSV/NPZ and plots."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SimulationResult", "SimulationError"]
+
+
+class SimulationError(RuntimeError):
+    """A run that went bad: carries the time and the state at which it stopped."""
+
+    def __init__(self, message: str, time_s: float, state: dict):
+        self.time_s = time_s
+        self.state = state
+        worst = ", ".join(f"{k}={v!r}" for k, v in list(state.items())[:8])
+        super().__init__(f"{message} at t = {time_s:.9g} s; state: {worst}")
+
+
+@dataclass
+class SimulationResult:
+    """Channels (1-D arrays over ``time``) and their units, plus run metadata.
+
+    Scalar channels: time, reference, force (F_ext), voltage (u), d_hat, current,
+    tension_in; per segment (2-D, time x f): tension (T_1..T_f, T_f = T_out),
+    friction (F_d,i), dahl (z_i), and when recorded position (q_i, displacement from
+    rest) and velocity.
+    """
+
+    channels: dict[str, np.ndarray]
+    units: dict[str, str]
+    meta: dict = field(default_factory=dict)
+
+    def __getitem__(self, name):
+        return self.channels[name]
+
+    def __getattr__(self, name):
+        ch = self.__dict__.get("channels", {})
+        if name in ch:
+            return ch[name]
+        raise AttributeError(name)
+
+    @property
+    def segments(self) -> int:
+        return self.channels["tension"].shape[1]
+
+    @property
+    def tension_out(self) -> np.ndarray:
+        return self.channels["tension"][:, -1]
+
+    @property
+    def negative_tension(self) -> bool:
+        """True if any tension (T_in or T_i) went below zero: the paper's springs push."""
+        return self.meta.get("first_negative_tension_s") is not None
+
+    # ---- tables -------------------------------------------------------------
+    def columns(self) -> dict[str, np.ndarray]:
+        """The CSV columns, in order."""
+        c = self.channels
+        f = self.segments
+        cols = {
+            "time_s": c["time"], "reference_N": c["reference"], "force_N": c["force"],
+            "voltage_V": c["voltage"], "disturbance_estimate_V": c["d_hat"],
+            "current_A": c["current"], "tension_in_N": c["tension_in"],
+        }
+        cols.update({f"tension_{i + 1}_N": c["tension"][:, i] for i in range(f)})
+        cols.update({f"friction_{i + 1}_N": c["friction"][:, i] for i in range(f)})
+        return cols
+
+    def to_pandas(self):
+        """A ``pandas.DataFrame`` with the CSV columns (pandas is an optional extra)."""
+        try:
+            import pandas as pd
+        except ImportError as exc:  # pragma: no cover
+            raise ImportError("to_pandas needs pandas: pip install 'tsmdob[pandas]'") from exc
+        return pd.DataFrame(self.columns())
+
+    def save(self, path) -> Path:
+        """Write ``.csv`` (the columns of :meth:`columns`) or ``.npz`` (every channel and
+        the metadata); written to a temporary file first."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        if path.suffix == ".csv":
+            cols = self.columns()
+            data = np.column_stack(list(cols.values()))
+            with tmp.open("w") as fh:
+                np.savetxt(fh, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+        elif path.suffix == ".npz":
+            with tmp.open("wb") as fh:
+                np.savez_compressed(fh, **self.channels,
+                                    __units__=json.dumps(self.units), __meta__=json.dumps(self.meta))
+        else:
+            raise ValueError(f"path must end in .csv or .npz, got {str(path)!r}")
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def load(cls, path) -> SimulationResult:
+        """Read a result written by :meth:`save` as ``.npz``."""
+        with np.load(path) as data:
+            channels = {k: data[k] for k in data.files if not k.startswith("__")}
+            units = json.loads(str(data["__units__"]))
+            meta = json.loads(str(data["__meta__"]))
+        return cls(channels, units, meta)
+
+    def plot(self, ax=None, **kw):
+        """r and F_ext against time (see :mod:`tsmdob.plots` for the Figure-4 layout)."""
+        from ..plots import plot_tracking
+
+        return plot_tracking(self, ax=ax, **kw)
