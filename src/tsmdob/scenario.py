@@ -9,7 +9,7 @@ A scenario file has the parameter sections of :mod:`tsmdob.params.toml_io` (or
     controller = "compare"     # open_loop | pi | pi_dob | compare (PI and PI+DOB)
     coupling = "stall"         # stall | dynamic
     duration_s = 1.0
-    step_s = 2e-6              # engine step
+    step_s = 1e-6              # engine step
     output_dt_s = 5e-5         # recorded sample spacing
     nominal = "lee2025-nominal"  # P_n for the DOB: a preset name, or "self"
     q_order = 1                # Q-filter (13): binomial, (tau s + 1)^q_order ...
@@ -117,10 +117,9 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         reference = paper_demo_reference() if ref is None else reference_from_dict(ref)
         return Scenario(params=params, reference=reference, nominal=nominal, name=Path(source).stem,
                         **sim)
-    except ConfigError:
-        raise
     except (ValueError, TypeError) as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith(f"{source}:") else f"{source}: {msg}") from None
 
 
 def load_scenario(path) -> Scenario:

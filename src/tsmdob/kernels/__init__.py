@@ -6,8 +6,9 @@ from .trapezoid import (
     NPAR,
     PAR,
     STATUS_MESSAGES,
+    dahl_step,
     dahl_update,
     run_trapezoid,
 )
 
-__all__ = ["run_trapezoid", "dahl_update", "PAR", "NPAR", "COL", "STATUS_MESSAGES"]
+__all__ = ["run_trapezoid", "dahl_update", "dahl_step", "PAR", "NPAR", "COL", "STATUS_MESSAGES"]

@@ -50,16 +50,37 @@ STATUS_MESSAGES = {
 
 @njit(cache=True)
 def dahl_update(z, dq, mu_c, sigma):
-    """Exact Dahl state after a displacement dq of one sign; returns (z+, dz+/d dq)."""
+    """Exact Dahl state after a displacement dq of one sign.
+
+    Returns (z+, dz+/d dq, dz+/dz)."""
     if mu_c <= 0.0:
-        return 0.0, 0.0
+        return 0.0, 0.0, 0.0
     if dq > 0.0:
         e = math.exp(-sigma * dq / mu_c)
-        return mu_c + (z - mu_c) * e, sigma * (1.0 - z / mu_c) * e
+        return mu_c + (z - mu_c) * e, sigma * (1.0 - z / mu_c) * e, e
     if dq < 0.0:
         e = math.exp(sigma * dq / mu_c)
-        return -mu_c + (z + mu_c) * e, sigma * (1.0 + z / mu_c) * e
-    return z, sigma  # the mean of the two one-sided slopes
+        return -mu_c + (z + mu_c) * e, sigma * (1.0 + z / mu_c) * e, e
+    return z, sigma, 1.0  # the mean of the two one-sided slopes
+
+
+@njit(cache=True)
+def dahl_step(z, dq, v0, h, mu_c, sigma):
+    """Dahl state over one trapezoidal step: the velocity goes linearly from v0 to
+    v1 = 2 dq/h - v0. If it changes sign inside the step, the motion is split at the
+    reversal (d1 = v0^2 h / (2 (v0 - v1)) one way, dq - d1 the other) and each part
+    is advanced exactly; this keeps z+ a smooth (C1) function of dq.
+
+    Returns (z+, dz+/d dq)."""
+    v1 = 2.0 * dq / h - v0
+    if v0 * v1 < 0.0:
+        d1 = v0 * v0 * h / (2.0 * (v0 - v1))
+        g = v0 * v0 / ((v0 - v1) * (v0 - v1))  # d d1 / d dq
+        zm, s1, _ = dahl_update(z, d1, mu_c, sigma)
+        zp, s2, e2 = dahl_update(zm, dq - d1, mu_c, sigma)
+        return zp, e2 * s1 * g + s2 * (1.0 - g)
+    zp, s, _ = dahl_update(z, dq, mu_c, sigma)
+    return zp, s
 
 
 @njit(cache=True)
@@ -126,7 +147,6 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
     q1 = np.empty(f)
     dq = np.empty(n)
     dq_old = np.zeros(n)
-    z_old = np.zeros(f)
     res = np.empty(n)
     lo = np.empty(n)
     di = np.empty(n)
@@ -240,11 +260,7 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
             for j in range(f):
                 q1[j] = q[j] + dq[off + j]
                 v1[j] = 2.0 * dq[off + j] / h - v[j]
-                zz, dzz = dahl_update(z[j], dq[off + j], mu_c, sigma)
-                # the Dahl slope jumps where dq changes sign (stick); across such a
-                # flip Newton uses the secant slope, which stops it cycling there
-                if it > 1 and dq[off + j] * dq_old[off + j] < 0.0:
-                    dzz = (zz - z_old[j]) / (dq[off + j] - dq_old[off + j])
+                zz, dzz = dahl_step(z[j], dq[off + j], v[j], h, mu_c, sigma)
                 z1[j] = zz
                 dz1[j] = dzz
             i1 = ic + di_f * dq[n - 1] + di_x * dq[0]
@@ -285,8 +301,6 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
             norm_prev = norm
             for j in range(n):
                 dq_old[j] = dq[j]
-            for j in range(f):
-                z_old[j] = z1[j]
             # Jacobian: J = 2m/h^2 I - dG1/d dq / 2
             bb = 2.0 * b / h
             for j in range(f):
@@ -339,7 +353,7 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
 
         # ---- accept the step --------------------------------------------------
         for j in range(f):
-            zz, dzz = dahl_update(z[j], dq[off + j], mu_c, sigma)
+            zz, dzz = dahl_step(z[j], dq[off + j], v[j], h, mu_c, sigma)
             z[j] = zz
             v[j] = 2.0 * dq[off + j] / h - v[j]
             q[j] += dq[off + j]

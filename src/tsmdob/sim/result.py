@@ -15,11 +15,12 @@ __all__ = ["SimulationResult", "SimulationError"]
 class SimulationError(RuntimeError):
     """A run that went bad: carries the time and the state at which it stopped."""
 
-    def __init__(self, message: str, time_s: float, state: dict):
+    def __init__(self, message: str, time_s: float, state: dict, hint: str = ""):
         self.time_s = time_s
         self.state = state
-        worst = ", ".join(f"{k}={v!r}" for k, v in list(state.items())[:8])
-        super().__init__(f"{message} at t = {time_s:.9g} s; state: {worst}")
+        shown = ", ".join(f"{k}={np.array2string(np.asarray(v), precision=6, threshold=8)}"
+                          for k, v in state.items())
+        super().__init__(f"{message} at t = {time_s:.9g} s{hint}; state: {shown}")
 
 
 @dataclass

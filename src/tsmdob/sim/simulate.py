@@ -21,9 +21,9 @@ __all__ = ["simulate", "DEFAULT_STEP_S", "controller_state_space", "trapezoid_ma
            "UNITS"]
 
 #: Default engine step. Chosen from the convergence study in the tests and README:
-#: at 2 us the reproduce scenario agrees with a tight solve_ivp run to well under 1 %
-#: of the peak force.
-DEFAULT_STEP_S = 2e-6
+#: at 1 us the engine agrees with tight solve_ivp runs to about 0.3-0.4 % of the peak
+#: force on short windows (see README, "Numerical method").
+DEFAULT_STEP_S = 1e-6
 #: Default spacing of recorded samples.
 DEFAULT_OUTPUT_DT_S = 5e-5
 
@@ -69,7 +69,7 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
              coupling: str = "stall", step_s: float = DEFAULT_STEP_S,
              output_dt_s: float | None = None, nominal: TSMParams | None = None,
              record_states: bool = False, force_tol_N: float = 1e-9,
-             tension_limit_N: float = 1e6) -> SimulationResult:
+             tension_limit_N: float | None = None) -> SimulationResult:
     """Simulate the motor-driven TSM of eqs. (1), (21)-(24) in closed loop.
 
     Parameters
@@ -87,6 +87,9 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     output_dt_s : spacing of recorded samples (rounded to a whole number of steps;
         default 50 us or the step if larger).
     record_states : also record positions and velocities.
+    force_tol_N : Newton tolerance on each segment's force balance.
+    tension_limit_N : |T_in| or |T_out| beyond this stops the run as diverged; default
+        0.05 E A (5 % strain, ten times the yield strain of steel).
 
     Raises :class:`SimulationError` with the time and state if the run diverges.
     """
@@ -97,6 +100,9 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     if step_s > duration_s:
         raise ValueError(f"step_s must be <= duration_s ({duration_s}), got {step_s}")
     out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
+    if tension_limit_N is None:
+        tension_limit_N = 0.05 * params.tendon.axial_stiffness_N
+    tension_limit_N = v.positive("tension_limit_N", tension_limit_N)
     model = PlantModel(params, coupling)
     ctrl = controller_state_space(controller, params, nominal)
     ref = _as_reference(reference)
@@ -130,9 +136,16 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
                  "force_N": last[COL["force"]], "voltage_V": last[COL["voltage"]],
                  "q_m": q.copy(), "v_m_per_s": vel.copy(), "z": z.copy(),
                  "controller_state": xc.copy()}
-        hint = (" (try a smaller step_s)" if status == 2 else "")
-        raise SimulationError(f"simulation stopped: {STATUS_MESSAGES[int(status)]}{hint}",
-                              float(diag[4]), state)
+        hint = ""
+        if diag[1] < 0.0:
+            hint += (f"; tensions had gone negative (min {diag[1]:.4g} N, first at "
+                     f"t = {diag[0]:.6g} s): the segment springs push and a negative normal force "
+                     "makes the friction feed energy in, so the loop is most likely unstable")
+        elif status == 2:
+            hint += "; try a smaller step_s"
+
+        raise SimulationError(f"simulation stopped: {STATUS_MESSAGES[int(status)]}",
+                              float(diag[4]), state, hint)
 
     b = NCOL_FIXED
     ch = {name: rec[:, j].copy() for name, j in COL.items()}
