@@ -50,6 +50,25 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_analyze(args) -> int:
+    from .robust.analyze import DEFAULT_MARGIN, analysis_plots, analyze, format_analysis
+
+    real = nominal = None
+    margin = DEFAULT_MARGIN
+    if args.config:
+        from .scenario import load_scenario
+
+        s = load_scenario(args.config)
+        real, nominal = s.params, s.design
+        margin = s.uncertainty_margin
+    res = analyze(real, nominal, margin)
+    print(json.dumps(res, indent=2) if args.json else format_analysis(res))
+    if args.plots:
+        for path in analysis_plots(args.plots, real, nominal, margin):
+            print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="tsmdob", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -73,6 +92,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("reproduce", help="the paper's Figure 4: PI against PI+DOB")
     sp.add_argument("--out", default="tsmdob-reproduce", help="output folder")
     sp.set_defaults(func=cmd_reproduce)
+
+    sp = sub.add_parser("analyze", help="Theorem 1 verdicts over the uncertainty set, and tau*")
+    sp.add_argument("config", nargs="?", help="scenario TOML (plant, nominal, uncertainty margin)")
+    sp.add_argument("--json", action="store_true")
+    sp.add_argument("--plots", metavar="DIR", help="write Bode and root-locus PNGs here")
+    sp.set_defaults(func=cmd_analyze)
 
     sp = sub.add_parser("simulate", help="simulate a scenario from a TOML file")
     sp.add_argument("config")

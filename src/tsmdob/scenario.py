@@ -41,7 +41,7 @@ from .sim.references import Reference, paper_demo_reference, reference_from_dict
 from .sim.simulate import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S, simulate
 
 CONTROLLERS = ("open_loop", "pi", "pi_dob", "compare")
-SIM_KEYS = {"controller", "coupling", "duration_s", "step_s", "output_dt_s", "nominal", "plant",
+SIM_KEYS = {"uncertainty_margin", "controller", "coupling", "duration_s", "step_s", "output_dt_s", "nominal", "plant",
             "q_order", "q_relative_degree"}
 
 
@@ -57,6 +57,7 @@ class Scenario:
     nominal: TSMParams | None = None  # None: the plant's own first-order model
     q_order: int = 1
     q_relative_degree: int = 1
+    uncertainty_margin: float = 0.1  # for tsmdob analyze: relative widening of the box
     name: str = field(default="scenario", compare=False)
 
     def __post_init__(self):

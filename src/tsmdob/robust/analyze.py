@@ -1,0 +1,257 @@
+"""``tsmdob analyze``: Theorem 1 for the paper's design, decided over an uncertainty
+set that holds both presets, for the stall (first-order) and the dynamic-coupling
+(relative degree 3) models of the plant."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from pathlib import Path
+
+import control
+import numpy as np
+
+from ..control import QFilter, first_order_plant, pi_controller
+from ..control.loop import DOBLoop
+from ..params.groups import TSMParams
+from ..params.presets import load_preset
+from .theorem1 import check_theorem1, design_q_filter, robustly_stable, tau_star
+from .uncertainty import CoefficientUncertainty, PhysicalUncertainty, dynamic_model_polys
+
+#: Relative margin added on each side of the box spanned by the real and nominal values.
+DEFAULT_MARGIN = 0.1
+TAU_SEARCH_MAX_S = 10.0
+
+
+def _dynamic_box(unc: PhysicalUncertainty, extra: dict) -> CoefficientUncertainty:
+    """Exact coefficient box of the dynamic model: each coefficient is monotone in each
+    physical parameter, so its extremes are at vertices of the physical box."""
+    names = list(unc.intervals) + list(extra)
+    ranges = [unc.bounds(n) for n in unc.intervals] + [extra[n] for n in extra]
+    nums, dens = [], []
+    base = unc.base
+    from .uncertainty import PHYSICAL_PARAMETERS
+
+    for corner in itertools.product(*ranges):
+        p = base
+        for name, val in zip(names, corner, strict=True):
+            if name == "route_radius_m":
+                from ..params.groups import SheathRoute
+
+                p = p.replace(route=SheathRoute.single_arc(p.tendon.length_m, val))
+            elif name in PHYSICAL_PARAMETERS:
+                group, attr = PHYSICAL_PARAMETERS[name]
+                p = p.replace(**{group: dataclasses.replace(getattr(p, group), **{attr: val})})
+            else:
+                p = p.replace(motor=dataclasses.replace(p.motor, **{name: val}))
+        N, D = dynamic_model_polys(p)
+        nums.append(N)
+        dens.append(D)
+    nums, dens = np.array(nums), np.array(dens)
+    return CoefficientUncertainty(tuple(nums.min(0)), tuple(nums.max(0)), tuple(dens.min(0)),
+                                  tuple(dens.max(0)), name="dynamic coupling, relative degree 3")
+
+
+def _verdicts(unc, Pn, C, Q, tau):
+    rep = check_theorem1(unc, Pn, C, Q)
+    out = {
+        "assumption1": rep.assumption1.ok,
+        "assumption1_details": {"n": rep.assumption1.n, "nu": rep.assumption1.nu,
+                                "leading_denominator": list(rep.assumption1.leading_denominator),
+                                "leading_numerator": list(rep.assumption1.leading_numerator),
+                                "failures": rep.assumption1.failures(),
+                                "numerator_box": [list(unc.num_lower), list(unc.num_upper)],
+                                "denominator_box": [list(unc.den_lower), list(unc.den_upper)]},
+        "nominal_stable": rep.nominal_stable,
+        "nominal_stable_details": {"poles": [[float(z.real), float(z.imag)] for z in rep.nominal_poles]},
+        "minimum_phase": rep.minimum_phase,
+        "minimum_phase_details": {"numerator_degree": rep.numerator_degree},
+        "fast_polynomial_stable": rep.fast_polynomial_stable,
+        "fast_polynomial_stable_details": {
+            "gain_ratio_range": list(rep.gain_ratio_range),
+            "q_relative_degree": Q.relative_degree, "q_admissible": rep.q_admissible,
+            "q_message": rep.q_message,
+            "p_f_roots_at_lower": [[float(z.real), float(z.imag)] for z in np.roots(rep.p_f_lower)],
+            "p_f_roots_at_upper": [[float(z.real), float(z.imag)] for z in np.roots(rep.p_f_upper)]},
+    }
+    rs = robustly_stable(unc, Pn, C, Q, tau) if rep.q_admissible else None
+    out["robustly_stable_at_tau"] = bool(rs.ok) if rs is not None else False
+    det = {"tau_s": tau}
+    if rs is not None:
+        det["edges_tested"] = rs.edges_tested
+        if not rs.ok:
+            N, D = rs.counterexample.num[0][0], rs.counterexample.den[0][0]
+            det["counterexample_plant"] = {"num": list(map(float, N)), "den": list(map(float, D))}
+            det["counterexample_max_real_root"] = float(np.max(np.roots(rs.counterexample_delta).real))
+    else:
+        det["reason"] = rep.q_message
+    out["robustly_stable_at_tau_details"] = det
+    if rep.q_admissible:
+        ts = tau_star(unc, Pn, C, Q, tau_max=TAU_SEARCH_MAX_S)
+        out["tau_star_s"] = ts.tau_star_s
+        out["tau_star_details"] = {"bracket_s": [ts.lower_s, ts.upper_s if ts.bounded else None],
+                                   "rtol": ts.rtol, "bounded": ts.bounded,
+                                   "search_max_s": TAU_SEARCH_MAX_S,
+                                   "tau_inside": bool(tau <= ts.tau_star_s)}
+    else:
+        out["tau_star_s"] = None
+        out["tau_star_details"] = {"reason": rep.q_message}
+    out["theorem1_applies"] = rep.conditions_hold
+    return out, rep
+
+
+def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
+            margin: float = DEFAULT_MARGIN) -> dict:
+    real = real or load_preset("lee2025-real")
+    nominal = nominal or load_preset("lee2025-nominal")
+    c = nominal.controller
+    C = pi_controller(c.proportional_gain_V_per_N, c.integral_gain_V_per_Ns)
+    tau = c.q_time_constant_s
+    Q = QFilter.first_order(tau)
+    phys = PhysicalUncertainty.around(real, nominal, margin=margin)
+
+    # the paper's model: first order (17)
+    unc = phys.coefficients()
+    res, _ = _verdicts(unc, first_order_plant(nominal), C, Q, tau)
+    res["uncertainty"] = {"margin": margin, "physical": {n: [iv.lower, iv.upper]
+                                                          for n, iv in phys.intervals.items()},
+                          "contains_real": unc.contains(first_order_plant(real)),
+                          "contains_nominal": unc.contains(first_order_plant(nominal))}
+
+    # dynamic coupling: relative degree 3
+    extra = {}
+    for name in ("inertia_kg_m2", "damping_Nms_per_rad"):
+        vals = [getattr(p.motor, name) for p in (real, nominal)]
+        extra[name] = (min(vals) * (1 - margin), max(vals) * (1 + margin))
+    dunc = _dynamic_box(phys, extra)
+    Nn, Dn = dynamic_model_polys(nominal)
+    Pn_dyn = control.tf(Nn, Dn)
+    dyn, rep = _verdicts(dunc, Pn_dyn, C, Q, tau)
+    # with the paper's Q (nu_q = 1) Theorem 1 cannot apply; try an admissible Q too
+    gr = dunc.gain_ratio_bounds(Pn_dyn)
+    Q3 = design_q_filter(3, gr, tau_s=tau)
+    dyn3, _ = _verdicts(dunc, Pn_dyn, C, Q3, tau)
+    dyn["with_relative_degree_3_q"] = {"q_numerator": list(Q3.numerator),
+                                       "q_denominator": list(Q3.denominator), **dyn3}
+    dyn["explanation"] = _explain_dynamic(dyn, dyn3, Pn_dyn, C)
+    res["dynamic_coupling"] = dyn
+    return res
+
+
+def _explain_dynamic(dyn, dyn3, Pn, C):
+    poles = control.poles(control.feedback(Pn * C, 1))
+    worst = poles[np.argmax(poles.real)]
+    parts = ["The dynamic-coupling model has relative degree 3 (n = 3): motor inertia and "
+             "tendon stiffness add two poles that the first-order model does not have."]
+    if not dyn["fast_polynomial_stable_details"]["q_admissible"]:
+        parts.append("Q of (20) has relative degree 1 < 3, so P_n^-1 Q is improper and Theorem 1 "
+                     "does not apply to the paper's DOB.")
+    if not dyn["nominal_stable"]:
+        parts.append(f"Condition (1a) fails: Table 4's PI does not stabilise this nominal model; "
+                     f"its closed loop has poles at {worst.real:.4g} +/- {abs(worst.imag):.4g}j rad/s. "
+                     "No Q-filter can repair that, since Theorem 1 needs (1a).")
+    if dyn3["fast_polynomial_stable"]:
+        parts.append("A relative-degree-3 Q designed by the root-locus rule does make p_f Hurwitz over "
+                     "the whole gain-ratio range (condition (2)).")
+    return " ".join(parts)
+
+
+def _mark(ok):
+    return "PASS" if ok else "FAIL"
+
+
+def format_analysis(res: dict) -> str:
+    def block(title, r):
+        lines = [title]
+        a = r["assumption1_details"]
+        lines.append(f"  [{_mark(r['assumption1'])}] Assumption 1: n = {a['n']}, nu = {a['nu']}, "
+                     f"alpha_n in [{a['leading_denominator'][0]:.4g}, {a['leading_denominator'][1]:.4g}], "
+                     f"beta_(n-nu) in [{a['leading_numerator'][0]:.4g}, {a['leading_numerator'][1]:.4g}]")
+        poles = ", ".join(f"{p[0]:.4g}{p[1]:+.4g}j" for p in r["nominal_stable_details"]["poles"])
+        lines.append(f"  [{_mark(r['nominal_stable'])}] (1a) nominal closed loop stable: poles {poles}")
+        lines.append(f"  [{_mark(r['minimum_phase'])}] (1b) minimum phase over the set "
+                     f"(numerator degree {r['minimum_phase_details']['numerator_degree']})")
+        f = r["fast_polynomial_stable_details"]
+        roots = ", ".join(f"{p[0]:.4g}{p[1]:+.4g}j" for p in f["p_f_roots_at_lower"] + f["p_f_roots_at_upper"])
+        extra = f"; {f['q_message']}" if f["q_message"] else ""
+        lines.append(f"  [{_mark(r['fast_polynomial_stable'])}] (2) p_f Hurwitz for lim P/P_n in "
+                     f"[{f['gain_ratio_range'][0]:.4g}, {f['gain_ratio_range'][1]:.4g}]: p_f roots at the ends "
+                     f"{roots}{extra}")
+        d = r["robustly_stable_at_tau_details"]
+        lines.append(f"  [{_mark(r['robustly_stable_at_tau'])}] delta(s; tau) Hurwitz over the whole box at "
+                     f"tau = {d['tau_s']:.4g} s" + (f" ({d['edges_tested']} edges)" if "edges_tested" in d else "")
+                     + (f"; counterexample {d['counterexample_plant']}" if "counterexample_plant" in d else ""))
+        t = r["tau_star_details"]
+        if r["tau_star_s"] is None:
+            lines.append(f"  tau*: not defined ({t['reason']})")
+        elif t["bounded"]:
+            lines.append(f"  tau* = {r['tau_star_s']:.6g} s (bracket {t['bracket_s']}, rtol {t['rtol']}); "
+                         f"tau = {d['tau_s']:.4g} s {'inside' if t['tau_inside'] else 'OUTSIDE'}")
+        else:
+            lines.append(f"  tau*: robustly stable for every tau tested up to {t['search_max_s']} s; "
+                         f"tau = {d['tau_s']:.4g} s inside")
+        return lines
+
+    out = block("Paper's model (stall coupling, first order (17)), PI of Table 4, Q of (20):", res)
+    u = res["uncertainty"]
+    out.append(f"  uncertainty: real and nominal values widened by {100 * u['margin']:.0f} % "
+               f"(contains real plant: {u['contains_real']}, nominal: {u['contains_nominal']})")
+    d = res["dynamic_coupling"]
+    out += block("Dynamic coupling (relative degree 3), same PI and Q:", d)
+    out += block("Dynamic coupling with a relative-degree-3 Q (root-locus design):",
+                 d["with_relative_degree_3_q"])
+    out.append("  " + d["explanation"])
+    return "\n".join(out)
+
+
+def analysis_plots(out_dir, real=None, nominal=None, margin=DEFAULT_MARGIN, samples=30, seed=0):
+    """Bode plots of S_DOB and T_DOB over plants drawn from the set, and the root locus
+    of delta(s; tau) against tau, as PNG files in out_dir."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    real = real or load_preset("lee2025-real")
+    nominal = nominal or load_preset("lee2025-nominal")
+    c = nominal.controller
+    C = pi_controller(c.proportional_gain_V_per_N, c.integral_gain_V_per_Ns)
+    Q = QFilter.first_order(c.q_time_constant_s)
+    Pn = first_order_plant(nominal)
+    unc = PhysicalUncertainty.around(real, nominal, margin=margin).coefficients()
+    rng = np.random.default_rng(seed)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    w = np.logspace(0, 6, 400)
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for coeffs in unc.sample(rng, samples):
+        loop = DOBLoop(unc.plant(coeffs), Pn, C, Q)
+        for ax, G in zip(axes, (loop.S_DOB, loop.T_DOB), strict=True):
+            mag = np.abs(G(1j * w))
+            ax.semilogx(w, 20 * np.log10(mag), lw=0.6, color="C0", alpha=0.6)
+    axes[0].set_ylabel("|S_DOB| [dB]")
+    axes[1].set_ylabel("|T_DOB| [dB]")
+    axes[1].set_xlabel("frequency [rad/s]")
+    for ax in axes:
+        ax.grid(True, which="both", lw=0.3)
+    fig.suptitle(f"S_DOB and T_DOB over {samples} plants of the set, tau = {Q.tau_s} s")
+    fig.tight_layout()
+    fig.savefig(out_dir / "bode_dob.png", dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 5))
+    taus = np.geomspace(1e-5, 1e-1, 120)
+    for P, label in ((first_order_plant(real), "real"), (Pn, "nominal")):
+        loop = DOBLoop(P, Pn, C, Q)
+        pts = np.array([np.roots(loop.delta(t)) for t in taus])
+        ax.plot(pts.real.ravel(), pts.imag.ravel(), ".", ms=2, label=f"{label} plant")
+    ax.axvline(0, color="k", lw=0.5)
+    ax.set_xscale("symlog", linthresh=10)
+    ax.set_xlabel("Re s [rad/s]")
+    ax.set_ylabel("Im s [rad/s]")
+    ax.set_title("roots of delta(s; tau), tau from 1e-5 to 0.1 s")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / "root_locus_tau.png", dpi=110)
+    plt.close(fig)
+    return [out_dir / "bode_dob.png", out_dir / "root_locus_tau.png"]
