@@ -100,18 +100,22 @@ def _forces(q, v, z, T_in, phi, k, b, G, T, F):
 
 
 @njit(cache=True)
-def _solve(lo, di, up, rhs, out, work):
-    """Thomas algorithm for a tridiagonal system (lo[0], up[n-1] unused)."""
+def _solve2(lo, di, up, rhs, out, rhs2, out2, work):
+    """Thomas algorithm for a tridiagonal system with two right-hand sides, sharing
+    one factorisation (lo[0], up[n-1] unused)."""
     n = di.shape[0]
     cp = work
-    beta = di[0]
-    out[0] = rhs[0] / beta
+    ib = 1.0 / di[0]
+    out[0] = rhs[0] * ib
+    out2[0] = rhs2[0] * ib
     for j in range(1, n):
-        cp[j - 1] = up[j - 1] / beta
-        beta = di[j] - lo[j] * cp[j - 1]
-        out[j] = (rhs[j] - lo[j] * out[j - 1]) / beta
+        cp[j - 1] = up[j - 1] * ib
+        ib = 1.0 / (di[j] - lo[j] * cp[j - 1])
+        out[j] = (rhs[j] - lo[j] * out[j - 1]) * ib
+        out2[j] = (rhs2[j] - lo[j] * out2[j - 1]) * ib
     for j in range(n - 2, -1, -1):
         out[j] -= cp[j] * out[j + 1]
+        out2[j] -= cp[j] * out2[j + 1]
 
 
 @njit(cache=True)
@@ -147,6 +151,9 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
     q1 = np.empty(f)
     dq = np.empty(n)
     dq_old = np.zeros(n)
+    v_prev = np.zeros(f)
+    om_prev = 0.0
+    fresh = False
     res = np.empty(n)
     lo = np.empty(n)
     di = np.empty(n)
@@ -162,6 +169,8 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
         gu += Cc[0, a] * M2[a, 1]
     gy = -c_y * k
     inv_a = 1.0 / (L / h + 0.5 * R)
+    inv_h = 1.0 / h
+    m_h = m * inv_h
 
     i_a, th, om = sc[0], sc[1], sc[2]
     y = -c_y * k * q[f - 1]
@@ -183,7 +192,13 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
     for step in range(n_steps + 1):
         t = step * h
         T_in = k_tq * i_a if not dynamic else k * (q[0] + rho_l * th)
-        _forces(q, v, z, T_in, phi, k, b, G0, T0, F0)
+        if fresh:
+            # the last Newton residual was evaluated at exactly this state: reuse its forces
+            G0, G1 = G1, G0
+            T0, T1 = T1, T0
+            F0, F1 = F1, F0
+        else:
+            _forces(q, v, z, T_in, phi, k, b, G0, T0, F0)
         # flag and check
         tmin = T_in
         for j in range(f):
@@ -248,18 +263,19 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
 
         # ---- Newton on the step displacements --------------------------------
         if dynamic:
-            dq[0] = h * om
+            dq[0] = 0.5 * h * (3.0 * om - om_prev) if step > 0 else h * om
         for j in range(f):
-            dq[off + j] = h * v[j]
+            dq[off + j] = 0.5 * h * (3.0 * v[j] - v_prev[j]) if step > 0 else h * v[j]
         it = 0
         converged = False
+        fresh = False
         norm_prev = np.inf
         alpha = 1.0
         while it < max_iter:
             it += 1
             for j in range(f):
                 q1[j] = q[j] + dq[off + j]
-                v1[j] = 2.0 * dq[off + j] / h - v[j]
+                v1[j] = 2.0 * dq[off + j] * inv_h - v[j]
                 zz, dzz = dahl_step(z[j], dq[off + j], v[j], h, mu_c, sigma)
                 z1[j] = zz
                 dz1[j] = dzz
@@ -276,7 +292,7 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
             dTin_f = 0.0 if dynamic else k_tq * di_f
             _forces(q1, v1, z1, T_in1, phi, k, b, G1, T1, F1)
             for j in range(f):
-                res[off + j] = m * (v1[j] - v[j]) / h - 0.5 * (G0[j] + G1[j])
+                res[off + j] = m_h * (v1[j] - v[j]) - 0.5 * (G0[j] + G1[j])
             if dynamic:
                 om1 = 2.0 * dq[0] / h - om
                 H1 = k_tq * i1 - rho_l * T_in1 - Bm * om1
@@ -290,6 +306,7 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
                 break
             if norm <= ftol:
                 converged = True
+                fresh = True
                 break
             if norm > norm_prev and alpha > 1.0 / 1024.0:
                 # no decrease: back-track along the last Newton step
@@ -325,11 +342,10 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
             # solve (T + kappa e_0 e_{n-1}^T) p = -res by Sherman-Morrison
             for j in range(n):
                 res[j] = -res[j]
-            _solve(lo, di, up, res, p, work)
+            e_r[0] = 1.0
+            _solve2(lo, di, up, res, p, e_r, w, work)
+            e_r[0] = 0.0
             if kappa != 0.0:
-                e_r[0] = 1.0
-                _solve(lo, di, up, e_r, w, work)
-                e_r[0] = 0.0
                 corr = kappa * p[n - 1] / (1.0 + kappa * w[n - 1])
                 for j in range(n):
                     p[j] -= corr * w[j]
@@ -352,11 +368,18 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
             return 2, step
 
         # ---- accept the step --------------------------------------------------
+        om_prev = om
         for j in range(f):
-            zz, dzz = dahl_step(z[j], dq[off + j], v[j], h, mu_c, sigma)
-            z[j] = zz
-            v[j] = 2.0 * dq[off + j] / h - v[j]
-            q[j] += dq[off + j]
+            v_prev[j] = v[j]
+            if fresh:  # z1, v1, q1 belong to the accepted dq
+                z[j] = z1[j]
+                v[j] = v1[j]
+                q[j] = q1[j]
+            else:
+                zz, dzz = dahl_step(z[j], dq[off + j], v[j], h, mu_c, sigma)
+                z[j] = zz
+                v[j] = 2.0 * dq[off + j] * inv_h - v[j]
+                q[j] += dq[off + j]
         if dynamic:
             th += dq[0]
             om = 2.0 * dq[0] / h - om
