@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from .qfilter import QFilter, pi_controller
@@ -31,14 +30,46 @@ class ControllerSS:
     def nstates(self) -> int:
         return self.A.shape[0]
 
-    def ss(self) -> control.StateSpace:
+    def ss(self):
+        """As a ``control.StateSpace`` with inputs (r, y) and outputs (u, d_hat)."""
+        import control
+
         return control.ss(self.A, self.B, self.C, self.D, inputs=["r", "y"],
                           outputs=["u", "d_hat"], name=self.kind)
 
 
-def _ssm(tf):
-    s = control.tf2ss(tf)
-    return (np.atleast_2d(s.A), np.atleast_2d(s.B), np.atleast_2d(s.C), np.atleast_2d(s.D))
+def _polys(G):
+    """(num, den) from a control.TransferFunction or a (num, den) pair."""
+    if hasattr(G, "num") and hasattr(G, "den"):
+        return np.asarray(G.num[0][0], float), np.asarray(G.den[0][0], float)
+    num, den = G
+    return np.atleast_1d(np.asarray(num, float)), np.atleast_1d(np.asarray(den, float))
+
+
+def _ssm(G):
+    """Controllable canonical realisation of a proper SISO transfer function (the form
+    scipy.signal.tf2ss returns). Done here in numpy so that simulating does not import
+    python-control and scipy.signal, which would add 1-2 s of start-up."""
+    num, den = _polys(G)
+    den = np.trim_zeros(den, "f")
+    num = np.trim_zeros(num, "f")
+    if num.size == 0:
+        num = np.zeros(1)
+    n = den.size - 1
+    if num.size > den.size:
+        raise ValueError("transfer function must be proper")
+    num = np.concatenate([np.zeros(den.size - num.size), num]) / den[0]
+    a = den / den[0]
+    D = np.array([[num[0]]])
+    if n == 0:
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), D
+    A = np.zeros((n, n))
+    A[0, :] = -a[1:]
+    A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros((n, 1))
+    B[0, 0] = 1.0
+    C = (num[1:] - a[1:] * num[0]).reshape(1, n)
+    return A, B, C, D
 
 
 def open_loop_controller() -> ControllerSS:
@@ -57,13 +88,17 @@ def pi_controller_ss(kp: float, ki: float) -> ControllerSS:
     return ControllerSS(A, B, C, D, "pi")
 
 
-def dob_controller(C_tf: control.TransferFunction, Pn: control.TransferFunction,
-                   Q: QFilter | control.TransferFunction) -> ControllerSS:
-    """PI (or any proper C) with the DOB of Figure 2, eqs. (11)-(13)."""
-    Qtf = Q.tf() if isinstance(Q, QFilter) else Q
+def dob_controller(C_tf, Pn, Q) -> ControllerSS:
+    """PI (or any proper C) with the DOB of Figure 2, eqs. (11)-(13).
+
+    ``C_tf`` and ``Pn`` are ``control.TransferFunction`` objects or (num, den) pairs;
+    ``Q`` is a :class:`QFilter` (or a transfer function / pair)."""
+    NQ, DQ = Q.polynomials() if isinstance(Q, QFilter) else _polys(Q)
+    Nn, Dn = _polys(Pn)
     Ac, Bc, Cc, Dc = _ssm(C_tf)
-    A1, B1, C1, D1 = _ssm(control.minreal(Qtf / Pn, verbose=False))  # Q P_n^-1, input y
-    A2, B2, C2, D2 = _ssm(Qtf)  # Q, input u
+    # Q P_n^-1 = N_Q D_n / (D_Q N_n), input y (proper since nu_q >= nu)
+    A1, B1, C1, D1 = _ssm((np.polymul(NQ, Dn), np.polymul(DQ, Nn)))
+    A2, B2, C2, D2 = _ssm((NQ, DQ))  # Q, input u
     if np.any(D2 != 0.0):
         raise ValueError("Q must be strictly proper (relative degree >= 1) for the DOB loop")
     nc, n1, n2 = Ac.shape[0], A1.shape[0], A2.shape[0]
@@ -88,9 +123,11 @@ def dob_controller(C_tf: control.TransferFunction, Pn: control.TransferFunction,
     return ControllerSS(A, B, np.vstack([Cu, Cd]), np.vstack([Du, Dd]), "pi_dob")
 
 
-def nominal_closed_loop(Pn: control.TransferFunction,
-                        C_tf: control.TransferFunction) -> control.TransferFunction:
-    """y_n / r = P_n C / (1 + P_n C), the target of nominal performance recovery."""
+def nominal_closed_loop(Pn, C_tf):
+    """y_n / r = P_n C / (1 + P_n C), the target of nominal performance recovery
+    (python-control transfer functions in and out)."""
+    import control
+
     return control.feedback(Pn * C_tf, 1)
 
 

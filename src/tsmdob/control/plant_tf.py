@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import control
-
 from ..params.groups import TSMParams
 
 
@@ -21,13 +19,15 @@ def first_order_coefficients(params: TSMParams) -> FirstOrderCoefficients:
     return FirstOrderCoefficients(params.beta0, params.alpha1, params.alpha0)
 
 
-def first_order_plant(params: TSMParams) -> control.TransferFunction:
+def first_order_plant(params: TSMParams):
     """P(s) = beta_0/(alpha_1 s + alpha_0) from voltage v_m (V) to F_ext (N), eq. (8)/(17).
 
     With the nominal preset this is P_n(s) of eq. (9). The coefficients are
     available by name from :func:`first_order_coefficients` (and as
     ``params.beta0``, ``params.alpha1``, ``params.alpha0``).
     """
+    import control
+
     c = first_order_coefficients(params)
     return control.tf([c.beta0], [c.alpha1, c.alpha0], inputs="v_m", outputs="F_ext",
                       name=f"P[{params.name}]")

@@ -5,14 +5,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from ..params import _validate as v
 
 
-def pi_controller(kp: float, ki: float) -> control.TransferFunction:
-    """C(s) = k_P + k_I / s, eq. (18)."""
+def pi_controller(kp: float, ki: float):
+    """C(s) = k_P + k_I / s, eq. (18), as a ``control.TransferFunction``."""
+    import control
+
     return control.tf([kp, ki], [1.0, 0.0], inputs="e", outputs="u_c", name="C")
 
 
@@ -75,8 +76,10 @@ class QFilter:
         n = len(coeffs) - 1
         return [c * tau ** (n - j) for j, c in enumerate(coeffs)]
 
-    def tf(self, tau_s: float | None = None) -> control.TransferFunction:
+    def tf(self, tau_s: float | None = None):
         """Q(s; tau) as a python-control transfer function in s."""
+        import control
+
         tau = self.tau_s if tau_s is None else tau_s
         return control.tf(self._scaled(self.numerator, tau), self._scaled(self.denominator, tau),
                           name="Q")

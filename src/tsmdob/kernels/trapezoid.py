@@ -120,11 +120,13 @@ def _solve2(lo, di, up, rhs, out, rhs2, out2, work):
 
 @njit(cache=True)
 def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, record_every,
-                  rec, record_qv, diag):
+                  rec, record_level, diag):
     """Advance ``n_steps`` steps of size pars[h]; state arrays are updated in place.
 
     Rows of ``rec`` are written every ``record_every`` steps (row 0 is the initial
-    state). ``diag`` receives [first time a tension < 0 (or -1), minimum tension,
+    state): the fixed columns of :data:`COL`, then for ``record_level`` >= 1 the
+    tensions, frictions and Dahl states, for ``record_level`` >= 2 also q and v.
+    ``diag`` receives [first time a tension < 0 (or -1), minimum tension,
     max Newton iterations, total Newton iterations, time of failure].
     Returns (status, steps done).
     """
@@ -224,11 +226,13 @@ def run_trapezoid(pars, phi, M1, M2, Cc, Dc, ref, q, v, z, sc, xc, n_steps, reco
                 rec[row, 7] = th
                 rec[row, 8] = om
                 base = NCOL_FIXED
-                for j in range(f):
-                    rec[row, base + j] = T0[j]
-                    rec[row, base + f + j] = F0[j]
-                    rec[row, base + 2 * f + j] = z[j]
-                    if record_qv:
+                if record_level >= 1:
+                    for j in range(f):
+                        rec[row, base + j] = T0[j]
+                        rec[row, base + f + j] = F0[j]
+                        rec[row, base + 2 * f + j] = z[j]
+                if record_level >= 2:
+                    for j in range(f):
                         rec[row, base + 3 * f + j] = q[j]
                         rec[row, base + 4 * f + j] = v[j]
                 row += 1

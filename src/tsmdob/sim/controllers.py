@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..control import QFilter, dob_controller, first_order_plant, open_loop_controller, pi_controller
+from ..control import QFilter, dob_controller, first_order_coefficients, open_loop_controller, pi_controller
 from ..control.dob import ControllerSS, pi_controller_ss
 from ..params import _validate as v
 from ..params.groups import TSMParams
@@ -71,7 +71,9 @@ class PIDOB:
         return cls(PI.from_params(nominal), nominal, q)
 
     def state_space(self) -> ControllerSS:
-        return dob_controller(self.pi.tf(), first_order_plant(self.nominal), self.q)
+        c = first_order_coefficients(self.nominal)
+        C = ((self.pi.kp_V_per_N, self.pi.ki_V_per_Ns), (1.0, 0.0))
+        return dob_controller(C, ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
 
 
 def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None = None):

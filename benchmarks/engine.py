@@ -1,0 +1,180 @@
+"""Engine benchmark: tsmdob's trapezoidal engine against scipy's stiff solvers and an
+explicit RK4 kernel, on the reproduce scenario (f = 20, PI+DOB, paper_demo_reference).
+
+    python benchmarks/engine.py            # full table (a few minutes)
+    python benchmarks/engine.py --quick    # shorter windows, for a smoke run
+
+Single runs use one core in this process. Accuracy is measured against a converged
+reference (tsmdob at 0.125 us): pointwise max |F_ext error| over the first 0.1 s (the
+ramp, before the PI+DOB limit cycle sets in), and, over t >= 0.3 s where the run has
+settled into its limit cycle, the error of that oscillation's amplitude (in N and %
+of the peak force) and frequency. scipy's solvers take minutes per simulated
+millisecond-window at this stiffness, so they are timed on a short window and their
+cost is reported per simulated second (wall / window), compared pointwise on it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import tsmdob
+from tsmdob.kernels.rk4 import rk4_force
+from tsmdob.plant.model import PlantModel
+from tsmdob.robust import PhysicalUncertainty
+from tsmdob.sim import PIDOB, paper_demo_reference, simulate, simulate_batch
+from tsmdob.sim.ivp import simulate_ivp
+from tsmdob.sim.simulate import controller_state_space
+
+REAL = tsmdob.load_preset("lee2025-real")
+NOM = tsmdob.load_preset("lee2025-nominal")
+CTRL = PIDOB.from_params(NOM)
+REF = paper_demo_reference()
+DT_OUT = 1e-5
+
+
+def oscillation(t, F, r, t0=0.3):
+    m = t >= t0
+    e = F[m] - r[m]
+    e = e - e.mean()
+    amp = np.sqrt(2.0) * e.std()
+    spec = np.abs(np.fft.rfft(e * np.hanning(e.size)))
+    fr = np.fft.rfftfreq(e.size, t[1] - t[0])
+    return amp, fr[np.argmax(spec[1:]) + 1]
+
+
+def errors(t, F, ref_t, ref_F, peak, window=0.1):
+    """max |F - F_ref| over t <= window, the reference interpolated to the run's times."""
+    m = t <= window
+    return float(np.max(np.abs(F[m] - np.interp(t[m], ref_t, ref_F))))
+
+
+def fmt_row(cols, widths):
+    return "  ".join(f"{c:>{w}}" if i else f"{c:<{w}}" for i, (c, w) in enumerate(zip(cols, widths, strict=True)))
+
+
+def fresh_process_times():
+    """JIT compile time (empty cache) and start-up with a warm cache, in new processes."""
+    code = ("import time; t0 = time.perf_counter(); import tsmdob; from tsmdob.sim import simulate, PIDOB; "
+            "p = tsmdob.load_preset('lee2025-real'); n = tsmdob.load_preset('lee2025-nominal'); "
+            "t1 = time.perf_counter(); simulate(p, PIDOB.from_params(n), 5.0, 1e-4); "
+            "t2 = time.perf_counter(); print(t1 - t0, t2 - t1)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        out = []
+        for _ in range(2):
+            o = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+            out.append([float(x) for x in o.stdout.split()])
+    return out  # [[import, first run cold], [import, first run warm]]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--batch-plants", type=int, default=200)
+    args = ap.parse_args(argv)
+    T = 0.4 if args.quick else 1.0
+    ivp_window = 0.001 if args.quick else 0.004
+
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, numpy {np.__version__}")
+    simulate(REAL, CTRL, REF, 1e-3)  # compile
+    t0 = time.perf_counter()
+    ref = simulate(REAL, CTRL, REF, T, step_s=1.25e-7, output_dt_s=DT_OUT)
+    print(f"reference: tsmdob at 0.125 us, {T} s simulated in {time.perf_counter() - t0:.1f} s")
+    peak = float(np.max(np.abs(ref.force)))
+    ref_amp, ref_freq = oscillation(ref.time, ref.force, ref.reference)
+    print(f"peak force {peak:.3f} N; limit cycle {ref_amp:.4f} N at {ref_freq:.1f} Hz\n")
+
+    rows = []
+
+    def add(name, wall_per_s, err_N, amp=None, freq=None):
+        rows.append((name, wall_per_s, err_N, amp, freq))
+
+    for h in (1e-6, 2e-6, 5e-6, 2e-5):
+        res = simulate(REAL, CTRL, REF, T, step_s=h, output_dt_s=DT_OUT)
+        a, fq = oscillation(res.time, res.force, res.reference)
+        label = "tsmdob trapezoid (default)" if h == 1e-6 else "tsmdob trapezoid"
+        add(f"{label} h={h * 1e6:g}us", res.meta["wall_time_s"] / T,
+            errors(res.time, res.force, ref.time, ref.force, peak), a, fq)
+
+    model = PlantModel(REAL)
+    ctrl = controller_state_space(CTRL, REAL)
+    stable_h = None
+    for h in (2e-6, 1e-6, 7e-7, 5e-7, 4e-7, 3e-7, 2e-7, 1e-7, 5e-8):
+        try:
+            rk4_force(model, ctrl, REF, T, h, DT_OUT)  # stable over the whole run
+            stable_h = h
+            break
+        except RuntimeError:
+            continue
+    if stable_h is not None:
+        rk4_force(model, ctrl, REF, 1e-4, stable_h, DT_OUT)
+        t0 = time.perf_counter()
+        t_rk, F_rk = rk4_force(model, ctrl, REF, T, stable_h, DT_OUT)
+        wall = time.perf_counter() - t0
+        a, fq = oscillation(t_rk, F_rk, REF(t_rk))
+        add(f"RK4 numba h={stable_h * 1e9:g}ns (largest stable)", wall / T,
+            errors(t_rk, F_rk, ref.time, ref.force, peak), a, fq)
+
+    for method in ("BDF", "Radau"):
+        t0 = time.perf_counter()
+        iv = simulate_ivp(REAL, CTRL, REF, ivp_window, method=method, rtol=1e-6, atol=1e-8, output_dt_s=DT_OUT)
+        wall = time.perf_counter() - t0
+        add(f"solve_ivp {method} rtol=1e-6 (on {ivp_window * 1e3:g} ms)", wall / ivp_window,
+            errors(iv.time, iv.force, ref.time, ref.force, peak, window=ivp_window))
+
+    peers = {r[0]: r[1] for r in rows}
+    widths = (44, 12, 10, 9, 8, 10, 9, 12, 12, 12)
+    head = ["engine", "wall/sim s", "RT factor", "err [N]", "err %", "amp err %", "freq Hz",
+            "x vs RK4", "x vs BDF", "x vs Radau"]
+    print(fmt_row(head, widths))
+    print("-" * (sum(widths) + 2 * len(widths)))
+    rk = next((v for k, v in peers.items() if k.startswith("RK4")), None)
+    bdf = next(v for k, v in peers.items() if "BDF" in k)
+    rad = next(v for k, v in peers.items() if "Radau" in k)
+    for name, w, e, a, fq in rows:
+        cols = [name, f"{w * 1e3:.1f} ms", f"{1 / w:.2f}", f"{e:.4f}", f"{100 * e / peak:.2f}",
+                "-" if a is None else f"{100 * (a - ref_amp) / peak:+.2f}", "-" if fq is None else f"{fq:.1f}",
+                "-" if rk is None else f"{rk / w:.1f}", f"{bdf / w:.0f}", f"{rad / w:.0f}"]
+        print(fmt_row(cols, widths))
+    print(f"\n(err: max |F_ext - reference| over the first {0.1:g} s, or over the solver's window; "
+          f"amp err: limit-cycle amplitude error, % of the peak force)")
+
+    print("\nscaling with the number of segments (default step, same total mass and stiffness per length):")
+    for f in (10, 20, 50, 100, 200):
+        import dataclasses
+
+        t = REAL.tendon
+        p = REAL.replace(tendon=dataclasses.replace(t, segments=f, segment_mass_kg=t.segment_mass_kg * 20 / f))
+        Tf = 0.1 if f <= 50 else 0.05
+        res = simulate(p, PIDOB.from_params(NOM), REF, Tf, output_dt_s=1e-4)
+        w = res.meta["wall_time_s"] / Tf
+        print(f"  f = {f:4d}: {w:7.3f} s per simulated second, {w / f * 1e3:6.2f} ms per segment, "
+              f"Newton iterations {res.meta['newton_iterations_mean']:.2f}")
+
+    cold, warm = fresh_process_times()
+    print(f"\nfresh process, empty cache: import {cold[0]:.2f} s, first simulate (JIT compile) {cold[1]:.2f} s")
+    print(f"fresh process, warm cache:  import {warm[0]:.2f} s, first simulate {warm[1]:.2f} s "
+          f"(start-up added {warm[0] + warm[1]:.2f} s)")
+
+    n = args.batch_plants
+    plants = PhysicalUncertainty.around(REAL, NOM, margin=0.1).sample_params(np.random.default_rng(0), n)
+    simulate_batch(plants[:2], CTRL, REF, 1e-3)  # compile
+    for h in (1e-6, 2e-5):
+        Tb = 1.0 if h > 1e-6 or not args.quick else 0.1
+        b = simulate_batch(plants, CTRL, REF, Tb, step_s=h)
+        per1000 = b.wall_time_s / n * 1000 / Tb
+        print(f"batch: {n} plants x {Tb:g} s at h = {h * 1e6:g} us on {os.cpu_count()} cores: {b.wall_time_s:.1f} s "
+              f"-> {per1000:.0f} s per 1000 plants x 1 s ({int(np.sum(b.status != 0))} diverged)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,125 @@
+"""``simulate_batch``: many plants in parallel across cores (numba ``prange``)."""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kernels.batch import run_batch
+from .result import SimulationError
+from .simulate import (
+    DEFAULT_STEP_S,
+    _check_status,
+    _ncol,
+    _prepare,
+    _to_result,
+)
+
+__all__ = ["simulate_batch", "BatchResult", "force_metrics"]
+
+
+def force_metrics(time, reference, force, voltage, current, y_nominal=None, tail_fraction=0.2):
+    """Per-run metrics from the fixed channels (arrays may be 2-D: runs x time)."""
+    e = reference - force
+    out = {
+        "rms_error_N": np.sqrt(np.mean(e**2, axis=-1)),
+        "max_error_N": np.max(np.abs(e), axis=-1),
+        "rms_voltage_V": np.sqrt(np.mean(voltage**2, axis=-1)),
+        "peak_current_A": np.max(np.abs(current), axis=-1),
+    }
+    if y_nominal is not None:
+        out["rms_deviation_from_nominal_N"] = np.sqrt(np.mean((force - y_nominal) ** 2, axis=-1))
+    # amplitude of any sustained oscillation of the error over the last part of the run:
+    # half the peak-to-peak of the detrended error
+    n = np.shape(e)[-1]
+    tail = e[..., int(n * (1 - tail_fraction)):]
+    tail = tail - np.mean(tail, axis=-1, keepdims=True)
+    out["oscillation_amplitude_N"] = 0.5 * (np.max(tail, axis=-1) - np.min(tail, axis=-1))
+    return out
+
+
+@dataclass
+class BatchResult:
+    """status[b] (0 ok; see kernels.STATUS_MESSAGES), messages, metrics[name][b], and
+    ``results`` (one SimulationResult each) when full results were asked for."""
+
+    status: np.ndarray
+    messages: list
+    metrics: dict
+    wall_time_s: float
+    results: list | None = None
+
+
+def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 1.0, *,
+                   coupling: str = "stall", step_s: float = DEFAULT_STEP_S, output_dt_s: float = 1e-4,
+                   nominal=None, full_results: bool = False, y_nominal=None,
+                   chunk_size: int = 256, force_tol_N: float = 1e-9) -> BatchResult:
+    """Simulate every plant of ``plants`` (a list of TSMParams) under ``controller``
+    (one for all, or a list with one per plant) on one reference, in parallel.
+
+    Returns per-plant metrics (and the full results with ``full_results=True``); a plant
+    that diverges gets its status and message, the others go on. With the same inputs
+    a plant's run is bit-identical to :func:`simulate`'s.
+    """
+    plants = list(plants)
+    if not plants:
+        raise ValueError("plants must hold at least one parameter set")
+    ctrls = controller if isinstance(controller, list | tuple) else [controller] * len(plants)
+    if len(ctrls) != len(plants):
+        raise ValueError(f"controller list must have one entry per plant ({len(plants)}), got {len(ctrls)}")
+    preps = [_prepare(p, c, reference, duration_s, coupling, step_s, output_dt_s, nominal, force_tol_N,
+                      None) for p, c in zip(plants, ctrls, strict=True)]
+    f, nc = preps[0].f, preps[0].nc
+    for j, pr in enumerate(preps):
+        if pr.f != f or pr.nc != nc:
+            raise ValueError(f"all plants need the same segment count and controller order; plant {j} has "
+                             f"f = {pr.f}, controller states {pr.nc} against {f}, {nc}")
+    level = 1 if full_results else 0
+    n_rec = preps[0].n_rec
+    status = np.zeros(len(plants), dtype=np.int64)
+    messages = [""] * len(plants)
+    results = [] if full_results else None
+    chans = {k: np.empty((len(plants), n_rec)) for k in ("time", "reference", "force", "voltage", "current")}
+
+    t0 = _time.perf_counter()
+    for start in range(0, len(plants), chunk_size):
+        part = preps[start:start + chunk_size]
+        nb = len(part)
+        rec = np.full((nb, n_rec + 1, _ncol(f, level)), np.nan)
+        st = np.zeros(nb, dtype=np.int64)
+        done = np.zeros(nb, dtype=np.int64)
+        diag = np.zeros((nb, 5))
+        run_batch(np.stack([p.pars for p in part]), np.stack([p.phi for p in part]),
+                  np.stack([p.M1 for p in part]).reshape(nb, nc, nc),
+                  np.stack([p.M2 for p in part]).reshape(nb, nc, 2),
+                  np.stack([p.C for p in part]), np.stack([p.D for p in part]), part[0].ref,
+                  part[0].n_steps, part[0].every, rec, level, st, done, diag)
+        for j, pr in enumerate(part):
+            b = start + j
+            status[b] = st[j]
+            try:
+                _check_status(st[j], rec[j], diag[j])
+                res = _to_result(pr, rec[j], diag[j], float("nan"), level)
+                for k in chans:
+                    chans[k][b] = res.channels[k][:n_rec]
+                if full_results:
+                    results.append(res)
+            except SimulationError as exc:
+                messages[b] = str(exc)
+                for k in chans:
+                    chans[k][b] = np.nan
+                if full_results:
+                    results.append(None)
+    wall = _time.perf_counter() - t0
+    ok = status == 0
+    metrics = {k: np.full(len(plants), np.nan) for k in force_metrics(
+        chans["time"][:1], chans["reference"][:1], chans["force"][:1], chans["voltage"][:1],
+        chans["current"][:1], None if y_nominal is None else np.asarray(y_nominal)[None, :])}
+    if np.any(ok):
+        m = force_metrics(chans["time"][ok], chans["reference"][ok], chans["force"][ok], chans["voltage"][ok],
+                          chans["current"][ok], y_nominal)
+        for k, val in m.items():
+            metrics[k][ok] = val
+    return BatchResult(status, messages, metrics, wall, results)
