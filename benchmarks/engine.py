@@ -29,7 +29,7 @@ import tsmdob
 from tsmdob.kernels.rk4 import rk4_force
 from tsmdob.plant.model import PlantModel
 from tsmdob.robust import PhysicalUncertainty
-from tsmdob.sim import PIDOB, paper_demo_reference, simulate, simulate_batch
+from tsmdob.sim import PI, PIDOB, paper_demo_reference, simulate, simulate_batch
 from tsmdob.sim.ivp import simulate_ivp
 from tsmdob.sim.simulate import controller_state_space
 
@@ -75,78 +75,79 @@ def fresh_process_times():
     return out  # [[import, first run cold], [import, first run warm]]
 
 
+def scenario_table(label, ctrl_obj, metric, T, ivp_window):
+    t0 = time.perf_counter()
+    ref = simulate(REAL, ctrl_obj, REF, T, step_s=1.25e-7, output_dt_s=DT_OUT)
+    print(f"\n== {label} on the reproduce scenario, {T} s; reference: tsmdob at 0.125 us "
+          f"({time.perf_counter() - t0:.1f} s)")
+    peak = float(np.max(np.abs(ref.force)))
+    ref_amp, ref_freq = oscillation(ref.time, ref.force, ref.reference)
+    if metric == "limit cycle":
+        print(f"peak force {peak:.3f} N; limit cycle {ref_amp:.4f} N at {ref_freq:.1f} Hz; error = "
+              "limit-cycle amplitude error (pointwise phase drift is not an error here)")
+    else:
+        print(f"peak force {peak:.3f} N; error = max |F_ext - reference| over the whole run")
+    rows = []
+
+    def err_of(t, F):
+        if metric == "limit cycle":
+            a, fq = oscillation(t, F, REF(t))
+            return abs(a - ref_amp), fq
+        return errors(t, F, ref.time, ref.force, peak, window=T), None
+
+    for h in (1e-6, 2e-6, 5e-6, 2e-5):
+        res = simulate(REAL, ctrl_obj, REF, T, step_s=h, output_dt_s=DT_OUT)
+        name = f"tsmdob trapezoid h={h * 1e6:g}us" + (" (default)" if h == 1e-6 else "")
+        rows.append((name, res.meta["wall_time_s"] / T, *err_of(res.time, res.force)))
+    model = PlantModel(REAL)
+    ctrl = controller_state_space(ctrl_obj, REAL)
+    for h in (2e-6, 1e-6, 7e-7, 5e-7, 4e-7, 3e-7, 2e-7, 1e-7, 5e-8):
+        try:
+            rk4_force(model, ctrl, REF, 1e-3, h, DT_OUT)
+            t0 = time.perf_counter()
+            t_rk, F_rk = rk4_force(model, ctrl, REF, T, h, DT_OUT)  # stable over the whole run?
+            wall = time.perf_counter() - t0
+        except RuntimeError:
+            continue
+        rows.append((f"RK4 numba h={h * 1e9:g}ns (largest stable)", wall / T, *err_of(t_rk, F_rk)))
+        break
+    for method in ("BDF", "Radau"):
+        t0 = time.perf_counter()
+        iv = simulate_ivp(REAL, ctrl_obj, REF, ivp_window, method=method, rtol=1e-6, atol=1e-8,
+                          output_dt_s=DT_OUT)
+        wall = time.perf_counter() - t0
+        e = errors(iv.time, iv.force, ref.time, ref.force, peak, window=ivp_window)
+        rows.append((f"solve_ivp {method} rtol=1e-6 ({ivp_window * 1e3:g} ms; pointwise)", wall / ivp_window, e,
+                     None))
+    peers = {r[0]: r[1] for r in rows}
+    widths = (48, 12, 9, 9, 8, 9, 10, 10, 11)
+    head = ["engine", "wall/sim s", "RT factor", "err [N]", "err %", "freq Hz", "x vs RK4", "x vs BDF",
+            "x vs Radau"]
+    print(fmt_row(head, widths))
+    print("-" * (sum(widths) + 2 * len(widths)))
+    rk = next((v for k, v in peers.items() if k.startswith("RK4")), None)
+    bdf = next(v for k, v in peers.items() if "BDF" in k)
+    rad = next(v for k, v in peers.items() if "Radau" in k)
+    for name, w, e, fq in rows:
+        cols = [name, f"{w * 1e3:.1f} ms", f"{1 / w:.2f}", f"{e:.4f}", f"{100 * e / peak:.2f}",
+                "-" if fq is None else f"{fq:.1f}", "-" if rk is None else f"{rk / w:.2f}", f"{bdf / w:.0f}",
+                f"{rad / w:.0f}"]
+        print(fmt_row(cols, widths))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--batch-plants", type=int, default=200)
     args = ap.parse_args(argv)
     T = 0.4 if args.quick else 1.0
-    ivp_window = 0.001 if args.quick else 0.004
+    ivp_window = 0.001 if args.quick else 0.02
 
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, numpy {np.__version__}")
     simulate(REAL, CTRL, REF, 1e-3)  # compile
-    t0 = time.perf_counter()
-    ref = simulate(REAL, CTRL, REF, T, step_s=1.25e-7, output_dt_s=DT_OUT)
-    print(f"reference: tsmdob at 0.125 us, {T} s simulated in {time.perf_counter() - t0:.1f} s")
-    peak = float(np.max(np.abs(ref.force)))
-    ref_amp, ref_freq = oscillation(ref.time, ref.force, ref.reference)
-    print(f"peak force {peak:.3f} N; limit cycle {ref_amp:.4f} N at {ref_freq:.1f} Hz\n")
-
-    rows = []
-
-    def add(name, wall_per_s, err_N, amp=None, freq=None):
-        rows.append((name, wall_per_s, err_N, amp, freq))
-
-    for h in (1e-6, 2e-6, 5e-6, 2e-5):
-        res = simulate(REAL, CTRL, REF, T, step_s=h, output_dt_s=DT_OUT)
-        a, fq = oscillation(res.time, res.force, res.reference)
-        label = "tsmdob trapezoid (default)" if h == 1e-6 else "tsmdob trapezoid"
-        add(f"{label} h={h * 1e6:g}us", res.meta["wall_time_s"] / T,
-            errors(res.time, res.force, ref.time, ref.force, peak), a, fq)
-
-    model = PlantModel(REAL)
-    ctrl = controller_state_space(CTRL, REAL)
-    stable_h = None
-    for h in (2e-6, 1e-6, 7e-7, 5e-7, 4e-7, 3e-7, 2e-7, 1e-7, 5e-8):
-        try:
-            rk4_force(model, ctrl, REF, T, h, DT_OUT)  # stable over the whole run
-            stable_h = h
-            break
-        except RuntimeError:
-            continue
-    if stable_h is not None:
-        rk4_force(model, ctrl, REF, 1e-4, stable_h, DT_OUT)
-        t0 = time.perf_counter()
-        t_rk, F_rk = rk4_force(model, ctrl, REF, T, stable_h, DT_OUT)
-        wall = time.perf_counter() - t0
-        a, fq = oscillation(t_rk, F_rk, REF(t_rk))
-        add(f"RK4 numba h={stable_h * 1e9:g}ns (largest stable)", wall / T,
-            errors(t_rk, F_rk, ref.time, ref.force, peak), a, fq)
-
-    for method in ("BDF", "Radau"):
-        t0 = time.perf_counter()
-        iv = simulate_ivp(REAL, CTRL, REF, ivp_window, method=method, rtol=1e-6, atol=1e-8, output_dt_s=DT_OUT)
-        wall = time.perf_counter() - t0
-        add(f"solve_ivp {method} rtol=1e-6 (on {ivp_window * 1e3:g} ms)", wall / ivp_window,
-            errors(iv.time, iv.force, ref.time, ref.force, peak, window=ivp_window))
-
-    peers = {r[0]: r[1] for r in rows}
-    widths = (44, 12, 10, 9, 8, 10, 9, 12, 12, 12)
-    head = ["engine", "wall/sim s", "RT factor", "err [N]", "err %", "amp err %", "freq Hz",
-            "x vs RK4", "x vs BDF", "x vs Radau"]
-    print(fmt_row(head, widths))
-    print("-" * (sum(widths) + 2 * len(widths)))
-    rk = next((v for k, v in peers.items() if k.startswith("RK4")), None)
-    bdf = next(v for k, v in peers.items() if "BDF" in k)
-    rad = next(v for k, v in peers.items() if "Radau" in k)
-    for name, w, e, a, fq in rows:
-        cols = [name, f"{w * 1e3:.1f} ms", f"{1 / w:.2f}", f"{e:.4f}", f"{100 * e / peak:.2f}",
-                "-" if a is None else f"{100 * (a - ref_amp) / peak:+.2f}", "-" if fq is None else f"{fq:.1f}",
-                "-" if rk is None else f"{rk / w:.1f}", f"{bdf / w:.0f}", f"{rad / w:.0f}"]
-        print(fmt_row(cols, widths))
-    print(f"\n(err: max |F_ext - reference| over the first {0.1:g} s, or over the solver's window; "
-          f"amp err: limit-cycle amplitude error, % of the peak force)")
+    for label, ctrl, metric in (("PI+DOB", CTRL, "limit cycle"), ("PI", PI.from_params(NOM), "pointwise")):
+        scenario_table(label, ctrl, metric, T, ivp_window)
 
     print("\nscaling with the number of segments (default step, same total mass and stiffness per length):")
     for f in (10, 20, 50, 100, 200):

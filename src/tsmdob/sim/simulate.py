@@ -215,8 +215,10 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     record_states : also record positions and velocities.
     error_estimate : also run at twice the step and report, in ``meta``, the largest and
         the rms difference of F_ext between the two (``error_estimate_N``,
-        ``error_estimate_rms_N``): a conservative estimate of this run's error for any
-        order of convergence >= 1, at half again the cost.
+        ``error_estimate_rms_N``), at half again the cost. For a run in the asymptotic
+        regime this bounds the error for any order of convergence >= 1; friction runs
+        with stick-slip are sensitive to perturbations (pointwise differences of ~0.1 %
+        of the peak after a few ms at any step), and there it is an indicator only.
     force_tol_N : Newton tolerance on each segment's force balance.
     tension_limit_N : |T_in| or |T_out| beyond this stops the run as diverged; default
         0.05 E A (5 % strain, ten times the yield strain of steel).
