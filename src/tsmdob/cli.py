@@ -69,6 +69,13 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_export_c(args) -> int:
+    from .scenario import export_controller_c
+
+    export_controller_c(Path(args.config), Path(args.out), real="float" if args.float else "double")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="tsmdob", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -98,6 +105,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--plots", metavar="DIR", help="write Bode and root-locus PNGs here")
     sp.set_defaults(func=cmd_analyze)
+
+    sp = sub.add_parser("export-c", help="write the sampled-data controller as C99")
+    sp.add_argument("config")
+    sp.add_argument("--out", required=True, help="output folder")
+    sp.add_argument("--float", action="store_true", help="single precision (default double)")
+    sp.set_defaults(func=cmd_export_c)
 
     sp = sub.add_parser("simulate", help="simulate a scenario from a TOML file")
     sp.add_argument("config")

@@ -24,6 +24,7 @@ PI gains and tau come from the plant's ``[controller]`` table.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -38,6 +39,7 @@ from .params.toml_io import PARAM_SECTIONS, ConfigError, params_from_dict, param
 from .sim.controllers import PI, PIDOB, OpenLoop
 from .sim.metrics import nominal_response, run_metrics
 from .sim.references import Reference, paper_demo_reference, reference_from_dict
+from .sim.sampled import SampledSettings, simulate_sampled
 from .sim.simulate import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S, simulate
 
 CONTROLLERS = ("open_loop", "pi", "pi_dob", "compare")
@@ -58,6 +60,7 @@ class Scenario:
     q_order: int = 1
     q_relative_degree: int = 1
     uncertainty_margin: float = 0.1  # for tsmdob analyze: relative widening of the box
+    sampling: SampledSettings | None = None  # None: continuous-time controller
     name: str = field(default="scenario", compare=False)
 
     def __post_init__(self):
@@ -71,6 +74,8 @@ class Scenario:
             raise ValueError(f"simulation.step_s must be <= duration_s ({self.duration_s}), "
                              f"got {self.step_s}")
         self.qfilter()  # validates order and relative degree
+        if self.sampling is not None and self.controller == "open_loop":
+            raise ValueError("simulation.controller = 'open_loop' cannot be combined with [sampling]")
 
     @property
     def design(self) -> TSMParams:
@@ -116,11 +121,24 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         nominal = sim.pop("nominal", "self")
         nominal = None if nominal == "self" else load_preset(nominal)
         reference = paper_demo_reference() if ref is None else reference_from_dict(ref)
+        sampling = data.pop("sampling", None)
+        if sampling is not None:
+            sampling = _sampling_from_table(sampling)
         return Scenario(params=params, reference=reference, nominal=nominal, name=Path(source).stem,
-                        **sim)
+                        sampling=sampling, **sim)
     except (ValueError, TypeError) as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith(f"{source}:") else f"{source}: {msg}") from None
+
+
+def _sampling_from_table(t) -> SampledSettings:
+    if not isinstance(t, dict):
+        raise ConfigError(f"[sampling] must be a table, got {t!r}")
+    allowed = [f.name for f in dataclasses.fields(SampledSettings)]
+    unknown = sorted(set(t) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown key sampling.{unknown[0]} (allowed: {', '.join(allowed)})")
+    return SampledSettings(**t)
 
 
 def load_scenario(path) -> Scenario:
@@ -135,6 +153,8 @@ def scenario_to_dict(s: Scenario) -> dict:
         "q_order": s.q_order, "q_relative_degree": s.q_relative_degree}}
     out.update(params_to_dict(s.params))
     out["reference"] = s.reference.to_dict()
+    if s.sampling is not None:
+        out["sampling"] = {f.name: getattr(s.sampling, f.name) for f in dataclasses.fields(SampledSettings)}
     return out
 
 
@@ -144,12 +164,14 @@ def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
     out_dir = Path(out_dir)
     results, metrics = {}, {}
     for key, ctrl in s.controllers().items():
-        res = simulate(s.params, ctrl, s.reference, s.duration_s, coupling=s.coupling,
-                       step_s=s.step_s, output_dt_s=s.output_dt_s)
+        res = _run(s, ctrl, s.sampling)
         y_n = None if key == "open_loop" else nominal_response(
             s.design, PI.from_params(s.design), res.time, res.reference)
         results[key] = res
         metrics[key] = run_metrics(res, y_n)
+        if s.sampling is not None:
+            metrics[key]["rms_voltage_noise_V"] = res.meta["rms_voltage_noise_V"]
+            metrics[key]["saturated_fraction"] = res.meta["saturated_fraction"]
         metrics[key]["negative_tension"] = res.negative_tension
         metrics[key]["min_tension_N"] = res.meta["min_tension_N"]
     from .plots import figure4, plot_run_column
@@ -180,9 +202,37 @@ def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
     return metrics
 
 
+def _run(s: Scenario, ctrl, sampling):
+    if sampling is None:
+        return simulate(s.params, ctrl, s.reference, s.duration_s, coupling=s.coupling, step_s=s.step_s,
+                        output_dt_s=s.output_dt_s)
+    return simulate_sampled(s.params, ctrl, s.reference, s.duration_s, settings=sampling, coupling=s.coupling,
+                            step_s=min(s.step_s, sampling.sample_time_s), output_dt_s=s.output_dt_s)
+
+
+def export_controller_c(path, out_dir, *, real="double", echo=print):
+    """``tsmdob export-c``: the scenario's PI+DOB (or PI) as C99; sampling settings absent
+    from the file take the defaults of :class:`SampledSettings` (10 kHz, ZOH, no limit)."""
+    from .codegen import export_c
+    from .sim.sampled import DiscreteController
+
+    s = load_scenario(path)
+    ctrls = s.controllers()
+    if "open_loop" in ctrls:
+        raise ValueError("export-c needs simulation.controller = 'pi', 'pi_dob' or 'compare'")
+    ctrl = ctrls.get("pi_dob", ctrls.get("pi"))
+    sampling = s.sampling or SampledSettings()
+    dc = DiscreteController.build(ctrl, sampling)
+    paths = export_c(dc, out_dir, real=real, nominal=s.design)
+    echo(f"wrote {', '.join(p.name for p in paths)} to {out_dir} ({dc.kind}, T_s = {sampling.sample_time_s} s, "
+         f"{sampling.method}, {real})")
+    return paths
+
+
 def format_metrics(metrics: dict) -> str:
     keys = ["rms_error_N", "max_error_N", "rms_deviation_from_nominal_N", "rms_voltage_V",
-            "peak_current_A", "wall_time_s"]
+            "peak_current_A", "wall_time_s", "rms_voltage_noise_V", "saturated_fraction"]
+    keys = [k for k in keys if any(k in m for m in metrics.values())]
     head = f"{'metric':<32s}" + "".join(f"{k:>14s}" for k in metrics)
     lines = [head, "-" * len(head)]
     for k in keys:

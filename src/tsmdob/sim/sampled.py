@@ -1,0 +1,262 @@
+"""Sampled-data control: the PI or PI+DOB controller discretised at T_s, a measurement
+path with delay, seeded Gaussian noise and ADC quantisation, voltage saturation with
+anti-windup, driving the continuous plant through a zero-order hold.
+
+Discretisation is per block, with python-control's ``sample_system``: the outer
+controller C(s), Q P_n^-1 (input y) and Q (input u). ``method`` is ``"zoh"``,
+``"tustin"`` or ``"backward_euler"``. For Tustin and backward Euler this equals
+discretising the whole controller (both are substitutions for s); for ZOH it is the
+per-block hold equivalent.
+
+Anti-windup (applied only while the voltage saturates):
+
+* the DOB's Q filter is fed with the *applied*, saturated voltage, so that
+  d_hat = Q P_n^-1 y - Q u_applied keeps estimating what the plant really saw and
+  does not wind up;
+* the PI state is held (conditional integration) on a sample where the output is
+  saturated and the error would drive it further into saturation.
+
+With Tustin, Q has a direct feedthrough D_2; the loop u = u_c - d_hat(u) is then
+solved exactly: u_lin = (u_c - a + C_2 x_2)/(1 - D_2) and u = clip(u_lin).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..control.dob import _ssm
+from ..params import _validate as v
+from .controllers import PI, PIDOB, controller_from_name
+
+__all__ = ["SampledSettings", "DiscreteController", "METHODS"]
+
+METHODS = {"zoh": "zoh", "tustin": "tustin", "backward_euler": "backward_diff"}
+
+
+@dataclass(frozen=True)
+class SampledSettings:
+    """How the controller meets the hardware. Defaults: 10 kHz, ZOH, no delay, no noise,
+    no quantisation, no voltage limit."""
+
+    sample_time_s: float = 1e-4
+    method: str = "zoh"
+    delay_samples: int = 0
+    noise_std_N: float = 0.0
+    noise_seed: int = 0
+    adc_resolution_N: float = 0.0  # 0: no quantisation
+    v_max_V: float = math.inf
+    anti_windup: bool = True
+
+    def __post_init__(self):
+        object.__setattr__(self, "sample_time_s", v.positive("sampling.sample_time_s", self.sample_time_s))
+        v.choice("sampling.method", self.method, tuple(METHODS))
+        object.__setattr__(self, "delay_samples", v.whole("sampling.delay_samples", self.delay_samples, 0))
+        object.__setattr__(self, "noise_std_N", v.nonnegative("sampling.noise_std_N", self.noise_std_N))
+        object.__setattr__(self, "noise_seed", v.whole("sampling.noise_seed", self.noise_seed, 0))
+        object.__setattr__(self, "adc_resolution_N", v.nonnegative("sampling.adc_resolution_N",
+                                                                   self.adc_resolution_N))
+        vm = v.positive("sampling.v_max_V", self.v_max_V, allow_inf=True)
+        object.__setattr__(self, "v_max_V", vm)
+        if not isinstance(self.anti_windup, bool):
+            raise ValueError(f"sampling.anti_windup must be true or false, got {self.anti_windup!r}")
+
+
+def _discrete(num, den, Ts, method):
+    import control
+
+    G = control.sample_system(control.tf(num, den), Ts, method=METHODS[method])
+    return tuple(np.atleast_2d(np.asarray(x, float)) for x in _ssm(G))
+
+
+@dataclass
+class DiscreteController:
+    """u[k] = controller(r[k], y[k]); state kept on the object, :meth:`reset` clears it.
+
+    Blocks (each x+ = A x + B w, out = C x + D w): ``C`` the outer controller on e = r - y;
+    ``F1`` = Q P_n^-1 on y; ``F2`` = Q on the applied u (absent without DOB).
+    """
+
+    blocks: dict
+    sample_time_s: float
+    v_max_V: float
+    anti_windup: bool
+    kind: str
+    state: dict = field(default_factory=dict)
+
+    @classmethod
+    def build(cls, controller, settings: SampledSettings, params=None, nominal=None) -> DiscreteController:
+        if isinstance(controller, str):
+            controller = controller_from_name(controller, params, nominal)
+        Ts, m = settings.sample_time_s, settings.method
+        if isinstance(controller, PI):
+            pi, dob = controller, None
+        elif isinstance(controller, PIDOB):
+            pi, dob = controller.pi, controller
+        else:
+            raise ValueError(f"sampled-data control needs a PI or PIDOB controller, got {controller!r}")
+        blocks = {"C": _discrete([pi.kp_V_per_N, pi.ki_V_per_Ns], [1.0, 0.0], Ts, m)}
+        if dob is not None:
+            from ..control import first_order_coefficients
+
+            c = first_order_coefficients(dob.nominal)
+            NQ, DQ = dob.q.polynomials()
+            blocks["F1"] = _discrete(np.polymul(NQ, [c.alpha1, c.alpha0]), np.polymul(DQ, [c.beta0]), Ts, m)
+            blocks["F2"] = _discrete(NQ, DQ, Ts, m)
+        out = cls(blocks, Ts, settings.v_max_V, settings.anti_windup, "pi_dob" if dob else "pi")
+        out.reset()
+        return out
+
+    def reset(self):
+        self.state = {k: np.zeros(b[0].shape[0]) for k, b in self.blocks.items()}
+
+    def step(self, r: float, y: float) -> tuple[float, float]:
+        """One sample: returns (applied voltage, d_hat)."""
+        st = self.state
+        Ac, Bc, Cc, Dc = self.blocks["C"]
+        e = r - y
+        uc = float((Cc @ st["C"])[0] + Dc[0, 0] * e)
+        if "F1" in self.blocks:
+            A1, B1, C1, D1 = self.blocks["F1"]
+            A2, B2, C2, D2 = self.blocks["F2"]
+            a = float((C1 @ st["F1"])[0] + D1[0, 0] * y)
+            c2x = float((C2 @ st["F2"])[0])
+            u_lin = (uc - a + c2x) / (1.0 - D2[0, 0])
+        else:
+            u_lin = uc
+        u = min(max(u_lin, -self.v_max_V), self.v_max_V)
+        saturated = u != u_lin
+        if "F1" in self.blocks:
+            fed = u if (self.anti_windup or not saturated) else u_lin  # Q sees the applied voltage
+            d_hat = a - c2x - D2[0, 0] * fed
+            st["F1"] = A1 @ st["F1"] + B1[:, 0] * y
+            st["F2"] = A2 @ st["F2"] + B2[:, 0] * fed
+        else:
+            d_hat = 0.0
+        hold = self.anti_windup and saturated and np.sign(e) == np.sign(u_lin - u)
+        if not hold:
+            st["C"] = Ac @ st["C"] + Bc[:, 0] * e
+        return u, d_hat
+
+
+def _divisor_at_most(n: int, m: int) -> int:
+    m = max(1, min(n, m))
+    while n % m:
+        m -= 1
+    return m
+
+
+def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: float = 1.0, *,
+                     settings: SampledSettings | None = None, coupling: str = "stall",
+                     step_s: float | None = None, output_dt_s: float | None = None, nominal=None):
+    """Simulate the sampled-data loop: the discrete controller updates every T_s from the
+    (delayed, noisy, quantised) measurement; the voltage is held between samples.
+
+    The plant is advanced by the same engine as :func:`~tsmdob.sim.simulate`, whose step
+    must divide T_s (default: the engine default, or T_s if smaller). Returns a
+    :class:`SimulationResult` with the extra channel ``measurement`` (the controller's
+    input, held between samples), ``meta["saturated_fraction"]`` and
+    ``meta["rms_voltage_noise_V"]`` and ``meta["rms_force_noise_N"]`` (std of the
+    sample-to-sample change of u and of the true F_ext / sqrt 2: white noise in full, a
+    deterministic signal by about T_s |d/dt|; compare with a noise-free run to separate
+    the two, as ``docs/make_noise_tradeoff.py`` does).
+    """
+    import time as _time
+
+    from ..kernels.trapezoid import run_trapezoid
+    from .simulate import (
+        DEFAULT_OUTPUT_DT_S,
+        DEFAULT_STEP_S,
+        UNITS,
+        _as_reference,
+        _check_status,
+        _ncol,
+        _prepare,
+        _to_result,
+    )
+
+    settings = settings or SampledSettings()
+    Ts = settings.sample_time_s
+    h = min(DEFAULT_STEP_S, Ts) if step_s is None else v.positive("step_s", step_s)
+    n_chunk = int(round(Ts / h))
+    if n_chunk < 1 or not math.isclose(n_chunk * h, Ts, rel_tol=1e-9):
+        raise ValueError(f"step_s must divide sampling.sample_time_s ({Ts}), got {h}")
+    duration_s = v.positive("duration_s", duration_s)
+    n_samples = int(round(duration_s / Ts))
+    if n_samples < 1:
+        raise ValueError(f"duration_s must be >= sampling.sample_time_s ({Ts}), got {duration_s}")
+    ref = _as_reference(reference)
+    ctrl = DiscreteController.build(controller, settings, params, nominal)
+    prep = _prepare(params, "open_loop", 0.0, Ts, coupling, h, h, nominal, 1e-9, None)
+    out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
+    every = _divisor_at_most(n_chunk, int(round(out_dt / h)))
+    rows_per_chunk = n_chunk // every
+    level = 1
+    f = prep.f
+    rec = np.full((n_samples * rows_per_chunk + 2, _ncol(f, level)), np.nan)
+    q, vel, z = np.zeros(f), np.zeros(f), np.zeros(f)
+    sc, xc = np.zeros(3), np.zeros(0)
+    diag_all = np.array([-1.0, np.inf, 0.0, 0.0, -1.0])
+    diag = np.zeros(5)
+    rng = np.random.default_rng(settings.noise_seed)
+    noise = rng.normal(0.0, settings.noise_std_N, n_samples) if settings.noise_std_N > 0 else np.zeros(n_samples)
+    c_y_k = params.link.force_per_tension * params.tendon.segment_stiffness_N_per_m
+    history = [0.0] * settings.delay_samples
+    meas = np.empty(n_samples)
+    u_log = np.empty(n_samples)
+    f_log = np.empty(n_samples)
+    d_log = np.empty(n_samples)
+    r_samples = np.asarray(ref(np.arange(n_samples) * Ts), float)
+    held = np.empty(n_chunk + 1)
+    ptr = 0
+    saturated = 0
+    t0 = _time.perf_counter()
+    for kk in range(n_samples):
+        y_now = -c_y_k * q[f - 1]
+        f_log[kk] = y_now
+        history.append(y_now)
+        y = history.pop(0) + noise[kk]
+        if settings.adc_resolution_N > 0:
+            y = settings.adc_resolution_N * round(y / settings.adc_resolution_N)
+        u, d_hat = ctrl.step(float(r_samples[kk]), y)
+        saturated += abs(u) >= settings.v_max_V
+        meas[kk], u_log[kk], d_log[kk] = y, u, d_hat
+        held[:] = u
+        status, _ = run_trapezoid(prep.pars, prep.phi, prep.M1, prep.M2, prep.C, prep.D, held, q, vel, z, sc,
+                                  xc, n_chunk, every, rec[ptr:ptr + rows_per_chunk + 1], level, diag)
+        t_k = kk * Ts
+        rows = rec[ptr:ptr + rows_per_chunk + 1]
+        rows[:, 0] += t_k
+        if diag[0] >= 0 and diag_all[0] < 0:
+            diag_all[0] = diag[0] + t_k
+        diag_all[1] = min(diag_all[1], diag[1])
+        diag_all[2] = max(diag_all[2], diag[2])
+        diag_all[3] += diag[3]
+        if status != 0:
+            diag_all[4] = diag[4] + t_k
+            _check_status(status, rec[:ptr + rows_per_chunk + 1], diag_all, q, vel, z)
+        ptr += rows_per_chunk
+    wall = _time.perf_counter() - t0
+    rec = rec[:ptr + 1]
+    prep_out = _prepare(params, "open_loop", 0.0, duration_s, coupling, h, every * h, nominal, 1e-9, None)
+    res = _to_result(prep_out, rec, diag_all, wall, level)
+    k_idx = np.minimum((res.time / Ts + 1e-9).astype(int), n_samples - 1)
+    res.channels["reference"] = np.asarray(ref(res.time), float)
+    res.channels["d_hat"] = d_log[k_idx]
+    res.channels["measurement"] = meas[k_idx]
+    res.units["measurement"] = "N"
+    res.units.update({k: UNITS.get(k, res.units.get(k)) for k in ("reference", "d_hat")})
+    res.meta.update({"controller": ctrl.kind, "sample_time_s": Ts, "method": settings.method,
+                     "delay_samples": settings.delay_samples, "noise_std_N": settings.noise_std_N,
+                     "adc_resolution_N": settings.adc_resolution_N, "v_max_V": settings.v_max_V,
+                     "anti_windup": settings.anti_windup, "saturated_fraction": saturated / n_samples,
+                     # sample-to-sample voltage changes / sqrt(2): the white-noise part of u (a
+                     # deterministic u contributes about T_s |du/dt|)
+                     "rms_voltage_noise_V": float(np.std(np.diff(u_log)) / math.sqrt(2.0)) if n_samples > 1
+                     else 0.0,
+                     "rms_force_noise_N": float(np.std(np.diff(f_log)) / math.sqrt(2.0)) if n_samples > 1
+                     else 0.0,
+                     "newton_iterations_mean": float(diag_all[3] / max(n_samples * n_chunk, 1))})
+    return res
