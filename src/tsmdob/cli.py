@@ -76,6 +76,27 @@ def cmd_export_c(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from . import sweep as sw
+
+    rest = args.rest
+    if rest and rest[0] == "replay":
+        if len(rest) != 3:
+            raise ValueError("usage: tsmdob sweep replay DIR SAMPLE_ID")
+        sw.replay(Path(rest[1]), int(rest[2]))
+        return 0
+    if len(rest) > 1:
+        raise ValueError(f"tsmdob sweep takes at most one CONFIG.toml, got {rest}")
+    df = sw.sweep(rest[0] if rest else None, args.samples, out_dir=args.out, workers=args.workers,
+                  seed=args.seed, scheduler=args.scheduler, resume=args.resume, method=args.method)
+    text = sw.summarize(df)
+    print(text)
+    (Path(args.out) / "summary.txt").write_text(text + "\n")
+    for p in sw.sweep_plots(df, args.out):
+        print(f"wrote {p}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="tsmdob", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -106,6 +127,18 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--plots", metavar="DIR", help="write Bode and root-locus PNGs here")
     sp.set_defaults(func=cmd_analyze)
 
+    sp = sub.add_parser("sweep", help="Monte Carlo sweep of PI against PI+DOB over the uncertainty set; "
+                        "'tsmdob sweep replay DIR SAMPLE_ID' re-runs one sample")
+    sp.add_argument("rest", nargs="*", metavar="CONFIG.toml | replay DIR SAMPLE_ID")
+    sp.add_argument("--samples", type=int, default=200)
+    sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    sp.add_argument("--out", default="tsmdob-sweep")
+    sp.add_argument("--resume", action="store_true", help="finish a sweep in --out, skipping done chunks")
+    sp.add_argument("--method", choices=["uniform", "lhs"], default=None)
+    sp.set_defaults(func=cmd_sweep)
+
     sp = sub.add_parser("export-c", help="write the sampled-data controller as C99")
     sp.add_argument("config")
     sp.add_argument("--out", required=True, help="output folder")
@@ -123,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, ImportError) as exc:
         print(f"tsmdob: error: {exc}", file=sys.stderr)
         return 2
 

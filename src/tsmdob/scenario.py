@@ -24,6 +24,7 @@ PI gains and tau come from the plant's ``[controller]`` table.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import os
@@ -83,6 +84,9 @@ class Scenario:
         nom = self.nominal or self.params
         return nom.replace(controller=self.params.controller)
 
+    def replace_controller(self, controller: str) -> Scenario:
+        return dataclasses.replace(self, controller=controller)
+
     def qfilter(self) -> QFilter:
         return QFilter.binomial(self.q_order, self.q_relative_degree,
                                 self.params.controller.q_time_constant_s)
@@ -104,7 +108,7 @@ def paper_scenario() -> Scenario:
 
 def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
     try:
-        data = dict(data)
+        data = copy.deepcopy(data)  # the tables below are consumed; never the caller's
         sim = data.pop("simulation", {})
         ref = data.pop("reference", None)
         if not isinstance(sim, dict):
