@@ -177,7 +177,17 @@ def _ncol(f, record_level):
     return NCOL_FIXED + (0, 3, 5)[record_level] * f
 
 
+def _warm_up(prep: _Prepared):
+    """Compile (or load from cache) the kernel outside the timed region, so that
+    ``meta["wall_time_s"]`` is the simulation alone."""
+    f = prep.f
+    run_trapezoid(prep.pars, prep.phi, prep.M1, prep.M2, prep.C, prep.D, prep.ref[:2], np.zeros(f), np.zeros(f),
+                  np.zeros(f), np.zeros(3), np.zeros(prep.nc), 1, 1, np.full((3, _ncol(f, 0)), np.nan), 0,
+                  np.zeros(5))
+
+
 def _run_one(prep: _Prepared, record_level: int) -> SimulationResult:
+    _warm_up(prep)
     f = prep.f
     rec = np.full((prep.n_rec + 1, _ncol(f, record_level)), np.nan)
     q, vel, z = np.zeros(f), np.zeros(f), np.zeros(f)
