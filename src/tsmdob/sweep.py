@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .params import _validate as v
-from .robust.uncertainty import PHYSICAL_PARAMETERS, PhysicalUncertainty
+from .robust.uncertainty import PhysicalUncertainty, latin_hypercube, with_physical_values
 from .scenario import Scenario, paper_scenario, scenario_from_dict, scenario_to_dict
 
 __all__ = ["sweep", "load_sweep", "summarize", "replay", "SWEEP_DEFAULTS"]
@@ -60,42 +60,24 @@ def _draw(spec: dict, ids) -> list[tuple[int, dict, str]]:
     """(sample id, physical parameter values, seed text) for the given ids."""
     s = scenario_from_dict(spec["scenario"])
     unc = _uncertainty(s, spec["margin"])
-    names = list(unc.intervals)
     root = np.random.SeedSequence(spec["seed"])
     out = []
     if spec["method"] == "lhs":
-        rng = np.random.default_rng(root)
-        n, d = spec["samples"], len(names)
-        u_all = (np.argsort(rng.random((n, d)), axis=0) + rng.random((n, d))) / n
+        u_all = latin_hypercube(np.random.default_rng(root), spec["samples"], len(unc.intervals))
     children = root.spawn(spec["samples"])
     for i in ids:
         if spec["method"] == "lhs":
             u = u_all[i]
             seed_text = f"{spec['seed']}:lhs:{i}"
         else:
-            u = np.random.default_rng(children[i]).random(len(names))
+            u = np.random.default_rng(children[i]).random(len(unc.intervals))
             seed_text = f"{spec['seed']}:spawn:{i}"
-        vals = {}
-        for name, x in zip(names, u, strict=True):
-            lo, hi = unc.bounds(name)
-            vals[name] = lo + (hi - lo) * float(x)
-        out.append((i, vals, seed_text))
+        out.append((i, unc.values_at(u), seed_text))
     return out
 
 
 def _plant(base, vals: dict):
-    import dataclasses
-
-    from .params.groups import SheathRoute
-
-    p = base
-    for name, val in vals.items():
-        group, attr = PHYSICAL_PARAMETERS[name]
-        if name == "route_radius_m":
-            p = p.replace(route=SheathRoute.single_arc(p.tendon.length_m, val))
-        else:
-            p = p.replace(**{group: dataclasses.replace(getattr(p, group), **{attr: val})})
-    return p.replace(name="sample")
+    return with_physical_values(base, vals).replace(name="sample")
 
 
 def _run_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:

@@ -4,7 +4,6 @@ set that holds both presets, for the stall (first-order) and the dynamic-couplin
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 from pathlib import Path
 
@@ -16,7 +15,7 @@ from ..control.loop import DOBLoop
 from ..params.groups import TSMParams
 from ..params.presets import load_preset
 from .theorem1 import check_theorem1, design_q_filter, robustly_stable, tau_star
-from .uncertainty import CoefficientUncertainty, PhysicalUncertainty, dynamic_model_polys
+from .uncertainty import CoefficientUncertainty, PhysicalUncertainty, dynamic_model_polys, with_physical_values
 
 #: Relative margin added on each side of the box spanned by the real and nominal values.
 DEFAULT_MARGIN = 0.1
@@ -29,21 +28,8 @@ def _dynamic_box(unc: PhysicalUncertainty, extra: dict) -> CoefficientUncertaint
     names = list(unc.intervals) + list(extra)
     ranges = [unc.bounds(n) for n in unc.intervals] + [extra[n] for n in extra]
     nums, dens = [], []
-    base = unc.base
-    from .uncertainty import PHYSICAL_PARAMETERS
-
     for corner in itertools.product(*ranges):
-        p = base
-        for name, val in zip(names, corner, strict=True):
-            if name == "route_radius_m":
-                from ..params.groups import SheathRoute
-
-                p = p.replace(route=SheathRoute.single_arc(p.tendon.length_m, val))
-            elif name in PHYSICAL_PARAMETERS:
-                group, attr = PHYSICAL_PARAMETERS[name]
-                p = p.replace(**{group: dataclasses.replace(getattr(p, group), **{attr: val})})
-            else:
-                p = p.replace(motor=dataclasses.replace(p.motor, **{name: val}))
+        p = with_physical_values(unc.base, dict(zip(names, corner, strict=True)))
         N, D = dynamic_model_polys(p)
         nums.append(N)
         dens.append(D)

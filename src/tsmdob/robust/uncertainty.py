@@ -13,7 +13,8 @@ from ..params import _validate as v
 from ..params.groups import TSMParams
 
 __all__ = ["Interval", "CoefficientUncertainty", "PhysicalUncertainty", "Assumption1",
-           "PHYSICAL_PARAMETERS", "first_order_uncertainty", "dynamic_model_polys"]
+           "PHYSICAL_PARAMETERS", "first_order_uncertainty", "dynamic_model_polys", "with_physical_values",
+           "latin_hypercube"]
 
 
 @dataclass(frozen=True)
@@ -241,33 +242,46 @@ class PhysicalUncertainty:
         return CoefficientUncertainty((b_lo,), (b_hi,), (L[0], R[0]), (L[1], R[1]),
                                       name="first-order (17)")
 
+    def values_at(self, u) -> dict:
+        """Parameter values at the unit-cube point u (one entry per uncertain parameter)."""
+        out = {}
+        for name, x in zip(self.intervals, u, strict=True):
+            lo, hi = self.bounds(name)
+            out[name] = lo + (hi - lo) * float(x)
+        return out
+
     def sample_params(self, rng: np.random.Generator, size: int, method: str = "uniform") -> list:
         """Parameter sets drawn from the box (uniform, or Latin hypercube)."""
-        import dataclasses
-
-        names = list(self.intervals)
+        d = len(self.intervals)
         if method == "uniform":
-            u = rng.random((size, len(names)))
+            u = rng.random((size, d))
         elif method == "lhs":
-            u = (np.argsort(rng.random((size, len(names))), axis=0) + rng.random((size, len(names)))) / size
+            u = latin_hypercube(rng, size, d)
         else:
             raise ValueError(f"method must be 'uniform' or 'lhs', got {method!r}")
-        out = []
-        for row in u:
-            p = self.base
-            for name, x in zip(names, row, strict=True):
-                lo, hi = self.bounds(name)
-                val = lo + (hi - lo) * x
-                group, attr = PHYSICAL_PARAMETERS[name]
-                if name == "route_radius_m":
-                    from ..params.groups import SheathRoute
+        return [with_physical_values(self.base, self.values_at(row)) for row in u]
 
-                    p = p.replace(route=SheathRoute.single_arc(p.tendon.length_m, val))
-                else:
-                    g = getattr(p, group)
-                    p = p.replace(**{group: dataclasses.replace(g, **{attr: val})})
-            out.append(p)
-        return out
+
+def latin_hypercube(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
+    """n points in [0, 1)^d, one in each of the n strata of every coordinate."""
+    return (np.argsort(rng.random((n, d)), axis=0) + rng.random((n, d))) / n
+
+
+def with_physical_values(base: TSMParams, values: dict) -> TSMParams:
+    """A copy of ``base`` with the named :data:`PHYSICAL_PARAMETERS` set (and, for the
+    dynamic model, ``inertia_kg_m2`` / ``damping_Nms_per_rad`` of the motor)."""
+    import dataclasses
+
+    from ..params.groups import SheathRoute
+
+    p = base
+    for name, val in values.items():
+        if name == "route_radius_m":
+            p = p.replace(route=SheathRoute.single_arc(p.tendon.length_m, val))
+            continue
+        group, attr = PHYSICAL_PARAMETERS.get(name, ("motor", name))
+        p = p.replace(**{group: dataclasses.replace(getattr(p, group), **{attr: val})})
+    return p
 
 
 def first_order_uncertainty(*params: TSMParams, margin: float = 0.1) -> CoefficientUncertainty:
