@@ -51,6 +51,18 @@ def test_slow_pulling_and_loosening_give_the_capstan_ratio():
     assert loose == pytest.approx(math.exp(lam), rel=3e-3)
 
 
+def test_multi_arc_route_gives_each_segment_its_own_capstan_ratio():
+    # three arcs (r = 5 cm, straight, 2 cm): the exact discrete ratio is the product of
+    # (1 - a_i)/(1 + a_i) with a_i = mu phi_i / 2, phi_i each segment's own wrap (A7)-(A8)
+    route = tsmdob.SheathRoute(((0.05, 0.05), (0.1, math.inf), (0.05, 0.02)))
+    p = REAL.replace(route=route)
+    a = p.friction.coulomb_coefficient * p.segment_wrap_rad / 2
+    exact = float(np.prod((1 - a) / (1 + a)))
+    res = simulate(p, OpenLoop(), PiecewiseLinear((0.0, 0.2), (0.0, 8.0)), 0.2, step_s=2e-6)
+    assert res.tension_out[-1] / res.tension_in[-1] == pytest.approx(exact, rel=2e-3)
+    assert exact == pytest.approx(math.exp(-p.friction_exponent), rel=2e-3)
+
+
 # ---- frictionless chain: linear modal solution -----------------------------------
 def _linear_model(p):
     """x = [q_1..q_f, v_1..v_f, i_a] for the stall coupling without friction, from
