@@ -9,6 +9,8 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import tsmdob
 from tsmdob.control import first_order_plant, pi_controller
@@ -219,3 +221,21 @@ def test_engine_agrees_with_solve_ivp(coupling, ctrl, ref, T):
     peak = np.max(np.abs(a.force))
     assert np.max(np.abs(a.force[:n] - b.force[:n])) < 0.01 * peak
     assert np.max(np.abs(a.tension_in[:n] - b.tension_in[:n])) < 0.01 * np.max(np.abs(a.tension_in))
+
+
+# ---- stability over the admissible range -----------------------------------------
+@settings(max_examples=15, deadline=None)
+@given(log_mu=st.floats(-2.0, math.log10(0.5)), log_sigma=st.floats(6.0, 8.0), log_m=st.floats(-6.0, -3.0),
+       b=st.floats(0.0, 1e-2))
+def test_default_step_is_stable_over_the_admissible_range(log_mu, log_sigma, log_m, b):
+    # Explicit RK4 at 1 us blows up for some of these (EQUATIONS.md: mu_c = 0.05); the
+    # trapezoidal engine with the exact Dahl step must not, and halving its step must
+    # change the force little.
+    p = REAL.replace(
+        friction=dataclasses.replace(REAL.friction, coulomb_coefficient=10**log_mu,
+                                     dahl_stiffness_per_m=10**log_sigma),
+        tendon=dataclasses.replace(REAL.tendon, segment_mass_kg=10**log_m, damping_Ns_per_m=b))
+    a = simulate(p, PI.from_params(NOM), Step(5.0), 0.005)
+    c = simulate(p, PI.from_params(NOM), Step(5.0), 0.005, step_s=5e-7)
+    assert np.all(np.isfinite(a.force))
+    assert np.max(np.abs(a.force - np.interp(a.time, c.time, c.force))) < 0.1 * 5.0
