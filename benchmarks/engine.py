@@ -26,11 +26,11 @@ import time
 import numpy as np
 
 import tsmdob
-from tsmdob.kernels.rk4 import rk4_force
 from tsmdob.plant.model import PlantModel
 from tsmdob.robust import PhysicalUncertainty
 from tsmdob.sim import PI, PIDOB, paper_demo_reference, simulate, simulate_batch
 from tsmdob.sim.ivp import simulate_ivp
+from tsmdob.sim.peers import rk4_force
 from tsmdob.sim.simulate import controller_state_space
 
 REAL = tsmdob.load_preset("lee2025-real")

@@ -46,3 +46,16 @@ def test_console_script_runs():
     out = subprocess.run([sys.executable, "-m", "tsmdob.cli", "model", "--json"],
                          capture_output=True, text=True, check=True).stdout
     assert list(json.loads(out)) == KEYS
+
+
+def test_kernel_layer_imports_nothing_above_it():
+    # the numba layer takes plain arrays and floats; it must not reach up (STYLE.md)
+    import ast
+    import pathlib
+
+    import tsmdob.kernels
+
+    for path in pathlib.Path(tsmdob.kernels.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level >= 2:
+                raise AssertionError(f"{path.name} imports from the layer above: {node.module}")

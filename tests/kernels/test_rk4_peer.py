@@ -3,9 +3,10 @@
 import numpy as np
 
 import tsmdob
-from tsmdob.kernels.rk4 import rhs, rk4_force
+from tsmdob.kernels.rk4 import rhs
 from tsmdob.plant.model import PlantModel
 from tsmdob.sim import PIDOB, Step, simulate
+from tsmdob.sim.peers import rk4_force
 from tsmdob.sim.simulate import controller_state_space
 
 

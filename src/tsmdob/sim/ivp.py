@@ -9,6 +9,7 @@ import time as _time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..kernels.trapezoid import PAR
 from ..params.groups import TSMParams
 from ..plant.model import PlantModel
 from .result import SimulationError, SimulationResult
@@ -48,8 +49,6 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
     q, vel, z = Y[:, lay.q], Y[:, lay.v], Y[:, lay.z]
     i_a, th = Y[:, lay.i], Y[:, lay.theta]
     p = model.pars(1.0)
-    from ..kernels.trapezoid import PAR
-
     k = p[PAR["k"]]
     T_in = k * (q[:, 0] + p[PAR["rho_l"]] * th) if coupling == "dynamic" else p[PAR["k_torque"]] * i_a
     T = np.empty_like(q)
