@@ -188,3 +188,13 @@ def test_cli_simulate_and_export_with_sampling(tmp_path, capsys):
     bad.write_text('[simulation]\nplant = "lee2025-real"\n[sampling]\nrate = 5\n')
     assert main(["export-c", str(bad), "--out", str(tmp_path / "c2")]) == 2
     assert "unknown key sampling.rate" in capsys.readouterr().err
+
+
+def test_export_from_a_printed_preset_uses_documented_defaults(tmp_path, capsys):
+    assert main(["config", "show", "lee2025-nominal"]) == 0
+    cfg = tmp_path / "n.toml"
+    cfg.write_text(capsys.readouterr().out)
+    assert main(["export-c", str(cfg), "--out", str(tmp_path / "c")]) == 0
+    assert "T_s = 0.0001 s, zoh" in capsys.readouterr().out
+    header = (tmp_path / "c" / "tsmdob_controller.h").read_text()
+    assert "#define TSMDOB_SAMPLE_TIME_S 0.0001" in header and "typedef double tsmdob_real;" in header
