@@ -90,12 +90,13 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
     rows = []
 
     def err_of(t, F):
+        rms = float(np.sqrt(np.mean((F - np.interp(t, ref.time, ref.force)) ** 2)))
         if metric == "limit cycle":
             a, fq = oscillation(t, F, REF(t))
-            return abs(a - ref_amp), fq
-        return errors(t, F, ref.time, ref.force, peak, window=T), None
+            return abs(a - ref_amp), rms, fq
+        return errors(t, F, ref.time, ref.force, peak, window=T), rms, None
 
-    for h in (1e-6, 2e-6, 5e-6, 2e-5):
+    for h in (1e-6, 2e-6, 5e-6, 2e-5, 5e-5, 1e-4):
         res = simulate(REAL, ctrl_obj, REF, T, step_s=h, output_dt_s=DT_OUT)
         name = f"tsmdob trapezoid h={h * 1e6:g}us" + (" (default)" if h == 1e-6 else "")
         rows.append((name, res.meta["wall_time_s"] / T, *err_of(res.time, res.force)))
@@ -117,20 +118,22 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
                           output_dt_s=DT_OUT)
         wall = time.perf_counter() - t0
         e = errors(iv.time, iv.force, ref.time, ref.force, peak, window=ivp_window)
+        rms = float(np.sqrt(np.mean((iv.force - np.interp(iv.time, ref.time, ref.force)) ** 2)))
         rows.append((f"solve_ivp {method} rtol=1e-6 ({ivp_window * 1e3:g} ms; pointwise)", wall / ivp_window, e,
-                     None))
+                     rms, None))
     peers = {r[0]: r[1] for r in rows}
-    widths = (48, 12, 9, 9, 8, 9, 10, 10, 11)
-    head = ["engine", "wall/sim s", "RT factor", "err [N]", "err %", "freq Hz", "x vs RK4", "x vs BDF",
-            "x vs Radau"]
+    widths = (48, 12, 9, 9, 8, 9, 9, 10, 10, 11)
+    head = ["engine", "wall/sim s", "RT factor", "err [N]", "err %", "rms err %", "freq Hz", "x vs RK4",
+            "x vs BDF", "x vs Radau"]
     print(fmt_row(head, widths))
     print("-" * (sum(widths) + 2 * len(widths)))
     rk = next((v for k, v in peers.items() if k.startswith("RK4")), None)
     bdf = next(v for k, v in peers.items() if "BDF" in k)
     rad = next(v for k, v in peers.items() if "Radau" in k)
-    for name, w, e, fq in rows:
+    for name, w, e, rms, fq in rows:
         cols = [name, f"{w * 1e3:.1f} ms", f"{1 / w:.2f}", f"{e:.4f}", f"{100 * e / peak:.2f}",
-                "-" if fq is None else f"{fq:.1f}", "-" if rk is None else f"{rk / w:.2f}", f"{bdf / w:.0f}",
+                f"{100 * rms / peak:.2f}", "-" if fq is None else f"{fq:.1f}",
+                "-" if rk is None else f"{rk / w:.2f}", f"{bdf / w:.0f}",
                 f"{rad / w:.0f}"]
         print(fmt_row(cols, widths))
 

@@ -90,7 +90,7 @@ class PlantModel:
     def phi(self) -> np.ndarray:
         return self.params.segment_wrap_rad
 
-    def pars(self, step_s: float, *, force_tol_N: float = 1e-9, max_iter: int = 50,
+    def pars(self, step_s: float, *, force_tol_N: float = 1e-9, max_iter: int = 200,
              tension_limit_N: float = 1e6) -> np.ndarray:
         p = self.params
         m, t, fr, ln = p.motor, p.tendon, p.friction, p.link
