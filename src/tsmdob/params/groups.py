@@ -11,6 +11,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, field, fields
 
+import numpy as np
+
 from . import _validate as v
 
 __all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Controller", "TSMParams"]
@@ -268,8 +270,6 @@ class TSMParams:
     @property
     def segment_wrap_rad(self):
         """Wrap angle phi_i of each segment [(i-1) l/f, i l/f] (l/(r f) for one arc)."""
-        import numpy as np
-
         f = self.tendon.segments
         dx = self.tendon.segment_length_m
         return np.array([self.route.wrap_between(i * dx, (i + 1) * dx) for i in range(f)])

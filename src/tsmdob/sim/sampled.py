@@ -22,6 +22,7 @@ solved exactly: u_lin = (u_c - a + C_2 x_2)/(1 - D_2) and u = clip(u_lin).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -240,8 +241,9 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
         ptr += rows_per_chunk
     wall = _time.perf_counter() - t0
     rec = rec[:ptr + 1]
-    prep_out = _prepare(params, "open_loop", 0.0, duration_s, coupling, h, every * h, nominal, 1e-9, None)
-    res = _to_result(prep_out, rec, diag_all, wall, level)
+    # the same plant over the whole run, for the result's metadata (no second preparation)
+    whole = dataclasses.replace(prep, n_steps=n_samples * n_chunk, every=every)
+    res = _to_result(whole, rec, diag_all, wall, level)
     k_idx = np.minimum((res.time / Ts + 1e-9).astype(int), n_samples - 1)
     res.channels["reference"] = np.asarray(ref(res.time), float)
     res.channels["d_hat"] = d_log[k_idx]
