@@ -26,12 +26,12 @@ import time
 import numpy as np
 
 import tsmdob
-from tsmdob.plant.model import PlantModel
+from tsmdob.plant import plant_model
 from tsmdob.robust import PhysicalUncertainty
 from tsmdob.sim import PI, PIDOB, paper_demo_reference, simulate, simulate_batch
 from tsmdob.sim.ivp import simulate_ivp
 from tsmdob.sim.peers import rk4_force
-from tsmdob.sim.simulate import controller_state_space
+from tsmdob.sim import as_state_space
 
 REAL = tsmdob.load_preset("lee2025-real")
 NOM = tsmdob.load_preset("lee2025-nominal")
@@ -100,8 +100,8 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
         res = simulate(REAL, ctrl_obj, REF, T, step_s=h, output_dt_s=DT_OUT)
         name = f"tsmdob trapezoid h={h * 1e6:g}us" + (" (default)" if h == 1e-6 else "")
         rows.append((name, res.meta["wall_time_s"] / T, *err_of(res.time, res.force)))
-    model = PlantModel(REAL)
-    ctrl = controller_state_space(ctrl_obj, REAL)
+    model = plant_model(REAL)
+    ctrl = as_state_space(ctrl_obj, REAL)
     for h in (2e-6, 1e-6, 7e-7, 5e-7, 4e-7, 3e-7, 2e-7, 1e-7, 5e-8):
         try:
             rk4_force(model, ctrl, REF, 1e-3, h, DT_OUT)

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .control import QFilter
-from .params import _validate as v
+from .params import validate as v
 from .params.groups import TSMParams
 from .params.presets import load_preset
 from .params.toml_io import PARAM_SECTIONS, ConfigError, params_from_dict, params_to_dict, read_toml
@@ -41,7 +41,8 @@ from .sim.controllers import PI, PIDOB, OpenLoop
 from .sim.metrics import nominal_response, run_metrics
 from .sim.references import Reference, paper_demo_reference, reference_from_dict
 from .sim.sampled import SampledSettings, simulate_sampled
-from .sim.simulate import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S, simulate
+from .sim.engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
+from .sim.simulate import simulate
 
 CONTROLLERS = ("open_loop", "pi", "pi_dob", "compare")
 SIM_KEYS = {"uncertainty_margin", "controller", "coupling", "duration_s", "step_s", "output_dt_s", "nominal", "plant",

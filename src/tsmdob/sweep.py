@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import _validate as v
+from .params import validate as v
 from .robust.uncertainty import PhysicalUncertainty, latin_hypercube, with_physical_values
 from .scenario import Scenario, paper_scenario, scenario_from_dict, scenario_to_dict
 

@@ -14,7 +14,7 @@ from tsmdob.cli import main
 from tsmdob.codegen import export_c
 from tsmdob.sim import PI, PIDOB, Step, simulate
 from tsmdob.sim.sampled import DiscreteController, SampledSettings, simulate_sampled
-from tsmdob.sim.simulate import controller_state_space
+from tsmdob.sim import as_state_space
 
 REAL = tsmdob.load_preset("lee2025-real")
 NOM = tsmdob.load_preset("lee2025-nominal")
@@ -39,7 +39,7 @@ def test_discrete_controller_equals_python_control_discretisation(method):
     # frequency responses; the controller has two integrators, so the responses grow).
     Ts = 1e-4
     dc = DiscreteController.build(PIDOB.from_params(NOM), SampledSettings(sample_time_s=Ts, method=method))
-    whole = controller_state_space(PIDOB.from_params(NOM), REAL).ss()
+    whole = as_state_space(PIDOB.from_params(NOM), REAL).ss()
     sysd = control.sample_system(whole, Ts, method={"tustin": "tustin", "backward_euler": "backward_diff"}[method])
     n = 400
     T = np.arange(n) * Ts

@@ -30,6 +30,11 @@ class ControllerSS:
     def nstates(self) -> int:
         return self.A.shape[0]
 
+    def state_space(self) -> ControllerSS:
+        """The controller contract (:mod:`tsmdob.sim.controllers`): a ControllerSS is its own
+        state-space form."""
+        return self
+
     def ss(self):
         """As a ``control.StateSpace`` with inputs (r, y) and outputs (u, d_hat)."""
         import control
@@ -38,7 +43,7 @@ class ControllerSS:
                           outputs=["u", "d_hat"], name=self.kind)
 
 
-def _polys(G):
+def tf_coefficients(G):
     """(num, den) from a control.TransferFunction or a (num, den) pair."""
     if hasattr(G, "num") and hasattr(G, "den"):
         return np.asarray(G.num[0][0], float), np.asarray(G.den[0][0], float)
@@ -46,11 +51,11 @@ def _polys(G):
     return np.atleast_1d(np.asarray(num, float)), np.atleast_1d(np.asarray(den, float))
 
 
-def _ssm(G):
+def ss_matrices(G):
     """Controllable canonical realisation of a proper SISO transfer function (the form
     scipy.signal.tf2ss returns). Done here in numpy so that simulating does not import
     python-control and scipy.signal, which would add 1-2 s of start-up."""
-    num, den = _polys(G)
+    num, den = tf_coefficients(G)
     den = np.trim_zeros(den, "f")
     num = np.trim_zeros(num, "f")
     if num.size == 0:
@@ -70,6 +75,12 @@ def _ssm(G):
     B[0, 0] = 1.0
     C = (num[1:] - a[1:] * num[0]).reshape(1, n)
     return A, B, C, D
+
+
+def zero_controller() -> ControllerSS:
+    """u = 0, no states: the plant driven by its voltage input alone (the sampled-data
+    loop holds the discrete controller's voltage on that input)."""
+    return ControllerSS(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.zeros((2, 2)), "external")
 
 
 def open_loop_controller() -> ControllerSS:
@@ -93,12 +104,12 @@ def dob_controller(C_tf, Pn, Q) -> ControllerSS:
 
     ``C_tf`` and ``Pn`` are ``control.TransferFunction`` objects or (num, den) pairs;
     ``Q`` is a :class:`QFilter` (or a transfer function / pair)."""
-    NQ, DQ = Q.polynomials() if isinstance(Q, QFilter) else _polys(Q)
-    Nn, Dn = _polys(Pn)
-    Ac, Bc, Cc, Dc = _ssm(C_tf)
+    NQ, DQ = Q.polynomials() if isinstance(Q, QFilter) else tf_coefficients(Q)
+    Nn, Dn = tf_coefficients(Pn)
+    Ac, Bc, Cc, Dc = ss_matrices(C_tf)
     # Q P_n^-1 = N_Q D_n / (D_Q N_n), input y (proper since nu_q >= nu)
-    A1, B1, C1, D1 = _ssm((np.polymul(NQ, Dn), np.polymul(DQ, Nn)))
-    A2, B2, C2, D2 = _ssm((NQ, DQ))  # Q, input u
+    A1, B1, C1, D1 = ss_matrices((np.polymul(NQ, Dn), np.polymul(DQ, Nn)))
+    A2, B2, C2, D2 = ss_matrices((NQ, DQ))  # Q, input u
     if np.any(D2 != 0.0):
         raise ValueError("Q must be strictly proper (relative degree >= 1) for the DOB loop")
     nc, n1, n2 = Ac.shape[0], A1.shape[0], A2.shape[0]
@@ -131,5 +142,5 @@ def nominal_closed_loop(Pn, C_tf):
     return control.feedback(Pn * C_tf, 1)
 
 
-__all__ = ["ControllerSS", "open_loop_controller", "pi_controller_ss", "dob_controller",
+__all__ = ["ControllerSS", "ss_matrices", "tf_coefficients", "zero_controller", "open_loop_controller", "pi_controller_ss", "dob_controller",
            "nominal_closed_loop", "pi_controller"]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import _validate as v
+from ..params import validate as v
 
 
 def pi_controller(kp: float, ki: float):

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from . import _validate as v
+from . import validate as v
 
 __all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Controller", "TSMParams"]
 

@@ -1,7 +1,19 @@
-"""The segment plant of eqs. (21)-(24) with the motor of (1)-(2): parameters as
-plain arrays for the kernels, the state layout, and a numpy right-hand side for
-reference runs under ``scipy.integrate.solve_ivp``."""
+"""Plant models: the contract (:class:`PlantModel`), the segment plant of eqs.
+(21)-(24) with the motor of (1)-(2) in its two couplings, the state layout, and a
+numpy right-hand side for reference runs under ``scipy.integrate.solve_ivp``."""
 
-from .model import COUPLINGS, PlantModel, StateLayout
+from .model import (
+    COUPLINGS,
+    PLANT_MODELS,
+    DynamicSegmentPlant,
+    PlantModel,
+    SegmentPlant,
+    StallSegmentPlant,
+    StateLayout,
+    plant_model,
+    register_plant_model,
+    segment_forces_np,
+)
 
-__all__ = ["PlantModel", "StateLayout", "COUPLINGS"]
+__all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout", "COUPLINGS",
+           "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]

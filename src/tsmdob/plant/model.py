@@ -1,13 +1,31 @@
-"""Segment plant, eqs. (21)-(24), driven by the DC motor, eqs. (1)-(2).
+"""The plant-model contract and its first implementation, the segment plant of eqs.
+(21)-(24) driven by the DC motor of eqs. (1)-(2).
 
-Positions are displacements from rest, ``x_i = (i-1) l/f + q_i``; the distal anchor
-is fixed (q_{f+1} = 0). Tensions T_i = k (q_{i+1} - q_i), T_out = T_f = -k q_f
-(the paper's T_i = k (x_{i+1} - x_i - l/f)). Normal force N_i = phi_i (T_{i-1} + T_i)/2
-with T_0 := T_in, friction F_{d,i} = z_i N_i with the Dahl state z_i (the paper's
-mu_{d,i}), z_i' = sigma (v_i - z_i |v_i| / mu_c). phi_i is segment i's own wrap angle
-on the route (l/(r f) for the paper's single arc).
+The contract (:class:`PlantModel`): a plant model is a stateless description of one
+parameter set that declares
 
-Motor couplings (EQUATIONS.md, open choice):
+* ``name`` (what TOML, the CLI and sweeps call it) and ``kernel_type`` (the kernels'
+  named-tuple class of the variant, :mod:`tsmdob.kernels.drives`);
+* its parameter vector with names (:meth:`param_names`, :meth:`pars`; kernels index it
+  by the generated constants of :mod:`tsmdob.kernels.layout`);
+* its state layout (:meth:`layout`) and the channels it records, with units
+  (:attr:`channels`);
+* :meth:`kernel_plant`, the named tuple the engine runs (every variant shares the
+  engine signature of :func:`tsmdob.kernels.run_trapezoid`);
+* a numpy reference: :meth:`rhs_factory` for ``scipy.integrate.solve_ivp``,
+  :meth:`jac_sparsity`, :meth:`tension_in`.
+
+Models are found by name through :data:`PLANT_MODELS` (:func:`plant_model`,
+:func:`register_plant_model`).
+
+The segment plant: positions are displacements from rest, ``x_i = (i-1) l/f + q_i``;
+the distal anchor is fixed (q_{f+1} = 0). Tensions T_i = k (q_{i+1} - q_i),
+T_out = T_f = -k q_f (the paper's T_i = k (x_{i+1} - x_i - l/f)). Normal force
+N_i = phi_i (T_{i-1} + T_i)/2 with T_0 := T_in, friction F_{d,i} = z_i N_i with the Dahl
+state z_i (the paper's mu_{d,i}), z_i' = sigma (v_i - z_i |v_i| / mu_c). phi_i is
+segment i's own wrap angle on the route (l/(r f) for the paper's single arc).
+
+Motor couplings (EQUATIONS.md, open choice), the two variants:
 
 * ``stall`` (default, the paper's assumption): T_in = eta n_g K_t i_a / rho_l; the
   back-EMF uses dtheta_l/dt = -v_1/rho_l (the tendon winds onto the pulley).
@@ -20,19 +38,30 @@ Electrical dynamics (1) in both: L_a i' + R_a i = v_m - K_e n_g theta_l'.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 
-from ..kernels.trapezoid import NPAR, PAR
+from ..kernels.drives import DynamicPlant, StallPlant
+from ..kernels.layout import SEG, SEGMENT_PARAMS
 from ..params.groups import TSMParams
 
-COUPLINGS = ("stall", "dynamic")
+__all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
+           "PLANT_MODELS", "COUPLINGS", "plant_model", "register_plant_model", "segment_forces_np"]
+
+#: Channels every plant records (name: unit).
+COMMON_CHANNELS = {"time": "s", "reference": "N", "force": "N", "voltage": "V", "d_hat": "V", "current": "A",
+                   "tension_in": "N", "tension": "N", "friction": "N", "dahl": "-", "position": "m",
+                   "velocity": "m/s"}
 
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Layout of the reference state vector y = [q, v, z, i_a, theta_l, omega_l, xc]."""
+    """Layout of the state vector y = [q, v, z, i_a, theta_l, omega_l, xc] that the
+    engine, the explicit peer and the numpy reference share."""
 
     f: int
     nc: int
@@ -66,21 +95,44 @@ class StateLayout:
         return slice(3 * self.f + 3, 3 * self.f + 3 + self.nc)
 
     @property
+    def plant_size(self):
+        return 3 * self.f + 3
+
+    @property
     def size(self):
         return 3 * self.f + 3 + self.nc
 
 
-@dataclass(frozen=True)
-class PlantModel:
-    """The plant's numbers as the kernels need them, for one parameter set."""
+def segment_forces_np(q, v, z, T_in, phi, k, b):
+    """numpy reference of :func:`tsmdob.kernels.chain.segment_forces`: (G, T, F) for q,
+    v, z of shape (..., f) and T_in of shape (...)."""
+    q, v, z = np.asarray(q, float), np.asarray(v, float), np.asarray(z, float)
+    T = np.empty_like(q)
+    T[..., :-1] = k * (q[..., 1:] - q[..., :-1])
+    T[..., -1] = -k * q[..., -1]
+    left = np.concatenate([np.asarray(T_in, float)[..., None], T[..., :-1]], axis=-1)
+    F = z * 0.5 * phi * (left + T)
+    vl = np.concatenate([v[..., :1], v[..., :-1]], axis=-1)
+    vr = np.concatenate([v[..., 1:], np.zeros_like(v[..., :1])], axis=-1)
+    G = b * (vr - 2 * v + vl) + T - left - F
+    return G, T, F
 
-    params: TSMParams
-    coupling: str = "stall"
 
-    def __post_init__(self):
-        if self.coupling not in COUPLINGS:
-            raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, "
-                             f"got {self.coupling!r}")
+class PlantModel(ABC):
+    """A plant model for one parameter set (see the module docstring for the contract)."""
+
+    name: ClassVar[str]
+    kernel_type: ClassVar[type]
+    #: channels this model records, name: unit
+    channels: ClassVar[dict]
+
+    def __init__(self, params: TSMParams):
+        if not isinstance(params, TSMParams):
+            raise ValueError(f"params must be a TSMParams, got {type(params).__name__}")
+        self.params = params
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.params.name!r})"
 
     @property
     def f(self) -> int:
@@ -90,55 +142,93 @@ class PlantModel:
     def phi(self) -> np.ndarray:
         return self.params.segment_wrap_rad
 
-    def pars(self, step_s: float, *, force_tol_N: float = 1e-9, max_iter: int = 200,
-             tension_limit_N: float = 1e6) -> np.ndarray:
+    def layout(self, nc: int) -> StateLayout:
+        return StateLayout(self.f, nc)
+
+    @staticmethod
+    def param_names() -> tuple:
+        return SEGMENT_PARAMS
+
+    @abstractmethod
+    def param_values(self) -> dict:
+        """The parameter vector's values by name (SI units)."""
+
+    @cached_property
+    def par_vector(self) -> np.ndarray:
+        """The parameter vector, read-only, in the order of :meth:`param_names`."""
+        vals = self.param_values()
+        names = self.param_names()
+        if set(vals) != set(names):
+            raise ValueError(f"{type(self).__name__}.param_values must give {names}, got {sorted(vals)}")
+        out = np.array([vals[n] for n in names], float)
+        out.flags.writeable = False
+        return out
+
+    def pars(self) -> np.ndarray:
+        """A copy of the parameter vector."""
+        return self.par_vector.copy()
+
+    def kernel_plant(self):
+        """The named tuple the engine runs: this variant's class with (pars, phi)."""
+        return self.kernel_type(self.pars(), np.ascontiguousarray(self.phi, dtype=float))
+
+    @abstractmethod
+    def tension_in(self, q1, i_a, theta):
+        """T_in from q_1, the current and the shaft angle (numpy, any shape)."""
+
+    @abstractmethod
+    def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
+        """(f(t, y), layout) for solve_ivp under a continuous controller."""
+
+    @abstractmethod
+    def jac_sparsity(self, nc: int) -> np.ndarray:
+        """Structural non-zeros of d rhs / d y."""
+
+
+class SegmentPlant(PlantModel):
+    """The segment plant (21)-(24) with the motor (1)-(2); the coupling variants below."""
+
+    coupling: ClassVar[str]
+
+    def param_values(self) -> dict:
         p = self.params
         m, t, fr, ln = p.motor, p.tendon, p.friction, p.link
-        dyn = self.coupling == "dynamic"
-        out = np.zeros(NPAR)
-        vals = {
+        per = 1.0 if self.coupling == "dynamic" else ln.motor_pulley_radius_m
+        return {
             "m": t.segment_mass_kg, "b": t.damping_Ns_per_m, "k": t.segment_stiffness_N_per_m,
             "sigma": fr.dahl_stiffness_per_m, "mu_c": fr.coulomb_coefficient,
             "L": m.inductance_H, "R": m.resistance_ohm,
             # back-EMF K_e n_g theta': per rad/s (dynamic) or per m/s of v_1 (stall)
-            "k_emf": m.back_emf_constant_Vs_per_rad * m.gear_ratio / (
-                1.0 if dyn else ln.motor_pulley_radius_m),
+            "k_emf": m.back_emf_constant_Vs_per_rad * m.gear_ratio / per,
             # eta n_g K_t i: torque (dynamic) or T_in = that / rho_l (stall)
-            "k_torque": m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A / (
-                1.0 if dyn else ln.motor_pulley_radius_m),
+            "k_torque": m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A / per,
             "rho_l": ln.motor_pulley_radius_m, "J": m.inertia_kg_m2, "B": m.damping_Nms_per_rad,
-            "c_y": ln.force_per_tension, "coupling": 1.0 if dyn else 0.0, "h": step_s,
-            "force_tol": force_tol_N, "max_iter": float(max_iter),
-            "tension_limit": tension_limit_N,
+            "c_y": ln.force_per_tension,
         }
-        for name, val in vals.items():
-            out[PAR[name]] = val
-        return out
 
-    # ---- numpy reference --------------------------------------------------------
+    @abstractmethod
+    def _shaft_rates(self, g, i_a, om, T_in):
+        """(theta', omega') of the numpy reference."""
+
+    @abstractmethod
+    def _back_emf(self, g, v1, om):
+        """e_b of the numpy reference."""
+
     def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
         """f(t, y) for solve_ivp: the continuous plant with a continuous controller
         x_c' = A x_c + B [r, y], u = C[0] x_c + D[0] [r, y]."""
-        pr = self.pars(1.0)
-        g = {name: pr[j] for name, j in PAR.items()}
-        f, phi = self.f, self.phi
-        lay = StateLayout(f, ctrl_A.shape[0])
-        dyn = self.coupling == "dynamic"
+        pr = self.par_vector
+        g = {name: pr[SEG[name]] for name in self.param_names()}
+        phi = self.phi
+        lay = self.layout(ctrl_A.shape[0])
         k, b, m = g["k"], g["b"], g["m"]
 
         def rhs(t, y):
             q, v, z = y[lay.q], y[lay.v], y[lay.z]
             i_a, th, om = y[lay.i], y[lay.theta], y[lay.omega]
             xc = y[lay.xc]
-            T_in = k * (q[0] + g["rho_l"] * th) if dyn else g["k_torque"] * i_a
-            T = np.empty(f)
-            T[:-1] = k * (q[1:] - q[:-1])
-            T[-1] = -k * q[-1]
-            left = np.concatenate(([T_in], T[:-1]))
-            F = z * 0.5 * phi * (left + T)
-            vl = np.concatenate(([v[0]], v[:-1]))
-            vr = np.concatenate((v[1:], [0.0]))
-            G = b * (vr - 2 * v + vl) + T - left - F
+            T_in = self.tension_in(q[0], i_a, th)
+            G, _, _ = segment_forces_np(q, v, z, T_in, phi, k, b)
             dy = np.zeros_like(y)
             dy[lay.q] = v
             dy[lay.v] = G / m
@@ -146,20 +236,16 @@ class PlantModel:
                 dy[lay.z] = g["sigma"] * (v - z * np.abs(v) / g["mu_c"])
             w = np.array([reference(t), -g["c_y"] * k * q[-1]])
             u = ctrl_C[0] @ xc + ctrl_D[0] @ w
-            eb = g["k_emf"] * om if dyn else -g["k_emf"] * v[0]
-            dy[lay.i] = (u - g["R"] * i_a - eb) / g["L"]
-            if dyn:
-                dy[lay.theta] = om
-                dy[lay.omega] = (g["k_torque"] * i_a - g["rho_l"] * T_in - g["B"] * om) / g["J"]
+            dy[lay.i] = (u - g["R"] * i_a - self._back_emf(g, v[0], om)) / g["L"]
+            dy[lay.theta], dy[lay.omega] = self._shaft_rates(g, i_a, om, T_in)
             dy[lay.xc] = ctrl_A @ xc + ctrl_B @ w
             return dy
 
         return rhs, lay
 
     def jac_sparsity(self, nc: int) -> np.ndarray:
-        """Structural non-zeros of d rhs / d y for the reference state layout."""
         f = self.f
-        lay = StateLayout(f, nc)
+        lay = self.layout(nc)
         S = np.zeros((lay.size, lay.size), dtype=bool)
         idx = np.arange(f)
         S[idx, f + idx] = True  # q' = v
@@ -175,3 +261,67 @@ class PlantModel:
         S[lay.omega, [lay.i, lay.theta, lay.omega, 0]] = True
         S[lay.xc, :] = True
         return S
+
+
+class StallSegmentPlant(SegmentPlant):
+    """The paper's stall coupling: T_in = eta n_g K_t i_a / rho_l."""
+
+    name = coupling = "stall"
+    kernel_type = StallPlant
+    channels = COMMON_CHANNELS
+
+    def tension_in(self, q1, i_a, theta):
+        return self.par_vector[SEG.k_torque] * np.asarray(i_a)
+
+    def _back_emf(self, g, v1, om):
+        return -g["k_emf"] * v1
+
+    def _shaft_rates(self, g, i_a, om, T_in):
+        return 0.0, 0.0
+
+
+class DynamicSegmentPlant(SegmentPlant):
+    """The shaft of eq. (2)/(4) pulls segment 1 through one more tendon spring."""
+
+    name = coupling = "dynamic"
+    kernel_type = DynamicPlant
+    channels = {**COMMON_CHANNELS, "theta": "rad", "omega": "rad/s"}
+
+    def tension_in(self, q1, i_a, theta):
+        p = self.par_vector
+        return p[SEG.k] * (np.asarray(q1) + p[SEG.rho_l] * np.asarray(theta))
+
+    def _back_emf(self, g, v1, om):
+        return g["k_emf"] * om
+
+    def _shaft_rates(self, g, i_a, om, T_in):
+        return om, (g["k_torque"] * i_a - g["rho_l"] * T_in - g["B"] * om) / g["J"]
+
+
+#: Plant models by name (the ``coupling`` of simulate, TOML and the CLI).
+PLANT_MODELS: dict[str, type[PlantModel]] = {}
+
+
+def register_plant_model(cls: type[PlantModel]) -> type[PlantModel]:
+    """Make a plant model class findable by its ``name`` (usable as a decorator)."""
+    if not (isinstance(cls, type) and issubclass(cls, PlantModel)):
+        raise ValueError(f"a plant model must subclass PlantModel, got {cls!r}")
+    PLANT_MODELS[cls.name] = cls
+    return cls
+
+
+register_plant_model(StallSegmentPlant)
+register_plant_model(DynamicSegmentPlant)
+COUPLINGS = tuple(PLANT_MODELS)
+
+
+def plant_model(params: TSMParams, model="stall") -> PlantModel:
+    """The plant model ``model`` (a registered name, a PlantModel class, or an instance
+    returned as is) for ``params``."""
+    if isinstance(model, PlantModel):
+        return model
+    if isinstance(model, type) and issubclass(model, PlantModel):
+        return model(params)
+    if model not in PLANT_MODELS:
+        raise ValueError(f"coupling must be one of {', '.join(PLANT_MODELS)}, got {model!r}")
+    return PLANT_MODELS[model](params)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from ..params import _validate as v
+from ..params import validate as v
 from ..params.groups import TSMParams
 
 __all__ = ["Interval", "CoefficientUncertainty", "PhysicalUncertainty", "Assumption1",

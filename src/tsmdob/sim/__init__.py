@@ -1,7 +1,12 @@
-"""Simulation: references, controllers, ``simulate()`` and results."""
+"""Simulation: references, controllers (the controller contract and its registry),
+``simulate()``, batches, sampled-data control, reference runs and results.
+
+Drivers go through :mod:`tsmdob.sim.engine` (``prepare``, ``run``, ``check_status``,
+``to_result``)."""
 
 from .batch import BatchResult, simulate_batch
-from .controllers import PI, PIDOB, OpenLoop, controller_from_name
+from .controllers import CONTROLLERS, PI, PIDOB, OpenLoop, as_state_space, controller_from_name, register_controller
+from .engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from .references import (
     Chirp,
     CsvReference,
@@ -16,10 +21,10 @@ from .references import (
     reference_from_dict,
 )
 from .result import SimulationError, SimulationResult
-from .simulate import DEFAULT_STEP_S, simulate
+from .simulate import simulate
 
-__all__ = ["simulate", "simulate_batch", "BatchResult", "DEFAULT_STEP_S", "SimulationResult",
-           "SimulationError", "OpenLoop", "PI",
-           "PIDOB", "controller_from_name", "Reference", "Step", "Ramp", "Sine", "MultiSine",
-           "Chirp", "PiecewiseLinear", "CsvReference", "Sum", "paper_demo_reference",
+__all__ = ["simulate", "simulate_batch", "BatchResult", "DEFAULT_STEP_S", "DEFAULT_OUTPUT_DT_S",
+           "SimulationResult", "SimulationError", "OpenLoop", "PI", "PIDOB", "controller_from_name",
+           "as_state_space", "CONTROLLERS", "register_controller", "Reference", "Step", "Ramp", "Sine",
+           "MultiSine", "Chirp", "PiecewiseLinear", "CsvReference", "Sum", "paper_demo_reference",
            "reference_from_dict"]

@@ -8,14 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels.batch import run_batch
+from ..kernels.layout import DIAG
+from .engine import DEFAULT_STEP_S, check_status, prepare, to_result
 from .result import SimulationError
-from .simulate import (
-    DEFAULT_STEP_S,
-    _check_status,
-    _ncol,
-    _prepare,
-    _to_result,
-)
 
 __all__ = ["simulate_batch", "BatchResult", "force_metrics"]
 
@@ -69,13 +64,19 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
     ctrls = controller if isinstance(controller, list | tuple) else [controller] * len(plants)
     if len(ctrls) != len(plants):
         raise ValueError(f"controller list must have one entry per plant ({len(plants)}), got {len(ctrls)}")
-    preps = [_prepare(p, c, reference, duration_s, coupling, step_s, output_dt_s, nominal, force_tol_N,
-                      None) for p, c in zip(plants, ctrls, strict=True)]
+    kw = dict(coupling=coupling, step_s=step_s, output_dt_s=output_dt_s, nominal=nominal, force_tol_N=force_tol_N)
+    first = prepare(plants[0], ctrls[0], reference, duration_s, **kw)
+    # one set of input rows for all (the reference is the same)
+    preps = [first] + [prepare(p, c, reference, duration_s, inputs=first.inputs, **kw)
+                       for p, c in zip(plants[1:], ctrls[1:], strict=True)]
     f, nc = preps[0].f, preps[0].nc
     for j, pr in enumerate(preps):
         if pr.f != f or pr.nc != nc:
             raise ValueError(f"all plants need the same segment count and controller order; plant {j} has "
                              f"f = {pr.f}, controller states {pr.nc} against {f}, {nc}")
+        if pr.model.kernel_type is not preps[0].model.kernel_type:
+            raise ValueError(f"all plants need the same plant model; plant {j} is {pr.model.name}, "
+                             f"plant 0 {preps[0].model.name}")
     level = 1 if full_results else 0
     n_rec = preps[0].n_rec
     status = np.zeros(len(plants), dtype=np.int64)
@@ -87,21 +88,23 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
     for start in range(0, len(plants), chunk_size):
         part = preps[start:start + chunk_size]
         nb = len(part)
-        rec = np.full((nb, n_rec + 1, _ncol(f, level)), np.nan)
+        rec = np.stack([pr.record_buffer(level) for pr in part])
         st = np.zeros(nb, dtype=np.int64)
         done = np.zeros(nb, dtype=np.int64)
-        diag = np.zeros((nb, 5))
-        run_batch(np.stack([p.pars for p in part]), np.stack([p.phi for p in part]),
-                  np.stack([p.M1 for p in part]).reshape(nb, nc, nc),
-                  np.stack([p.M2 for p in part]).reshape(nb, nc, 2),
-                  np.stack([p.C for p in part]), np.stack([p.D for p in part]), part[0].ref,
+        diag = np.zeros((nb, len(DIAG)))
+        kc = [pr.kernel_controller for pr in part]
+        run_batch(part[0].kernel_plant, np.stack([pr.kernel_plant.pars for pr in part]),
+                  np.stack([pr.kernel_plant.phi for pr in part]),
+                  np.stack([c.M1 for c in kc]).reshape(nb, nc, nc), np.stack([c.M2 for c in kc]).reshape(nb, nc, 2),
+                  np.stack([c.C for c in kc]), np.stack([c.D for c in kc]), part[0].inputs,
+                  np.stack([pr.initial_state() for pr in part]), np.stack([pr.settings for pr in part]),
                   part[0].n_steps, part[0].every, rec, level, st, done, diag)
         for j, pr in enumerate(part):
             b = start + j
             status[b] = st[j]
             try:
-                _check_status(st[j], rec[j], diag[j])
-                res = _to_result(pr, rec[j], diag[j], float("nan"), level)
+                check_status(pr, st[j], rec[j], diag[j])
+                res = to_result(pr, rec[j], diag[j], float("nan"), level)
                 for k in chans:
                     chans[k][b] = res.channels[k][:n_rec]
                 if full_results:

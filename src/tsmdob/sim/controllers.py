@@ -1,17 +1,48 @@
-"""Controller choices for :func:`tsmdob.simulate`: open loop, PI (18) and PI+DOB
-(Figure 2 with a Q-filter of form (13)). Each turns into the state-space
-controller of :mod:`tsmdob.control.dob`."""
+"""Controllers for :func:`tsmdob.simulate` and the controller contract.
+
+The contract: a controller is any object with
+
+* ``kind`` (a short name for results and tables), and
+* ``state_space()`` returning a :class:`~tsmdob.control.ControllerSS`
+  (x' = A x + B [r, y], [u, d_hat] = C x + D [r, y]): this is all ``simulate``,
+  ``simulate_batch`` and sweeps need; the engine advances it inside its implicit step;
+* for sampled-data control and C export, ``discrete_blocks(sample_time_s, method)``
+  returning the discretised blocks {"C": outer controller on e, "F1": Q P_n^-1 on y,
+  "F2": Q on the applied u} (F1/F2 only with a DOB), each (A, B, C, D); or, for a
+  controller that is not linear, ``sampled_controller(settings)`` returning an object
+  with ``step(r, y) -> (u, d_hat)``, ``reset()`` and ``kind`` that the sampled-data
+  loop calls once per sample.
+
+TOML and the CLI name controllers through one registry, :data:`CONTROLLERS`
+(:func:`register_controller`, :func:`controller_from_name`). Built in: open loop,
+PI (18) and PI+DOB (Figure 2 with a Q-filter of form (13)).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..control import QFilter, dob_controller, first_order_coefficients, open_loop_controller, pi_controller
-from ..control.dob import ControllerSS, pi_controller_ss
-from ..params import _validate as v
+from ..control.dob import ControllerSS, pi_controller_ss, ss_matrices
+from ..params import validate as v
 from ..params.groups import TSMParams
 
-__all__ = ["OpenLoop", "PI", "PIDOB", "controller_from_name"]
+__all__ = ["OpenLoop", "PI", "PIDOB", "controller_from_name", "as_state_space", "CONTROLLERS",
+           "register_controller", "discretise"]
+
+#: Discretisation methods: tsmdob's name -> python-control's ``sample_system`` name.
+DISCRETISATION_METHODS = {"zoh": "zoh", "tustin": "tustin", "backward_euler": "backward_diff"}
+
+
+def discretise(num, den, sample_time_s: float, method: str):
+    """(A, B, C, D) of num/den discretised at T_s by ``method`` (python-control)."""
+    import control
+
+    G = control.sample_system(control.tf(num, den), sample_time_s, method=DISCRETISATION_METHODS[method])
+    return tuple(np.atleast_2d(np.asarray(x, float)) for x in ss_matrices(G))
 
 
 @dataclass(frozen=True)
@@ -38,7 +69,8 @@ class PI:
                                                               self.ki_V_per_Ns))
 
     @classmethod
-    def from_params(cls, p: TSMParams) -> PI:
+    def from_params(cls, p: TSMParams, q: QFilter | None = None) -> PI:
+        """Gains of ``p.controller`` (``q`` is accepted and unused, as for every factory)."""
         return cls(p.controller.proportional_gain_V_per_N, p.controller.integral_gain_V_per_Ns)
 
     def tf(self):
@@ -46,6 +78,9 @@ class PI:
 
     def state_space(self) -> ControllerSS:
         return pi_controller_ss(self.kp_V_per_N, self.ki_V_per_Ns)
+
+    def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
+        return {"C": discretise([self.kp_V_per_N, self.ki_V_per_Ns], [1.0, 0.0], sample_time_s, method)}
 
 
 @dataclass(frozen=True)
@@ -75,15 +110,54 @@ class PIDOB:
         C = ((self.pi.kp_V_per_N, self.pi.ki_V_per_Ns), (1.0, 0.0))
         return dob_controller(C, ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
 
+    def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
+        c = first_order_coefficients(self.nominal)
+        NQ, DQ = self.q.polynomials()
+        blocks = self.pi.discrete_blocks(sample_time_s, method)
+        blocks["F1"] = discretise(np.polymul(NQ, [c.alpha1, c.alpha0]), np.polymul(DQ, [c.beta0]),
+                                  sample_time_s, method)
+        blocks["F2"] = discretise(NQ, DQ, sample_time_s, method)
+        return blocks
 
-def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None = None):
-    """"open_loop", "pi" (gains of ``nominal or params``) or "pi_dob" (P_n from
-    ``nominal``; if omitted, the plant's own first-order model)."""
-    design = nominal or params
-    if name == "open_loop":
-        return OpenLoop()
-    if name == "pi":
-        return PI.from_params(design)
-    if name == "pi_dob":
-        return PIDOB.from_params(design)
-    raise ValueError(f"controller must be one of open_loop, pi, pi_dob, got {name!r}")
+
+#: name -> (factory(design: TSMParams, q: QFilter | None) -> controller, one-line description)
+CONTROLLERS: dict[str, tuple[Callable, str]] = {}
+
+
+def register_controller(name: str, factory: Callable, description: str = ""):
+    """Make a controller nameable from TOML, the CLI and sweeps. ``factory(design, q)``
+    builds it from the design parameters (gains in ``design.controller``, P_n from
+    ``design``) and an optional Q-filter."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"controller name must be an identifier, got {name!r}")
+    CONTROLLERS[name] = (factory, description)
+
+
+register_controller("open_loop", lambda design, q=None: OpenLoop(), "u = r, the reference read as volts")
+register_controller("pi", PI.from_params, "PI of eq. (18), gains of [controller]")
+register_controller("pi_dob", PIDOB.from_params, "PI with the DOB of Figure 2 on P_n of the nominal plant")
+
+
+def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None = None,
+                         q: QFilter | None = None):
+    """The registered controller ``name`` designed on ``nominal`` (gains and P_n; if
+    omitted, the plant ``params`` itself)."""
+    if name not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    return CONTROLLERS[name][0](nominal or params, q)
+
+
+def as_state_space(controller, params: TSMParams | None = None, nominal: TSMParams | None = None
+                   ) -> ControllerSS:
+    """The state-space form of a controller (a registered name or any object of the
+    contract)."""
+    if isinstance(controller, str):
+        if params is None:
+            raise ValueError(f"controller {controller!r} is a name: its design parameters are needed")
+        controller = controller_from_name(controller, params, nominal)
+    state_space = getattr(controller, "state_space", None)
+    if state_space is None:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)} or an object with "
+                         f"state_space() (see tsmdob.sim.controllers), got {controller!r}; a controller "
+                         "without a state-space form runs in the sampled-data loop (simulate_sampled)")
+    return state_space()

@@ -1,6 +1,7 @@
-"""Reference runs: the numpy right-hand side of :mod:`tsmdob.plant.model` under
-``scipy.integrate.solve_ivp`` (stiff solvers, Jacobian sparsity given). Slow, for
-tests and benchmarks; results have the same channels as :func:`simulate`."""
+"""Reference runs: the numpy right-hand side of the plant model
+(:meth:`~tsmdob.plant.PlantModel.rhs_factory`) under ``scipy.integrate.solve_ivp``
+(stiff solvers, Jacobian sparsity given). Slow, for tests and benchmarks; results
+have the same channels as :func:`simulate`."""
 
 from __future__ import annotations
 
@@ -9,11 +10,12 @@ import time as _time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..kernels.trapezoid import PAR
+from ..kernels.layout import SEG
 from ..params.groups import TSMParams
-from ..plant.model import PlantModel
+from ..plant.model import plant_model, segment_forces_np
+from .controllers import as_state_space
+from .engine import as_reference
 from .result import SimulationError, SimulationResult
-from .simulate import UNITS, _as_reference, controller_state_space
 
 __all__ = ["simulate_ivp"]
 
@@ -22,9 +24,26 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
                  coupling: str = "stall", nominal: TSMParams | None = None,
                  method: str = "Radau", rtol: float = 1e-8, atol: float = 1e-12,
                  output_dt_s: float = 5e-5, max_step: float = np.inf) -> SimulationResult:
-    model = PlantModel(params, coupling)
-    ctrl = controller_state_space(controller, params, nominal)
-    ref = _as_reference(reference)
+    """Simulate the plant model's numpy right-hand side with ``scipy.integrate.solve_ivp``.
+
+    Parameters
+    ----------
+    params, controller, reference, coupling, nominal : as for :func:`~tsmdob.sim.simulate`.
+    duration_s : simulated time (keep it short: the stiff chain costs minutes per
+        simulated 10 ms).
+    method : a solve_ivp method; for ``"Radau"`` and ``"BDF"`` the Jacobian's sparsity
+        pattern is given.
+    rtol, atol : solve_ivp's tolerances; ``atol`` is scaled per state kind (positions by
+        1e-7 m, velocities by 1e-4 m/s, Dahl states by 1e-2).
+    output_dt_s : spacing of the returned samples.
+    max_step : solve_ivp's largest step.
+
+    Returns a :class:`SimulationResult` with ``meta["nfev"]``; raises
+    :class:`SimulationError` if solve_ivp fails.
+    """
+    model = plant_model(params, coupling)
+    ctrl = as_state_space(controller, model.params, nominal)
+    ref = as_reference(reference)
     rhs, lay = model.rhs_factory(ctrl.A, ctrl.B, ctrl.C, ctrl.D, lambda t: float(ref(t)))
     y0 = np.zeros(lay.size)
     t_eval = np.arange(0.0, duration_s + 0.5 * output_dt_s, output_dt_s)
@@ -33,40 +52,31 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
     if method in ("Radau", "BDF"):
         kw["jac_sparsity"] = model.jac_sparsity(ctrl.nstates)
     # solve_ivp's atol applies to every component: scale it per state kind
-    f = model.f
     scale = np.ones(lay.size)
     scale[lay.q] = 1e-7  # m
     scale[lay.v] = 1e-4  # m/s
     scale[lay.z] = 1e-2
     t0 = _time.perf_counter()
     sol = solve_ivp(rhs, (0.0, duration_s), y0, method=method, t_eval=t_eval, rtol=rtol,
-                    atol=atol * scale,
-                    max_step=max_step, **kw)
+                    atol=atol * scale, max_step=max_step, **kw)
     wall = _time.perf_counter() - t0
     if not sol.success:
         raise SimulationError(f"solve_ivp failed: {sol.message}", float(sol.t[-1]), {})
     Y = sol.y.T
     q, vel, z = Y[:, lay.q], Y[:, lay.v], Y[:, lay.z]
     i_a, th = Y[:, lay.i], Y[:, lay.theta]
-    p = model.pars(1.0)
-    k = p[PAR["k"]]
-    T_in = k * (q[:, 0] + p[PAR["rho_l"]] * th) if coupling == "dynamic" else p[PAR["k_torque"]] * i_a
-    T = np.empty_like(q)
-    T[:, :-1] = k * (q[:, 1:] - q[:, :-1])
-    T[:, -1] = -k * q[:, -1]
-    left = np.column_stack([T_in, T[:, :-1]])
-    F = z * 0.5 * model.phi * (left + T)
+    p = model.par_vector
+    T_in = model.tension_in(q[:, 0], i_a, th)
+    _, T, F = segment_forces_np(q, vel, z, T_in, model.phi, p[SEG.k], p[SEG.b])
     r = np.asarray(ref(sol.t), float)
-    y = p[PAR["c_y"]] * T[:, -1]
+    y = p[SEG.c_y] * T[:, -1]
     W = np.column_stack([r, y])
-    xc = Y[:, lay.xc]
-    U = xc @ ctrl.C.T + W @ ctrl.D.T
+    U = Y[:, lay.xc] @ ctrl.C.T + W @ ctrl.D.T
     ch = {"time": sol.t, "reference": r, "force": y, "voltage": U[:, 0], "d_hat": U[:, 1],
           "current": i_a, "tension_in": T_in, "tension": T, "friction": F, "dahl": z,
-          "position": q, "velocity": vel}
-    if coupling == "dynamic":
-        ch["theta"], ch["omega"] = th, Y[:, lay.omega]
-    meta = {"params": params.name, "controller": ctrl.kind, "coupling": coupling,
+          "position": q, "velocity": vel, "theta": th, "omega": Y[:, lay.omega]}
+    ch = {k: val for k, val in ch.items() if k in model.channels}
+    meta = {"params": model.params.name, "controller": ctrl.kind, "coupling": model.name,
             "method": method, "rtol": rtol, "atol": atol, "nfev": int(sol.nfev),
-            "wall_time_s": wall, "duration_s": duration_s, "f": f}
-    return SimulationResult(ch, {k_: UNITS[k_] for k_ in ch}, meta)
+            "wall_time_s": wall, "duration_s": duration_s, "f": model.f}
+    return SimulationResult(ch, {k: model.channels[k] for k in ch}, meta)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..params import _validate as v
+from ..params import validate as v
 
 __all__ = ["Reference", "Step", "Ramp", "Sine", "MultiSine", "Chirp", "PiecewiseLinear",
            "CsvReference", "Sum", "reference_from_dict", "paper_demo_reference"]

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -23,19 +25,42 @@ class SimulationError(RuntimeError):
         super().__init__(f"{message} at t = {time_s:.9g} s{hint}; state: {shown}")
 
 
-@dataclass
+def _frozen_array(a):
+    a = np.array(a)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True)
 class SimulationResult:
     """Channels (1-D arrays over ``time``) and their units, plus run metadata.
 
     Scalar channels: time, reference, force (F_ext), voltage (u), d_hat, current,
     tension_in; per segment (2-D, time x f): tension (T_1..T_f, T_f = T_out),
     friction (F_d,i), dahl (z_i), and when recorded position (q_i, displacement from
-    rest) and velocity.
+    rest) and velocity; a plant model may declare more (``theta``, ``omega`` for the
+    dynamic coupling).
+
+    A result is not changed after it is made: channels are read-only arrays and the
+    mappings are read-only views; :meth:`replace` gives a new result.
     """
 
-    channels: dict[str, np.ndarray]
-    units: dict[str, str]
-    meta: dict = field(default_factory=dict)
+    channels: Mapping[str, np.ndarray]
+    units: Mapping[str, str]
+    meta: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        missing = sorted(set(self.channels) - set(self.units))
+        if missing:
+            raise ValueError(f"channels {missing} have no unit")
+        object.__setattr__(self, "channels", MappingProxyType({k: _frozen_array(v) for k, v in self.channels.items()}))
+        object.__setattr__(self, "units", MappingProxyType(dict(self.units)))
+        object.__setattr__(self, "meta", MappingProxyType(dict(self.meta)))
+
+    def replace(self, *, channels=None, units=None, meta=None) -> SimulationResult:
+        """A new result with channels, units and metadata added or replaced."""
+        return SimulationResult({**self.channels, **(channels or {})}, {**self.units, **(units or {})},
+                                {**self.meta, **(meta or {})})
 
     def __getitem__(self, name):
         return self.channels[name]
@@ -94,7 +119,7 @@ class SimulationResult:
         elif path.suffix == ".npz":
             with tmp.open("wb") as fh:
                 np.savez_compressed(fh, **self.channels,
-                                    __units__=json.dumps(self.units), __meta__=json.dumps(self.meta))
+                                    __units__=json.dumps(dict(self.units)), __meta__=json.dumps(dict(self.meta)))
         else:
             raise ValueError(f"path must end in .csv or .npz, got {str(path)!r}")
         os.replace(tmp, path)

@@ -22,19 +22,31 @@ solved exactly: u_lin = (u_c - a + C_2 x_2)/(1 - D_2) and u = clip(u_lin).
 
 from __future__ import annotations
 
-import dataclasses
 import math
+import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..control.dob import _ssm
-from ..params import _validate as v
-from .controllers import PI, PIDOB, controller_from_name
+from ..control.dob import zero_controller
+from ..kernels.layout import DIAG, INP, INPUTS
+from ..params import validate as v
+from .controllers import DISCRETISATION_METHODS, controller_from_name
+from .engine import (
+    DEFAULT_OUTPUT_DT_S,
+    DEFAULT_STEP_S,
+    as_reference,
+    check_status,
+    prepare,
+    run,
+    to_result,
+    warm_up,
+    with_steps,
+)
 
-__all__ = ["SampledSettings", "DiscreteController", "METHODS"]
+__all__ = ["SampledSettings", "DiscreteController", "METHODS", "sampled_controller", "simulate_sampled"]
 
-METHODS = {"zoh": "zoh", "tustin": "tustin", "backward_euler": "backward_diff"}
+METHODS = DISCRETISATION_METHODS
 
 
 @dataclass(frozen=True)
@@ -65,13 +77,6 @@ class SampledSettings:
             raise ValueError(f"sampling.anti_windup must be true or false, got {self.anti_windup!r}")
 
 
-def _discrete(num, den, Ts, method):
-    import control
-
-    G = control.sample_system(control.tf(num, den), Ts, method=METHODS[method])
-    return tuple(np.atleast_2d(np.asarray(x, float)) for x in _ssm(G))
-
-
 @dataclass
 class DiscreteController:
     """u[k] = controller(r[k], y[k]); state kept on the object, :meth:`reset` clears it.
@@ -89,24 +94,18 @@ class DiscreteController:
 
     @classmethod
     def build(cls, controller, settings: SampledSettings, params=None, nominal=None) -> DiscreteController:
+        """From any controller of the contract that gives ``discrete_blocks`` (PI, PIDOB)."""
         if isinstance(controller, str):
             controller = controller_from_name(controller, params, nominal)
-        Ts, m = settings.sample_time_s, settings.method
-        if isinstance(controller, PI):
-            pi, dob = controller, None
-        elif isinstance(controller, PIDOB):
-            pi, dob = controller.pi, controller
-        else:
-            raise ValueError(f"sampled-data control needs a PI or PIDOB controller, got {controller!r}")
-        blocks = {"C": _discrete([pi.kp_V_per_N, pi.ki_V_per_Ns], [1.0, 0.0], Ts, m)}
-        if dob is not None:
-            from ..control import first_order_coefficients
-
-            c = first_order_coefficients(dob.nominal)
-            NQ, DQ = dob.q.polynomials()
-            blocks["F1"] = _discrete(np.polymul(NQ, [c.alpha1, c.alpha0]), np.polymul(DQ, [c.beta0]), Ts, m)
-            blocks["F2"] = _discrete(NQ, DQ, Ts, m)
-        out = cls(blocks, Ts, settings.v_max_V, settings.anti_windup, "pi_dob" if dob else "pi")
+        blocks_of = getattr(controller, "discrete_blocks", None)
+        if blocks_of is None:
+            raise ValueError(f"sampled-data control needs a controller with discrete blocks (pi, pi_dob) or a "
+                             f"sampled_controller(settings) method, got {controller!r}")
+        blocks = blocks_of(settings.sample_time_s, settings.method)
+        if "C" not in blocks or ("F1" in blocks) != ("F2" in blocks):
+            raise ValueError(f"discrete_blocks must give 'C' and either both or none of 'F1', 'F2', got "
+                             f"{sorted(blocks)}")
+        out = cls(blocks, settings.sample_time_s, settings.v_max_V, settings.anti_windup, controller.kind)
         out.reset()
         return out
 
@@ -149,14 +148,27 @@ def _divisor_at_most(n: int, m: int) -> int:
     return m
 
 
+def sampled_controller(controller, settings: SampledSettings, params=None, nominal=None):
+    """The object the sampled-data loop calls once per sample (``step(r, y) -> (u, d_hat)``,
+    ``reset()``, ``kind``): the controller's own ``sampled_controller(settings)`` if it has
+    one (a controller that is not linear), else a :class:`DiscreteController` of its blocks."""
+    if isinstance(controller, str):
+        controller = controller_from_name(controller, params, nominal)
+    own = getattr(controller, "sampled_controller", None)
+    if own is not None:
+        return own(settings)
+    return DiscreteController.build(controller, settings)
+
+
 def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: float = 1.0, *,
                      settings: SampledSettings | None = None, coupling: str = "stall",
                      step_s: float | None = None, output_dt_s: float | None = None, nominal=None):
     """Simulate the sampled-data loop: the discrete controller updates every T_s from the
     (delayed, noisy, quantised) measurement; the voltage is held between samples.
 
-    The plant is advanced by the same engine as :func:`~tsmdob.sim.simulate`, whose step
-    must divide T_s (default: the engine default, or T_s if smaller). Returns a
+    The plant is advanced by the same engine as :func:`~tsmdob.sim.simulate` (with no
+    continuous controller; the held voltage enters through the engine's voltage input),
+    whose step must divide T_s (default: the engine default, or T_s if smaller). Returns a
     :class:`SimulationResult` with the extra channel ``measurement`` (the controller's
     input, held between samples), ``meta["saturated_fraction"]`` and
     ``meta["rms_voltage_noise_V"]`` and ``meta["rms_force_noise_N"]`` (std of the
@@ -164,20 +176,6 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     deterministic signal by about T_s |d/dt|; compare with a noise-free run to separate
     the two, as ``docs/make_noise_tradeoff.py`` does).
     """
-    import time as _time
-
-    from ..kernels.trapezoid import run_trapezoid
-    from .simulate import (
-        DEFAULT_OUTPUT_DT_S,
-        DEFAULT_STEP_S,
-        UNITS,
-        _as_reference,
-        _check_status,
-        _ncol,
-        _prepare,
-        _to_result,
-    )
-
     settings = settings or SampledSettings()
     Ts = settings.sample_time_s
     h = min(DEFAULT_STEP_S, Ts) if step_s is None else v.positive("step_s", step_s)
@@ -188,34 +186,35 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     n_samples = int(round(duration_s / Ts))
     if n_samples < 1:
         raise ValueError(f"duration_s must be >= sampling.sample_time_s ({Ts}), got {duration_s}")
-    ref = _as_reference(reference)
-    ctrl = DiscreteController.build(controller, settings, params, nominal)
-    prep = _prepare(params, "open_loop", 0.0, Ts, coupling, h, h, nominal, 1e-9, None)
+    ref = as_reference(reference)
+    ctrl = sampled_controller(controller, settings, params, nominal)
+    # the plant over one sample, driven by its voltage input alone
+    prep = prepare(params, zero_controller(), 0.0, Ts, coupling=coupling, step_s=h, output_dt_s=h, nominal=nominal)
     out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
     every = _divisor_at_most(n_chunk, int(round(out_dt / h)))
+    prep = with_steps(prep, n_chunk, every)
     rows_per_chunk = n_chunk // every
     level = 1
-    f = prep.f
-    rec = np.full((n_samples * rows_per_chunk + 2, _ncol(f, level)), np.nan)
-    q, vel, z = np.zeros(f), np.zeros(f), np.zeros(f)
-    sc, xc = np.zeros(3), np.zeros(0)
+    rec = prep.record_buffer(level, n_samples * rows_per_chunk + 2)
+    state = prep.initial_state()
     diag_all = np.array([-1.0, np.inf, 0.0, 0.0, -1.0])
-    diag = np.zeros(5)
     rng = np.random.default_rng(settings.noise_seed)
     noise = rng.normal(0.0, settings.noise_std_N, n_samples) if settings.noise_std_N > 0 else np.zeros(n_samples)
-    c_y_k = params.link.force_per_tension * params.tendon.segment_stiffness_N_per_m
+    lay = prep.model.layout(prep.nc)
+    c_y_k = prep.model.params.link.force_per_tension * prep.model.params.tendon.segment_stiffness_N_per_m
     history = [0.0] * settings.delay_samples
     meas = np.empty(n_samples)
     u_log = np.empty(n_samples)
     f_log = np.empty(n_samples)
     d_log = np.empty(n_samples)
     r_samples = np.asarray(ref(np.arange(n_samples) * Ts), float)
-    held = np.empty(n_chunk + 1)
+    held = np.zeros((n_chunk + 1, len(INPUTS)))
     ptr = 0
     saturated = 0
+    warm_up(prep)
     t0 = _time.perf_counter()
     for kk in range(n_samples):
-        y_now = -c_y_k * q[f - 1]
+        y_now = -c_y_k * state[lay.q][-1]
         f_log[kk] = y_now
         history.append(y_now)
         y = history.pop(0) + noise[kk]
@@ -224,41 +223,38 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
         u, d_hat = ctrl.step(float(r_samples[kk]), y)
         saturated += abs(u) >= settings.v_max_V
         meas[kk], u_log[kk], d_log[kk] = y, u, d_hat
-        held[:] = u
-        status, _ = run_trapezoid(prep.pars, prep.phi, prep.M1, prep.M2, prep.C, prep.D, held, q, vel, z, sc,
-                                  xc, n_chunk, every, rec[ptr:ptr + rows_per_chunk + 1], level, diag)
-        t_k = kk * Ts
+        held[:, INP.voltage] = u
         rows = rec[ptr:ptr + rows_per_chunk + 1]
+        raw = run(prep, level, state=state, inputs=held, rec=rows)
+        state = raw.state
+        t_k = kk * Ts
         rows[:, 0] += t_k
-        if diag[0] >= 0 and diag_all[0] < 0:
-            diag_all[0] = diag[0] + t_k
-        diag_all[1] = min(diag_all[1], diag[1])
-        diag_all[2] = max(diag_all[2], diag[2])
-        diag_all[3] += diag[3]
-        if status != 0:
-            diag_all[4] = diag[4] + t_k
-            _check_status(status, rec[:ptr + rows_per_chunk + 1], diag_all, q, vel, z)
+        diag = raw.diag
+        if diag[DIAG.first_negative_tension_s] >= 0 and diag_all[DIAG.first_negative_tension_s] < 0:
+            diag_all[DIAG.first_negative_tension_s] = diag[DIAG.first_negative_tension_s] + t_k
+        diag_all[DIAG.min_tension_N] = min(diag_all[DIAG.min_tension_N], diag[DIAG.min_tension_N])
+        diag_all[DIAG.newton_max] = max(diag_all[DIAG.newton_max], diag[DIAG.newton_max])
+        diag_all[DIAG.newton_total] += diag[DIAG.newton_total]
+        if raw.status != 0:
+            diag_all[DIAG.failure_time_s] = diag[DIAG.failure_time_s] + t_k
+            check_status(prep, raw.status, rec[:ptr + rows_per_chunk + 1], diag_all, state)
         ptr += rows_per_chunk
     wall = _time.perf_counter() - t0
     rec = rec[:ptr + 1]
-    # the same plant over the whole run, for the result's metadata (no second preparation)
-    whole = dataclasses.replace(prep, n_steps=n_samples * n_chunk, every=every)
-    res = _to_result(whole, rec, diag_all, wall, level)
-    k_idx = np.minimum((res.time / Ts + 1e-9).astype(int), n_samples - 1)
-    res.channels["reference"] = np.asarray(ref(res.time), float)
-    res.channels["d_hat"] = d_log[k_idx]
-    res.channels["measurement"] = meas[k_idx]
-    res.units["measurement"] = "N"
-    res.units.update({k: UNITS.get(k, res.units.get(k)) for k in ("reference", "d_hat")})
-    res.meta.update({"controller": ctrl.kind, "sample_time_s": Ts, "method": settings.method,
-                     "delay_samples": settings.delay_samples, "noise_std_N": settings.noise_std_N,
-                     "adc_resolution_N": settings.adc_resolution_N, "v_max_V": settings.v_max_V,
-                     "anti_windup": settings.anti_windup, "saturated_fraction": saturated / n_samples,
-                     # sample-to-sample voltage changes / sqrt(2): the white-noise part of u (a
-                     # deterministic u contributes about T_s |du/dt|)
-                     "rms_voltage_noise_V": float(np.std(np.diff(u_log)) / math.sqrt(2.0)) if n_samples > 1
-                     else 0.0,
-                     "rms_force_noise_N": float(np.std(np.diff(f_log)) / math.sqrt(2.0)) if n_samples > 1
-                     else 0.0,
-                     "newton_iterations_mean": float(diag_all[3] / max(n_samples * n_chunk, 1))})
-    return res
+    # the same plant over the whole run, for the result's metadata
+    whole = with_steps(prep, n_samples * n_chunk, every)
+    time = rec[:, 0]
+    k_idx = np.minimum((time / Ts + 1e-9).astype(int), n_samples - 1)
+    meta = {"controller": ctrl.kind, "sample_time_s": Ts, "method": settings.method,
+            "delay_samples": settings.delay_samples, "noise_std_N": settings.noise_std_N,
+            "adc_resolution_N": settings.adc_resolution_N, "v_max_V": settings.v_max_V,
+            "anti_windup": settings.anti_windup, "saturated_fraction": saturated / n_samples,
+            # sample-to-sample voltage changes / sqrt(2): the white-noise part of u (a
+            # deterministic u contributes about T_s |du/dt|)
+            "rms_voltage_noise_V": float(np.std(np.diff(u_log)) / math.sqrt(2.0)) if n_samples > 1 else 0.0,
+            "rms_force_noise_N": float(np.std(np.diff(f_log)) / math.sqrt(2.0)) if n_samples > 1 else 0.0,
+            "newton_iterations_mean": float(diag_all[DIAG.newton_total] / max(n_samples * n_chunk, 1))}
+    return to_result(whole, rec, diag_all, wall, level,
+                     channels={"reference": np.asarray(ref(time), float), "d_hat": d_log[k_idx],
+                               "measurement": meas[k_idx]},
+                     units={"measurement": "N"}, meta=meta)

@@ -1,0 +1,226 @@
+"""How the motor meets the chain: the variants of the segment plant.
+
+Each variant is a named-tuple class (``pars``: the plant vector indexed by
+:data:`~tsmdob.kernels.layout.SEG`, ``phi``: the segments' wrap angles) and one
+implementation of every hook below. The engine calls the hooks; numba resolves them
+per variant at compile time (:mod:`tsmdob.kernels.variants`).
+
+The drive state is ``[i_a, theta_l, omega_l]`` (current, shaft angle, shaft speed).
+
+* :class:`StallPlant`, the paper's stall assumption: T_in = eta n_g K_t i_a / rho_l
+  (``k_torque`` i_a), back-EMF from theta_l' = -v_1/rho_l (``k_emf`` per m/s of v_1);
+  the Newton unknowns are the segments' step displacements.
+* :class:`DynamicPlant`: the shaft J theta'' + B theta' = eta n_g K_t i_a - rho_l T_in,
+  eq. (2)/(4), pulls segment 1 through one more tendon spring, T_in = k (q_1 + rho_l
+  theta_l); the shaft's angle step is one more unknown, placed first.
+
+Electrical dynamics (1) in both: L i' + R i = u - e_b.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+from numba import njit
+
+from .layout import SEG
+from .variants import variant_hook
+
+StallPlant = namedtuple("StallPlant", ["pars", "phi"])
+DynamicPlant = namedtuple("DynamicPlant", ["pars", "phi"])
+
+# ---- the hooks (one table of implementations each) ---------------------------------
+_UNKNOWNS, _TENSION, _EMF, _SHAFT, _BEGIN, _PREDICT, _END, _RESIDUAL = ({} for _ in range(8))
+_RES_WEIGHT, _UNK_WEIGHT, _JACOBIAN, _ACCEPT = ({} for _ in range(4))
+
+#: number of Newton unknowns the drive adds in front of the segments' (a literal)
+drive_unknowns = variant_hook("drive_unknowns", _UNKNOWNS)
+#: T_in at a state: (plant, q, i_a, theta) -> N
+drive_tension = variant_hook("drive_tension", _TENSION)
+#: back-EMF e_b: (plant, v, omega) -> V
+drive_back_emf = variant_hook("drive_back_emf", _EMF)
+#: shaft rates: (plant, i_a, omega, T_in) -> (theta', omega')
+drive_shaft_rates = variant_hook("drive_shaft_rates", _SHAFT)
+#: start of a step: (plant, v, i_a, om, T_in, inv_a, h, u_sum) -> (ic, di_x, H0) with
+#: i(n+1) = ic + di_x dq[0] + di_f dq[-1]
+drive_begin = variant_hook("drive_begin", _BEGIN)
+#: Newton start for the drive's unknowns: (plant, dq, om, om_prev, h, first)
+drive_predict = variant_hook("drive_predict", _PREDICT)
+#: T_in(n+1) and its derivatives: (plant, dq, q1, i1, th, di_x, di_f) ->
+#: (T_in1, dT_in/d dq[0], dT_in/d dq_1, dT_in/d dq_f)
+drive_end_tension = variant_hook("drive_end_tension", _END)
+#: the drive's residual rows: (plant, dq, res, i1, T_in1, om, H0, h)
+drive_residual = variant_hook("drive_residual", _RESIDUAL)
+#: weight of residual row j in the convergence norm (to N): (plant, j)
+drive_residual_weight = variant_hook("drive_residual_weight", _RES_WEIGHT)
+#: weight of unknown j in the update test (to m): (plant, j)
+drive_unknown_weight = variant_hook("drive_unknown_weight", _UNK_WEIGHT)
+#: the drive's Jacobian entries, returns the corner kappa (row of dq_1, column of dq_f
+#: in the stall plant): (plant, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h) -> kappa
+drive_jacobian = variant_hook("drive_jacobian", _JACOBIAN)
+#: accept a step: (plant, dq, th, om, h) -> (th, om)
+drive_accept = variant_hook("drive_accept", _ACCEPT)
+
+
+# ---- stall ------------------------------------------------------------------------
+@njit(cache=True)
+def _stall_unknowns(plant):
+    return 0
+
+
+@njit(cache=True)
+def _stall_tension(plant, q, i_a, th):
+    return plant.pars[SEG.k_torque] * i_a
+
+
+@njit(cache=True)
+def _stall_emf(plant, v, om):
+    return -plant.pars[SEG.k_emf] * v[0]
+
+
+@njit(cache=True)
+def _stall_shaft(plant, i_a, om, T_in):
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def _stall_begin(plant, v, i_a, om, T_in, inv_a, h, u_sum):
+    p = plant.pars
+    k_emf = p[SEG.k_emf]
+    eb = _stall_emf(plant, v, om)
+    ic = inv_a * ((p[SEG.L] / h - 0.5 * p[SEG.R]) * i_a + 0.5 * u_sum - 0.5 * eb)
+    ic -= inv_a * 0.5 * (k_emf * v[0])  # eb(n+1) = -k_emf (2 dq_1/h - v_1)
+    return ic, inv_a * k_emf / h, 0.0
+
+
+@njit(cache=True)
+def _stall_predict(plant, dq, om, om_prev, h, first):
+    pass
+
+
+@njit(cache=True)
+def _stall_end(plant, dq, q1, i1, th, di_x, di_f):
+    k_tq = plant.pars[SEG.k_torque]
+    dTin_x = k_tq * di_x  # d T_in / d dq_1
+    return k_tq * i1, dTin_x, dTin_x, k_tq * di_f
+
+
+@njit(cache=True)
+def _stall_residual(plant, dq, res, i1, T_in1, om, H0, h):
+    pass
+
+
+@njit(cache=True)
+def _unit_weight(plant, j):
+    return 1.0
+
+
+@njit(cache=True)
+def _stall_jacobian(plant, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h):
+    return 0.5 * (1.0 + 0.5 * z1[0] * plant.phi[0]) * dTin_f  # d res_1 / d dq_f
+
+
+@njit(cache=True)
+def _stall_accept(plant, dq, th, om, h):
+    return th, om
+
+
+# ---- dynamic ----------------------------------------------------------------------
+@njit(cache=True)
+def _dynamic_unknowns(plant):
+    return 1
+
+
+@njit(cache=True)
+def _dynamic_tension(plant, q, i_a, th):
+    p = plant.pars
+    return p[SEG.k] * (q[0] + p[SEG.rho_l] * th)
+
+
+@njit(cache=True)
+def _dynamic_emf(plant, v, om):
+    return plant.pars[SEG.k_emf] * om
+
+
+@njit(cache=True)
+def _dynamic_shaft(plant, i_a, om, T_in):
+    p = plant.pars
+    return om, (p[SEG.k_torque] * i_a - p[SEG.rho_l] * T_in - p[SEG.B] * om) / p[SEG.J]
+
+
+@njit(cache=True)
+def _dynamic_begin(plant, v, i_a, om, T_in, inv_a, h, u_sum):
+    p = plant.pars
+    k_emf = p[SEG.k_emf]
+    eb = _dynamic_emf(plant, v, om)
+    H0 = p[SEG.k_torque] * i_a - p[SEG.rho_l] * T_in - p[SEG.B] * om
+    ic = inv_a * ((p[SEG.L] / h - 0.5 * p[SEG.R]) * i_a + 0.5 * u_sum - 0.5 * eb)
+    ic -= inv_a * 0.5 * (-k_emf * om)  # eb(n+1) = k_emf (2 dth/h - om)
+    return ic, -inv_a * k_emf / h, H0
+
+
+@njit(cache=True)
+def _dynamic_predict(plant, dq, om, om_prev, h, first):
+    dq[0] = h * om if first else 0.5 * h * (3.0 * om - om_prev)
+
+
+@njit(cache=True)
+def _dynamic_end(plant, dq, q1, i1, th, di_x, di_f):
+    p = plant.pars
+    k, rho_l = p[SEG.k], p[SEG.rho_l]
+    th1 = th + dq[0]
+    return k * (q1[0] + rho_l * th1), k * rho_l, k, 0.0
+
+
+@njit(cache=True)
+def _dynamic_residual(plant, dq, res, i1, T_in1, om, H0, h):
+    p = plant.pars
+    om1 = 2.0 * dq[0] / h - om
+    H1 = p[SEG.k_torque] * i1 - p[SEG.rho_l] * T_in1 - p[SEG.B] * om1
+    res[0] = p[SEG.J] * (om1 - om) / h - 0.5 * (H0 + H1)
+
+
+@njit(cache=True)
+def _dynamic_res_weight(plant, j):
+    return 1.0 / plant.pars[SEG.rho_l] if j == 0 else 1.0  # torque row -> N
+
+
+@njit(cache=True)
+def _dynamic_unk_weight(plant, j):
+    return plant.pars[SEG.rho_l] if j == 0 else 1.0  # angle -> m
+
+
+@njit(cache=True)
+def _dynamic_jacobian(plant, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h):
+    p = plant.pars
+    k, rho_l, k_tq = p[SEG.k], p[SEG.rho_l], p[SEG.k_torque]
+    di[0] = 2.0 * p[SEG.J] / (h * h) - 0.5 * (k_tq * di_x - rho_l * dTin_x - p[SEG.B] * 2.0 / h)
+    up[0] = 0.5 * rho_l * k  # d res_0 / d dq_1
+    lo[1] = 0.5 * k * rho_l * (1.0 + 0.5 * z1[0] * plant.phi[0])  # d res_1 / d dtheta
+    return -0.5 * k_tq * di_f  # d res_0 / d dq_f
+
+
+@njit(cache=True)
+def _dynamic_accept(plant, dq, th, om, h):
+    return th + dq[0], 2.0 * dq[0] / h - om
+
+
+def register_drive(cls, *, unknowns, tension, back_emf, shaft_rates, begin, predict, end_tension, residual,
+                   residual_weight, unknown_weight, jacobian, accept):
+    """Add a drive variant: ``cls`` is its named-tuple class, each keyword an njit
+    implementation of the hook of the same name."""
+    for table, impl in ((_UNKNOWNS, unknowns), (_TENSION, tension), (_EMF, back_emf), (_SHAFT, shaft_rates),
+                        (_BEGIN, begin), (_PREDICT, predict), (_END, end_tension), (_RESIDUAL, residual),
+                        (_RES_WEIGHT, residual_weight), (_UNK_WEIGHT, unknown_weight), (_JACOBIAN, jacobian),
+                        (_ACCEPT, accept)):
+        table[cls] = impl
+
+
+register_drive(StallPlant, unknowns=_stall_unknowns, tension=_stall_tension, back_emf=_stall_emf,
+               shaft_rates=_stall_shaft, begin=_stall_begin, predict=_stall_predict, end_tension=_stall_end,
+               residual=_stall_residual, residual_weight=_unit_weight, unknown_weight=_unit_weight,
+               jacobian=_stall_jacobian, accept=_stall_accept)
+register_drive(DynamicPlant, unknowns=_dynamic_unknowns, tension=_dynamic_tension, back_emf=_dynamic_emf,
+               shaft_rates=_dynamic_shaft, begin=_dynamic_begin, predict=_dynamic_predict,
+               end_tension=_dynamic_end, residual=_dynamic_residual, residual_weight=_dynamic_res_weight,
+               unknown_weight=_dynamic_unk_weight, jacobian=_dynamic_jacobian, accept=_dynamic_accept)

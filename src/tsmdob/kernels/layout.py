@@ -1,0 +1,58 @@
+"""Named positions in the plain parameter and input vectors the kernels take.
+
+A model declares the names of its parameters; :func:`index` turns them into integer
+constants (an ``IntEnum``) that njit code indexes with (``pars[SEG.k]``), so no kernel
+reads a parameter by a literal position."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+def index(name: str, names) -> type[IntEnum]:
+    """An IntEnum ``name`` with members ``names`` numbered 0, 1, ..."""
+    return IntEnum(name, tuple(names), start=0)
+
+
+#: Parameters of the segment plant (21)-(24) with the motor (1)-(2), SI units:
+#: segment mass m [kg], damping b [N s/m], stiffness k [N/m], Dahl sigma [1/m],
+#: Coulomb mu_c [-], inductance L [H], resistance R [ohm], back-EMF gain k_emf and
+#: torque gain k_torque (per coupling, see tsmdob.plant), pulley radius rho_l [m],
+#: shaft inertia J [kg m^2] and damping B [N m s/rad], force per tension c_y [-].
+SEGMENT_PARAMS = ("m", "b", "k", "sigma", "mu_c", "L", "R", "k_emf", "k_torque", "rho_l", "J", "B", "c_y")
+SEG = index("SegmentParam", SEGMENT_PARAMS)
+
+#: Engine settings: step h [s], Newton force tolerance [N], Newton iteration cap,
+#: divergence limit on |T_in|, |T_out| [N].
+STEP_SETTINGS = ("h", "force_tol", "max_iter", "tension_limit")
+STEP = index("StepSetting", STEP_SETTINGS)
+
+#: Exogenous inputs, one row per step: the reference r [N] and a voltage added to the
+#: controller's output at the plant input [V] (a held sampled-data voltage, or an input
+#: disturbance d of Figure 2).
+INPUTS = ("reference", "voltage")
+INP = index("Input", INPUTS)
+
+#: Fixed leading columns of a record row; then T_1..T_f, F_1..F_f, z_1..z_f, q_1..q_f, v_1..v_f.
+RECORD_COLUMNS = ("time", "reference", "force", "voltage", "d_hat", "current", "tension_in", "theta", "omega")
+COL = {name: j for j, name in enumerate(RECORD_COLUMNS)}
+NCOL_FIXED = len(RECORD_COLUMNS)
+#: Per-segment blocks recorded at record_level 1 and 2.
+SEGMENT_BLOCKS = (("tension", "friction", "dahl"), ("position", "velocity"))
+
+#: Diagnostics the engine fills: first time a tension < 0 (or -1), minimum tension,
+#: max and total Newton iterations, time of failure (or -1).
+DIAGNOSTICS = ("first_negative_tension_s", "min_tension_N", "newton_max", "newton_total", "failure_time_s")
+DIAG = index("Diagnostic", DIAGNOSTICS)
+
+STATUS_MESSAGES = {
+    0: "ok",
+    1: "state became non-finite",
+    2: "Newton iteration did not converge",
+    3: "a tension exceeded the divergence limit",
+}
+
+
+def record_width(f: int, record_level: int) -> int:
+    """Columns of a record row for f segments at a record level (0, 1 or 2)."""
+    return NCOL_FIXED + f * sum(len(b) for b in SEGMENT_BLOCKS[:record_level])

@@ -1,0 +1,254 @@
+"""The bridge between the user's objects and the kernels: :func:`prepare` turns a plant
+model, a controller and the inputs into kernel arrays; :func:`run` advances them;
+:func:`check_status` raises :class:`SimulationError` for a run that went bad;
+:func:`to_result` builds the :class:`SimulationResult`. Every driver
+(``simulate``, ``simulate_batch``, ``simulate_sampled``) goes through these.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import numbers
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.dob import ControllerSS
+from ..kernels import COL, DIAG, INP, STATUS_MESSAGES, LinearController, record_width, run_trapezoid
+from ..kernels.layout import INPUTS, NCOL_FIXED, SEGMENT_BLOCKS, STEP_SETTINGS
+from ..params import validate as v
+from ..params.groups import TSMParams
+from ..plant.model import PlantModel, plant_model
+from .controllers import as_state_space
+from .references import Reference, Step, paper_demo_reference
+from .result import SimulationError, SimulationResult
+
+__all__ = ["prepare", "run", "check_status", "to_result", "as_reference", "trapezoid_matrices", "PreparedRun",
+           "RawRun", "DEFAULT_STEP_S", "DEFAULT_OUTPUT_DT_S", "DEFAULT_MAX_NEWTON_ITERATIONS"]
+
+#: Default engine step. Chosen from the convergence study in the tests and README:
+#: at 1 us the engine agrees with tight solve_ivp runs to about 0.3-0.4 % of the peak
+#: force on short windows (see README, "Numerical method").
+DEFAULT_STEP_S = 1e-6
+#: Default spacing of recorded samples.
+DEFAULT_OUTPUT_DT_S = 5e-5
+#: Newton iteration cap per step (the line search needs ~100 on rare steps at h = 100 us).
+DEFAULT_MAX_NEWTON_ITERATIONS = 200
+
+
+def trapezoid_matrices(ctrl: ControllerSS, h: float):
+    """x+ = M1 x + M2 (w + w+): the trapezoidal rule for x' = A x + B w."""
+    n = ctrl.nstates
+    if n == 0:
+        return np.zeros((0, 0)), np.zeros((0, 2))
+    lhs = np.eye(n) - 0.5 * h * ctrl.A
+    M1 = np.linalg.solve(lhs, np.eye(n) + 0.5 * h * ctrl.A)
+    M2 = np.linalg.solve(lhs, 0.5 * h * ctrl.B)
+    return M1, M2
+
+
+def as_reference(reference):
+    """A reference signal from a Reference, a callable r(t), a number (a step) or None
+    (the paper's demo reference)."""
+    if reference is None:
+        return paper_demo_reference()
+    if isinstance(reference, numbers.Real) and not isinstance(reference, bool):
+        return Step(float(reference))
+    if isinstance(reference, Reference) or callable(reference):
+        return reference
+    raise ValueError(f"reference must be a Reference, a callable r(t) or a number, got {reference!r}")
+
+
+@dataclass(frozen=True)
+class PreparedRun:
+    """Everything the kernel needs for one plant, and what the result needs to be named."""
+
+    model: PlantModel
+    controller: ControllerSS
+    kernel_plant: tuple
+    kernel_controller: LinearController
+    inputs: np.ndarray  # (n_steps + 1, len(INPUTS))
+    settings: np.ndarray  # indexed by STEP
+    n_steps: int
+    every: int
+    step_s: float
+
+    @property
+    def n_rec(self) -> int:
+        return self.n_steps // self.every + 1
+
+    @property
+    def f(self) -> int:
+        return self.model.f
+
+    @property
+    def nc(self) -> int:
+        return self.controller.nstates
+
+    @property
+    def state_size(self) -> int:
+        return self.model.layout(self.nc).size
+
+    def initial_state(self) -> np.ndarray:
+        """The rest state: x_i = (i-1) l/f, all tensions, currents and controller states zero."""
+        return np.zeros(self.state_size)
+
+    def record_buffer(self, record_level: int, rows: int | None = None) -> np.ndarray:
+        return np.full(((self.n_rec + 1) if rows is None else rows, record_width(self.f, record_level)), np.nan)
+
+
+@dataclass(frozen=True)
+class RawRun:
+    """What the kernel returned for one run."""
+
+    status: int
+    rec: np.ndarray
+    diag: np.ndarray
+    state: np.ndarray
+    wall_time_s: float
+
+
+def engine_settings(step_s: float, force_tol_N: float, tension_limit_N: float,
+                    max_iter: int = DEFAULT_MAX_NEWTON_ITERATIONS) -> np.ndarray:
+    vals = {"h": step_s, "force_tol": force_tol_N, "max_iter": float(max_iter), "tension_limit": tension_limit_N}
+    return np.array([vals[n] for n in STEP_SETTINGS], float)
+
+
+def prepare(params, controller, reference, duration_s, *, coupling="stall", step_s=DEFAULT_STEP_S,
+            output_dt_s=None, nominal=None, force_tol_N=1e-9, tension_limit_N=None,
+            voltage=None, inputs=None) -> PreparedRun:
+    """Validate the inputs and build the kernel arrays.
+
+    ``params``: a TSMParams (with ``coupling`` naming the plant model) or a PlantModel;
+    ``controller``: a registered name or any object of the controller contract;
+    ``voltage``: optional array of one voltage per step (n_steps + 1) added at the plant
+    input."""
+    model = plant_model(params, coupling) if isinstance(params, TSMParams | PlantModel) else None
+    if model is None:
+        raise ValueError(f"params must be a TSMParams, got {type(params).__name__}")
+    duration_s = v.positive("duration_s", duration_s)
+    step_s = v.positive("step_s", step_s)
+    if step_s > duration_s:
+        raise ValueError(f"step_s must be <= duration_s ({duration_s}), got {step_s}")
+    out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
+    if tension_limit_N is None:
+        tension_limit_N = 0.05 * model.params.tendon.axial_stiffness_N
+    tension_limit_N = v.positive("tension_limit_N", tension_limit_N)
+    ctrl = as_state_space(controller, model.params, nominal)
+    ref = as_reference(reference)
+    n_steps = int(round(duration_s / step_s))
+    every = max(1, int(round(out_dt / step_s)))
+    if inputs is None:
+        inputs = sampled_inputs(ref, n_steps, step_s, voltage)
+    elif inputs.shape != (n_steps + 1, len(INPUTS)):
+        raise ValueError(f"inputs must have shape {(n_steps + 1, len(INPUTS))}, got {inputs.shape}")
+    M1, M2 = trapezoid_matrices(ctrl, step_s)
+    kctrl = LinearController(np.ascontiguousarray(M1), np.ascontiguousarray(M2), np.ascontiguousarray(ctrl.C),
+                             np.ascontiguousarray(ctrl.D))
+    return PreparedRun(model, ctrl, model.kernel_plant(), kctrl, inputs,
+                       engine_settings(step_s, force_tol_N, tension_limit_N), n_steps, every, step_s)
+
+
+def sampled_inputs(reference, n_steps: int, step_s: float, voltage=None) -> np.ndarray:
+    """Input rows [r, voltage] on the step grid t_n = n h."""
+    inputs = np.zeros((n_steps + 1, len(INPUTS)))
+    t_grid = np.arange(n_steps + 1) * step_s
+    r = np.asarray(reference(t_grid), float)
+    if r.shape != t_grid.shape or not np.all(np.isfinite(r)):
+        raise ValueError("reference must give one finite value per time point")
+    inputs[:, INP.reference] = r
+    if voltage is not None:
+        inputs[:, INP.voltage] = voltage
+    return inputs
+
+
+def with_steps(prep: PreparedRun, n_steps: int, every: int) -> PreparedRun:
+    """The same plant and controller described over another number of steps (for the
+    metadata of a run assembled from several kernel calls); inputs are not resampled."""
+    return dataclasses.replace(prep, n_steps=n_steps, every=every)
+
+
+def warm_up(prep: PreparedRun):
+    """Compile (or load from cache) the kernel outside the timed region, so that
+    ``meta["wall_time_s"]`` is the simulation alone."""
+    run_trapezoid(prep.kernel_plant, prep.kernel_controller, prep.inputs[:2], prep.initial_state(), prep.settings,
+                  1, 1, prep.record_buffer(0, 3), 0, np.zeros(len(DIAG)))
+
+
+def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_steps=None, rec=None) -> RawRun:
+    """Advance a prepared run. ``state`` (default: rest) is copied, not changed;
+    ``inputs``, ``n_steps`` and ``rec`` override the prepared ones (the sampled-data
+    loop runs one sample at a time)."""
+    state = prep.initial_state() if state is None else np.array(state, float)
+    rec = prep.record_buffer(record_level) if rec is None else rec
+    diag = np.zeros(len(DIAG))
+    t0 = _time.perf_counter()
+    status, _ = run_trapezoid(prep.kernel_plant, prep.kernel_controller, prep.inputs if inputs is None else inputs,
+                              state, prep.settings, prep.n_steps if n_steps is None else n_steps, prep.every, rec,
+                              record_level, diag)
+    return RawRun(int(status), rec, diag, state, _time.perf_counter() - t0)
+
+
+def check_status(prep: PreparedRun, status: int, rec, diag, state=None):
+    """Raise :class:`SimulationError` (with the time, the last recorded values, the
+    state if given, and a hint) unless ``status`` is 0."""
+    if status == 0:
+        return
+    rows = rec[~np.isnan(rec[:, 0])]
+    last = rows[-1]
+    info = {"current_A": last[COL["current"]], "tension_in_N": last[COL["tension_in"]],
+            "force_N": last[COL["force"]], "voltage_V": last[COL["voltage"]]}
+    if state is not None:
+        lay = prep.model.layout(prep.nc)
+        for name, sl in (("q_m", lay.q), ("v_m_per_s", lay.v), ("z", lay.z), ("controller_state", lay.xc)):
+            info[name] = np.array(state[sl])
+    hint = ""
+    if diag[DIAG.min_tension_N] < 0.0:
+        hint += (f"; tensions had gone negative (min {diag[DIAG.min_tension_N]:.4g} N, first at "
+                 f"t = {diag[DIAG.first_negative_tension_s]:.6g} s): the segment springs push and a negative "
+                 "normal force makes the friction feed energy in, so the loop is most likely unstable")
+    elif status == 2:
+        hint += "; try a smaller step_s"
+    raise SimulationError(f"simulation stopped: {STATUS_MESSAGES[int(status)]}", float(diag[DIAG.failure_time_s]),
+                          info, hint)
+
+
+def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channels=None, units=None,
+              meta=None) -> SimulationResult:
+    """The user's result: the model's channels from the record rows, and the metadata.
+    ``channels`` add or replace channels (their units from the model or ``units``),
+    ``meta`` adds or replaces metadata."""
+    rows = int(np.sum(~np.isnan(rec[:, 0])))
+    rec = rec[:rows]
+    f = prep.f
+    ch = {name: rec[:, j].copy() for name, j in COL.items()}
+    col = NCOL_FIXED
+    for level, names in enumerate(SEGMENT_BLOCKS, start=1):
+        for name in names:
+            if record_level >= level:
+                ch[name] = rec[:, col:col + f].copy()
+            col += f
+    all_units = {**prep.model.channels, **(units or {})}
+    ch = {k: val for k, val in ch.items() if k in prep.model.channels}
+    ch.update(channels or {})
+    info = {
+        "params": prep.model.params.name, "controller": prep.controller.kind, "coupling": prep.model.name,
+        "step_s": prep.step_s, "output_dt_s": prep.every * prep.step_s,
+        "duration_s": prep.n_steps * prep.step_s, "wall_time_s": wall_time_s,
+        "first_negative_tension_s": (None if diag[DIAG.first_negative_tension_s] < 0
+                                     else float(diag[DIAG.first_negative_tension_s])),
+        "min_tension_N": float(diag[DIAG.min_tension_N]),
+        "newton_iterations_max": int(diag[DIAG.newton_max]),
+        "newton_iterations_mean": float(diag[DIAG.newton_total] / max(prep.n_steps, 1)),
+        **(meta or {}),
+    }
+    return SimulationResult(ch, {k: all_units[k] for k in ch}, info)
+
+
+def simulate_prepared(prep: PreparedRun, record_level: int) -> SimulationResult:
+    """Run a prepared plant from rest and return its result (raises on divergence)."""
+    warm_up(prep)
+    raw = run(prep, record_level)
+    check_status(prep, raw.status, raw.rec, raw.diag, raw.state)
+    return to_result(prep, raw.rec, raw.diag, raw.wall_time_s, record_level)
