@@ -28,10 +28,9 @@ import numpy as np
 import tsmdob
 from tsmdob.plant import plant_model
 from tsmdob.robust import PhysicalUncertainty
-from tsmdob.sim import PI, PIDOB, paper_demo_reference, simulate, simulate_batch
+from tsmdob.sim import PI, PIDOB, as_state_space, paper_demo_reference, simulate, simulate_batch
 from tsmdob.sim.ivp import simulate_ivp
 from tsmdob.sim.peers import rk4_force
-from tsmdob.sim import as_state_space
 
 REAL = tsmdob.load_preset("lee2025-real")
 NOM = tsmdob.load_preset("lee2025-nominal")

@@ -38,10 +38,10 @@ from .params.groups import TSMParams
 from .params.presets import load_preset
 from .params.toml_io import PARAM_SECTIONS, ConfigError, params_from_dict, params_to_dict, read_toml
 from .sim.controllers import PI, PIDOB, OpenLoop
+from .sim.engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from .sim.metrics import nominal_response, run_metrics
 from .sim.references import Reference, paper_demo_reference, reference_from_dict
 from .sim.sampled import SampledSettings, simulate_sampled
-from .sim.engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from .sim.simulate import simulate
 
 CONTROLLERS = ("open_loop", "pi", "pi_dob", "compare")

@@ -5,9 +5,8 @@ import numpy as np
 import tsmdob
 from tsmdob.kernels.rk4 import rhs
 from tsmdob.plant import plant_model
-from tsmdob.sim import PIDOB, Step, simulate
+from tsmdob.sim import PIDOB, Step, as_state_space, simulate
 from tsmdob.sim.peers import rk4_force
-from tsmdob.sim import as_state_space
 
 
 def test_numba_rhs_equals_numpy_reference():

@@ -12,9 +12,8 @@ import pytest
 import tsmdob
 from tsmdob.cli import main
 from tsmdob.codegen import export_c
-from tsmdob.sim import PI, PIDOB, Step, simulate
+from tsmdob.sim import PI, PIDOB, Step, as_state_space, simulate
 from tsmdob.sim.sampled import DiscreteController, SampledSettings, simulate_sampled
-from tsmdob.sim import as_state_space
 
 REAL = tsmdob.load_preset("lee2025-real")
 NOM = tsmdob.load_preset("lee2025-nominal")

@@ -142,5 +142,6 @@ def nominal_closed_loop(Pn, C_tf):
     return control.feedback(Pn * C_tf, 1)
 
 
-__all__ = ["ControllerSS", "ss_matrices", "tf_coefficients", "zero_controller", "open_loop_controller", "pi_controller_ss", "dob_controller",
+__all__ = ["ControllerSS", "ss_matrices", "tf_coefficients", "zero_controller", "open_loop_controller",
+           "pi_controller_ss", "dob_controller",
            "nominal_closed_loop", "pi_controller"]
