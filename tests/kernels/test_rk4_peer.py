@@ -19,7 +19,7 @@ def test_numba_rhs_equals_numpy_reference():
         y = rng.normal(size=lay.size) * 1e-6
         y[lay.z] = rng.uniform(-0.15, 0.15, 20)
         out = np.empty(lay.size)
-        rhs(model.kernel_plant(), ctrl.A, ctrl.B, ctrl.C, ctrl.D, y, 3.0, out)
+        rhs(model.kernel_plant(), model.phi, ctrl.A, ctrl.B, ctrl.C, ctrl.D, y, 3.0, out)
         np.testing.assert_allclose(out, f_np(0.0, y), rtol=1e-12, atol=1e-12)
 
 

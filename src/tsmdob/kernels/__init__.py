@@ -10,6 +10,13 @@ from the layers above is imported here; kernels compile on first call
 * :mod:`.linalg`: the tridiagonal-plus-corner solve;
 * :mod:`.trapezoid`: the engine; :mod:`.batch`: many plants in parallel;
   :mod:`.rk4`: the explicit peer.
+
+Two rules keep the hot loop as fast as one hand-written function (measured: without
+them the engine ran 1.8x slower). Kernels use ``error_model="numpy"`` (a float division
+by zero gives inf/nan, caught by the divergence checks, instead of an exception path).
+A function called once per Newton iteration that takes arrays calls nothing compiled
+apart: its helpers are ``inline="always"``; otherwise numba keeps atomic reference
+counts on every array argument of every call.
 """
 
 from .controller import LinearController

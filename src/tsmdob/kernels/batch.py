@@ -5,32 +5,35 @@ from __future__ import annotations
 from numba import njit, prange
 from numba.extending import overload
 
-from .controller import LinearController
 from .trapezoid import run_trapezoid
 
 
-def with_parameters(proto, pars, phi):
-    """A plant of ``proto``'s variant with other parameters (njit code only)."""
-    raise NotImplementedError("with_parameters is callable from numba-compiled code only")
+def from_vector(proto, pars):
+    """A plant of ``proto``'s variant whose fields are ``pars`` (njit code only)."""
+    raise NotImplementedError("from_vector is callable from numba-compiled code only")
 
 
-@overload(with_parameters)
-def _with_parameters(proto, pars, phi):
+@overload(from_vector)
+def _from_vector(proto, pars):
     cls = proto.instance_class
-    return lambda proto, pars, phi: cls(pars, phi)
+    n = len(cls._fields)
+    # cls(pars[0], ..., pars[n-1]), written out for this variant
+    src = f"def build(proto, pars):\n    return cls({', '.join(f'pars[{j}]' for j in range(n))})\n"
+    scope = {"cls": cls}
+    exec(src, scope)  # noqa: S102 - generated from the field count only
+    return scope["build"]
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def run_batch(proto, pars, phi, M1, M2, Cc, Dc, inputs, states, settings, n_steps, record_every, rec,
               record_level, status, steps_done, diag):
-    """Plant b is ``proto``'s variant with pars[b], phi[b], controller M1[b], M2[b],
-    Cc[b], Dc[b], initial state states[b] (updated), settings[b]; it writes rec[b],
-    status[b], diag[b]. All plants share the input rows ``inputs``."""
+    """Plant b is ``proto``'s variant with parameters pars[b] (in field order), wrap
+    angles phi[b], controller M1[b], M2[b], Cc[b], Dc[b], initial state states[b]
+    (updated) and settings[b]; it writes rec[b], status[b], diag[b]. All plants share
+    the input rows ``inputs``."""
     nb = pars.shape[0]
     for b in prange(nb):
-        plant = with_parameters(proto, pars[b], phi[b])
-        ctrl = LinearController(M1[b], M2[b], Cc[b], Dc[b])
-        st, done = run_trapezoid(plant, ctrl, inputs, states[b], settings[b], n_steps, record_every, rec[b],
-                                 record_level, diag[b])
+        st, done = run_trapezoid(from_vector(proto, pars[b]), phi[b], M1[b], M2[b], Cc[b], Dc[b], inputs, states[b],
+                                 settings[b], n_steps, record_every, rec[b], record_level, diag[b])
         status[b] = st
         steps_done[b] = done

@@ -16,9 +16,10 @@ from numba import njit
 from .friction import dahl_rate, dahl_step
 
 
-@njit(cache=True)
-def segment_forces(q, v, z, T_in, phi, k, b, G, T, F):
-    """Net force G_i on each segment, tensions T_i (T_f = T_out) and friction F_i = z_i N_i."""
+@njit(cache=True, inline="always", error_model="numpy")
+def segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F):
+    """Net force G_i on each segment, tensions T_i (T_f = T_out) and friction F_i = z_i N_i
+    (inlined where it is called; :func:`segment_forces` is the same, called)."""
     f = q.shape[0]
     for i in range(f - 1):
         T[i] = k * (q[i + 1] - q[i])
@@ -32,17 +33,23 @@ def segment_forces(q, v, z, T_in, phi, k, b, G, T, F):
         G[i] = b * (vr - 2.0 * v[i] + vl) + T[i] - left - F[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def segment_forces(q, v, z, T_in, phi, k, b, G, T, F):
+    """Net force G_i on each segment, tensions T_i (T_f = T_out) and friction F_i = z_i N_i."""
+    segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F)
+
+
+@njit(cache=True, error_model="numpy")
 def segment_rates(q, v, z, T_in, phi, m, k, b, mu_c, sigma, dq, dv, dz, G, T, F):
     """Continuous-time rates of the chain: q' = v, v' = G/m, z' = Dahl rate."""
-    segment_forces(q, v, z, T_in, phi, k, b, G, T, F)
+    segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F)
     for i in range(q.shape[0]):
         dq[i] = v[i]
         dv[i] = G[i] / m
         dz[i] = dahl_rate(z[i], v[i], mu_c, sigma)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def segment_step_state(q, v, z, dq, off, h, inv_h, mu_c, sigma, q1, v1, z1, dz1):
     """End-of-step positions, velocities (trapezoidal: v1 = 2 dq/h - v) and Dahl states
     (with dz1/d dq) for step displacements dq[off:]."""
@@ -54,7 +61,7 @@ def segment_step_state(q, v, z, dq, off, h, inv_h, mu_c, sigma, q1, v1, z1, dz1)
         dz1[j] = dzz
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def segment_jacobian(m, b, k, h, phi, T_in1, T1, z1, dz1, dTin_q1, off, lo, di, up):
     """The chain's rows of J = 2m/h^2 I - (1/2) dG(n+1)/d dq: diagonal and off-diagonals
     of rows off..off+f-1. ``dTin_q1`` is dT_in(n+1)/d dq_1 from the drive."""

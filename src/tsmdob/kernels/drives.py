@@ -1,8 +1,8 @@
 """How the motor meets the chain: the variants of the segment plant.
 
-Each variant is a named-tuple class (``pars``: the plant vector indexed by
-:data:`~tsmdob.kernels.layout.SEG`, ``phi``: the segments' wrap angles) and one
-implementation of every hook below. The engine calls the hooks; numba resolves them
+Each variant is a named-tuple class whose fields are the plant's parameters
+(:data:`~tsmdob.kernels.layout.SEGMENT_PARAMS`, floats, so a plant is passed by value
+and read by name) and one implementation of every hook below. The engine calls the hooks; numba resolves them
 per variant at compile time (:mod:`tsmdob.kernels.variants`).
 
 The drive state is ``[i_a, theta_l, omega_l]`` (current, shaft angle, shaft speed).
@@ -23,184 +23,177 @@ from collections import namedtuple
 
 from numba import njit
 
-from .layout import SEG
+from .layout import SEGMENT_PARAMS
 from .variants import variant_hook
 
-StallPlant = namedtuple("StallPlant", ["pars", "phi"])
-DynamicPlant = namedtuple("DynamicPlant", ["pars", "phi"])
+StallPlant = namedtuple("StallPlant", SEGMENT_PARAMS)
+DynamicPlant = namedtuple("DynamicPlant", SEGMENT_PARAMS)
 
 # ---- the hooks (one table of implementations each) ---------------------------------
 _UNKNOWNS, _TENSION, _EMF, _SHAFT, _BEGIN, _PREDICT, _END, _RESIDUAL = ({} for _ in range(8))
 _RES_WEIGHT, _UNK_WEIGHT, _JACOBIAN, _ACCEPT = ({} for _ in range(4))
 
 #: number of Newton unknowns the drive adds in front of the segments' (a literal)
-drive_unknowns = variant_hook("drive_unknowns", _UNKNOWNS)
+drive_unknowns = variant_hook("drive_unknowns", "plant", _UNKNOWNS)
 #: T_in at a state: (plant, q, i_a, theta) -> N
-drive_tension = variant_hook("drive_tension", _TENSION)
+drive_tension = variant_hook("drive_tension", "plant, q, i_a, th", _TENSION)
 #: back-EMF e_b: (plant, v, omega) -> V
-drive_back_emf = variant_hook("drive_back_emf", _EMF)
+drive_back_emf = variant_hook("drive_back_emf", "plant, v, om", _EMF)
 #: shaft rates: (plant, i_a, omega, T_in) -> (theta', omega')
-drive_shaft_rates = variant_hook("drive_shaft_rates", _SHAFT)
+drive_shaft_rates = variant_hook("drive_shaft_rates", "plant, i_a, om, T_in", _SHAFT)
 #: start of a step: (plant, v, i_a, om, T_in, inv_a, h, u_sum) -> (ic, di_x, H0) with
 #: i(n+1) = ic + di_x dq[0] + di_f dq[-1]
-drive_begin = variant_hook("drive_begin", _BEGIN)
+drive_begin = variant_hook("drive_begin", "plant, v, i_a, om, T_in, inv_a, h, u_sum", _BEGIN)
 #: Newton start for the drive's unknowns: (plant, dq, om, om_prev, h, first)
-drive_predict = variant_hook("drive_predict", _PREDICT)
+drive_predict = variant_hook("drive_predict", "plant, dq, om, om_prev, h, first", _PREDICT)
 #: T_in(n+1) and its derivatives: (plant, dq, q1, i1, th, di_x, di_f) ->
 #: (T_in1, dT_in/d dq[0], dT_in/d dq_1, dT_in/d dq_f)
-drive_end_tension = variant_hook("drive_end_tension", _END)
+drive_end_tension = variant_hook("drive_end_tension", "plant, dq, q1, i1, th, di_x, di_f", _END)
 #: the drive's residual rows: (plant, dq, res, i1, T_in1, om, H0, h)
-drive_residual = variant_hook("drive_residual", _RESIDUAL)
+drive_residual = variant_hook("drive_residual", "plant, dq, res, i1, T_in1, om, H0, h", _RESIDUAL)
 #: weight of residual row j in the convergence norm (to N): (plant, j)
-drive_residual_weight = variant_hook("drive_residual_weight", _RES_WEIGHT)
+drive_residual_weight = variant_hook("drive_residual_weight", "plant, j", _RES_WEIGHT)
 #: weight of unknown j in the update test (to m): (plant, j)
-drive_unknown_weight = variant_hook("drive_unknown_weight", _UNK_WEIGHT)
+drive_unknown_weight = variant_hook("drive_unknown_weight", "plant, j", _UNK_WEIGHT)
 #: the drive's Jacobian entries, returns the corner kappa (row of dq_1, column of dq_f
-#: in the stall plant): (plant, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h) -> kappa
-drive_jacobian = variant_hook("drive_jacobian", _JACOBIAN)
+#: in the stall plant): (plant, phi_1, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h) -> kappa
+drive_jacobian = variant_hook("drive_jacobian", "plant, phi0, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h", _JACOBIAN)
 #: accept a step: (plant, dq, th, om, h) -> (th, om)
-drive_accept = variant_hook("drive_accept", _ACCEPT)
+drive_accept = variant_hook("drive_accept", "plant, dq, th, om, h", _ACCEPT)
 
 
 # ---- stall ------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_unknowns(plant):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_tension(plant, q, i_a, th):
-    return plant.pars[SEG.k_torque] * i_a
+    return plant.k_torque * i_a
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_emf(plant, v, om):
-    return -plant.pars[SEG.k_emf] * v[0]
+    return -plant.k_emf * v[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_shaft(plant, i_a, om, T_in):
     return 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_begin(plant, v, i_a, om, T_in, inv_a, h, u_sum):
-    p = plant.pars
-    k_emf = p[SEG.k_emf]
+    k_emf = plant.k_emf
     eb = _stall_emf(plant, v, om)
-    ic = inv_a * ((p[SEG.L] / h - 0.5 * p[SEG.R]) * i_a + 0.5 * u_sum - 0.5 * eb)
+    ic = inv_a * ((plant.L / h - 0.5 * plant.R) * i_a + 0.5 * u_sum - 0.5 * eb)
     ic -= inv_a * 0.5 * (k_emf * v[0])  # eb(n+1) = -k_emf (2 dq_1/h - v_1)
     return ic, inv_a * k_emf / h, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_predict(plant, dq, om, om_prev, h, first):
     pass
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_end(plant, dq, q1, i1, th, di_x, di_f):
-    k_tq = plant.pars[SEG.k_torque]
+    k_tq = plant.k_torque
     dTin_x = k_tq * di_x  # d T_in / d dq_1
     return k_tq * i1, dTin_x, dTin_x, k_tq * di_f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_residual(plant, dq, res, i1, T_in1, om, H0, h):
     pass
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _unit_weight(plant, j):
     return 1.0
 
 
-@njit(cache=True)
-def _stall_jacobian(plant, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h):
-    return 0.5 * (1.0 + 0.5 * z1[0] * plant.phi[0]) * dTin_f  # d res_1 / d dq_f
+@njit(cache=True, inline="always", error_model="numpy")
+def _stall_jacobian(plant, phi0, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h):
+    return 0.5 * (1.0 + 0.5 * z1[0] * phi0) * dTin_f  # d res_1 / d dq_f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _stall_accept(plant, dq, th, om, h):
     return th, om
 
 
 # ---- dynamic ----------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_unknowns(plant):
     return 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_tension(plant, q, i_a, th):
-    p = plant.pars
-    return p[SEG.k] * (q[0] + p[SEG.rho_l] * th)
+    return plant.k * (q[0] + plant.rho_l * th)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_emf(plant, v, om):
-    return plant.pars[SEG.k_emf] * om
+    return plant.k_emf * om
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_shaft(plant, i_a, om, T_in):
-    p = plant.pars
-    return om, (p[SEG.k_torque] * i_a - p[SEG.rho_l] * T_in - p[SEG.B] * om) / p[SEG.J]
+    return om, (plant.k_torque * i_a - plant.rho_l * T_in - plant.B * om) / plant.J
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_begin(plant, v, i_a, om, T_in, inv_a, h, u_sum):
-    p = plant.pars
-    k_emf = p[SEG.k_emf]
+    k_emf = plant.k_emf
     eb = _dynamic_emf(plant, v, om)
-    H0 = p[SEG.k_torque] * i_a - p[SEG.rho_l] * T_in - p[SEG.B] * om
-    ic = inv_a * ((p[SEG.L] / h - 0.5 * p[SEG.R]) * i_a + 0.5 * u_sum - 0.5 * eb)
+    H0 = plant.k_torque * i_a - plant.rho_l * T_in - plant.B * om
+    ic = inv_a * ((plant.L / h - 0.5 * plant.R) * i_a + 0.5 * u_sum - 0.5 * eb)
     ic -= inv_a * 0.5 * (-k_emf * om)  # eb(n+1) = k_emf (2 dth/h - om)
     return ic, -inv_a * k_emf / h, H0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_predict(plant, dq, om, om_prev, h, first):
     dq[0] = h * om if first else 0.5 * h * (3.0 * om - om_prev)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_end(plant, dq, q1, i1, th, di_x, di_f):
-    p = plant.pars
-    k, rho_l = p[SEG.k], p[SEG.rho_l]
+    k, rho_l = plant.k, plant.rho_l
     th1 = th + dq[0]
     return k * (q1[0] + rho_l * th1), k * rho_l, k, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_residual(plant, dq, res, i1, T_in1, om, H0, h):
-    p = plant.pars
     om1 = 2.0 * dq[0] / h - om
-    H1 = p[SEG.k_torque] * i1 - p[SEG.rho_l] * T_in1 - p[SEG.B] * om1
-    res[0] = p[SEG.J] * (om1 - om) / h - 0.5 * (H0 + H1)
+    H1 = plant.k_torque * i1 - plant.rho_l * T_in1 - plant.B * om1
+    res[0] = plant.J * (om1 - om) / h - 0.5 * (H0 + H1)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_res_weight(plant, j):
-    return 1.0 / plant.pars[SEG.rho_l] if j == 0 else 1.0  # torque row -> N
+    return 1.0 / plant.rho_l if j == 0 else 1.0  # torque row -> N
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_unk_weight(plant, j):
-    return plant.pars[SEG.rho_l] if j == 0 else 1.0  # angle -> m
+    return plant.rho_l if j == 0 else 1.0  # angle -> m
 
 
-@njit(cache=True)
-def _dynamic_jacobian(plant, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h):
-    p = plant.pars
-    k, rho_l, k_tq = p[SEG.k], p[SEG.rho_l], p[SEG.k_torque]
-    di[0] = 2.0 * p[SEG.J] / (h * h) - 0.5 * (k_tq * di_x - rho_l * dTin_x - p[SEG.B] * 2.0 / h)
+@njit(cache=True, inline="always", error_model="numpy")
+def _dynamic_jacobian(plant, phi0, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h):
+    k, rho_l, k_tq = plant.k, plant.rho_l, plant.k_torque
+    di[0] = 2.0 * plant.J / (h * h) - 0.5 * (k_tq * di_x - rho_l * dTin_x - plant.B * 2.0 / h)
     up[0] = 0.5 * rho_l * k  # d res_0 / d dq_1
-    lo[1] = 0.5 * k * rho_l * (1.0 + 0.5 * z1[0] * plant.phi[0])  # d res_1 / d dtheta
+    lo[1] = 0.5 * k * rho_l * (1.0 + 0.5 * z1[0] * phi0)  # d res_1 / d dtheta
     return -0.5 * k_tq * di_f  # d res_0 / d dq_f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _dynamic_accept(plant, dq, th, om, h):
     return th + dq[0], 2.0 * dq[0] / h - om
 

@@ -14,7 +14,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def dahl_rate(z, v, mu_c, sigma):
     """dz/dt of the Dahl state at velocity v."""
     if mu_c <= 0.0:
@@ -22,7 +22,7 @@ def dahl_rate(z, v, mu_c, sigma):
     return sigma * (v - z * abs(v) / mu_c)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def dahl_update(z, dq, mu_c, sigma):
     """Exact Dahl state after a displacement dq of one sign.
 
@@ -38,7 +38,7 @@ def dahl_update(z, dq, mu_c, sigma):
     return z, sigma, 1.0  # the mean of the two one-sided slopes
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def dahl_step(z, dq, v0, h, mu_c, sigma):
     """Dahl state over one trapezoidal step: the velocity goes linearly from v0 to
     v1 = 2 dq/h - v0. If it changes sign inside the step, the motion is split at the

@@ -5,7 +5,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def solve_tridiagonal2(lo, di, up, rhs, out, rhs2, out2, work):
     """Thomas algorithm for a tridiagonal system with two right-hand sides, sharing
     one factorisation (lo[0], up[n-1] unused)."""
@@ -24,7 +24,7 @@ def solve_tridiagonal2(lo, di, up, rhs, out, rhs2, out2, work):
         out2[j] -= cp[j] * out2[j + 1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_bordered(lo, di, up, kappa, rhs, out, e0, w, work):
     """Solve (T + kappa e_0 e_{n-1}^T) out = rhs, T tridiagonal (lo, di, up), by one
     factorisation with two right-hand sides and the Sherman-Morrison formula.

@@ -10,28 +10,26 @@ from numba import njit
 
 from .chain import segment_rates
 from .drives import drive_back_emf, drive_shaft_rates, drive_tension
-from .layout import SEG
 
 
-@njit(cache=True)
-def rhs(plant, A, B, C, D, y, r, out):
+@njit(cache=True, error_model="numpy")
+def rhs(plant, phi, A, B, C, D, y, r, out):
     """dy/dt for y = [q, v, z, i_a, theta, omega, xc] at reference value r; the
     controller x' = A x + B [r, y], u = C[0] x + D[0] [r, y]."""
-    p = plant.pars
-    f = plant.phi.shape[0]
+    f = phi.shape[0]
     nc = A.shape[0]
     q, v, z = y[0:f], y[f:2 * f], y[2 * f:3 * f]
     i_a, th, om = y[3 * f], y[3 * f + 1], y[3 * f + 2]
     T_in = drive_tension(plant, q, i_a, th)
     G, T, F = np.empty(f), np.empty(f), np.empty(f)
-    segment_rates(q, v, z, T_in, plant.phi, p[SEG.m], p[SEG.k], p[SEG.b], p[SEG.mu_c], p[SEG.sigma],
+    segment_rates(q, v, z, T_in, phi, plant.m, plant.k, plant.b, plant.mu_c, plant.sigma,
                   out[0:f], out[f:2 * f], out[2 * f:3 * f], G, T, F)
-    yy = -p[SEG.c_y] * p[SEG.k] * q[f - 1]
+    yy = -plant.c_y * plant.k * q[f - 1]
     u = D[0, 0] * r + D[0, 1] * yy
     for a in range(nc):
         u += C[0, a] * y[3 * f + 3 + a]
     eb = drive_back_emf(plant, v, om)
-    out[3 * f] = (u - p[SEG.R] * i_a - eb) / p[SEG.L]
+    out[3 * f] = (u - plant.R * i_a - eb) / plant.L
     out[3 * f + 1], out[3 * f + 2] = drive_shaft_rates(plant, i_a, om, T_in)
     for a in range(nc):
         acc = B[a, 0] * r + B[a, 1] * yy
@@ -40,8 +38,8 @@ def rhs(plant, A, B, C, D, y, r, out):
         out[3 * f + 3 + a] = acc
 
 
-@njit(cache=True)
-def run_rk4(plant, A, B, C, D, y, h, n_steps, ref_half, record_every, out_force):
+@njit(cache=True, error_model="numpy")
+def run_rk4(plant, phi, A, B, C, D, y, h, n_steps, ref_half, record_every, out_force):
     """RK4 with the reference sampled at half steps (ref_half[2n], [2n+1], [2n+2]).
     Returns the number of steps done (fewer if the state became non-finite)."""
     n = y.shape[0]
@@ -50,8 +48,8 @@ def run_rk4(plant, A, B, C, D, y, h, n_steps, ref_half, record_every, out_force)
     k3 = np.empty(n)
     k4 = np.empty(n)
     tmp = np.empty(n)
-    f = plant.phi.shape[0]
-    gain = -plant.pars[SEG.c_y] * plant.pars[SEG.k]
+    f = phi.shape[0]
+    gain = -plant.c_y * plant.k
     row = 0
     for s in range(n_steps + 1):
         if s % record_every == 0 and row < out_force.shape[0]:
@@ -60,16 +58,16 @@ def run_rk4(plant, A, B, C, D, y, h, n_steps, ref_half, record_every, out_force)
         if s == n_steps:
             break
         r0, rm, r1 = ref_half[2 * s], ref_half[2 * s + 1], ref_half[2 * s + 2]
-        rhs(plant, A, B, C, D, y, r0, k1)
+        rhs(plant, phi, A, B, C, D, y, r0, k1)
         for j in range(n):
             tmp[j] = y[j] + 0.5 * h * k1[j]
-        rhs(plant, A, B, C, D, tmp, rm, k2)
+        rhs(plant, phi, A, B, C, D, tmp, rm, k2)
         for j in range(n):
             tmp[j] = y[j] + 0.5 * h * k2[j]
-        rhs(plant, A, B, C, D, tmp, rm, k3)
+        rhs(plant, phi, A, B, C, D, tmp, rm, k3)
         for j in range(n):
             tmp[j] = y[j] + h * k3[j]
-        rhs(plant, A, B, C, D, tmp, r1, k4)
+        rhs(plant, phi, A, B, C, D, tmp, r1, k4)
         bad = False
         for j in range(n):
             y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])

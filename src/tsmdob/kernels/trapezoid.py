@@ -19,10 +19,11 @@ Why this scheme
 
 The contract every plant variant meets (one signature for all)::
 
-    run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every,
-                  rec, record_level, diag) -> (status, steps done)
+    run_trapezoid(plant, phi, M1, M2, C, D, inputs, state, settings, n_steps,
+                  record_every, rec, record_level, diag) -> (status, steps done)
 
-``plant``: the variant's named tuple; ``ctrl``: a :class:`LinearController`;
+``plant``: the variant's named tuple of parameters; ``phi``: the segments' wrap
+angles; ``M1, M2, C, D``: the linear controller (:mod:`tsmdob.kernels.controller`);
 ``inputs``: rows [r, voltage] per step (:data:`~tsmdob.kernels.layout.INP`);
 ``state``: [q (f), v (f), z (f), i_a, theta_l, omega_l, x_c], updated in place;
 ``settings``: indexed by :data:`~tsmdob.kernels.layout.STEP`; ``rec`` rows as
@@ -36,7 +37,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .chain import segment_forces, segment_jacobian, segment_step_state
+from .chain import segment_forces, segment_forces_inline, segment_jacobian, segment_step_state
 from .controller import controller_accept, controller_feedthrough, controller_outputs, controller_predict
 from .drives import (
     drive_accept,
@@ -50,46 +51,44 @@ from .drives import (
     drive_unknown_weight,
     drive_unknowns,
 )
-from .layout import DIAG, INP, NCOL_FIXED, SEG, STEP
+from .layout import DIAG, INP, NCOL_FIXED, STEP
 from .linalg import solve_bordered
 
 #: state entries after the three per-segment blocks: i_a, theta_l, omega_l
 DRIVE_STATES = 3
 
 
-@njit(cache=True)
-def step_residual(plant, dq, q, v, z, G0, h, ic, di_x, di_f, th, om, H0, q1, v1, z1, dz1, G1, T1, F1, res):
+@njit(cache=True, error_model="numpy")
+def step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, di_f, th, om, H0, q1, v1, z1, dz1, G1, T1, F1, res):
     """Residual of the trapezoidal step at the unknowns dq: m (v1 - v)/h - (G0 + G1)/2
     per segment and the drive's rows. Fills the end-of-step state (q1, v1, z1 with
     dz1/d dq, forces G1, T1, F1). Returns (T_in1, dT_in/d dq[0], dT_in/d dq_1,
     dT_in/d dq_f, i1)."""
-    p = plant.pars
     f = q.shape[0]
     off = drive_unknowns(plant)
     n = f + off
     inv_h = 1.0 / h
-    segment_step_state(q, v, z, dq, off, h, inv_h, p[SEG.mu_c], p[SEG.sigma], q1, v1, z1, dz1)
+    segment_step_state(q, v, z, dq, off, h, inv_h, plant.mu_c, plant.sigma, q1, v1, z1, dz1)
     i1 = ic + di_f * dq[n - 1] + di_x * dq[0]
     T_in1, dTin_x, dTin_q1, dTin_f = drive_end_tension(plant, dq, q1, i1, th, di_x, di_f)
-    segment_forces(q1, v1, z1, T_in1, plant.phi, p[SEG.k], p[SEG.b], G1, T1, F1)
-    m_h = p[SEG.m] * inv_h
+    segment_forces_inline(q1, v1, z1, T_in1, phi, plant.k, plant.b, G1, T1, F1)
+    m_h = plant.m * inv_h
     for j in range(f):
         res[off + j] = m_h * (v1[j] - v[j]) - 0.5 * (G0[j] + G1[j])
     drive_residual(plant, dq, res, i1, T_in1, om, H0, h)
     return T_in1, dTin_x, dTin_q1, dTin_f, i1
 
 
-@njit(cache=True)
-def step_jacobian(plant, h, T_in1, T1, z1, dz1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up):
+@njit(cache=True, error_model="numpy")
+def step_jacobian(plant, phi, h, T_in1, T1, z1, dz1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up):
     """d res / d dq at the last residual's state, as a tridiagonal (lo, di, up) and
     the corner kappa (returned) in row ``off``, column n-1."""
-    p = plant.pars
     off = drive_unknowns(plant)
-    segment_jacobian(p[SEG.m], p[SEG.b], p[SEG.k], h, plant.phi, T_in1, T1, z1, dz1, dTin_q1, off, lo, di, up)
-    return drive_jacobian(plant, lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h)
+    segment_jacobian(plant.m, plant.b, plant.k, h, phi, T_in1, T1, z1, dz1, dTin_q1, off, lo, di, up)
+    return drive_jacobian(plant, phi[0], lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def residual_norm(plant, res):
     """Largest residual, each row in N."""
     norm = 0.0
@@ -100,7 +99,7 @@ def residual_norm(plant, res):
     return norm
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _record(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record_level):
     rec[row, 0] = t
     rec[row, 1] = r
@@ -124,8 +123,9 @@ def _record(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record
             rec[row, base + 4 * f + j] = v[j]
 
 
-@njit(cache=True)
-def run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every, rec, record_level, diag):
+@njit(cache=True, error_model="numpy")
+def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, record_every, rec, record_level,
+                  diag):
     """Advance ``n_steps`` steps of size settings[STEP.h]; ``state`` is updated in place.
 
     Rows of ``rec`` are written every ``record_every`` steps (row 0 is the initial
@@ -133,12 +133,10 @@ def run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every, r
     and Dahl states, for ``record_level`` >= 2 also q and v.
     Returns (status, steps done); status codes in ``layout.STATUS_MESSAGES``.
     """
-    p = plant.pars
-    phi = plant.phi
     f = phi.shape[0]
-    nc = ctrl.M1.shape[0]
-    k, b = p[SEG.k], p[SEG.b]
-    L, R, c_y = p[SEG.L], p[SEG.R], p[SEG.c_y]
+    nc = M1.shape[0]
+    k, b = plant.k, plant.b
+    L, R, c_y = plant.L, plant.R, plant.c_y
     h, ftol, max_iter, t_lim = (settings[STEP.h], settings[STEP.force_tol], int(settings[STEP.max_iter]),
                                 settings[STEP.tension_limit])
     q = state[0:f].copy()
@@ -173,14 +171,14 @@ def run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every, r
     work = np.empty(n)
     e_0 = np.zeros(n)
     xpred = np.empty(nc)
-    gu = controller_feedthrough(ctrl)  # from y(n+1) into u(n+1)
+    gu = controller_feedthrough(M1, M2, Cc, Dc)  # from y(n+1) into u(n+1)
     gy = -c_y * k
     inv_a = 1.0 / (L / h + 0.5 * R)
     inv_h = 1.0 / h
 
     y = -c_y * k * q[f - 1]
     r = inputs[0, INP.reference]
-    u, dh = controller_outputs(ctrl, xc, r, y)
+    u, dh = controller_outputs(Cc, Dc, xc, r, y)
     u += inputs[0, INP.voltage]
 
     diag[DIAG.first_negative_tension_s] = -1.0
@@ -226,7 +224,7 @@ def run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every, r
 
         # ---- quantities at n that the step needs ---------------------------
         r1 = inputs[step + 1, INP.reference]
-        u0 = controller_predict(ctrl, xc, r, r1, y, xpred) + inputs[step + 1, INP.voltage]
+        u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, y, xpred) + inputs[step + 1, INP.voltage]
         y0 = -c_y * k * q[f - 1]
         ic, di_x, H0 = drive_begin(plant, v, i_a, om, T_in, inv_a, h, u + u0 + gu * y0)
         di_f = inv_a * 0.5 * gu * gy
@@ -242,7 +240,7 @@ def run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every, r
         alpha = 1.0
         while it < max_iter:
             it += 1
-            T_in1, dTin_x, dTin_q1, dTin_f, _ = step_residual(plant, dq, q, v, z, G0, h, ic, di_x, di_f, th, om,
+            T_in1, dTin_x, dTin_q1, dTin_f, _ = step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, di_f, th, om,
                                                               H0, q1, v1, z1, dz1, G1, T1, F1, res)
             norm = residual_norm(plant, res)
             if not math.isfinite(norm):
@@ -261,7 +259,7 @@ def run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every, r
             norm_prev = norm
             for j in range(n):
                 dq_old[j] = dq[j]
-            kappa = step_jacobian(plant, h, T_in1, T1, z1, dz1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up)
+            kappa = step_jacobian(plant, phi, h, T_in1, T1, z1, dz1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up)
             for j in range(n):
                 res[j] = -res[j]
             solve_bordered(lo, di, up, kappa, res, p_n, e_0, w, work)
@@ -286,7 +284,7 @@ def run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every, r
 
         # ---- accept the step --------------------------------------------------
         if not fresh:  # z1, v1, q1 belong to an earlier iterate: advance to the accepted dq
-            segment_step_state(q, v, z, dq, off, h, inv_h, p[SEG.mu_c], p[SEG.sigma], q1, v1, z1, dz1)
+            segment_step_state(q, v, z, dq, off, h, inv_h, plant.mu_c, plant.sigma, q1, v1, z1, dz1)
         om_prev = om
         for j in range(f):
             v_prev[j] = v[j]
@@ -296,10 +294,10 @@ def run_trapezoid(plant, ctrl, inputs, state, settings, n_steps, record_every, r
         th, om = drive_accept(plant, dq, th, om, h)
         y1 = -c_y * k * q[f - 1]
         i_a = ic + di_f * dq[n - 1] + di_x * dq[0]
-        controller_accept(ctrl, xpred, y1, xc)
+        controller_accept(M2, xpred, y1, xc)
         r = r1
         y = y1
-        u, dh = controller_outputs(ctrl, xc, r, y)
+        u, dh = controller_outputs(Cc, Dc, xc, r, y)
         u += inputs[step + 1, INP.voltage]
     state[0:f] = q
     state[f:2 * f] = v

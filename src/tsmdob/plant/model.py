@@ -140,7 +140,8 @@ class PlantModel(ABC):
 
     @property
     def phi(self) -> np.ndarray:
-        return self.params.segment_wrap_rad
+        """The segments' wrap angles phi_i [rad], C-contiguous."""
+        return np.ascontiguousarray(self.params.segment_wrap_rad, dtype=float)
 
     def layout(self, nc: int) -> StateLayout:
         return StateLayout(self.f, nc)
@@ -169,8 +170,9 @@ class PlantModel(ABC):
         return self.par_vector.copy()
 
     def kernel_plant(self):
-        """The named tuple the engine runs: this variant's class with (pars, phi)."""
-        return self.kernel_type(self.pars(), np.ascontiguousarray(self.phi, dtype=float))
+        """The named tuple of parameters the engine runs (this variant's class); the wrap
+        angles go beside it as :attr:`phi`."""
+        return self.kernel_type(*(float(x) for x in self.par_vector))
 
     @abstractmethod
     def tension_in(self, q1, i_a, theta):

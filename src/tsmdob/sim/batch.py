@@ -93,8 +93,8 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
         done = np.zeros(nb, dtype=np.int64)
         diag = np.zeros((nb, len(DIAG)))
         kc = [pr.kernel_controller for pr in part]
-        run_batch(part[0].kernel_plant, np.stack([pr.kernel_plant.pars for pr in part]),
-                  np.stack([pr.kernel_plant.phi for pr in part]),
+        run_batch(part[0].kernel_plant, np.array([pr.kernel_plant for pr in part], float),
+                  np.stack([pr.phi for pr in part]),
                   np.stack([c.M1 for c in kc]).reshape(nb, nc, nc), np.stack([c.M2 for c in kc]).reshape(nb, nc, 2),
                   np.stack([c.C for c in kc]), np.stack([c.D for c in kc]), part[0].inputs,
                   np.stack([pr.initial_state() for pr in part]), np.stack([pr.settings for pr in part]),

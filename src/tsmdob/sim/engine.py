@@ -67,6 +67,7 @@ class PreparedRun:
     model: PlantModel
     controller: ControllerSS
     kernel_plant: tuple
+    phi: np.ndarray
     kernel_controller: LinearController
     inputs: np.ndarray  # (n_steps + 1, len(INPUTS))
     settings: np.ndarray  # indexed by STEP
@@ -146,7 +147,7 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     M1, M2 = trapezoid_matrices(ctrl, step_s)
     kctrl = LinearController(np.ascontiguousarray(M1), np.ascontiguousarray(M2), np.ascontiguousarray(ctrl.C),
                              np.ascontiguousarray(ctrl.D))
-    return PreparedRun(model, ctrl, model.kernel_plant(), kctrl, inputs,
+    return PreparedRun(model, ctrl, model.kernel_plant(), model.phi, kctrl, inputs,
                        engine_settings(step_s, force_tol_N, tension_limit_N), n_steps, every, step_s)
 
 
@@ -172,8 +173,8 @@ def with_steps(prep: PreparedRun, n_steps: int, every: int) -> PreparedRun:
 def warm_up(prep: PreparedRun):
     """Compile (or load from cache) the kernel outside the timed region, so that
     ``meta["wall_time_s"]`` is the simulation alone."""
-    run_trapezoid(prep.kernel_plant, prep.kernel_controller, prep.inputs[:2], prep.initial_state(), prep.settings,
-                  1, 1, prep.record_buffer(0, 3), 0, np.zeros(len(DIAG)))
+    run_trapezoid(prep.kernel_plant, prep.phi, *prep.kernel_controller, prep.inputs[:2], prep.initial_state(),
+                  prep.settings, 1, 1, prep.record_buffer(0, 3), 0, np.zeros(len(DIAG)))
 
 
 def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_steps=None, rec=None) -> RawRun:
@@ -184,7 +185,8 @@ def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_
     rec = prep.record_buffer(record_level) if rec is None else rec
     diag = np.zeros(len(DIAG))
     t0 = _time.perf_counter()
-    status, _ = run_trapezoid(prep.kernel_plant, prep.kernel_controller, prep.inputs if inputs is None else inputs,
+    status, _ = run_trapezoid(prep.kernel_plant, prep.phi, *prep.kernel_controller,
+                              prep.inputs if inputs is None else inputs,
                               state, prep.settings, prep.n_steps if n_steps is None else n_steps, prep.every, rec,
                               record_level, diag)
     return RawRun(int(status), rec, diag, state, _time.perf_counter() - t0)

@@ -20,7 +20,7 @@ def rk4_force(model, ctrl, reference, duration_s, step_s, output_dt_s):
     y = np.zeros(lay.size)
     out = np.full(n_steps // every + 1, np.nan)
     A, B, C, D = (np.ascontiguousarray(x) for x in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
-    done = run_rk4(model.kernel_plant(), A, B, C, D, y, step_s, n_steps, ref_half, every, out)
+    done = run_rk4(model.kernel_plant(), model.phi, A, B, C, D, y, step_s, n_steps, ref_half, every, out)
     if done < n_steps:
         raise RuntimeError(f"RK4 diverged at t = {done * step_s:.6g} s with step {step_s:g} s")
     return np.arange(out.size) * every * step_s, out
