@@ -97,14 +97,23 @@ def _value(x) -> str:
 
 
 def dumps_toml(data: dict, header: str = "") -> str:
-    """Write a dict of tables (one level; values scalars, lists or inline tables)."""
+    """Write a dict of tables: values scalars, lists or inline tables; a table's dict
+    values that are themselves tables of tables become sub-tables (``[nominal.motor]``)."""
     lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
-    for sec, table in data.items():
+
+    def table(name, tab):
         if lines:
             lines.append("")
-        lines.append(f"[{sec}]")
-        for k, x in table.items():
-            lines.append(f"{k} = {_value(x)}")
+        lines.append(f"[{name}]")
+        subs = {k: x for k, x in tab.items() if isinstance(x, dict)}
+        for k, x in tab.items():
+            if k not in subs:
+                lines.append(f"{k} = {_value(x)}")
+        for k, x in subs.items():
+            table(f"{name}.{k}", x)
+
+    for sec, tab in data.items():
+        table(sec, tab)
     return "\n".join(lines) + "\n"
 
 

@@ -65,3 +65,24 @@ def figure4(pi_result, dob_result, segments=None, fig=None):
     plot_run_column(dob_result, axes[:, 1], "efgh", "PI+DOB", segments)
     fig.tight_layout()
     return fig
+
+
+def comparison_figure(results: dict, segments=None, fig=None):
+    """One column of four panels (:func:`plot_run_column`) per run, titled by its key."""
+    n = len(results)
+    if fig is None:
+        fig = plt.figure(figsize=(7 if n == 1 else 5.5 * n, 12))
+    axes = fig.subplots(4, n, sharex=True, squeeze=False)
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    for j, (key, res) in enumerate(results.items()):
+        panel = "".join(letters[(4 * j + i) % 26] for i in range(4))
+        plot_run_column(res, axes[:, j], panel, key, segments)
+    fig.tight_layout()
+    return fig
+
+
+def results_figure(results: dict, segments=None):
+    """Figure 4's layout for the paper's pair (``pi``, ``pi_dob``), else one column per run."""
+    if tuple(results) == ("pi", "pi_dob"):
+        return figure4(results["pi"], results["pi_dob"], segments)
+    return comparison_figure(results, segments)

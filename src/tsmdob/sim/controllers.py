@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,8 +31,8 @@ from ..control.dob import ControllerSS, pi_controller_ss, ss_matrices
 from ..params import validate as v
 from ..params.groups import TSMParams
 
-__all__ = ["OpenLoop", "PI", "PIDOB", "controller_from_name", "as_state_space", "CONTROLLERS",
-           "register_controller", "discretise"]
+__all__ = ["OpenLoop", "PI", "PIDOB", "controller_from_name", "as_state_space", "CONTROLLERS", "ControllerEntry",
+           "register_controller", "controller_label", "discretise"]
 
 #: Discretisation methods: tsmdob's name -> python-control's ``sample_system`` name.
 DISCRETISATION_METHODS = {"zoh": "zoh", "tustin": "tustin", "backward_euler": "backward_diff"}
@@ -120,22 +121,41 @@ class PIDOB:
         return blocks
 
 
-#: name -> (factory(design: TSMParams, q: QFilter | None) -> controller, one-line description)
-CONTROLLERS: dict[str, tuple[Callable, str]] = {}
+class ControllerEntry(NamedTuple):
+    """A registered controller: ``factory(design: TSMParams, q: QFilter | None)`` builds
+    it; ``label`` names it in tables and plots."""
+
+    factory: Callable
+    label: str
+    description: str
 
 
-def register_controller(name: str, factory: Callable, description: str = ""):
+#: name -> ControllerEntry
+CONTROLLERS: dict[str, ControllerEntry] = {}
+
+
+def register_controller(name: str, factory: Callable, *, label: str | None = None, description: str = ""):
     """Make a controller nameable from TOML, the CLI and sweeps. ``factory(design, q)``
     builds it from the design parameters (gains in ``design.controller``, P_n from
     ``design``) and an optional Q-filter."""
     if not isinstance(name, str) or not name.isidentifier():
         raise ValueError(f"controller name must be an identifier, got {name!r}")
-    CONTROLLERS[name] = (factory, description)
+    if not callable(factory):
+        raise ValueError(f"controller factory for {name!r} must be callable, got {factory!r}")
+    CONTROLLERS[name] = ControllerEntry(factory, label or name, description)
 
 
-register_controller("open_loop", lambda design, q=None: OpenLoop(), "u = r, the reference read as volts")
-register_controller("pi", PI.from_params, "PI of eq. (18), gains of [controller]")
-register_controller("pi_dob", PIDOB.from_params, "PI with the DOB of Figure 2 on P_n of the nominal plant")
+def controller_label(name: str) -> str:
+    """The registered label of a controller name (the name itself if unregistered)."""
+    entry = CONTROLLERS.get(name)
+    return entry.label if entry else name
+
+
+register_controller("open_loop", lambda design, q=None: OpenLoop(), label="open loop",
+                    description="u = r, the reference read as volts")
+register_controller("pi", PI.from_params, label="PI", description="PI of eq. (18), gains of [controller]")
+register_controller("pi_dob", PIDOB.from_params, label="PI+DOB",
+                    description="PI with the DOB of Figure 2 on P_n of the nominal plant")
 
 
 def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None = None,
@@ -144,7 +164,7 @@ def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None
     omitted, the plant ``params`` itself)."""
     if name not in CONTROLLERS:
         raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
-    return CONTROLLERS[name][0](nominal or params, q)
+    return CONTROLLERS[name].factory(nominal or params, q)
 
 
 def as_state_space(controller, params: TSMParams | None = None, nominal: TSMParams | None = None

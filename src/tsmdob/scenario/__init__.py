@@ -1,0 +1,43 @@
+"""Scenarios: a plant, controllers, a reference and run settings, from TOML, and the
+runs behind ``tsmdob reproduce``, ``tsmdob simulate`` and ``tsmdob export-c``.
+
+* :mod:`.model`: the :class:`Scenario` object and the paper's scenario;
+* :mod:`.config`: TOML tables in and out (strict keys; the nominal plant by value);
+* :mod:`.runner`: running every controller of a scenario and writing the outputs;
+* :mod:`.report`: the metrics table printed by the CLI;
+* :mod:`.export`: the scenario's controller as C99.
+
+A scenario file has the parameter sections of :mod:`tsmdob.params.toml_io` (or
+``simulation.plant = "<preset>"`` instead of them), a ``[simulation]`` table, a
+``[reference]`` table, optionally a ``[nominal]`` table (the nominal plant's parameter
+sections and ``name``; or ``simulation.nominal = "<preset>"``) and a ``[sampling]``
+table::
+
+    [simulation]
+    controller = "compare"     # a registered controller (open_loop | pi | pi_dob), a list
+                               # of them, or compare (= ["pi", "pi_dob"])
+    coupling = "stall"         # a registered plant model: stall | dynamic
+    duration_s = 1.0
+    step_s = 1e-6              # engine step
+    output_dt_s = 5e-5         # recorded sample spacing
+    nominal = "lee2025-nominal"  # P_n for the DOB: a preset name, or "self"
+    q_order = 1                # Q-filter (13): binomial, (tau s + 1)^q_order ...
+    q_relative_degree = 1
+
+    [reference]
+    kind = "step"
+    amplitude = 5.0
+
+PI gains and tau come from the plant's ``[controller]`` table.
+"""
+
+from ..params.toml_io import ConfigError
+from .config import load_scenario, scenario_from_dict, scenario_to_dict
+from .export import export_controller_c
+from .model import COMPARE, Scenario, paper_scenario
+from .report import format_metrics
+from .runner import reproduce, run_controllers, run_scenario, simulate_config, write_outputs
+
+__all__ = ["Scenario", "paper_scenario", "COMPARE", "scenario_from_dict", "scenario_to_dict", "load_scenario",
+           "run_scenario", "run_controllers", "write_outputs", "reproduce", "simulate_config",
+           "export_controller_c", "format_metrics", "ConfigError"]

@@ -1,0 +1,102 @@
+"""Scenario TOML tables in and out, with strict keys. The nominal plant is written by
+value (a ``[nominal]`` table), so an edited or custom nominal survives a round trip and
+reaches sweep workers unchanged."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from pathlib import Path
+
+from ..params.presets import load_preset
+from ..params.toml_io import PARAM_SECTIONS, ConfigError, params_from_dict, params_to_dict, read_toml
+from ..sim.references import paper_demo_reference, reference_from_dict
+from ..sim.sampled import SampledSettings
+from .model import Scenario
+
+__all__ = ["scenario_from_dict", "scenario_to_dict", "load_scenario", "SIM_KEYS"]
+
+SIM_KEYS = {"uncertainty_margin", "controller", "coupling", "duration_s", "step_s", "output_dt_s", "nominal", "plant",
+            "q_order", "q_relative_degree"}
+
+
+def _nominal_from(sim: dict, data: dict, source: str):
+    """The nominal plant from ``simulation.nominal`` (a preset name or "self") or from a
+    ``[nominal]`` table (parameter sections and an optional ``name``)."""
+    by_name = sim.pop("nominal", None)
+    table = data.pop("nominal", None)
+    nominal = None if by_name in (None, "self") else load_preset(by_name)
+    if table is None:
+        return nominal
+    if by_name is not None:
+        raise ConfigError("give either simulation.nominal or a [nominal] table, not both")
+    if not isinstance(table, dict):
+        raise ConfigError(f"[nominal] must be a table, got {table!r}")
+    table = dict(table)
+    name = table.pop("name", "nominal")
+    if not isinstance(name, str):
+        raise ConfigError(f"nominal.name must be a string, got {name!r}")
+    try:
+        return params_from_dict(table, source=f"{source} [nominal]", name=name)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("section [", "section [nominal.")) from None
+
+
+def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
+    try:
+        data = copy.deepcopy(data)  # the tables below are consumed; never the caller's
+        sim = data.pop("simulation", {})
+        ref = data.pop("reference", None)
+        if not isinstance(sim, dict):
+            raise ConfigError(f"[simulation] must be a table, got {sim!r}")
+        unknown = sorted(set(sim) - SIM_KEYS)
+        if unknown:
+            raise ConfigError(f"unknown key simulation.{unknown[0]} (allowed: {', '.join(sorted(SIM_KEYS))})")
+        nominal = _nominal_from(sim, data, source)
+        sampling = data.pop("sampling", None)
+        if "plant" in sim:
+            if set(data) & set(PARAM_SECTIONS):
+                raise ConfigError("give either simulation.plant or the parameter sections, not both")
+            params = load_preset(sim.pop("plant"))
+        else:
+            params = params_from_dict(data, source=source)
+        reference = paper_demo_reference() if ref is None else reference_from_dict(ref)
+        if sampling is not None:
+            sampling = _sampling_from_table(sampling)
+        return Scenario(params=params, reference=reference, nominal=nominal, name=Path(source).stem,
+                        sampling=sampling, **sim)
+    except (ValueError, TypeError) as exc:
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith(f"{source}:") else f"{source}: {msg}") from None
+
+
+def _sampling_from_table(t) -> SampledSettings:
+    if not isinstance(t, dict):
+        raise ConfigError(f"[sampling] must be a table, got {t!r}")
+    allowed = [f.name for f in dataclasses.fields(SampledSettings)]
+    unknown = sorted(set(t) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown key sampling.{unknown[0]} (allowed: {', '.join(allowed)})")
+    return SampledSettings(**t)
+
+
+def load_scenario(path) -> Scenario:
+    return scenario_from_dict(read_toml(path), source=str(path))
+
+
+def scenario_to_dict(s: Scenario) -> dict:
+    """The scenario as TOML tables; :func:`scenario_from_dict` gives it back exactly."""
+    out = {"simulation": {
+        "controller": list(s.controller) if isinstance(s.controller, tuple) else s.controller,
+        "coupling": s.coupling, "duration_s": s.duration_s, "step_s": s.step_s, "output_dt_s": s.output_dt_s,
+        "q_order": s.q_order, "q_relative_degree": s.q_relative_degree,
+        "uncertainty_margin": s.uncertainty_margin}}
+    if s.nominal is None:
+        out["simulation"]["nominal"] = "self"
+    out.update(params_to_dict(s.params))
+    if s.nominal is not None:
+        out["nominal"] = {"name": s.nominal.name, **params_to_dict(s.nominal)}
+    out["reference"] = s.reference.to_dict()
+    if s.sampling is not None:
+        out["sampling"] = {f.name: getattr(s.sampling, f.name) for f in dataclasses.fields(SampledSettings)}
+    return out

@@ -1,0 +1,94 @@
+"""The :class:`Scenario` object: what to simulate, with which controllers and settings."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from ..control import QFilter
+from ..params import validate as v
+from ..params.groups import TSMParams
+from ..params.presets import load_preset
+from ..plant.model import PLANT_MODELS
+from ..sim.controllers import CONTROLLERS
+from ..sim.engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
+from ..sim.references import Reference, paper_demo_reference
+from ..sim.sampled import SampledSettings
+
+__all__ = ["Scenario", "paper_scenario", "COMPARE"]
+
+#: ``controller = "compare"``: the paper's comparison, PI against PI+DOB.
+COMPARE = ("pi", "pi_dob")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    params: TSMParams
+    reference: Reference
+    controller: str | tuple = "compare"  # a registered name, "compare", or a tuple of names
+    coupling: str = "stall"
+    duration_s: float = 1.0
+    step_s: float = DEFAULT_STEP_S
+    output_dt_s: float = DEFAULT_OUTPUT_DT_S
+    nominal: TSMParams | None = None  # None: the plant's own first-order model
+    q_order: int = 1
+    q_relative_degree: int = 1
+    uncertainty_margin: float = 0.1  # for tsmdob analyze: relative widening of the box
+    sampling: SampledSettings | None = None  # None: continuous-time controller
+    name: str = field(default="scenario", compare=False)
+
+    def __post_init__(self):
+        if isinstance(self.controller, list | tuple):
+            object.__setattr__(self, "controller", tuple(self.controller))
+            if not self.controller:
+                raise ValueError("simulation.controller must name at least one controller, got []")
+            for name in self.controller:
+                v.choice("simulation.controller", name, tuple(CONTROLLERS))
+            if len(set(self.controller)) != len(self.controller):
+                raise ValueError(f"simulation.controller must not repeat a name, got {list(self.controller)}")
+        else:
+            v.choice("simulation.controller", self.controller, (*CONTROLLERS, "compare"))
+        v.choice("simulation.coupling", self.coupling, tuple(PLANT_MODELS))
+        object.__setattr__(self, "duration_s", v.positive("simulation.duration_s", self.duration_s))
+        object.__setattr__(self, "step_s", v.positive("simulation.step_s", self.step_s))
+        object.__setattr__(self, "output_dt_s", v.positive("simulation.output_dt_s",
+                                                           self.output_dt_s))
+        if self.step_s > self.duration_s:
+            raise ValueError(f"simulation.step_s must be <= duration_s ({self.duration_s}), "
+                             f"got {self.step_s}")
+        self.qfilter()  # validates order and relative degree
+        if self.sampling is not None and "open_loop" in self.controller_names:
+            raise ValueError("simulation.controller = 'open_loop' cannot be combined with [sampling]")
+
+    @property
+    def controller_names(self) -> tuple:
+        """The registered controllers this scenario runs, in order."""
+        if isinstance(self.controller, tuple):
+            return self.controller
+        return COMPARE if self.controller == "compare" else (self.controller,)
+
+    @property
+    def design(self) -> TSMParams:
+        """The parameters the controller is designed on: P_n, and gains and tau of the plant."""
+        nom = self.nominal or self.params
+        return nom.replace(controller=self.params.controller)
+
+    def replace_controller(self, controller) -> Scenario:
+        return dataclasses.replace(self, controller=controller)
+
+    def qfilter(self) -> QFilter:
+        return QFilter.binomial(self.q_order, self.q_relative_degree,
+                                self.params.controller.q_time_constant_s)
+
+    def controllers(self) -> dict:
+        """name -> controller object, built through the registry on :attr:`design`."""
+        q = self.qfilter()
+        return {name: CONTROLLERS[name].factory(self.design, q) for name in self.controller_names}
+
+
+def paper_scenario() -> Scenario:
+    """Figure 4 as tsmdob reproduces it: real plant (Tables 2-3), stall coupling, PI of
+    Table 4 and PI+DOB with Q of (20), tau = 1 ms, designed on the nominal preset, on
+    :func:`~tsmdob.sim.references.paper_demo_reference` for 1 s."""
+    return Scenario(params=load_preset("lee2025-real"), reference=paper_demo_reference(),
+                    controller="compare", nominal=load_preset("lee2025-nominal"), name="reproduce")

@@ -1,0 +1,89 @@
+"""Running a scenario: every controller on the plant, metrics, and the output folder."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from ..sim.controllers import PI
+from ..sim.metrics import nominal_response, run_metrics
+from ..sim.sampled import simulate_sampled
+from ..sim.simulate import simulate
+from .config import load_scenario
+from .model import Scenario, paper_scenario
+from .report import format_metrics
+
+__all__ = ["run_controllers", "write_outputs", "run_scenario", "reproduce", "simulate_config"]
+
+
+def _run_one(s: Scenario, ctrl):
+    if s.sampling is None:
+        return simulate(s.params, ctrl, s.reference, s.duration_s, coupling=s.coupling, step_s=s.step_s,
+                        output_dt_s=s.output_dt_s)
+    return simulate_sampled(s.params, ctrl, s.reference, s.duration_s, settings=s.sampling, coupling=s.coupling,
+                            step_s=min(s.step_s, s.sampling.sample_time_s), output_dt_s=s.output_dt_s)
+
+
+def run_controllers(s: Scenario) -> tuple[dict, dict]:
+    """Simulate the scenario under each of its controllers: (results, metrics), by name.
+    Metrics include the deviation from the nominal closed loop P_n C/(1 + P_n C) for
+    every closed-loop controller."""
+    results, metrics = {}, {}
+    for key, ctrl in s.controllers().items():
+        res = _run_one(s, ctrl)
+        y_n = None if key == "open_loop" else nominal_response(
+            s.design, PI.from_params(s.design), res.time, res.reference)
+        m = run_metrics(res, y_n)
+        if s.sampling is not None:
+            m["rms_voltage_noise_V"] = res.meta["rms_voltage_noise_V"]
+            m["saturated_fraction"] = res.meta["saturated_fraction"]
+        m["negative_tension"] = res.negative_tension
+        m["min_tension_N"] = res.meta["min_tension_N"]
+        results[key], metrics[key] = res, m
+    return results, metrics
+
+
+def write_outputs(out_dir, results: dict, metrics: dict) -> list[Path]:
+    """One CSV per controller, the figure (Figure 4's layout for two controllers, one
+    column each otherwise) and ``metrics.json`` (written last, atomically)."""
+    import matplotlib.pyplot as plt
+
+    from ..plots import results_figure
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [res.save(out_dir / f"{key}.csv") for key, res in results.items()]
+    fig = results_figure(results)
+    name = "figure4.png" if tuple(results) == ("pi", "pi_dob") else "figure.png"
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    paths.append(out_dir / name)
+    tmp = out_dir / "metrics.json.tmp"
+    tmp.write_text(json.dumps(metrics, indent=2) + "\n")
+    os.replace(tmp, out_dir / "metrics.json")
+    paths.append(out_dir / "metrics.json")
+    return paths
+
+
+def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
+    """Run every controller of the scenario, write CSVs, metrics.json and the figure;
+    return the metrics. Outputs are written only after all runs succeed."""
+    results, metrics = run_controllers(s)
+    write_outputs(out_dir, results, metrics)
+    echo(format_metrics(metrics))
+    echo(f"wrote {', '.join(sorted(p.name for p in Path(out_dir).iterdir()))} to {out_dir}")
+    return metrics
+
+
+def reproduce(out_dir="tsmdob-reproduce", echo=print) -> dict:
+    t0 = time.perf_counter()
+    m = run_scenario(paper_scenario(), out_dir, echo=echo)
+    echo(f"total {time.perf_counter() - t0:.1f} s (JIT compile included)")
+    return m
+
+
+def simulate_config(path, out_dir, echo=print) -> dict:
+    s = load_scenario(path)  # fails before any simulation on a bad file
+    return run_scenario(s, out_dir, echo=echo)

@@ -1,0 +1,154 @@
+"""Running a sweep: each chunk's plants under the scenario's controllers, stored as it
+finishes."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import as_completed
+
+import numpy as np
+
+from ..params import validate as v
+from ..scenario import Scenario, paper_scenario, scenario_from_dict, scenario_to_dict
+from .executors import make_executor
+from .sampling import draw_samples, sample_plant, uncertainty_set
+from .store import chunk_path, has_chunks, load_sweep, read_spec, write_chunk, write_spec
+
+__all__ = ["sweep", "run_chunk", "SWEEP_DEFAULTS", "METRICS", "sweep_controllers"]
+
+SWEEP_DEFAULTS = {"margin": 0.1, "method": "uniform", "step_s": 2e-6, "chunk_size": 4, "tail_fraction": 0.2}
+METRICS = ("rms_error_N", "max_error_N", "rms_deviation_from_nominal_N", "rms_voltage_V", "peak_current_A",
+           "oscillation_amplitude_N")
+
+
+def sweep_controllers(s: Scenario) -> tuple:
+    """The controllers a sweep of ``s`` compares (its own; "compare" is PI and PI+DOB)."""
+    if "open_loop" in s.controller_names:
+        raise ValueError("sweeps compare closed-loop controllers; simulation.controller must not include "
+                         "'open_loop'")
+    return s.controller_names
+
+
+def run_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
+    """Simulate the samples of one chunk under each controller; one row per sample."""
+    from ..sim.batch import simulate_batch
+    from ..sim.controllers import PI
+    from ..sim.metrics import nominal_response
+
+    s = scenario_from_dict(spec["scenario"])
+    drawn = draw_samples(spec, ids)
+    plants = [sample_plant(s.params, vals) for _, vals, _ in drawn]
+    rows = [{"sample_id": i, "chunk": chunk, "seed": seed, **{f"param_{k}": x for k, x in vals.items()}}
+            for i, vals, seed in drawn]
+    ctrls = s.controllers()
+    # the nominal closed loop is the same for every sample: on the batch's recorded grid
+    every = max(1, int(round(s.output_dt_s / spec["step_s"])))
+    n_steps = int(round(s.duration_s / spec["step_s"]))
+    t = np.arange(n_steps // every + 1) * every * spec["step_s"]
+    y_n = nominal_response(s.design, PI.from_params(s.design), t, np.asarray(s.reference(t), float))
+    for key in sweep_controllers(s):
+        b = simulate_batch(plants, ctrls[key], s.reference, s.duration_s, coupling=s.coupling,
+                           step_s=spec["step_s"], output_dt_s=s.output_dt_s, y_nominal=y_n,
+                           chunk_size=len(plants))
+        for j, row in enumerate(rows):
+            row[f"{key}_status"] = "ok" if b.status[j] == 0 else "diverged"
+            row[f"{key}_message"] = b.messages[j]
+            for m in METRICS:
+                row[f"{key}_{m}"] = float(b.metrics[m][j])
+    return rows
+
+
+def _progress(done, total, t0, stream=sys.stderr):
+    if not stream.isatty():
+        return
+    el = time.perf_counter() - t0
+    eta = el / done * (total - done) if done else float("nan")
+    bar = "#" * int(30 * done / total)
+    stream.write(f"\r[{bar:<30s}] {done}/{total} chunks, {el:5.0f} s elapsed, ETA {eta:5.0f} s")
+    if done == total:
+        stream.write("\n")
+    stream.flush()
+
+
+def _scenario_and_options(config):
+    opts = dict(SWEEP_DEFAULTS)
+    if config is None:
+        return paper_scenario(), opts
+    if isinstance(config, Scenario):
+        return config, opts
+    from ..params.toml_io import ConfigError, read_toml
+
+    data = read_toml(config)
+    table = data.pop("sweep", {})
+    unknown = sorted(set(table) - set(SWEEP_DEFAULTS))
+    if unknown:
+        raise ConfigError(f"{config}: unknown key sweep.{unknown[0]} (allowed: {', '.join(SWEEP_DEFAULTS)})")
+    opts.update(table)
+    return scenario_from_dict(data, source=str(config)), opts
+
+
+def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: int | None = None,
+          seed: int = 0, scheduler=None, resume: bool = False, method: str | None = None,
+          margin: float | None = None, step_s: float | None = None, chunk_size: int | None = None,
+          stop_after_chunks: int | None = None, echo=print):
+    """Run (or resume) a sweep; returns the pandas DataFrame of all rows, by sample id.
+
+    ``config``: a scenario file (with an optional ``[sweep]`` table of ``margin``,
+    ``method``, ``step_s``, ``chunk_size``), a :class:`Scenario`, or None for the paper's
+    scenario and uncertainty set (real and nominal presets widened by 10 %). The
+    scenario's controllers are compared (default PI and PI+DOB).
+    """
+    samples = v.whole("samples", samples, 1)
+    seed = v.whole("seed", seed, 0)
+    scn, opts = _scenario_and_options(config)
+    for key, val in (("method", method), ("margin", margin), ("step_s", step_s), ("chunk_size", chunk_size)):
+        if val is not None:
+            opts[key] = val
+    v.choice("sweep.method", opts["method"], ("uniform", "lhs"))
+    opts["margin"] = v.nonnegative("sweep.margin", opts["margin"])
+    opts["step_s"] = v.positive("sweep.step_s", opts["step_s"])
+    opts["chunk_size"] = v.whole("sweep.chunk_size", opts["chunk_size"], 1)
+    if scn.sampling is not None:
+        raise ValueError("sweeps run the continuous-time controllers; remove [sampling] from the scenario")
+    sweep_controllers(scn)
+    uncertainty_set(scn, opts["margin"])  # validates before any work
+    spec = {"scenario": scenario_to_dict(scn), "margin": opts["margin"], "method": opts["method"],
+            "seed": seed, "samples": samples, "step_s": opts["step_s"], "chunk_size": opts["chunk_size"]}
+    if has_chunks(out_dir):
+        if not resume:
+            raise ValueError(f"out_dir {str(out_dir)!r} already holds a sweep; pass resume=True (--resume) "
+                             "to finish it, or choose another folder")
+        old = read_spec(out_dir)
+        if old != json.loads(json.dumps(spec)):
+            raise ValueError(f"out_dir {str(out_dir)!r} holds a sweep with other settings; cannot resume it")
+    write_spec(out_dir, spec)
+
+    cs = opts["chunk_size"]
+    chunks = [(c, list(range(c * cs, min(samples, (c + 1) * cs)))) for c in range(math.ceil(samples / cs))]
+    todo = [(c, ids) for c, ids in chunks if not chunk_path(out_dir, c).exists()]
+    if stop_after_chunks is not None:
+        todo = todo[:stop_after_chunks]
+    ex, own_client = make_executor(workers if workers is not None else (os.cpu_count() or 1), scheduler)
+    t0 = time.perf_counter()
+    done = len(chunks) - len(todo) if stop_after_chunks is None else 0
+    total = len(chunks) if stop_after_chunks is None else len(todo)
+    try:
+        futs = {ex.submit(run_chunk, spec, c, ids): c for c, ids in todo}
+        for fut in as_completed(futs):
+            write_chunk(out_dir, futs[fut], fut.result())
+            done += 1
+            _progress(done, total, t0)
+    except KeyboardInterrupt:
+        for f in futs:
+            f.cancel()
+        echo(f"\ninterrupted: finished chunks are kept in {out_dir}; run again with --resume")
+        raise
+    finally:
+        ex.shutdown(wait=True)
+        if own_client is not None:
+            own_client.close()
+    return load_sweep(out_dir)

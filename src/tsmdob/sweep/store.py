@@ -1,0 +1,53 @@
+"""The sweep's folder: ``sweep.json`` (the settings) and one Parquet file per chunk,
+each written under a temporary name and renamed."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+__all__ = ["chunk_path", "write_chunk", "has_chunks", "load_sweep", "write_spec", "read_spec", "SPEC_NAME"]
+
+SPEC_NAME = "sweep.json"
+
+
+def chunk_path(out_dir, chunk: int) -> Path:
+    return Path(out_dir) / f"chunk-{chunk:05d}.parquet"
+
+
+def write_chunk(out_dir, chunk: int, rows: list[dict]) -> Path:
+    import pandas as pd
+
+    path = chunk_path(out_dir, chunk)
+    tmp = Path(out_dir) / f".chunk-{chunk:05d}.parquet.tmp"
+    pd.DataFrame(rows).to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+    return path
+
+
+def has_chunks(out_dir) -> bool:
+    return Path(out_dir).exists() and any(Path(out_dir).glob("chunk-*.parquet"))
+
+
+def write_spec(out_dir, spec: dict):
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = out_dir / (SPEC_NAME + ".tmp")
+    tmp.write_text(json.dumps(spec, indent=1))
+    os.replace(tmp, out_dir / SPEC_NAME)
+
+
+def read_spec(out_dir) -> dict:
+    return json.loads((Path(out_dir) / SPEC_NAME).read_text())
+
+
+def load_sweep(out_dir):
+    """All rows of a sweep folder as one pandas DataFrame, by sample id."""
+    import pandas as pd
+
+    files = sorted(Path(out_dir).glob("chunk-*.parquet"))
+    if not files:
+        raise ValueError(f"no sweep results in {str(out_dir)!r}")
+    return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True).sort_values(
+        "sample_id", ignore_index=True)
