@@ -62,9 +62,9 @@ def cmd_analyze(args) -> int:
         real, nominal = s.params, s.design
         margin = s.uncertainty_margin
     res = analyze(real, nominal, margin)
-    print(json.dumps(res, indent=2) if args.json else format_analysis(res))
+    print(json.dumps(res.to_dict(), indent=2) if args.json else format_analysis(res))
     if args.plots:
-        for path in analysis_plots(args.plots, real, nominal, margin):
+        for path in analysis_plots(res, args.plots):
             print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
     return 0
 

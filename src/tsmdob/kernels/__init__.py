@@ -19,12 +19,26 @@ apart: its helpers are ``inline="always"``; otherwise numba keeps atomic referen
 counts on every array argument of every call.
 """
 
-from .controller import LinearController
-from .drives import DynamicPlant, StallPlant, register_drive
-from .friction import dahl_rate, dahl_step, dahl_update
-from .layout import COL, DIAG, INP, NCOL_FIXED, SEG, STATUS_MESSAGES, STEP, record_width
-from .trapezoid import run_trapezoid
+from .cache_guard import invalidate_stale_cache
+
+invalidate_stale_cache()
+
+from .controller import LinearController  # noqa: E402
+from .drives import DYNAMIC_HOOKS, HOOKS, STALL_HOOKS, DynamicPlant, StallPlant, register_drive  # noqa: E402
+from .friction import dahl_rate, dahl_step, dahl_update  # noqa: E402
+from .layout import (  # noqa: E402
+    COL,
+    DIAG,
+    INP,
+    NCOL_FIXED,
+    SEG,
+    SEGMENT_PARAMS,
+    STATUS_MESSAGES,
+    STEP,
+    record_width,
+)
+from .trapezoid import run_trapezoid  # noqa: E402
 
 __all__ = ["run_trapezoid", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
-           "DynamicPlant", "register_drive", "SEG", "STEP", "INP", "DIAG", "COL", "NCOL_FIXED",
-           "STATUS_MESSAGES", "record_width"]
+           "DynamicPlant", "register_drive", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "SEG", "SEGMENT_PARAMS",
+           "STEP", "INP", "DIAG", "COL", "NCOL_FIXED", "STATUS_MESSAGES", "record_width"]

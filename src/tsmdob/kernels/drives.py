@@ -198,22 +198,35 @@ def _dynamic_accept(plant, dq, th, om, h):
     return th + dq[0], 2.0 * dq[0] / h - om
 
 
-def register_drive(cls, *, unknowns, tension, back_emf, shaft_rates, begin, predict, end_tension, residual,
-                   residual_weight, unknown_weight, jacobian, accept):
-    """Add a drive variant: ``cls`` is its named-tuple class, each keyword an njit
-    implementation of the hook of the same name."""
-    for table, impl in ((_UNKNOWNS, unknowns), (_TENSION, tension), (_EMF, back_emf), (_SHAFT, shaft_rates),
-                        (_BEGIN, begin), (_PREDICT, predict), (_END, end_tension), (_RESIDUAL, residual),
-                        (_RES_WEIGHT, residual_weight), (_UNK_WEIGHT, unknown_weight), (_JACOBIAN, jacobian),
-                        (_ACCEPT, accept)):
-        table[cls] = impl
+#: the hooks every drive variant implements, by name
+HOOKS = {"unknowns": _UNKNOWNS, "tension": _TENSION, "back_emf": _EMF, "shaft_rates": _SHAFT, "begin": _BEGIN,
+         "predict": _PREDICT, "end_tension": _END, "residual": _RESIDUAL, "residual_weight": _RES_WEIGHT,
+         "unknown_weight": _UNK_WEIGHT, "jacobian": _JACOBIAN, "accept": _ACCEPT}
 
 
-register_drive(StallPlant, unknowns=_stall_unknowns, tension=_stall_tension, back_emf=_stall_emf,
-               shaft_rates=_stall_shaft, begin=_stall_begin, predict=_stall_predict, end_tension=_stall_end,
-               residual=_stall_residual, residual_weight=_unit_weight, unknown_weight=_unit_weight,
-               jacobian=_stall_jacobian, accept=_stall_accept)
-register_drive(DynamicPlant, unknowns=_dynamic_unknowns, tension=_dynamic_tension, back_emf=_dynamic_emf,
-               shaft_rates=_dynamic_shaft, begin=_dynamic_begin, predict=_dynamic_predict,
-               end_tension=_dynamic_end, residual=_dynamic_residual, residual_weight=_dynamic_res_weight,
-               unknown_weight=_dynamic_unk_weight, jacobian=_dynamic_jacobian, accept=_dynamic_accept)
+def register_drive(cls, implementations: dict):
+    """Add a drive variant: ``cls`` is its named-tuple class (fields: the plant
+    parameters), ``implementations`` maps every name of :data:`HOOKS` to an njit function
+    (``inline="always"``, ``error_model="numpy"``) with that hook's signature. Start from
+    :data:`STALL_HOOKS` or :data:`DYNAMIC_HOOKS` and replace what differs."""
+    missing = sorted(set(HOOKS) - set(implementations))
+    unknown = sorted(set(implementations) - set(HOOKS))
+    if missing or unknown:
+        raise ValueError(f"register_drive needs exactly the hooks {sorted(HOOKS)}; missing {missing}, "
+                         f"unknown {unknown}")
+    for name, table in HOOKS.items():
+        table[cls] = implementations[name]
+
+
+#: the stall coupling's implementations, by hook name
+STALL_HOOKS = {"unknowns": _stall_unknowns, "tension": _stall_tension, "back_emf": _stall_emf,
+               "shaft_rates": _stall_shaft, "begin": _stall_begin, "predict": _stall_predict,
+               "end_tension": _stall_end, "residual": _stall_residual, "residual_weight": _unit_weight,
+               "unknown_weight": _unit_weight, "jacobian": _stall_jacobian, "accept": _stall_accept}
+#: the dynamic coupling's implementations, by hook name
+DYNAMIC_HOOKS = {"unknowns": _dynamic_unknowns, "tension": _dynamic_tension, "back_emf": _dynamic_emf,
+                 "shaft_rates": _dynamic_shaft, "begin": _dynamic_begin, "predict": _dynamic_predict,
+                 "end_tension": _dynamic_end, "residual": _dynamic_residual, "residual_weight": _dynamic_res_weight,
+                 "unknown_weight": _dynamic_unk_weight, "jacobian": _dynamic_jacobian, "accept": _dynamic_accept}
+register_drive(StallPlant, STALL_HOOKS)
+register_drive(DynamicPlant, DYNAMIC_HOOKS)

@@ -5,6 +5,7 @@ set that holds both presets, for the stall (first-order) and the dynamic-couplin
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 from pathlib import Path
 
 import control
@@ -86,8 +87,37 @@ def _verdicts(unc, Pn, C, Q, tau):
     return out, rep
 
 
+@dataclass(frozen=True)
+class AnalysisResult:
+    """What ``tsmdob analyze`` decided, and the objects it decided it on.
+
+    ``verdicts`` is the JSON form (:meth:`to_dict`): for the paper's first-order model,
+    each condition of Theorem 1 as a boolean with its numbers beside it, the
+    uncertainty set, and the same under ``"dynamic_coupling"``. The other fields are
+    what :func:`analysis_plots` draws from: the plants, the design (C, Q, P_n) and the
+    coefficient box."""
+
+    verdicts: dict
+    real: TSMParams
+    nominal: TSMParams
+    margin: float
+    C: control.TransferFunction
+    Q: QFilter
+    Pn: control.TransferFunction
+    coefficients: CoefficientUncertainty
+
+    def to_dict(self) -> dict:
+        return self.verdicts
+
+    def __getitem__(self, key):
+        return self.verdicts[key]
+
+
 def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
-            margin: float = DEFAULT_MARGIN) -> dict:
+            margin: float = DEFAULT_MARGIN) -> AnalysisResult:
+    """Theorem 1 for the nominal preset's PI and Q of (20), decided over the box spanned by
+    ``real`` and ``nominal`` (default: the paper's presets) widened by ``margin`` on each
+    side; for the first-order model (17) and for the dynamic coupling."""
     real = real or load_preset("lee2025-real")
     nominal = nominal or load_preset("lee2025-nominal")
     c = nominal.controller
@@ -95,14 +125,15 @@ def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
     tau = c.q_time_constant_s
     Q = QFilter.first_order(tau)
     phys = PhysicalUncertainty.around(real, nominal, margin=margin)
+    Pn = first_order_plant(nominal)
 
     # the paper's model: first order (17)
     unc = phys.coefficients()
-    res, _ = _verdicts(unc, first_order_plant(nominal), C, Q, tau)
+    res, _ = _verdicts(unc, Pn, C, Q, tau)
     res["uncertainty"] = {"margin": margin, "physical": {n: [iv.lower, iv.upper]
                                                           for n, iv in phys.intervals.items()},
                           "contains_real": unc.contains(first_order_plant(real)),
-                          "contains_nominal": unc.contains(first_order_plant(nominal))}
+                          "contains_nominal": unc.contains(Pn)}
 
     # dynamic coupling: relative degree 3
     extra = {}
@@ -121,7 +152,7 @@ def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
                                        "q_denominator": list(Q3.denominator), **dyn3}
     dyn["explanation"] = _explain_dynamic(dyn, dyn3, Pn_dyn, C)
     res["dynamic_coupling"] = dyn
-    return res
+    return AnalysisResult(res, real, nominal, margin, C, Q, Pn, unc)
 
 
 def _explain_dynamic(dyn, dyn3, Pn, C):
@@ -146,7 +177,10 @@ def _mark(ok):
     return "PASS" if ok else "FAIL"
 
 
-def format_analysis(res: dict) -> str:
+def format_analysis(res) -> str:
+    """The verdicts of :func:`analyze` (an AnalysisResult or its dict) as text."""
+    res = res.to_dict() if isinstance(res, AnalysisResult) else res
+
     def block(title, r):
         lines = [title]
         a = r["assumption1_details"]
@@ -190,21 +224,15 @@ def format_analysis(res: dict) -> str:
     return "\n".join(out)
 
 
-def analysis_plots(out_dir, real=None, nominal=None, margin=DEFAULT_MARGIN, samples=30, seed=0):
-    """Bode plots of S_DOB and T_DOB over plants drawn from the set, and the root locus
-    of delta(s; tau) against tau, as PNG files in out_dir."""
+def analysis_plots(result: AnalysisResult, out_dir, samples=30, seed=0):
+    """Bode plots of S_DOB and T_DOB over plants drawn from the result's coefficient box,
+    and the root locus of delta(s; tau) against tau, as PNG files in out_dir."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    real = real or load_preset("lee2025-real")
-    nominal = nominal or load_preset("lee2025-nominal")
-    c = nominal.controller
-    C = pi_controller(c.proportional_gain_V_per_N, c.integral_gain_V_per_Ns)
-    Q = QFilter.first_order(c.q_time_constant_s)
-    Pn = first_order_plant(nominal)
-    unc = PhysicalUncertainty.around(real, nominal, margin=margin).coefficients()
+    C, Q, Pn, unc = result.C, result.Q, result.Pn, result.coefficients
     rng = np.random.default_rng(seed)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -227,7 +255,7 @@ def analysis_plots(out_dir, real=None, nominal=None, margin=DEFAULT_MARGIN, samp
 
     fig, ax = plt.subplots(figsize=(6, 5))
     taus = np.geomspace(1e-5, 1e-1, 120)
-    for P, label in ((first_order_plant(real), "real"), (Pn, "nominal")):
+    for P, label in ((first_order_plant(result.real), "real"), (Pn, "nominal")):
         loop = DOBLoop(P, Pn, C, Q)
         pts = np.array([np.roots(loop.delta(t)) for t in taus])
         ax.plot(pts.real.ravel(), pts.imag.ravel(), ".", ms=2, label=f"{label} plant")

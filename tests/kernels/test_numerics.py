@@ -1,0 +1,124 @@
+"""The engine's numerics piece by piece: the Newton Jacobian against finite differences
+of the residual, the bordered tridiagonal solve against numpy.linalg.solve, and a bound
+on Newton's work at the default step (scipy's ODE tests bound nfev the same way)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tsmdob
+from tsmdob.kernels.chain import segment_forces
+from tsmdob.kernels.linalg import solve_bordered
+from tsmdob.kernels.trapezoid import step_jacobian, step_residual
+from tsmdob.plant import plant_model
+from tsmdob.sim import PI, PIDOB, paper_demo_reference, simulate
+
+REAL = tsmdob.load_preset("lee2025-real")
+NOM = tsmdob.load_preset("lee2025-nominal")
+H = 1e-6
+
+
+def _mid_run_state(coupling):
+    """q, v, z and the shaft state on the ramp of the reproduce scenario (some segments
+    slide, the distal ones are still held), from a recorded run: 60 ms in for the stall
+    coupling, 10 ms for the dynamic one (whose loop under Table 4's PI is unstable and
+    diverges after about 20 ms)."""
+    ctrl = PI.from_params(NOM)
+    res = simulate(REAL, ctrl, paper_demo_reference(), 0.06 if coupling == "stall" else 0.01, coupling=coupling,
+                   record_states=True)
+    j = -1
+    th = res["theta"][j] if "theta" in res.channels else 0.0
+    om = res["omega"][j] if "omega" in res.channels else 0.0
+    return (np.array(res.position[j]), np.array(res.velocity[j]), np.array(res.dahl[j]), res.current[j],
+            th, om)
+
+
+def _dense(lo, di, up, kappa):
+    n = di.size
+    J = np.diag(di) + np.diag(lo[1:], -1) + np.diag(up[:-1], 1)
+    J[0, n - 1] += kappa
+    return J
+
+
+@pytest.mark.parametrize("coupling", ["stall", "dynamic"])
+def test_newton_jacobian_matches_finite_differences(coupling):
+    model = plant_model(REAL, coupling)
+    plant, phi = model.kernel_plant(), model.phi
+    q, v, z, i_a, th, om = _mid_run_state(coupling)
+    f = q.size
+    off = 1 if coupling == "dynamic" else 0
+    n = f + off
+    T_in = model.tension_in(q[0], i_a, th)
+    G0, T0, F0 = np.empty(f), np.empty(f), np.empty(f)
+    segment_forces(q, v, z, float(T_in), phi, plant.k, plant.b, G0, T0, F0)
+    # the step's constants: i(n+1) = ic + di_x dq[0] + di_f dq[-1] (values of the size the
+    # engine sees for this plant under PI+DOB: di_f couples F_ext back into the current)
+    ic, di_x, di_f, H0 = i_a, 2.0e3 * (-1 if off else 1), -3.0e4, 0.01
+    rng = np.random.default_rng(1)
+    # around the predictor h v, with some segments reversing inside the step
+    dq = H * v + 0.5 * H * np.abs(v).max() * rng.standard_normal(f)
+    dq = np.concatenate([[H * om + 1e-9] if off else [], dq])
+    work = [np.empty(f) for _ in range(7)]
+
+    def residual(x):
+        res = np.empty(n)
+        out = step_residual(plant, phi, x, q, v, z, G0, H, ic, di_x, di_f, th, om, H0, *work, res)
+        return res, out
+
+    r0, (T_in1, dTin_x, dTin_q1, dTin_f, _) = residual(dq)
+    lo, di, up = np.zeros(n), np.zeros(n), np.zeros(n)
+    q1, v1, z1, dz1, G1, T1, F1 = work
+    kappa = step_jacobian(plant, phi, H, T_in1, T1, z1, dz1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up)
+    J = _dense(lo, di, up, kappa)
+    fd = np.empty((n, n))
+    for j in range(n):
+        e = 1e-6 * max(abs(dq[j]), 1e-12)
+        xp, xm = dq.copy(), dq.copy()
+        xp[j] += e
+        xm[j] -= e
+        fd[:, j] = (residual(xp)[0] - residual(xm)[0]) / (2 * e)
+    scale = np.abs(J).max(axis=1, keepdims=True)
+    np.testing.assert_allclose(J / scale, fd / scale, atol=1e-6)
+    assert kappa != 0.0  # the feedback corner is exercised
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(2, 30), seed=st.integers(0, 10_000), kappa=st.floats(-50.0, 50.0))
+def test_bordered_tridiagonal_solve_matches_numpy(n, seed, kappa):
+    rng = np.random.default_rng(seed)
+    lo, up = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+    di = 3.0 + rng.uniform(0, 1, n)  # diagonally dominant, as the step's 2m/h^2 term makes it
+    lo[0] = up[-1] = 0.0
+    rhs = rng.standard_normal(n)
+    A = _dense(lo, di, up, kappa)
+    if abs(np.linalg.det(A)) < 1e-8:
+        return
+    out = np.empty(n)
+    solve_bordered(lo, di, up, kappa, rhs.copy(), out, np.zeros(n), np.empty(n), np.empty(n))
+    np.testing.assert_allclose(out, np.linalg.solve(A, rhs), rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("controller", [PI.from_params(NOM), PIDOB.from_params(NOM)])
+def test_newton_work_is_bounded_at_the_default_step(controller):
+    # measured when this test was written: at most 4 (PI) and 5 (PI+DOB) iterations on a
+    # step, 2.2 and 2.7 on average over the reproduce scenario; the bounds leave margin
+    # and fail if a change makes the predictor or the line search much worse
+    res = simulate(REAL, controller, paper_demo_reference(), 1.0)
+    assert res.meta["newton_iterations_max"] <= 8
+    assert res.meta["newton_iterations_mean"] <= 3.0
+
+
+def test_cache_guard_clears_the_cache_when_a_kernel_source_changes(tmp_path, monkeypatch):
+    from tsmdob.kernels.cache_guard import invalidate_stale_cache
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    (tmp_path / "a.py").write_text("x = 1\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    (cache / "a.f-1.py311.nbi").write_text("index")
+    assert invalidate_stale_cache(tmp_path) and not (cache / "a.f-1.py311.nbi").exists()
+    (cache / "a.f-1.py311.nbi").write_text("index")
+    assert not invalidate_stale_cache(tmp_path) and (cache / "a.f-1.py311.nbi").exists()
+    (tmp_path / "a.py").write_text("x = 2\n")
+    assert invalidate_stale_cache(tmp_path) and not (cache / "a.f-1.py311.nbi").exists()
