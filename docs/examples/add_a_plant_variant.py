@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 import tsmdob
-from tsmdob.kernels import SEGMENT_PARAMS, STALL_HOOKS, register_drive
+from tsmdob.kernels import DAHL, SEGMENT_PARAMS, STALL_HOOKS, register_variant
 from tsmdob.plant import StallSegmentPlant, register_plant_model
 from tsmdob.sim import simulate
 
@@ -34,7 +34,8 @@ def begin_without_emf(plant, v, i_a, om, T_in, inv_a, h, u_sum):
     return inv_a * ((plant.L / h - 0.5 * plant.R) * i_a + 0.5 * u_sum), 0.0, 0.0
 
 
-register_drive(NoEmfPlant, {**STALL_HOOKS, "back_emf": no_back_emf, "begin": begin_without_emf})
+# the stall drive with two hooks replaced, and Dahl friction
+register_variant(NoEmfPlant, {**STALL_HOOKS, "back_emf": no_back_emf, "begin": begin_without_emf}, DAHL)
 
 
 # 3. the plant model: the stall plant's parameters and channels, the new kernel type

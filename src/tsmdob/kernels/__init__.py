@@ -3,9 +3,10 @@ from the layers above is imported here; kernels compile on first call
 (``cache=True``), never at import.
 
 * :mod:`.layout`: named positions in the parameter, settings, input and record vectors;
-* :mod:`.friction`: the friction law of one segment (Dahl);
+* :mod:`.friction`: the friction law of one segment (Dahl), as hooks;
 * :mod:`.chain`: the segment forces, step state and the chain's Jacobian rows, once;
-* :mod:`.drives`: the plant variants (stall, dynamic coupling) as hook implementations;
+* :mod:`.drives`: how the motor meets the chain (stall, dynamic coupling), as hooks;
+* :mod:`.registry`: a kernel type = a drive + a friction law (:func:`register_variant`);
 * :mod:`.controller`: a linear controller inside the implicit step;
 * :mod:`.linalg`: the tridiagonal-plus-corner solve;
 * :mod:`.trapezoid`: the engine; :mod:`.batch`: many plants in parallel;
@@ -24,8 +25,8 @@ from .cache_guard import invalidate_stale_cache
 invalidate_stale_cache()
 
 from .controller import LinearController  # noqa: E402
-from .drives import DYNAMIC_HOOKS, HOOKS, STALL_HOOKS, DynamicPlant, StallPlant, register_drive  # noqa: E402
-from .friction import dahl_rate, dahl_step, dahl_update  # noqa: E402
+from .drives import DYNAMIC_HOOKS, STALL_HOOKS, DynamicPlant, StallPlant  # noqa: E402
+from .friction import DAHL, dahl_rate, dahl_step, dahl_update  # noqa: E402
 from .layout import (  # noqa: E402
     COL,
     DIAG,
@@ -37,8 +38,9 @@ from .layout import (  # noqa: E402
     STEP,
     record_width,
 )
+from .registry import HOOKS, register_variant  # noqa: E402
 from .trapezoid import run_trapezoid  # noqa: E402
 
 __all__ = ["run_trapezoid", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
-           "DynamicPlant", "register_drive", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "SEG", "SEGMENT_PARAMS",
+           "DynamicPlant", "register_variant", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "DAHL", "SEG", "SEGMENT_PARAMS",
            "STEP", "INP", "DIAG", "COL", "NCOL_FIXED", "STATUS_MESSAGES", "record_width"]

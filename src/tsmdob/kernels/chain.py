@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .friction import dahl_rate, dahl_step
+from .friction import friction_rate, friction_step
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -40,23 +40,24 @@ def segment_forces(q, v, z, T_in, phi, k, b, G, T, F):
 
 
 @njit(cache=True, error_model="numpy")
-def segment_rates(q, v, z, T_in, phi, m, k, b, mu_c, sigma, dq, dv, dz, G, T, F):
-    """Continuous-time rates of the chain: q' = v, v' = G/m, z' = Dahl rate."""
+def segment_rates(plant, q, v, z, T_in, phi, dq, dv, dz, G, T, F):
+    """Continuous-time rates of the chain: q' = v, v' = G/m, z' = the friction law's rate."""
+    m, k, b = plant.m, plant.k, plant.b
     segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F)
     for i in range(q.shape[0]):
         dq[i] = v[i]
         dv[i] = G[i] / m
-        dz[i] = dahl_rate(z[i], v[i], mu_c, sigma)
+        dz[i] = friction_rate(plant, z[i], v[i])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def segment_step_state(q, v, z, dq, off, h, inv_h, mu_c, sigma, q1, v1, z1, dz1):
-    """End-of-step positions, velocities (trapezoidal: v1 = 2 dq/h - v) and Dahl states
-    (with dz1/d dq) for step displacements dq[off:]."""
+def segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1):
+    """End-of-step positions, velocities (trapezoidal: v1 = 2 dq/h - v) and friction
+    states (with dz1/d dq) for step displacements dq[off:]."""
     for j in range(q.shape[0]):
         q1[j] = q[j] + dq[off + j]
         v1[j] = 2.0 * dq[off + j] * inv_h - v[j]
-        zz, dzz = dahl_step(z[j], dq[off + j], v[j], h, mu_c, sigma)
+        zz, dzz = friction_step(plant, z[j], dq[off + j], v[j], h)
         z1[j] = zz
         dz1[j] = dzz
 

@@ -198,24 +198,10 @@ def _dynamic_accept(plant, dq, th, om, h):
     return th + dq[0], 2.0 * dq[0] / h - om
 
 
-#: the hooks every drive variant implements, by name
-HOOKS = {"unknowns": _UNKNOWNS, "tension": _TENSION, "back_emf": _EMF, "shaft_rates": _SHAFT, "begin": _BEGIN,
+#: the hooks every drive implements, by name
+DRIVE_HOOKS = {"unknowns": _UNKNOWNS, "tension": _TENSION, "back_emf": _EMF, "shaft_rates": _SHAFT, "begin": _BEGIN,
          "predict": _PREDICT, "end_tension": _END, "residual": _RESIDUAL, "residual_weight": _RES_WEIGHT,
          "unknown_weight": _UNK_WEIGHT, "jacobian": _JACOBIAN, "accept": _ACCEPT}
-
-
-def register_drive(cls, implementations: dict):
-    """Add a drive variant: ``cls`` is its named-tuple class (fields: the plant
-    parameters), ``implementations`` maps every name of :data:`HOOKS` to an njit function
-    (``inline="always"``, ``error_model="numpy"``) with that hook's signature. Start from
-    :data:`STALL_HOOKS` or :data:`DYNAMIC_HOOKS` and replace what differs."""
-    missing = sorted(set(HOOKS) - set(implementations))
-    unknown = sorted(set(implementations) - set(HOOKS))
-    if missing or unknown:
-        raise ValueError(f"register_drive needs exactly the hooks {sorted(HOOKS)}; missing {missing}, "
-                         f"unknown {unknown}")
-    for name, table in HOOKS.items():
-        table[cls] = implementations[name]
 
 
 #: the stall coupling's implementations, by hook name
@@ -228,5 +214,3 @@ DYNAMIC_HOOKS = {"unknowns": _dynamic_unknowns, "tension": _dynamic_tension, "ba
                  "shaft_rates": _dynamic_shaft, "begin": _dynamic_begin, "predict": _dynamic_predict,
                  "end_tension": _dynamic_end, "residual": _dynamic_residual, "residual_weight": _dynamic_res_weight,
                  "unknown_weight": _dynamic_unk_weight, "jacobian": _dynamic_jacobian, "accept": _dynamic_accept}
-register_drive(StallPlant, STALL_HOOKS)
-register_drive(DynamicPlant, DYNAMIC_HOOKS)

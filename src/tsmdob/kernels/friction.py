@@ -1,5 +1,17 @@
 """Friction laws of one segment, as the engine and the explicit peer use them.
 
+A law is two hooks, dispatched on the plant's kernel type like the drive's
+(:mod:`tsmdob.kernels.variants`):
+
+* ``friction_step(plant, z, dq, v0, h) -> (z+, dz+/d dq)``: the friction state after
+  one trapezoidal step of displacement dq from velocity v0 (v1 = 2 dq/h - v0);
+* ``friction_rate(plant, z, v) -> dz/dt`` for the explicit peer.
+
+The friction force is F = z N with the segment's normal force N (the capstan's
+proportionality), so a law is fully described by its state z. :data:`DAHL` holds the
+Dahl implementations; :func:`~tsmdob.kernels.registry.register_variant` pairs a law
+with a drive.
+
 Dahl (the paper's law): z' = sigma (v - z |v| / mu_c), friction force F = z N with the
 segment's normal force N. It is rate-independent, dz/dq = sigma (1 - z sgn(dq)/mu_c),
 so over a step whose displacement dq keeps one sign it has the exact solution
@@ -12,6 +24,16 @@ from __future__ import annotations
 import math
 
 from numba import njit
+
+from .variants import variant_hook
+
+_STEP, _RATE = {}, {}
+#: the friction state over one step: (plant, z, dq, v0, h) -> (z+, dz+/d dq)
+friction_step = variant_hook("friction_step", "plant, z, dq, v0, h", _STEP)
+#: dz/dt: (plant, z, v)
+friction_rate = variant_hook("friction_rate", "plant, z, v", _RATE)
+#: the friction hooks, by name
+FRICTION_HOOKS = {"friction_step": _STEP, "friction_rate": _RATE}
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -55,3 +77,17 @@ def dahl_step(z, dq, v0, h, mu_c, sigma):
         return zp, e2 * s1 * g + s2 * (1.0 - g)
     zp, s, _ = dahl_update(z, dq, mu_c, sigma)
     return zp, s
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _dahl_step_hook(plant, z, dq, v0, h):
+    return dahl_step(z, dq, v0, h, plant.mu_c, plant.sigma)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _dahl_rate_hook(plant, z, v):
+    return dahl_rate(z, v, plant.mu_c, plant.sigma)
+
+
+#: Dahl's law (parameters ``mu_c``, ``sigma`` of the plant tuple), by hook name
+DAHL = {"friction_step": _dahl_step_hook, "friction_rate": _dahl_rate_hook}

@@ -22,8 +22,7 @@ def rhs(plant, phi, A, B, C, D, y, r, out):
     i_a, th, om = y[3 * f], y[3 * f + 1], y[3 * f + 2]
     T_in = drive_tension(plant, q, i_a, th)
     G, T, F = np.empty(f), np.empty(f), np.empty(f)
-    segment_rates(q, v, z, T_in, phi, plant.m, plant.k, plant.b, plant.mu_c, plant.sigma,
-                  out[0:f], out[f:2 * f], out[2 * f:3 * f], G, T, F)
+    segment_rates(plant, q, v, z, T_in, phi, out[0:f], out[f:2 * f], out[2 * f:3 * f], G, T, F)
     yy = -plant.c_y * plant.k * q[f - 1]
     u = D[0, 0] * r + D[0, 1] * yy
     for a in range(nc):

@@ -7,9 +7,9 @@ Why this scheme
 * The chain's top mode is near 2 sqrt(k/m) (1e6 rad/s for Table 2) and is barely
   damped; the trapezoidal rule is A-stable and adds no numerical damping, so the
   step is set by the dynamics of interest, not by that mode.
-* Dahl's equation is rate-independent and is advanced exactly over each step
-  (:func:`~tsmdob.kernels.friction.dahl_step`); the friction force enters the
-  trapezoidal average through that z+.
+* The friction state is advanced by the law's own step
+  (:mod:`tsmdob.kernels.friction`; Dahl's rate-independent equation exactly); the
+  friction force enters the trapezoidal average through that z+.
 * Everything else (springs, dampers, current, controller) is linear, so the only
   unknowns are the step displacements dq (and the drive's own, e.g. the motor angle
   step of the dynamic coupling). Newton's method on them sees a tridiagonal Jacobian
@@ -68,7 +68,7 @@ def step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, di_f, th, om, H0, q1
     off = drive_unknowns(plant)
     n = f + off
     inv_h = 1.0 / h
-    segment_step_state(q, v, z, dq, off, h, inv_h, plant.mu_c, plant.sigma, q1, v1, z1, dz1)
+    segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1)
     i1 = ic + di_f * dq[n - 1] + di_x * dq[0]
     T_in1, dTin_x, dTin_q1, dTin_f = drive_end_tension(plant, dq, q1, i1, th, di_x, di_f)
     segment_forces_inline(q1, v1, z1, T_in1, phi, plant.k, plant.b, G1, T1, F1)
@@ -284,7 +284,7 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
 
         # ---- accept the step --------------------------------------------------
         if not fresh:  # z1, v1, q1 belong to an earlier iterate: advance to the accepted dq
-            segment_step_state(q, v, z, dq, off, h, inv_h, plant.mu_c, plant.sigma, q1, v1, z1, dz1)
+            segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1)
         om_prev = om
         for j in range(f):
             v_prev[j] = v[j]
