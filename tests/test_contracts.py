@@ -145,3 +145,12 @@ def test_analyze_returns_a_typed_result_that_the_plots_consume(tmp_path):
     json.dumps(res.to_dict())
     paths = analysis_plots(res, tmp_path, samples=3)
     assert all(p.exists() for p in paths)
+
+
+def test_cli_lists_the_registries(capsys):
+    from tsmdob.cli import main
+
+    assert main(["models"]) == 0 and main(["controllers"]) == 0
+    out = capsys.readouterr().out
+    for name in (*PLANT_MODELS, *CONTROLLERS):
+        assert re.search(rf"^{name}\s", out, re.M), name

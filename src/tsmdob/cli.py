@@ -23,6 +23,23 @@ def cmd_presets(args) -> int:
     return 0
 
 
+def cmd_models(args) -> int:
+    from .plant import PLANT_MODELS
+
+    for name, cls in PLANT_MODELS.items():
+        doc = (cls.__doc__ or "").strip().splitlines()
+        print(f"{name:<18s} {doc[0] if doc else ''}")
+    return 0
+
+
+def cmd_controllers(args) -> int:
+    from .sim.controllers import CONTROLLERS
+
+    for name, entry in CONTROLLERS.items():
+        print(f"{name:<18s} {entry.label}: {entry.description}")
+    return 0
+
+
 def cmd_config_show(args) -> int:
     p = P.load_preset(args.name)
     sys.stdout.write(P.dumps_toml(P.params_to_dict(p), header=f"tsmdob parameters: {p.name}"))
@@ -103,6 +120,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("presets", help="list the built-in parameter sets")
     sp.set_defaults(func=cmd_presets)
+
+    sp = sub.add_parser("models", help="list the plant models (simulation.coupling)")
+    sp.set_defaults(func=cmd_models)
+
+    sp = sub.add_parser("controllers", help="list the registered controllers (simulation.controller)")
+    sp.set_defaults(func=cmd_controllers)
 
     sp = sub.add_parser("config", help="configuration files")
     csub = sp.add_subparsers(dest="config_command", required=True)

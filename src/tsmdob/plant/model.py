@@ -208,6 +208,13 @@ class SegmentPlant(PlantModel):
             "c_y": ln.force_per_tension,
         }
 
+    def friction_rate_np(self, g, z, v):
+        """dz/dt of the friction law (numpy reference of the kernel's ``friction_rate``):
+        Dahl, z' = sigma (v - z |v| / mu_c)."""
+        if g["mu_c"] <= 0:
+            return np.zeros_like(z)
+        return g["sigma"] * (v - z * np.abs(v) / g["mu_c"])
+
     @abstractmethod
     def _shaft_rates(self, g, i_a, om, T_in):
         """(theta', omega') of the numpy reference."""
@@ -234,8 +241,7 @@ class SegmentPlant(PlantModel):
             dy = np.zeros_like(y)
             dy[lay.q] = v
             dy[lay.v] = G / m
-            if g["mu_c"] > 0:
-                dy[lay.z] = g["sigma"] * (v - z * np.abs(v) / g["mu_c"])
+            dy[lay.z] = self.friction_rate_np(g, z, v)
             w = np.array([reference(t), -g["c_y"] * k * q[-1]])
             u = ctrl_C[0] @ xc + ctrl_D[0] @ w
             dy[lay.i] = (u - g["R"] * i_a - self._back_emf(g, v[0], om)) / g["L"]
