@@ -30,6 +30,7 @@ from tsmdob.plant import plant_model
 from tsmdob.robust import PhysicalUncertainty
 from tsmdob.sim import PI, PIDOB, as_state_space, paper_demo_reference, simulate, simulate_batch
 from tsmdob.sim.ivp import simulate_ivp
+from tsmdob.sim.metrics import limit_cycle
 from tsmdob.sim.peers import rk4_force
 
 REAL = tsmdob.load_preset("lee2025-real")
@@ -40,13 +41,8 @@ DT_OUT = 1e-5
 
 
 def oscillation(t, F, r, t0=0.3):
-    m = t >= t0
-    e = F[m] - r[m]
-    e = e - e.mean()
-    amp = np.sqrt(2.0) * e.std()
-    spec = np.abs(np.fft.rfft(e * np.hanning(e.size)))
-    fr = np.fft.rfftfreq(e.size, t[1] - t[0])
-    return amp, fr[np.argmax(spec[1:]) + 1]
+    """Limit-cycle amplitude and frequency of F - r over t >= t0 (the library's metric)."""
+    return limit_cycle(t, F - r, tail_fraction=float(np.mean(t >= t0)))
 
 
 def errors(t, F, ref_t, ref_F, peak, window=0.1):

@@ -8,9 +8,17 @@ from .dob import (
            open_loop_controller,
            pi_controller_ss,
 )
-from .plant_tf import FirstOrderCoefficients, first_order_coefficients, first_order_plant
+from .plant_tf import (
+    FirstOrderCoefficients,
+    compliance_aware_coefficients,
+    compliance_aware_plant,
+    first_order_coefficients,
+    first_order_plant,
+    stretch_inductance_H,
+)
 from .qfilter import QFilter, pi_controller
 
-__all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_plant",
+__all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_plant", "compliance_aware_plant",
+           "compliance_aware_coefficients", "stretch_inductance_H",
            "QFilter", "pi_controller", "ControllerSS", "dob_controller", "pi_controller_ss",
            "open_loop_controller", "nominal_closed_loop"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 from ..params.groups import TSMParams
@@ -31,3 +32,35 @@ def first_order_plant(params: TSMParams):
     c = first_order_coefficients(params)
     return control.tf([c.beta0], [c.alpha1, c.alpha0], inputs="v_m", outputs="F_ext",
                       name=f"P[{params.name}]")
+
+
+def stretch_inductance_H(params: TSMParams) -> float:
+    """L_s [H], the inductance the tendon's stretch adds to the motor under the stall
+    reading: the stretch turns the motor pulley (theta_l' = -v_1/rho_l), whose back-EMF
+    K_e n_g theta_l' then acts like L_s di/dt. With T_in = k_T i (k_T = eta n_g K_t/rho_l)
+    and, while the tendon slides in the pulling direction, d delta(l)/d T_in =
+    l (1 - exp(-lambda)) / (lambda E A) from (A12) (= exp(-lambda)/k_e of (A20)),
+
+        L_s = (K_e n_g / rho_l) k_T d delta(l)/d T_in.
+    """
+    m, t = params.motor, params.tendon
+    lam = params.friction_exponent
+    compliance = t.length_m / t.axial_stiffness_N * (-math.expm1(-lam) / lam if lam > 0 else 1.0)
+    k_emf = m.back_emf_constant_Vs_per_rad * m.gear_ratio / params.link.motor_pulley_radius_m
+    return k_emf * params.torque_to_tension_N_per_A * compliance
+
+
+def compliance_aware_coefficients(params: TSMParams) -> FirstOrderCoefficients:
+    """(beta_0, alpha_1 + L_s, alpha_0): the first-order model (8) with the stretch's
+    back-EMF (:func:`stretch_inductance_H`) in its time constant."""
+    return FirstOrderCoefficients(params.beta0, params.alpha1 + stretch_inductance_H(params), params.alpha0)
+
+
+def compliance_aware_plant(params: TSMParams):
+    """P(s) = beta_0 / ((alpha_1 + L_s) s + alpha_0): the stall plant's real first-order
+    behaviour from voltage to F_ext while the tendon slides (python-control)."""
+    import control
+
+    c = compliance_aware_coefficients(params)
+    return control.tf([c.beta0], [c.alpha1, c.alpha0], inputs="v_m", outputs="F_ext",
+                      name=f"P_compliant[{params.name}]")

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .friction import friction_rate, friction_step
+from .friction import friction_step
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -37,17 +37,6 @@ def segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F):
 def segment_forces(q, v, z, T_in, phi, k, b, G, T, F):
     """Net force G_i on each segment, tensions T_i (T_f = T_out) and friction F_i = z_i N_i."""
     segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F)
-
-
-@njit(cache=True, error_model="numpy")
-def segment_rates(plant, q, v, z, T_in, phi, dq, dv, dz, G, T, F):
-    """Continuous-time rates of the chain: q' = v, v' = G/m, z' = the friction law's rate."""
-    m, k, b = plant.m, plant.k, plant.b
-    segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F)
-    for i in range(q.shape[0]):
-        dq[i] = v[i]
-        dv[i] = G[i] / m
-        dz[i] = friction_rate(plant, z[i], v[i])
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -36,12 +36,13 @@ friction_rate = variant_hook("friction_rate", "plant, z, v", _RATE)
 FRICTION_HOOKS = {"friction_step": _STEP, "friction_rate": _RATE}
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def dahl_rate(z, v, mu_c, sigma):
-    """dz/dt of the Dahl state at velocity v."""
-    if mu_c <= 0.0:
-        return 0.0
-    return sigma * (v - z * abs(v) / mu_c)
+    """dz/dt of the Dahl state at velocity v (zero without friction)."""
+    rate = 0.0
+    if mu_c > 0.0:
+        rate = sigma * (v - z * abs(v) / mu_c)
+    return rate
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -84,7 +85,7 @@ def _dahl_step_hook(plant, z, dq, v0, h):
     return dahl_step(z, dq, v0, h, plant.mu_c, plant.sigma)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")  # scalars only, used by the explicit peer: no need to inline
 def _dahl_rate_hook(plant, z, v):
     return dahl_rate(z, v, plant.mu_c, plant.sigma)
 

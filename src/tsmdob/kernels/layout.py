@@ -27,10 +27,11 @@ SEG = index("SegmentParam", SEGMENT_PARAMS)
 STEP_SETTINGS = ("h", "force_tol", "max_iter", "tension_limit")
 STEP = index("StepSetting", STEP_SETTINGS)
 
-#: Exogenous inputs, one row per step: the reference r [N] and a voltage added to the
-#: controller's output at the plant input [V] (a held sampled-data voltage, or an input
-#: disturbance d of Figure 2).
-INPUTS = ("reference", "voltage")
+#: Exogenous inputs, one row per step: the reference r [N], a voltage added to the
+#: controller's output at the plant input [V] (a held sampled-data voltage, or the input
+#: disturbance d of Figure 2), and a force added to the measured F_ext that the
+#: controller sees [N] (the sensor disturbance v of Figure 2).
+INPUTS = ("reference", "voltage", "measurement")
 INP = index("Input", INPUTS)
 
 #: Fixed leading columns of a record row; then T_1..T_f, F_1..F_f, z_1..z_f, q_1..q_f, v_1..v_f.

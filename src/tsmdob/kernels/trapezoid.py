@@ -24,7 +24,7 @@ The contract every plant variant meets (one signature for all)::
 
 ``plant``: the variant's named tuple of parameters; ``phi``: the segments' wrap
 angles; ``M1, M2, C, D``: the linear controller (:mod:`tsmdob.kernels.controller`);
-``inputs``: rows [r, voltage] per step (:data:`~tsmdob.kernels.layout.INP`);
+``inputs``: rows [r, voltage, measurement] per step (:data:`~tsmdob.kernels.layout.INP`);
 ``state``: [q (f), v (f), z (f), i_a, theta_l, omega_l, x_c], updated in place;
 ``settings``: indexed by :data:`~tsmdob.kernels.layout.STEP`; ``rec`` rows as
 :data:`~tsmdob.kernels.layout.COL`; ``diag`` as :data:`~tsmdob.kernels.layout.DIAG`.
@@ -177,8 +177,9 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     inv_h = 1.0 / h
 
     y = -c_y * k * q[f - 1]
+    ym = y + inputs[0, INP.measurement]  # what the controller sees
     r = inputs[0, INP.reference]
-    u, dh = controller_outputs(Cc, Dc, xc, r, y)
+    u, dh = controller_outputs(Cc, Dc, xc, r, ym)
     u += inputs[0, INP.voltage]
 
     diag[DIAG.first_negative_tension_s] = -1.0
@@ -224,7 +225,8 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
 
         # ---- quantities at n that the step needs ---------------------------
         r1 = inputs[step + 1, INP.reference]
-        u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, y, xpred) + inputs[step + 1, INP.voltage]
+        m1 = inputs[step + 1, INP.measurement]
+        u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, ym, xpred) + inputs[step + 1, INP.voltage] + gu * m1
         y0 = -c_y * k * q[f - 1]
         ic, di_x, H0 = drive_begin(plant, v, i_a, om, T_in, inv_a, h, u + u0 + gu * y0)
         di_f = inv_a * 0.5 * gu * gy
@@ -294,10 +296,11 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
         th, om = drive_accept(plant, dq, th, om, h)
         y1 = -c_y * k * q[f - 1]
         i_a = ic + di_f * dq[n - 1] + di_x * dq[0]
-        controller_accept(M2, xpred, y1, xc)
+        ym = y1 + m1
+        controller_accept(M2, xpred, ym, xc)
         r = r1
         y = y1
-        u, dh = controller_outputs(Cc, Dc, xc, r, y)
+        u, dh = controller_outputs(Cc, Dc, xc, r, ym)
         u += inputs[step + 1, INP.voltage]
     state[0:f] = q
     state[f:2 * f] = v

@@ -251,6 +251,58 @@ class SegmentPlant(PlantModel):
 
         return rhs, lay
 
+    def mass_damping_stiffness(self):
+        """(M, D, K) of the chain, M q'' + D q' + K q = -T_in e_1 (SI units): segment mass,
+        the dampers b between neighbours (first segment: b (v_2 - v_1); the anchor's
+        v_{f+1} = 0), the springs k between neighbours and to the anchor."""
+        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        f = self.f
+        ring = 2.0 * np.eye(f) - np.eye(f, k=1) - np.eye(f, k=-1)
+        ring[0, 0] = 1.0  # the first segment has no spring or damper on its motor side
+        return g["m"] * np.eye(f), g["b"] * ring, g["k"] * ring
+
+    def linear_frictionless(self):
+        """The segment plant without friction (mu_c = 0, so z drops out) as a
+        ``control.StateSpace`` from the motor voltage v_m [V] to F_ext [N], for the
+        model's coupling. States: q (f), v (f), i_a, and for the dynamic coupling
+        theta_l, omega_l. The chain's modes, and with the dynamic coupling the
+        motor-tendon mode, are its poles."""
+        import control
+
+        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        f = self.f
+        M, D, K = self.mass_damping_stiffness()
+        dyn = self.coupling == "dynamic"
+        n = 2 * f + (3 if dyn else 1)
+        ii = 2 * f  # current
+        A = np.zeros((n, n))
+        A[:f, f:2 * f] = np.eye(f)
+        A[f:2 * f, :f] = -K / g["m"]
+        A[f:2 * f, f:2 * f] = -D / g["m"]
+        # T_in as a row over the states, and the back-EMF row
+        t_in = np.zeros(n)
+        emf = np.zeros(n)
+        if dyn:
+            th, om = 2 * f + 1, 2 * f + 2
+            t_in[0], t_in[th] = g["k"], g["k"] * g["rho_l"]
+            emf[om] = g["k_emf"]
+            A[th, om] = 1.0
+            A[om, :] = -g["rho_l"] * t_in / g["J"]
+            A[om, ii] += g["k_torque"] / g["J"]
+            A[om, om] -= g["B"] / g["J"]
+        else:
+            t_in[ii] = g["k_torque"]
+            emf[f] = -g["k_emf"]
+        A[f, :] -= t_in / g["m"]  # the first segment is pulled by T_in
+        A[ii, :] -= emf / g["L"]
+        A[ii, ii] -= g["R"] / g["L"]
+        B = np.zeros((n, 1))
+        B[ii, 0] = 1.0 / g["L"]
+        C = np.zeros((1, n))
+        C[0, f - 1] = -g["c_y"] * g["k"]
+        return control.ss(A, B, C, np.zeros((1, 1)), inputs=["v_m"], outputs=["F_ext"],
+                          name=f"segment plant [{self.name}, frictionless]")
+
     def jac_sparsity(self, nc: int) -> np.ndarray:
         f = self.f
         lay = self.layout(nc)

@@ -9,7 +9,9 @@ runs behind ``tsmdob reproduce``, ``tsmdob simulate`` and ``tsmdob export-c``.
 
 A scenario file has the parameter sections of :mod:`tsmdob.params.toml_io` (or
 ``simulation.plant = "<preset>"`` instead of them), a ``[simulation]`` table, a
-``[reference]`` table, optionally a ``[nominal]`` table (the nominal plant's parameter
+``[reference]`` table, optionally a ``[disturbance]`` table (``input_V`` and
+``measurement_N`` signal tables of the kinds of ``[reference]``, ``noise_std_N``,
+``noise_seed``), a ``[nominal]`` table (the nominal plant's parameter
 sections and ``name``; or ``simulation.nominal = "<preset>"``) and a ``[sampling]``
 table::
 

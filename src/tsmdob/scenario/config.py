@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..params.presets import load_preset
 from ..params.toml_io import PARAM_SECTIONS, ConfigError, params_from_dict, params_to_dict, read_toml
+from ..sim.disturbance import disturbance_from_dict
 from ..sim.references import paper_demo_reference, reference_from_dict
 from ..sim.sampled import SampledSettings
 from .model import Scenario
@@ -17,7 +18,7 @@ from .model import Scenario
 __all__ = ["scenario_from_dict", "scenario_to_dict", "load_scenario", "SIM_KEYS"]
 
 SIM_KEYS = {"uncertainty_margin", "controller", "coupling", "duration_s", "step_s", "output_dt_s", "nominal", "plant",
-            "q_order", "q_relative_degree"}
+            "q_order", "q_relative_degree", "tail_fraction"}
 
 
 def _nominal_from(sim: dict, data: dict, source: str):
@@ -54,6 +55,7 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
             raise ConfigError(f"unknown key simulation.{unknown[0]} (allowed: {', '.join(sorted(SIM_KEYS))})")
         nominal = _nominal_from(sim, data, source)
         sampling = data.pop("sampling", None)
+        disturbance = data.pop("disturbance", None)
         if "plant" in sim:
             if set(data) & set(PARAM_SECTIONS):
                 raise ConfigError("give either simulation.plant or the parameter sections, not both")
@@ -63,8 +65,10 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         reference = paper_demo_reference() if ref is None else reference_from_dict(ref)
         if sampling is not None:
             sampling = _sampling_from_table(sampling)
+        if disturbance is not None:
+            disturbance = disturbance_from_dict(disturbance)
         return Scenario(params=params, reference=reference, nominal=nominal, name=Path(source).stem,
-                        sampling=sampling, **sim)
+                        sampling=sampling, disturbance=disturbance, **sim)
     except (ValueError, TypeError) as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith(f"{source}:") else f"{source}: {msg}") from None
@@ -90,7 +94,7 @@ def scenario_to_dict(s: Scenario) -> dict:
         "controller": list(s.controller) if isinstance(s.controller, tuple) else s.controller,
         "coupling": s.coupling, "duration_s": s.duration_s, "step_s": s.step_s, "output_dt_s": s.output_dt_s,
         "q_order": s.q_order, "q_relative_degree": s.q_relative_degree,
-        "uncertainty_margin": s.uncertainty_margin}}
+        "uncertainty_margin": s.uncertainty_margin, "tail_fraction": s.tail_fraction}}
     if s.nominal is None:
         out["simulation"]["nominal"] = "self"
     out.update(params_to_dict(s.params))
@@ -99,4 +103,6 @@ def scenario_to_dict(s: Scenario) -> dict:
     out["reference"] = s.reference.to_dict()
     if s.sampling is not None:
         out["sampling"] = {f.name: getattr(s.sampling, f.name) for f in dataclasses.fields(SampledSettings)}
+    if s.disturbance is not None:
+        out["disturbance"] = s.disturbance.to_dict()
     return out

@@ -11,6 +11,7 @@ from ..params.groups import TSMParams
 from ..params.presets import load_preset
 from ..plant.model import PLANT_MODELS
 from ..sim.controllers import CONTROLLERS
+from ..sim.disturbance import Disturbance
 from ..sim.engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from ..sim.references import Reference, paper_demo_reference
 from ..sim.sampled import SampledSettings
@@ -35,6 +36,8 @@ class Scenario:
     q_relative_degree: int = 1
     uncertainty_margin: float = 0.1  # for tsmdob analyze: relative widening of the box
     sampling: SampledSettings | None = None  # None: continuous-time controller
+    disturbance: Disturbance | None = None  # d and v of Figure 2
+    tail_fraction: float = 0.2  # share of the run, at its end, that the limit-cycle metrics look at
     name: str = field(default="scenario", compare=False)
 
     def __post_init__(self):
@@ -56,7 +59,13 @@ class Scenario:
         if self.step_s > self.duration_s:
             raise ValueError(f"simulation.step_s must be <= duration_s ({self.duration_s}), "
                              f"got {self.step_s}")
+        tf = v.positive("simulation.tail_fraction", self.tail_fraction)
+        if tf > 1.0:
+            raise ValueError(f"simulation.tail_fraction must be <= 1, got {tf}")
+        object.__setattr__(self, "tail_fraction", tf)
         self.qfilter()  # validates order and relative degree
+        if self.disturbance is not None and not isinstance(self.disturbance, Disturbance):
+            raise ValueError(f"disturbance must be a Disturbance, got {self.disturbance!r}")
         if self.sampling is not None and "open_loop" in self.controller_names:
             raise ValueError("simulation.controller = 'open_loop' cannot be combined with [sampling]")
 

@@ -7,7 +7,8 @@ __all__ = ["format_metrics"]
 
 def format_metrics(metrics: dict) -> str:
     keys = ["rms_error_N", "max_error_N", "rms_deviation_from_nominal_N", "rms_voltage_V",
-            "peak_current_A", "wall_time_s", "rms_voltage_noise_V", "saturated_fraction"]
+            "peak_current_A", "limit_cycle_amplitude_N", "limit_cycle_frequency_Hz", "wall_time_s",
+            "rms_voltage_noise_V", "saturated_fraction"]
     keys = [k for k in keys if any(k in m for m in metrics.values())]
     head = f"{'metric':<32s}" + "".join(f"{k:>14s}" for k in metrics)
     lines = [head, "-" * len(head)]

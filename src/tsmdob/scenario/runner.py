@@ -21,9 +21,10 @@ __all__ = ["run_controllers", "write_outputs", "run_scenario", "reproduce", "sim
 def _run_one(s: Scenario, ctrl):
     if s.sampling is None:
         return simulate(s.params, ctrl, s.reference, s.duration_s, coupling=s.coupling, step_s=s.step_s,
-                        output_dt_s=s.output_dt_s)
+                        output_dt_s=s.output_dt_s, disturbance=s.disturbance)
     return simulate_sampled(s.params, ctrl, s.reference, s.duration_s, settings=s.sampling, coupling=s.coupling,
-                            step_s=min(s.step_s, s.sampling.sample_time_s), output_dt_s=s.output_dt_s)
+                            step_s=min(s.step_s, s.sampling.sample_time_s), output_dt_s=s.output_dt_s,
+                            disturbance=s.disturbance)
 
 
 def run_controllers(s: Scenario) -> tuple[dict, dict]:
@@ -35,7 +36,7 @@ def run_controllers(s: Scenario) -> tuple[dict, dict]:
         res = _run_one(s, ctrl)
         y_n = None if key == "open_loop" else nominal_response(
             s.design, PI.from_params(s.design), res.time, res.reference)
-        m = run_metrics(res, y_n)
+        m = run_metrics(res, y_n, s.tail_fraction)
         if s.sampling is not None:
             m["rms_voltage_noise_V"] = res.meta["rms_voltage_noise_V"]
             m["saturated_fraction"] = res.meta["saturated_fraction"]

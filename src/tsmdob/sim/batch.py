@@ -10,13 +10,15 @@ import numpy as np
 from ..kernels.batch import run_batch
 from ..kernels.layout import DIAG
 from .engine import DEFAULT_STEP_S, check_status, prepare, to_result
+from .metrics import DEFAULT_TAIL_FRACTION, limit_cycle
 from .result import SimulationError
 
 __all__ = ["simulate_batch", "BatchResult", "force_metrics"]
 
 
-def force_metrics(time, reference, force, voltage, current, y_nominal=None, tail_fraction=0.2):
-    """Per-run metrics from the fixed channels (arrays may be 2-D: runs x time)."""
+def force_metrics(time, reference, force, voltage, current, y_nominal=None, tail_fraction=DEFAULT_TAIL_FRACTION):
+    """Per-run metrics from the fixed channels (arrays may be 2-D: runs x time), the
+    limit cycle of F_ext - r included (:func:`~tsmdob.sim.metrics.limit_cycle`)."""
     e = reference - force
     out = {
         "rms_error_N": np.sqrt(np.mean(e**2, axis=-1)),
@@ -26,12 +28,9 @@ def force_metrics(time, reference, force, voltage, current, y_nominal=None, tail
     }
     if y_nominal is not None:
         out["rms_deviation_from_nominal_N"] = np.sqrt(np.mean((force - y_nominal) ** 2, axis=-1))
-    # amplitude of any sustained oscillation of the error over the last part of the run:
-    # half the peak-to-peak of the detrended error
-    n = np.shape(e)[-1]
-    tail = e[..., int(n * (1 - tail_fraction)):]
-    tail = tail - np.mean(tail, axis=-1, keepdims=True)
-    out["oscillation_amplitude_N"] = 0.5 * (np.max(tail, axis=-1) - np.min(tail, axis=-1))
+    amp, freq = limit_cycle(time[0] if np.ndim(time) > 1 else time, force - reference, tail_fraction)
+    out["limit_cycle_amplitude_N"] = amp
+    out["limit_cycle_frequency_Hz"] = freq
     return out
 
 
@@ -50,13 +49,15 @@ class BatchResult:
 def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 1.0, *,
                    coupling: str = "stall", step_s: float = DEFAULT_STEP_S, output_dt_s: float = 1e-4,
                    nominal=None, full_results: bool = False, y_nominal=None,
-                   chunk_size: int = 256, force_tol_N: float = 1e-9) -> BatchResult:
+                   chunk_size: int = 256, force_tol_N: float = 1e-9, disturbance=None,
+                   tail_fraction: float = DEFAULT_TAIL_FRACTION) -> BatchResult:
     """Simulate every plant of ``plants`` (a list of TSMParams) under ``controller``
     (one for all, or a list with one per plant) on one reference, in parallel.
 
     Returns per-plant metrics (and the full results with ``full_results=True``); a plant
     that diverges gets its status and message, the others go on. With the same inputs
-    a plant's run is bit-identical to :func:`simulate`'s.
+    a plant's run is bit-identical to :func:`simulate`'s. ``disturbance`` (the same for
+    every plant) is as for :func:`simulate`.
     """
     plants = list(plants)
     if not plants:
@@ -65,7 +66,7 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
     if len(ctrls) != len(plants):
         raise ValueError(f"controller list must have one entry per plant ({len(plants)}), got {len(ctrls)}")
     kw = dict(coupling=coupling, step_s=step_s, output_dt_s=output_dt_s, nominal=nominal, force_tol_N=force_tol_N)
-    first = prepare(plants[0], ctrls[0], reference, duration_s, **kw)
+    first = prepare(plants[0], ctrls[0], reference, duration_s, disturbance=disturbance, **kw)
     # one set of input rows for all (the reference is the same)
     preps = [first] + [prepare(p, c, reference, duration_s, inputs=first.inputs, **kw)
                        for p, c in zip(plants[1:], ctrls[1:], strict=True)]
@@ -104,7 +105,7 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
             status[b] = st[j]
             try:
                 check_status(pr, st[j], rec[j], diag[j])
-                res = to_result(pr, rec[j], diag[j], float("nan"), level)
+                res = to_result(pr, rec[j], diag[j], float("nan"), level, disturbance=disturbance)
                 for k in chans:
                     chans[k][b] = res.channels[k][:n_rec]
                 if full_results:
@@ -119,10 +120,10 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
     ok = status == 0
     metrics = {k: np.full(len(plants), np.nan) for k in force_metrics(
         chans["time"][:1], chans["reference"][:1], chans["force"][:1], chans["voltage"][:1],
-        chans["current"][:1], None if y_nominal is None else np.asarray(y_nominal)[None, :])}
+        chans["current"][:1], None if y_nominal is None else np.asarray(y_nominal)[None, :], tail_fraction)}
     if np.any(ok):
         m = force_metrics(chans["time"][ok], chans["reference"][ok], chans["force"][ok], chans["voltage"][ok],
-                          chans["current"][ok], y_nominal)
+                          chans["current"][ok], y_nominal, tail_fraction)
         for k, val in m.items():
             metrics[k][ok] = val
     return BatchResult(status, messages, metrics, wall, results)

@@ -21,6 +21,7 @@ from ..params import validate as v
 from ..params.groups import TSMParams
 from ..plant.model import PlantModel, plant_model
 from .controllers import as_state_space
+from .disturbance import Disturbance
 from .references import Reference, Step, paper_demo_reference
 from .result import SimulationError, SimulationResult
 
@@ -33,6 +34,8 @@ __all__ = ["prepare", "run", "check_status", "to_result", "as_reference", "trape
 DEFAULT_STEP_S = 1e-6
 #: Default spacing of recorded samples.
 DEFAULT_OUTPUT_DT_S = 5e-5
+#: Channels a run with a disturbance adds (name: unit).
+DISTURBANCE_CHANNELS = {"input_disturbance": "V", "measurement": "N"}
 #: Newton iteration cap per step (the line search needs ~100 on rare steps at h = 100 us).
 DEFAULT_MAX_NEWTON_ITERATIONS = 200
 
@@ -118,7 +121,7 @@ def engine_settings(step_s: float, force_tol_N: float, tension_limit_N: float,
 
 def prepare(params, controller, reference, duration_s, *, coupling="stall", step_s=DEFAULT_STEP_S,
             output_dt_s=None, nominal=None, force_tol_N=1e-9, tension_limit_N=None,
-            voltage=None, inputs=None) -> PreparedRun:
+            voltage=None, disturbance=None, inputs=None) -> PreparedRun:
     """Validate the inputs and build the kernel arrays.
 
     ``params``: a TSMParams (with ``coupling`` naming the plant model) or a PlantModel;
@@ -140,8 +143,10 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     ref = as_reference(reference)
     n_steps = int(round(duration_s / step_s))
     every = max(1, int(round(out_dt / step_s)))
+    if disturbance is not None and not isinstance(disturbance, Disturbance):
+        raise ValueError(f"disturbance must be a Disturbance, got {disturbance!r}")
     if inputs is None:
-        inputs = sampled_inputs(ref, n_steps, step_s, voltage)
+        inputs = sampled_inputs(ref, n_steps, step_s, voltage, disturbance)
     elif inputs.shape != (n_steps + 1, len(INPUTS)):
         raise ValueError(f"inputs must have shape {(n_steps + 1, len(INPUTS))}, got {inputs.shape}")
     M1, M2 = trapezoid_matrices(ctrl, step_s)
@@ -151,8 +156,9 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
                        engine_settings(step_s, force_tol_N, tension_limit_N), n_steps, every, step_s)
 
 
-def sampled_inputs(reference, n_steps: int, step_s: float, voltage=None) -> np.ndarray:
-    """Input rows [r, voltage] on the step grid t_n = n h."""
+def sampled_inputs(reference, n_steps: int, step_s: float, voltage=None, disturbance=None) -> np.ndarray:
+    """Input rows [r, voltage, measurement] on the step grid t_n = n h: the reference,
+    ``voltage`` plus the disturbance's d, and the disturbance's v."""
     inputs = np.zeros((n_steps + 1, len(INPUTS)))
     t_grid = np.arange(n_steps + 1) * step_s
     r = np.asarray(reference(t_grid), float)
@@ -161,6 +167,9 @@ def sampled_inputs(reference, n_steps: int, step_s: float, voltage=None) -> np.n
     inputs[:, INP.reference] = r
     if voltage is not None:
         inputs[:, INP.voltage] = voltage
+    if disturbance is not None:
+        inputs[:, INP.voltage] += disturbance.input_voltage(t_grid)
+        inputs[:, INP.measurement] = disturbance.measurement(t_grid)
     return inputs
 
 
@@ -217,10 +226,12 @@ def check_status(prep: PreparedRun, status: int, rec, diag, state=None):
 
 
 def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channels=None, units=None,
-              meta=None) -> SimulationResult:
+              meta=None, final_state=None, disturbance=None) -> SimulationResult:
     """The user's result: the model's channels from the record rows, and the metadata.
     ``channels`` add or replace channels (their units from the model or ``units``),
-    ``meta`` adds or replaces metadata."""
+    ``meta`` adds or replaces metadata; with a ``disturbance`` the channels
+    ``input_disturbance`` (d, V) and ``measurement`` (F_ext + v, N, what the controller
+    saw) are recorded from the input rows."""
     rows = int(np.sum(~np.isnan(rec[:, 0])))
     rec = rec[:rows]
     f = prep.f
@@ -231,8 +242,12 @@ def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channe
             if record_level >= level:
                 ch[name] = rec[:, col:col + f].copy()
             col += f
-    all_units = {**prep.model.channels, **(units or {})}
+    all_units = {**prep.model.channels, **DISTURBANCE_CHANNELS, **(units or {})}
     ch = {k: val for k, val in ch.items() if k in prep.model.channels}
+    if disturbance is not None:
+        idx = np.minimum(np.rint(ch["time"] / prep.step_s).astype(int), prep.inputs.shape[0] - 1)
+        ch["input_disturbance"] = prep.inputs[idx, INP.voltage].copy()
+        ch["measurement"] = ch["force"] + prep.inputs[idx, INP.measurement]
     ch.update(channels or {})
     info = {
         "params": prep.model.params.name, "controller": prep.controller.kind, "coupling": prep.model.name,
@@ -245,12 +260,43 @@ def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channe
         "newton_iterations_mean": float(diag[DIAG.newton_total] / max(prep.n_steps, 1)),
         **(meta or {}),
     }
-    return SimulationResult(ch, {k: all_units[k] for k in ch}, info)
+    if disturbance is not None:
+        info["disturbance"] = disturbance.to_dict() if _writable(disturbance) else repr(disturbance)
+    return SimulationResult(ch, {k: all_units[k] for k in ch}, info, final_state)
 
 
-def simulate_prepared(prep: PreparedRun, record_level: int) -> SimulationResult:
-    """Run a prepared plant from rest and return its result (raises on divergence)."""
+def _writable(disturbance) -> bool:
+    try:
+        disturbance.to_dict()
+        return True
+    except ValueError:
+        return False
+
+
+def initial_state_for(prep: PreparedRun, initial_state) -> np.ndarray | None:
+    """A validated copy of ``initial_state`` (an array in the layout of
+    :meth:`PreparedRun.initial_state`, or a result whose ``final_state`` to start from)."""
+    if initial_state is None:
+        return None
+    if isinstance(initial_state, SimulationResult):
+        if initial_state.final_state is None:
+            raise ValueError("initial_state: that result has no final_state (it was not made by simulate)")
+        initial_state = initial_state.final_state
+    x = np.array(initial_state, float)
+    n = prep.state_size
+    if x.shape != (n,):
+        raise ValueError(f"initial_state must have 3 f + 3 + n_c = {n} entries ([q, v, z] per segment, i_a, "
+                         f"theta_l, omega_l, then the controller's {prep.nc} states), got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("initial_state must be finite")
+    return x
+
+
+def simulate_prepared(prep: PreparedRun, record_level: int, *, state=None, disturbance=None) -> SimulationResult:
+    """Run a prepared plant from rest (or from ``state``) and return its result (raises
+    on divergence)."""
     warm_up(prep)
-    raw = run(prep, record_level)
+    raw = run(prep, record_level, state=state)
     check_status(prep, raw.status, raw.rec, raw.diag, raw.state)
-    return to_result(prep, raw.rec, raw.diag, raw.wall_time_s, record_level)
+    return to_result(prep, raw.rec, raw.diag, raw.wall_time_s, record_level, final_state=raw.state,
+                     disturbance=disturbance)

@@ -48,6 +48,9 @@ class SimulationResult:
     channels: Mapping[str, np.ndarray]
     units: Mapping[str, str]
     meta: Mapping = field(default_factory=dict)
+    #: the engine state at the end of the run ([q, v, z] per segment, i_a, theta_l,
+    #: omega_l, controller states): ``simulate(..., initial_state=result)`` continues from it
+    final_state: np.ndarray | None = None
 
     def __post_init__(self):
         missing = sorted(set(self.channels) - set(self.units))
@@ -56,11 +59,13 @@ class SimulationResult:
         object.__setattr__(self, "channels", MappingProxyType({k: _frozen_array(v) for k, v in self.channels.items()}))
         object.__setattr__(self, "units", MappingProxyType(dict(self.units)))
         object.__setattr__(self, "meta", MappingProxyType(dict(self.meta)))
+        if self.final_state is not None:
+            object.__setattr__(self, "final_state", _frozen_array(self.final_state))
 
     def replace(self, *, channels=None, units=None, meta=None) -> SimulationResult:
         """A new result with channels, units and metadata added or replaced."""
         return SimulationResult({**self.channels, **(channels or {})}, {**self.units, **(units or {})},
-                                {**self.meta, **(meta or {})})
+                                {**self.meta, **(meta or {})}, self.final_state)
 
     def __getitem__(self, name):
         return self.channels[name]
@@ -118,7 +123,8 @@ class SimulationResult:
                 np.savetxt(fh, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
         elif path.suffix == ".npz":
             with tmp.open("wb") as fh:
-                np.savez_compressed(fh, **self.channels,
+                extra = {} if self.final_state is None else {"__final_state__": self.final_state}
+                np.savez_compressed(fh, **self.channels, **extra,
                                     __units__=json.dumps(dict(self.units)), __meta__=json.dumps(dict(self.meta)))
         else:
             raise ValueError(f"path must end in .csv or .npz, got {str(path)!r}")
@@ -132,7 +138,8 @@ class SimulationResult:
             channels = {k: data[k] for k in data.files if not k.startswith("__")}
             units = json.loads(str(data["__units__"]))
             meta = json.loads(str(data["__meta__"]))
-        return cls(channels, units, meta)
+            final = data["__final_state__"] if "__final_state__" in data.files else None
+        return cls(channels, units, meta, final)
 
     def plot(self, ax=None, **kw):
         """r and F_ext against time (see :mod:`tsmdob.plots` for the Figure-4 layout)."""

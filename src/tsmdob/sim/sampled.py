@@ -162,7 +162,8 @@ def sampled_controller(controller, settings: SampledSettings, params=None, nomin
 
 def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: float = 1.0, *,
                      settings: SampledSettings | None = None, coupling: str = "stall",
-                     step_s: float | None = None, output_dt_s: float | None = None, nominal=None):
+                     step_s: float | None = None, output_dt_s: float | None = None, nominal=None,
+                     disturbance=None):
     """Simulate the sampled-data loop: the discrete controller updates every T_s from the
     (delayed, noisy, quantised) measurement; the voltage is held between samples.
 
@@ -175,6 +176,10 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     sample-to-sample change of u and of the true F_ext / sqrt 2: white noise in full, a
     deterministic signal by about T_s |d/dt|; compare with a noise-free run to separate
     the two, as ``docs/make_noise_tradeoff.py`` does).
+
+    ``disturbance``: d (``input_V``) is added to the held voltage at the plant's input,
+    v (``measurement_N``) to the force the sampler reads; sensor noise belongs to
+    ``settings.noise_std_N`` here.
     """
     settings = settings or SampledSettings()
     Ts = settings.sample_time_s
@@ -187,6 +192,9 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     if n_samples < 1:
         raise ValueError(f"duration_s must be >= sampling.sample_time_s ({Ts}), got {duration_s}")
     ref = as_reference(reference)
+    if disturbance is not None and disturbance.noise_std_N > 0:
+        raise ValueError("disturbance.noise_std_N is for continuous runs; with [sampling] give the sensor noise "
+                         "as sampling.noise_std_N")
     ctrl = sampled_controller(controller, settings, params, nominal)
     # the plant over one sample, driven by its voltage input alone
     prep = prepare(params, zero_controller(), 0.0, Ts, coupling=coupling, step_s=h, output_dt_s=h, nominal=nominal)
@@ -209,6 +217,9 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     d_log = np.empty(n_samples)
     r_samples = np.asarray(ref(np.arange(n_samples) * Ts), float)
     held = np.zeros((n_chunk + 1, len(INPUTS)))
+    t_chunk = np.arange(n_chunk + 1) * h
+    v_samples = (np.zeros(n_samples) if disturbance is None
+                 else disturbance.measurement(np.arange(n_samples) * Ts))
     ptr = 0
     saturated = 0
     warm_up(prep)
@@ -217,13 +228,13 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
         y_now = -c_y_k * state[lay.q][-1]
         f_log[kk] = y_now
         history.append(y_now)
-        y = history.pop(0) + noise[kk]
+        y = history.pop(0) + noise[kk] + v_samples[kk]
         if settings.adc_resolution_N > 0:
             y = settings.adc_resolution_N * round(y / settings.adc_resolution_N)
         u, d_hat = ctrl.step(float(r_samples[kk]), y)
         saturated += abs(u) >= settings.v_max_V
         meas[kk], u_log[kk], d_log[kk] = y, u, d_hat
-        held[:, INP.voltage] = u
+        held[:, INP.voltage] = u if disturbance is None else u + disturbance.input_voltage(kk * Ts + t_chunk)
         rows = rec[ptr:ptr + rows_per_chunk + 1]
         raw = run(prep, level, state=state, inputs=held, rec=rows)
         state = raw.state
@@ -254,7 +265,9 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
             "rms_voltage_noise_V": float(np.std(np.diff(u_log)) / math.sqrt(2.0)) if n_samples > 1 else 0.0,
             "rms_force_noise_N": float(np.std(np.diff(f_log)) / math.sqrt(2.0)) if n_samples > 1 else 0.0,
             "newton_iterations_mean": float(diag_all[DIAG.newton_total] / max(n_samples * n_chunk, 1))}
-    return to_result(whole, rec, diag_all, wall, level,
-                     channels={"reference": np.asarray(ref(time), float), "d_hat": d_log[k_idx],
-                               "measurement": meas[k_idx]},
-                     units={"measurement": "N"}, meta=meta)
+    channels = {"reference": np.asarray(ref(time), float), "d_hat": d_log[k_idx], "measurement": meas[k_idx]}
+    if disturbance is not None:
+        channels["input_disturbance"] = disturbance.input_voltage(time)
+        meta["disturbance"] = disturbance.to_dict()
+    return to_result(whole, rec, diag_all, wall, level, channels=channels, units={"measurement": "N"}, meta=meta,
+                     final_state=state)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params.groups import TSMParams
-from .engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S, prepare, simulate_prepared
+from .engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S, initial_state_for, prepare, simulate_prepared
 from .result import SimulationResult
 
 __all__ = ["simulate", "DEFAULT_STEP_S", "DEFAULT_OUTPUT_DT_S"]
@@ -16,7 +16,8 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
              coupling: str = "stall", step_s: float = DEFAULT_STEP_S,
              output_dt_s: float | None = None, nominal: TSMParams | None = None,
              record_states: bool = False, error_estimate: bool = False,
-             force_tol_N: float = 1e-9, tension_limit_N: float | None = None) -> SimulationResult:
+             force_tol_N: float = 1e-9, tension_limit_N: float | None = None,
+             disturbance=None, initial_state=None) -> SimulationResult:
     """Simulate the motor-driven TSM of eqs. (1), (21)-(24) in closed loop.
 
     Parameters
@@ -45,16 +46,26 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     force_tol_N : Newton tolerance on each segment's force balance.
     tension_limit_N : |T_in| or |T_out| beyond this stops the run as diverged; default
         0.05 E A (5 % strain, ten times the yield strain of steel).
+    disturbance : a :class:`~tsmdob.sim.disturbance.Disturbance`: d added to the plant's
+        input voltage, v (a signal and/or seeded noise) added to the measured force. The
+        result then has the channels ``input_disturbance`` and ``measurement`` and
+        ``meta["disturbance"]``; ``voltage`` is the plant's input (controller output + d).
+    initial_state : start from this state instead of rest: an array in the engine's
+        layout ([q, v, z] per segment, i_a, theta_l, omega_l, controller states), or a
+        result whose ``final_state`` to continue from (the new run's time and reference
+        start again at 0).
 
     Raises :class:`SimulationError` with the time and state if the run diverges.
     """
-    kw = dict(coupling=coupling, nominal=nominal, force_tol_N=force_tol_N, tension_limit_N=tension_limit_N)
+    kw = dict(coupling=coupling, nominal=nominal, force_tol_N=force_tol_N, tension_limit_N=tension_limit_N,
+              disturbance=disturbance)
     prep = prepare(params, controller, reference, duration_s, step_s=step_s, output_dt_s=output_dt_s, **kw)
-    res = simulate_prepared(prep, 2 if record_states else 1)
+    state = initial_state_for(prep, initial_state)
+    res = simulate_prepared(prep, 2 if record_states else 1, state=state, disturbance=disturbance)
     if not error_estimate:
         return res
     coarse = simulate_prepared(prepare(params, controller, reference, duration_s, step_s=2 * step_s,
-                                       output_dt_s=prep.every * step_s, **kw), 0)
+                                       output_dt_s=prep.every * step_s, **kw), 0, state=state)
     diff = res.force - np.interp(res.time, coarse.time, coarse.force)
     return res.replace(meta={"error_estimate_N": float(np.max(np.abs(diff))),
                              "error_estimate_rms_N": float(np.sqrt(np.mean(diff**2)))})

@@ -38,9 +38,9 @@ def replay(out_dir, sample_id: int, echo=print):
     results, metrics = {}, {}
     for key in sweep_controllers(s):
         res = simulate(plant, ctrls[key], s.reference, s.duration_s, coupling=s.coupling, step_s=spec["step_s"],
-                       output_dt_s=s.output_dt_s)
+                       output_dt_s=s.output_dt_s, disturbance=s.disturbance)
         y_n = nominal_response(s.design, PI.from_params(s.design), res.time, res.reference)
-        results[key], metrics[key] = res, run_metrics(res, y_n)
+        results[key], metrics[key] = res, run_metrics(res, y_n, s.tail_fraction)
     fig = results_figure(results)
     fig.suptitle(f"sweep sample {sample_id}")
     path = out_dir / f"replay-{sample_id}.png"

@@ -20,9 +20,9 @@ from .store import chunk_path, has_chunks, load_sweep, read_spec, write_chunk, w
 
 __all__ = ["sweep", "run_chunk", "SWEEP_DEFAULTS", "METRICS", "sweep_controllers"]
 
-SWEEP_DEFAULTS = {"margin": 0.1, "method": "uniform", "step_s": 2e-6, "chunk_size": 4, "tail_fraction": 0.2}
+SWEEP_DEFAULTS = {"margin": 0.1, "method": "uniform", "step_s": 2e-6, "chunk_size": 4}
 METRICS = ("rms_error_N", "max_error_N", "rms_deviation_from_nominal_N", "rms_voltage_V", "peak_current_A",
-           "oscillation_amplitude_N")
+           "limit_cycle_amplitude_N", "limit_cycle_frequency_Hz")
 
 
 def sweep_controllers(s: Scenario) -> tuple:
@@ -53,7 +53,7 @@ def run_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     for key in sweep_controllers(s):
         b = simulate_batch(plants, ctrls[key], s.reference, s.duration_s, coupling=s.coupling,
                            step_s=spec["step_s"], output_dt_s=s.output_dt_s, y_nominal=y_n,
-                           chunk_size=len(plants))
+                           chunk_size=len(plants), disturbance=s.disturbance, tail_fraction=s.tail_fraction)
         for j, row in enumerate(rows):
             row[f"{key}_status"] = "ok" if b.status[j] == 0 else "diverged"
             row[f"{key}_message"] = b.messages[j]
