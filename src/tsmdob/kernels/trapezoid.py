@@ -100,7 +100,7 @@ def residual_norm(plant, res):
 
 
 @njit(cache=True, error_model="numpy")
-def _record(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record_level):
+def record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record_level):
     rec[row, 0] = t
     rec[row, 1] = r
     rec[row, 2] = y
@@ -215,7 +215,7 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             status = 3
         if step % record_every == 0 or status != 0:
             if row < rec.shape[0]:
-                _record(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record_level)
+                record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record_level)
                 row += 1
         if status != 0:
             diag[DIAG.failure_time_s] = t

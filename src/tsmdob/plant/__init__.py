@@ -14,6 +14,7 @@ from .model import (
     register_plant_model,
     segment_forces_np,
 )
+from .reduced import ReducedStallPlant
 
-__all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout", "COUPLINGS",
-           "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]
+__all__ = ["ReducedStallPlant", "PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant",
+           "StateLayout", "COUPLINGS", "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]

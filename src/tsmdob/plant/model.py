@@ -10,8 +10,9 @@ parameter set that declares
   by the generated constants of :mod:`tsmdob.kernels.layout`);
 * its state layout (:meth:`layout`) and the channels it records, with units
   (:attr:`channels`);
-* :meth:`kernel_plant`, the named tuple the engine runs (every variant shares the
-  engine signature of :func:`tsmdob.kernels.run_trapezoid`);
+* :meth:`kernel_plant`, the named tuple the engine runs, and ``kernel`` /
+  ``batch_kernel``, the engine entry points (default: the implicit trapezoidal engine;
+  every entry point has the signature of :func:`tsmdob.kernels.run_trapezoid`);
 * a numpy reference: :meth:`rhs_factory` for ``scipy.integrate.solve_ivp``,
   :meth:`jac_sparsity`, :meth:`tension_in`.
 
@@ -45,8 +46,10 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..kernels.batch import run_batch
 from ..kernels.drives import DynamicPlant, StallPlant
 from ..kernels.layout import SEG, SEGMENT_PARAMS
+from ..kernels.trapezoid import run_trapezoid
 from ..params.groups import TSMParams
 
 __all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
@@ -125,6 +128,9 @@ class PlantModel(ABC):
     kernel_type: ClassVar[type]
     #: channels this model records, name: unit
     channels: ClassVar[dict]
+    #: the engine entry point (the signature of ``kernels.run_trapezoid``) and its batch form
+    kernel: ClassVar = staticmethod(run_trapezoid)
+    batch_kernel: ClassVar = staticmethod(run_batch)
 
     def __init__(self, params: TSMParams):
         if not isinstance(params, TSMParams):

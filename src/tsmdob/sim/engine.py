@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.dob import ControllerSS
-from ..kernels import COL, DIAG, INP, STATUS_MESSAGES, LinearController, record_width, run_trapezoid
+from ..kernels import COL, DIAG, INP, STATUS_MESSAGES, LinearController, record_width
 from ..kernels.layout import INPUTS, NCOL_FIXED, SEGMENT_BLOCKS, STEP_SETTINGS
 from ..params import validate as v
 from ..params.groups import TSMParams
@@ -182,8 +182,8 @@ def with_steps(prep: PreparedRun, n_steps: int, every: int) -> PreparedRun:
 def warm_up(prep: PreparedRun):
     """Compile (or load from cache) the kernel outside the timed region, so that
     ``meta["wall_time_s"]`` is the simulation alone."""
-    run_trapezoid(prep.kernel_plant, prep.phi, *prep.kernel_controller, prep.inputs[:2], prep.initial_state(),
-                  prep.settings, 1, 1, prep.record_buffer(0, 3), 0, np.zeros(len(DIAG)))
+    prep.model.kernel(prep.kernel_plant, prep.phi, *prep.kernel_controller, prep.inputs[:2], prep.initial_state(),
+                      prep.settings, 1, 1, prep.record_buffer(0, 3), 0, np.zeros(len(DIAG)))
 
 
 def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_steps=None, rec=None) -> RawRun:
@@ -194,10 +194,9 @@ def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_
     rec = prep.record_buffer(record_level) if rec is None else rec
     diag = np.zeros(len(DIAG))
     t0 = _time.perf_counter()
-    status, _ = run_trapezoid(prep.kernel_plant, prep.phi, *prep.kernel_controller,
-                              prep.inputs if inputs is None else inputs,
-                              state, prep.settings, prep.n_steps if n_steps is None else n_steps, prep.every, rec,
-                              record_level, diag)
+    status, _ = prep.model.kernel(prep.kernel_plant, prep.phi, *prep.kernel_controller,
+                                  prep.inputs if inputs is None else inputs, state, prep.settings,
+                                  prep.n_steps if n_steps is None else n_steps, prep.every, rec, record_level, diag)
     return RawRun(int(status), rec, diag, state, _time.perf_counter() - t0)
 
 

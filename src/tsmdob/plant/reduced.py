@@ -1,0 +1,28 @@
+"""The reduced plant: the stall-coupled segment plant with massless segments in the
+pure play limit of their friction (:mod:`tsmdob.kernels.play`). It keeps what the
+loop sees (the capstan hysteresis segment by segment, the stretch and its back-EMF,
+the motor's electrics) and drops the chain's modes (11 kHz and up) and Dahl's
+pre-sliding (nanometres), so one step is a scalar equation instead of a Newton solve
+over the chain."""
+
+from __future__ import annotations
+
+from ..kernels.batch import run_batch_play
+from ..kernels.play import PlayStallPlant, run_play_chain
+from .model import StallSegmentPlant, register_plant_model
+
+__all__ = ["ReducedStallPlant"]
+
+
+@register_plant_model
+class ReducedStallPlant(StallSegmentPlant):
+    """Stall coupling, massless segments, pure-play friction: the fast reduced plant."""
+
+    name = "stall_reduced"
+    kernel_type = PlayStallPlant
+    kernel = staticmethod(run_play_chain)
+    batch_kernel = staticmethod(run_batch_play)
+
+    def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
+        raise ValueError("the reduced plant is quasi-static with play elements and has no smooth right-hand side; "
+                         "check it against the full plant (coupling='stall') instead")
