@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from . import params as P
 from .analytics import format_summary, model_summary
 
@@ -68,17 +70,23 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from .robust.analyze import DEFAULT_MARGIN, analysis_plots, analyze, format_analysis
+    from .robust.analyze import analysis_plots, format_analysis
+    from .scenario import analyze_scenario
 
-    real = nominal = None
-    margin = DEFAULT_MARGIN
+    s = None
     if args.config:
         from .scenario import load_scenario
 
         s = load_scenario(args.config)
-        real, nominal = s.params, s.design
-        margin = s.uncertainty_margin
-    res = analyze(real, nominal, margin)
+    if args.map:
+        from .sweep.limit_cycle_map import get_parameter, limit_cycle_map
+
+        base = s.params if s is not None else P.load_preset("lee2025-real")
+        values = [np.geomspace(get_parameter(base, n) * args.span[0], get_parameter(base, n) * args.span[1],
+                               args.grid) for n in args.map]
+        limit_cycle_map(s, args.map[0], args.map[1], values[0], values[1], out_dir=args.out, workers=args.workers)
+        return 0
+    res = analyze_scenario(s, limit_cycle=not args.linear_only)
     print(json.dumps(res.to_dict(), indent=2) if args.json else format_analysis(res))
     if args.plots:
         for path in analysis_plots(res, args.plots):
@@ -148,6 +156,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("config", nargs="?", help="scenario TOML (plant, nominal, uncertainty margin)")
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--plots", metavar="DIR", help="write Bode and root-locus PNGs here")
+    sp.add_argument("--linear-only", action="store_true",
+                    help="only Theorem 1's linear verdicts, no limit-cycle prediction")
+    sp.add_argument("--map", nargs=2, metavar=("PARAM1", "PARAM2"),
+                    help="limit-cycle map over two parameters (e.g. q_time_constant_s integral_gain_V_per_Ns)")
+    sp.add_argument("--grid", type=int, default=7, help="grid points per map parameter (default 7)")
+    sp.add_argument("--span", nargs=2, type=float, default=(0.3, 3.0), metavar=("LOW", "HIGH"),
+                    help="map range as factors of the scenario's values (default 0.3 3)")
+    sp.add_argument("--out", default="tsmdob-map", help="output folder of --map (default tsmdob-map)")
+    sp.add_argument("--workers", type=int, default=None, help="processes for --map (default: all cores)")
     sp.set_defaults(func=cmd_analyze)
 
     sp = sub.add_parser("sweep", help="Monte Carlo sweep of PI against PI+DOB over the uncertainty set; "

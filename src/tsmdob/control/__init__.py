@@ -4,6 +4,7 @@ PI (18), Q-filters (13)/(20) and the DOB loop of Figure 2."""
 from .dob import (
            ControllerSS,
            dob_controller,
+           dob_equivalent,
            nominal_closed_loop,
            open_loop_controller,
            pi_controller_ss,
@@ -20,5 +21,5 @@ from .qfilter import QFilter, pi_controller
 
 __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_plant", "compliance_aware_plant",
            "compliance_aware_coefficients", "stretch_inductance_H",
-           "QFilter", "pi_controller", "ControllerSS", "dob_controller", "pi_controller_ss",
+           "QFilter", "pi_controller", "ControllerSS", "dob_controller", "dob_equivalent", "pi_controller_ss",
            "open_loop_controller", "nominal_closed_loop"]

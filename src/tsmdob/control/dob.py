@@ -134,6 +134,27 @@ def dob_controller(C_tf, Pn, Q) -> ControllerSS:
     return ControllerSS(A, B, np.vstack([Cu, Cd]), np.vstack([Du, Dd]), "pi_dob")
 
 
+def dob_equivalent(C_tf, Pn, Q):
+    """The PI+DOB of Figure 2 as a two-degree-of-freedom controller u = K_r r - K_y y
+    (python-control transfer functions): from u = C e - d_hat, d_hat = Q P_n^-1 y - Q u,
+
+        K_r = C / (1 - Q),    K_y = (C + Q P_n^-1) / (1 - Q).
+
+    With C = k_P + k_I/s and Q = 1/(tau s + 1), K_y = (k_P + alpha_1/(beta_0n tau))
+    + (k_I + k_P/tau + alpha_0/(beta_0n tau))/s + (k_I/tau)/s^2: the outer integrator in
+    series with 1/(1 - Q) makes the loop type 2."""
+    import control
+
+    NQ, DQ = Q.polynomials() if isinstance(Q, QFilter) else tf_coefficients(Q)
+    Nn, Dn = tf_coefficients(Pn)
+    C = C_tf if hasattr(C_tf, "num") else control.tf(*tf_coefficients(C_tf))
+    Qt, Pnt = control.tf(NQ, DQ), control.tf(Nn, Dn)
+    one_minus_q = control.tf(np.polysub(DQ, NQ), DQ)
+    K_r = control.minreal(C / one_minus_q, verbose=False)
+    K_y = control.minreal((C + Qt / Pnt) / one_minus_q, verbose=False)
+    return K_r, K_y
+
+
 def nominal_closed_loop(Pn, C_tf):
     """y_n / r = P_n C / (1 + P_n C), the target of nominal performance recovery
     (python-control transfer functions in and out)."""
@@ -143,5 +164,5 @@ def nominal_closed_loop(Pn, C_tf):
 
 
 __all__ = ["ControllerSS", "ss_matrices", "tf_coefficients", "zero_controller", "open_loop_controller",
-           "pi_controller_ss", "dob_controller",
+           "pi_controller_ss", "dob_controller", "dob_equivalent",
            "nominal_closed_loop", "pi_controller"]

@@ -105,12 +105,20 @@ class AnalysisResult:
     Q: QFilter
     Pn: control.TransferFunction
     coefficients: CoefficientUncertainty
+    #: the nonlinear side, added by the layer above (``tsmdob.scenario.analysis``):
+    #: ``limit_cycle``, ``limit_cycle_methods``, ``dynamic_coupling_linear``
+    nonlinear: dict | None = None
 
     def to_dict(self) -> dict:
-        return self.verdicts
+        return {**self.verdicts, **(self.nonlinear or {})}
+
+    def with_nonlinear(self, nonlinear: dict) -> AnalysisResult:
+        import dataclasses
+
+        return dataclasses.replace(self, nonlinear=dict(nonlinear))
 
     def __getitem__(self, key):
-        return self.verdicts[key]
+        return self.to_dict()[key]
 
 
 def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
@@ -221,7 +229,32 @@ def format_analysis(res) -> str:
     out += block("Dynamic coupling with a relative-degree-3 Q (root-locus design):",
                  d["with_relative_degree_3_q"])
     out.append("  " + d["explanation"])
+    if "limit_cycle" in res:
+        out += _limit_cycle_lines(res)
     return "\n".join(out)
+
+
+def _limit_cycle_lines(res) -> list[str]:
+    lc, methods = res["limit_cycle"], res["limit_cycle_methods"]
+    out = [f"Nonlinear loop (segment plant with Dahl friction), operating point {lc['operating_point_N']:.4g} N:"]
+    for name, p in methods.items():
+        what = (f"limit cycle {p['amplitude_N']:.3g} N at {p['frequency_Hz']:.4g} Hz" if p["predicted"]
+                else "no limit cycle")
+        out.append(f"  {name:<20s} {what} ({p['detail']}; {p['wall_time_s']:.2f} s)")
+    lin = res.get("dynamic_coupling_linear")
+    if lin is not None:
+        if lin["stable"]:
+            out.append("  dynamic coupling, frictionless and linear: stable in closed loop")
+        else:
+            modes = ", ".join(f"{m['frequency_Hz']:.3g} Hz (growth {m['growth_rate_per_s']:.3g}/s)"
+                              for m in lin["unstable_modes"])
+            out.append(f"  dynamic coupling, frictionless and linear: UNSTABLE in closed loop at {modes}; "
+                       "no limit-cycle question arises there")
+    if lc["predicted"] and res.get("robustly_stable_at_tau"):
+        out.append("  NOTE: the linear certificate above holds, but the loop hunts: Theorem 1 speaks about the "
+                   "first-order family only, and the sheath's capstan hysteresis closes a limit cycle around it "
+                   "(README, 'Why the DOB hunts').")
+    return out
 
 
 def analysis_plots(result: AnalysisResult, out_dir, samples=30, seed=0):

@@ -11,7 +11,8 @@ A scenario file has the parameter sections of :mod:`tsmdob.params.toml_io` (or
 ``simulation.plant = "<preset>"`` instead of them), a ``[simulation]`` table, a
 ``[reference]`` table, optionally a ``[disturbance]`` table (``input_V`` and
 ``measurement_N`` signal tables of the kinds of ``[reference]``, ``noise_std_N``,
-``noise_seed``), a ``[nominal]`` table (the nominal plant's parameter
+``noise_seed``), an ``[analysis]`` table (``operating_point_N`` for the limit-cycle
+prediction of ``tsmdob analyze``), a ``[nominal]`` table (the nominal plant's parameter
 sections and ``name``; or ``simulation.nominal = "<preset>"``) and a ``[sampling]``
 table::
 
@@ -34,12 +35,13 @@ PI gains and tau come from the plant's ``[controller]`` table.
 """
 
 from ..params.toml_io import ConfigError
+from .analysis import analyze_scenario
 from .config import load_scenario, scenario_from_dict, scenario_to_dict
 from .export import export_controller_c
 from .model import COMPARE, Scenario, paper_scenario
 from .report import format_metrics
 from .runner import reproduce, run_controllers, run_scenario, simulate_config, write_outputs
 
-__all__ = ["Scenario", "paper_scenario", "COMPARE", "scenario_from_dict", "scenario_to_dict", "load_scenario",
-           "run_scenario", "run_controllers", "write_outputs", "reproduce", "simulate_config",
+__all__ = ["analyze_scenario", "Scenario", "paper_scenario", "COMPARE", "scenario_from_dict", "scenario_to_dict",
+           "load_scenario", "run_scenario", "run_controllers", "write_outputs", "reproduce", "simulate_config",
            "export_controller_c", "format_metrics", "ConfigError"]

@@ -56,6 +56,9 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         nominal = _nominal_from(sim, data, source)
         sampling = data.pop("sampling", None)
         disturbance = data.pop("disturbance", None)
+        analysis = data.pop("analysis", {})
+        if not isinstance(analysis, dict) or set(analysis) - {"operating_point_N"}:
+            raise ConfigError(f"[analysis] takes only operating_point_N, got {analysis!r}")
         if "plant" in sim:
             if set(data) & set(PARAM_SECTIONS):
                 raise ConfigError("give either simulation.plant or the parameter sections, not both")
@@ -68,7 +71,7 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         if disturbance is not None:
             disturbance = disturbance_from_dict(disturbance)
         return Scenario(params=params, reference=reference, nominal=nominal, name=Path(source).stem,
-                        sampling=sampling, disturbance=disturbance, **sim)
+                        sampling=sampling, disturbance=disturbance, **analysis, **sim)
     except (ValueError, TypeError) as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith(f"{source}:") else f"{source}: {msg}") from None
@@ -105,4 +108,6 @@ def scenario_to_dict(s: Scenario) -> dict:
         out["sampling"] = {f.name: getattr(s.sampling, f.name) for f in dataclasses.fields(SampledSettings)}
     if s.disturbance is not None:
         out["disturbance"] = s.disturbance.to_dict()
+    if s.operating_point_N is not None:
+        out["analysis"] = {"operating_point_N": s.operating_point_N}
     return out

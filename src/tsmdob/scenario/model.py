@@ -38,6 +38,7 @@ class Scenario:
     sampling: SampledSettings | None = None  # None: continuous-time controller
     disturbance: Disturbance | None = None  # d and v of Figure 2
     tail_fraction: float = 0.2  # share of the run, at its end, that the limit-cycle metrics look at
+    operating_point_N: float | None = None  # for tsmdob analyze's limit-cycle prediction; None: r at the end
     name: str = field(default="scenario", compare=False)
 
     def __post_init__(self):

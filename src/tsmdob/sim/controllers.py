@@ -111,6 +111,13 @@ class PIDOB:
         C = ((self.pi.kp_V_per_N, self.pi.ki_V_per_Ns), (1.0, 0.0))
         return dob_controller(C, ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
 
+    def equivalent(self):
+        """(K_r, K_y): this controller as u = K_r r - K_y y (:func:`tsmdob.control.dob_equivalent`)."""
+        from ..control import dob_equivalent
+
+        c = first_order_coefficients(self.nominal)
+        return dob_equivalent(self.pi.tf(), ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
+
     def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
         c = first_order_coefficients(self.nominal)
         NQ, DQ = self.q.polynomials()
