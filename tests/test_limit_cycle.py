@@ -10,7 +10,13 @@ from tsmdob.cli import main
 from tsmdob.control import QFilter
 from tsmdob.scenario import analyze_scenario, load_scenario, paper_scenario, scenario_from_dict, scenario_to_dict
 from tsmdob.sim import PI, PIDOB, Step, simulate
-from tsmdob.sim.limit_cycle import describing_function_cycle, full_orbit, linear_stability, reduced_orbit
+from tsmdob.sim.limit_cycle import (
+    describing_function_cycle,
+    full_orbit,
+    linear_stability,
+    loop_transfers,
+    reduced_orbit,
+)
 from tsmdob.sim.metrics import limit_cycle
 
 REAL = tsmdob.load_preset("lee2025-real")
@@ -108,3 +114,37 @@ def test_limit_cycle_map_writes_the_table_and_the_figure(tmp_path):
     # that grid point is Table 4's design: the map's full orbit equals a 1 us simulation of it
     assert row["full_orbit_amplitude_N"] == pytest.approx(_simulated(PIDOB.from_params(NOM))[0], rel=0.02)
     assert main(["analyze", "--map", "q_time_constant_s", "tau_s", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_loop_transfers_in_sliding_and_sticking():
+    import control
+
+    L = loop_transfers(REAL, PIDOB.from_params(NOM), 5.0)
+    # sliding: the type-2 controller on the compliance-aware plant, stable with a margin
+    # (the linear loop alone does not oscillate)
+    gm, pm, _, wc = control.margin(L["sliding"])
+    assert pm > 10.0 and 50.0 < wc / (2 * np.pi) < 2000.0
+    # sticking: every segment held by sigma N_i; the distal force hardly answers the
+    # voltage at all (the loop is all but open, so K_y's double integrator ramps)
+    from tsmdob.plant import plant_model
+
+    T_op = 5.0 / REAL.link.force_per_tension
+    assert abs(control.dcgain(plant_model(REAL).linear_sticking(T_op))) < 1e-6 * REAL.dc_gain_N_per_V
+    w = 2 * np.pi * 260.0  # at the cycle's frequency, too
+    assert abs(complex(L["sticking"](1j * w))) < 1e-6 * abs(complex(L["sliding"](1j * w)))
+
+
+def test_compliance_aware_nominal_model_in_the_dob_and_analyze(tmp_path):
+    from tsmdob.control import compliance_aware_coefficients
+
+    dob = PIDOB(PI.from_params(NOM), NOM, nominal_model="compliance_aware")
+    assert dob.nominal_coefficients() == compliance_aware_coefficients(NOM)
+    with pytest.raises(ValueError, match="controller.nominal_model must be one of"):
+        PIDOB(PI.from_params(NOM), NOM, nominal_model="second_order")
+    s = scenario_from_dict({**scenario_to_dict(paper_scenario()),
+                            "simulation": {**scenario_to_dict(paper_scenario())["simulation"],
+                                           "nominal_model": "compliance_aware"}})
+    assert s.controllers()["pi_dob"].nominal_model == "compliance_aware"
+    res = analyze_scenario(s, limit_cycle=False)
+    box = res["compliance_aware"]["alpha1_box_H"]
+    assert box[0] > 2 * NOM.alpha1 and res["compliance_aware"]["theorem1_applies"]

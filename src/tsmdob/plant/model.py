@@ -267,6 +267,22 @@ class SegmentPlant(PlantModel):
         ring[0, 0] = 1.0  # the first segment has no spring or damper on its motor side
         return g["m"] * np.eye(f), g["b"] * ring, g["k"] * ring
 
+    def linear_sticking(self, tension_N: float):
+        """The segment plant linearised while every segment sticks, at a uniform
+        operating tension ``tension_N``: Dahl's pre-sliding makes each segment's friction
+        a spring of stiffness sigma N_i = sigma phi_i T to the sheath (dz/dq = sigma at
+        z = 0), so M q'' + D q' + (K + diag(sigma phi_i T)) q = -T_in e_1. Same form and
+        states as :meth:`linear_frictionless`."""
+        import control
+
+        P = self.linear_frictionless()
+        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        f = self.f
+        A = np.array(P.A)
+        A[f:2 * f, :f] -= np.diag(g["sigma"] * self.phi * float(tension_N)) / g["m"]
+        return control.ss(A, P.B, P.C, P.D, inputs=["v_m"], outputs=["F_ext"],
+                          name=f"segment plant [{self.name}, sticking at {tension_N:g} N]")
+
     def linear_frictionless(self):
         """The segment plant without friction (mu_c = 0, so z drops out) as a
         ``control.StateSpace`` from the motor voltage v_m [V] to F_ext [N], for the

@@ -11,7 +11,7 @@ from pathlib import Path
 import control
 import numpy as np
 
-from ..control import QFilter, first_order_plant, pi_controller
+from ..control import QFilter, compliance_aware_coefficients, compliance_aware_plant, first_order_plant, pi_controller
 from ..control.loop import DOBLoop
 from ..params.groups import TSMParams
 from ..params.presets import load_preset
@@ -23,20 +23,29 @@ DEFAULT_MARGIN = 0.1
 TAU_SEARCH_MAX_S = 10.0
 
 
-def _dynamic_box(unc: PhysicalUncertainty, extra: dict) -> CoefficientUncertainty:
-    """Exact coefficient box of the dynamic model: each coefficient is monotone in each
-    physical parameter, so its extremes are at vertices of the physical box."""
+def _vertex_box(unc: PhysicalUncertainty, extra: dict, polys, name: str) -> CoefficientUncertainty:
+    """Exact coefficient box of a model whose coefficients are each monotone in each
+    physical parameter: their extremes are at vertices of the physical box."""
     names = list(unc.intervals) + list(extra)
     ranges = [unc.bounds(n) for n in unc.intervals] + [extra[n] for n in extra]
     nums, dens = [], []
     for corner in itertools.product(*ranges):
         p = with_physical_values(unc.base, dict(zip(names, corner, strict=True)))
-        N, D = dynamic_model_polys(p)
+        N, D = polys(p)
         nums.append(N)
         dens.append(D)
     nums, dens = np.array(nums), np.array(dens)
     return CoefficientUncertainty(tuple(nums.min(0)), tuple(nums.max(0)), tuple(dens.min(0)),
-                                  tuple(dens.max(0)), name="dynamic coupling, relative degree 3")
+                                  tuple(dens.max(0)), name=name)
+
+
+def _dynamic_box(unc: PhysicalUncertainty, extra: dict) -> CoefficientUncertainty:
+    return _vertex_box(unc, extra, dynamic_model_polys, "dynamic coupling, relative degree 3")
+
+
+def _compliance_polys(p: TSMParams):
+    c = compliance_aware_coefficients(p)
+    return np.array([c.beta0]), np.array([c.alpha1, c.alpha0])
 
 
 def _verdicts(unc, Pn, C, Q, tau):
@@ -160,6 +169,13 @@ def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
                                        "q_denominator": list(Q3.denominator), **dyn3}
     dyn["explanation"] = _explain_dynamic(dyn, dyn3, Pn_dyn, C)
     res["dynamic_coupling"] = dyn
+
+    # the compliance-aware first-order model: alpha_1 + L_s (the stretch's back-EMF), with
+    # P_n of the same form (a DOB with nominal_model = "compliance_aware")
+    cunc = _vertex_box(phys, {}, _compliance_polys, "compliance-aware first order")
+    comp, _ = _verdicts(cunc, compliance_aware_plant(nominal), C, Q, tau)
+    comp["alpha1_box_H"] = [cunc.den_lower[0], cunc.den_upper[0]]
+    res["compliance_aware"] = comp
     return AnalysisResult(res, real, nominal, margin, C, Q, Pn, unc)
 
 
@@ -229,6 +245,10 @@ def format_analysis(res) -> str:
     out += block("Dynamic coupling with a relative-degree-3 Q (root-locus design):",
                  d["with_relative_degree_3_q"])
     out.append("  " + d["explanation"])
+    if "compliance_aware" in res:
+        c = res["compliance_aware"]
+        out += block("Compliance-aware first-order model (alpha_1 + L_s, P_n of the same form):", c)
+        out.append(f"  alpha_1 + L_s in [{c['alpha1_box_H'][0]:.4g}, {c['alpha1_box_H'][1]:.4g}] H")
     if "limit_cycle" in res:
         out += _limit_cycle_lines(res)
     return "\n".join(out)

@@ -26,6 +26,7 @@ table::
     nominal = "lee2025-nominal"  # P_n for the DOB: a preset name, or "self"
     q_order = 1                # Q-filter (13): binomial, (tau s + 1)^q_order ...
     q_relative_degree = 1
+    nominal_model = "first_order"  # the DOB's P_n: first_order (9) or compliance_aware
 
     [reference]
     kind = "step"

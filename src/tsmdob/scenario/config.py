@@ -18,7 +18,7 @@ from .model import Scenario
 __all__ = ["scenario_from_dict", "scenario_to_dict", "load_scenario", "SIM_KEYS"]
 
 SIM_KEYS = {"uncertainty_margin", "controller", "coupling", "duration_s", "step_s", "output_dt_s", "nominal", "plant",
-            "q_order", "q_relative_degree", "tail_fraction"}
+            "q_order", "q_relative_degree", "tail_fraction", "nominal_model"}
 
 
 def _nominal_from(sim: dict, data: dict, source: str):
@@ -97,7 +97,8 @@ def scenario_to_dict(s: Scenario) -> dict:
         "controller": list(s.controller) if isinstance(s.controller, tuple) else s.controller,
         "coupling": s.coupling, "duration_s": s.duration_s, "step_s": s.step_s, "output_dt_s": s.output_dt_s,
         "q_order": s.q_order, "q_relative_degree": s.q_relative_degree,
-        "uncertainty_margin": s.uncertainty_margin, "tail_fraction": s.tail_fraction}}
+        "uncertainty_margin": s.uncertainty_margin, "tail_fraction": s.tail_fraction,
+        "nominal_model": s.nominal_model}}
     if s.nominal is None:
         out["simulation"]["nominal"] = "self"
     out.update(params_to_dict(s.params))

@@ -10,7 +10,7 @@ from ..params import validate as v
 from ..params.groups import TSMParams
 from ..params.presets import load_preset
 from ..plant.model import PLANT_MODELS
-from ..sim.controllers import CONTROLLERS
+from ..sim.controllers import CONTROLLERS, NOMINAL_MODELS
 from ..sim.disturbance import Disturbance
 from ..sim.engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from ..sim.references import Reference, paper_demo_reference
@@ -39,6 +39,7 @@ class Scenario:
     disturbance: Disturbance | None = None  # d and v of Figure 2
     tail_fraction: float = 0.2  # share of the run, at its end, that the limit-cycle metrics look at
     operating_point_N: float | None = None  # for tsmdob analyze's limit-cycle prediction; None: r at the end
+    nominal_model: str = "first_order"  # the DOB's P_n: first_order (9) or compliance_aware
     name: str = field(default="scenario", compare=False)
 
     def __post_init__(self):
@@ -64,6 +65,7 @@ class Scenario:
         if tf > 1.0:
             raise ValueError(f"simulation.tail_fraction must be <= 1, got {tf}")
         object.__setattr__(self, "tail_fraction", tf)
+        v.choice("simulation.nominal_model", self.nominal_model, NOMINAL_MODELS)
         self.qfilter()  # validates order and relative degree
         if self.disturbance is not None and not isinstance(self.disturbance, Disturbance):
             raise ValueError(f"disturbance must be a Disturbance, got {self.disturbance!r}")
@@ -93,7 +95,8 @@ class Scenario:
     def controllers(self) -> dict:
         """name -> controller object, built through the registry on :attr:`design`."""
         q = self.qfilter()
-        return {name: CONTROLLERS[name].factory(self.design, q) for name in self.controller_names}
+        opts = {} if self.nominal_model == "first_order" else {"nominal_model": self.nominal_model}
+        return {name: CONTROLLERS[name].factory(self.design, q, **opts) for name in self.controller_names}
 
 
 def paper_scenario() -> Scenario:

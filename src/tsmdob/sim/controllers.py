@@ -34,6 +34,8 @@ from ..params.groups import TSMParams
 __all__ = ["OpenLoop", "PI", "PIDOB", "controller_from_name", "as_state_space", "CONTROLLERS", "ControllerEntry",
            "register_controller", "controller_label", "discretise"]
 
+#: The nominal models a DOB can invert.
+NOMINAL_MODELS = ("first_order", "compliance_aware")
 #: Discretisation methods: tsmdob's name -> python-control's ``sample_system`` name.
 DISCRETISATION_METHODS = {"zoh": "zoh", "tustin": "tustin", "backward_euler": "backward_diff"}
 
@@ -70,8 +72,9 @@ class PI:
                                                               self.ki_V_per_Ns))
 
     @classmethod
-    def from_params(cls, p: TSMParams, q: QFilter | None = None) -> PI:
-        """Gains of ``p.controller`` (``q`` is accepted and unused, as for every factory)."""
+    def from_params(cls, p: TSMParams, q: QFilter | None = None, **options) -> PI:
+        """Gains of ``p.controller`` (``q`` and options are accepted and unused, as for every
+        factory)."""
         return cls(p.controller.proportional_gain_V_per_N, p.controller.integral_gain_V_per_Ns)
 
     def tf(self):
@@ -92,9 +95,13 @@ class PIDOB:
     pi: PI
     nominal: TSMParams
     q: QFilter = field(default=None)
+    #: P_n: "first_order" (eq. (9), the paper) or "compliance_aware" (alpha_1 + L_s, the
+    #: stretch's back-EMF included: :func:`tsmdob.control.compliance_aware_plant`)
+    nominal_model: str = "first_order"
     kind = "pi_dob"
 
     def __post_init__(self):
+        v.choice("controller.nominal_model", self.nominal_model, NOMINAL_MODELS)
         if self.q is None:
             object.__setattr__(self, "q", QFilter.first_order(
                 self.nominal.controller.q_time_constant_s))
@@ -102,12 +109,20 @@ class PIDOB:
             raise ValueError(f"controller.q must be a QFilter, got {self.q!r}")
 
     @classmethod
-    def from_params(cls, nominal: TSMParams, q: QFilter | None = None) -> PIDOB:
+    def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order") -> PIDOB:
         """Table 4 style: gains and tau from ``nominal.controller``, P_n from ``nominal``."""
-        return cls(PI.from_params(nominal), nominal, q)
+        return cls(PI.from_params(nominal), nominal, q, nominal_model)
+
+    def nominal_coefficients(self):
+        """(beta_0n, alpha_1n, alpha_0n) of the P_n this DOB inverts."""
+        from ..control import compliance_aware_coefficients
+
+        if self.nominal_model == "compliance_aware":
+            return compliance_aware_coefficients(self.nominal)
+        return first_order_coefficients(self.nominal)
 
     def state_space(self) -> ControllerSS:
-        c = first_order_coefficients(self.nominal)
+        c = self.nominal_coefficients()
         C = ((self.pi.kp_V_per_N, self.pi.ki_V_per_Ns), (1.0, 0.0))
         return dob_controller(C, ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
 
@@ -115,11 +130,11 @@ class PIDOB:
         """(K_r, K_y): this controller as u = K_r r - K_y y (:func:`tsmdob.control.dob_equivalent`)."""
         from ..control import dob_equivalent
 
-        c = first_order_coefficients(self.nominal)
+        c = self.nominal_coefficients()
         return dob_equivalent(self.pi.tf(), ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
 
     def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
-        c = first_order_coefficients(self.nominal)
+        c = self.nominal_coefficients()
         NQ, DQ = self.q.polynomials()
         blocks = self.pi.discrete_blocks(sample_time_s, method)
         blocks["F1"] = discretise(np.polymul(NQ, [c.alpha1, c.alpha0]), np.polymul(DQ, [c.beta0]),
@@ -142,9 +157,10 @@ CONTROLLERS: dict[str, ControllerEntry] = {}
 
 
 def register_controller(name: str, factory: Callable, *, label: str | None = None, description: str = ""):
-    """Make a controller nameable from TOML, the CLI and sweeps. ``factory(design, q)``
-    builds it from the design parameters (gains in ``design.controller``, P_n from
-    ``design``) and an optional Q-filter."""
+    """Make a controller nameable from TOML, the CLI and sweeps. ``factory(design, q,
+    **options)`` builds it from the design parameters (gains in ``design.controller``, P_n
+    from ``design``), an optional Q-filter and the scenario's controller options (today
+    ``nominal_model``; a factory ignores those it does not use)."""
     if not isinstance(name, str) or not name.isidentifier():
         raise ValueError(f"controller name must be an identifier, got {name!r}")
     if not callable(factory):
@@ -158,7 +174,7 @@ def controller_label(name: str) -> str:
     return entry.label if entry else name
 
 
-register_controller("open_loop", lambda design, q=None: OpenLoop(), label="open loop",
+register_controller("open_loop", lambda design, q=None, **options: OpenLoop(), label="open loop",
                     description="u = r, the reference read as volts")
 register_controller("pi", PI.from_params, label="PI", description="PI of eq. (18), gains of [controller]")
 register_controller("pi_dob", PIDOB.from_params, label="PI+DOB",

@@ -39,8 +39,8 @@ from .metrics import limit_cycle
 from .references import Step
 from .simulate import simulate
 
-__all__ = ["LimitCyclePrediction", "predict_limit_cycle", "linear_stability", "full_orbit", "reduced_orbit",
-           "describing_function_cycle", "NO_CYCLE_BELOW_N"]
+__all__ = ["LimitCyclePrediction", "predict_limit_cycle", "linear_stability", "loop_transfers", "full_orbit",
+           "reduced_orbit", "describing_function_cycle", "NO_CYCLE_BELOW_N"]
 
 #: An oscillation of F_ext below this amplitude counts as no limit cycle.
 NO_CYCLE_BELOW_N = 0.01
@@ -200,3 +200,18 @@ def linear_stability(params, controller, coupling: str = "dynamic", *, nominal=N
     return {"coupling": coupling, "stable": bool(bad.size == 0),
             "unstable_modes": [{"frequency_Hz": float(abs(z.imag) / (2 * np.pi)), "growth_rate_per_s": float(z.real)}
                                for z in bad]}
+
+
+def loop_transfers(params, controller, operating_point_N: float, *, nominal=None) -> dict:
+    """The loop transfer -G_uy(s) P(s) (python-control) against the plant's linearisation
+    in its two friction states, stall coupling: ``sliding``, the compliance-aware
+    first-order model (capstan ratio e^-lambda, the stretch's back-EMF); ``sticking``,
+    the segment plant with every segment held by Dahl's pre-sliding stiffness at the
+    operating tension; and the controller's ``K_y`` = -G_uy."""
+    from ..control import compliance_aware_plant
+
+    model = plant_model(params, "stall")
+    K_y = -as_state_space(controller, params, nominal).ss()[0, 1]
+    T_op = operating_point_N / model.params.link.force_per_tension
+    return {"K_y": K_y, "sliding": K_y * compliance_aware_plant(model.params),
+            "sticking": K_y * model.linear_sticking(T_op)}
