@@ -194,9 +194,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .sim.result import SimulationError
+
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError, ImportError) as exc:
+    except KeyboardInterrupt:
+        print("tsmdob: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError, ImportError, SimulationError) as exc:
         print(f"tsmdob: error: {exc}", file=sys.stderr)
         return 2
 

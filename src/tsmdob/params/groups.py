@@ -18,11 +18,21 @@ from . import validate as v
 __all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Controller", "TSMParams"]
 
 
+#: Physical parameters in SI units stay below this magnitude (beyond it the models'
+#: matrices overflow or become singular long before the physics means anything).
+MAX_MAGNITUDE = 1e30
+
+
 def _coerce(obj, group: str, rules: dict):
-    """Run each field through its rule and store the coerced value."""
+    """Run each field through its rule and store the coerced value; finite floats must
+    also stay below :data:`MAX_MAGNITUDE` (infinity only where the rule allows it)."""
     for f in fields(obj):
         rule = rules[f.name]
-        object.__setattr__(obj, f.name, rule(f"{group}.{f.name}", getattr(obj, f.name)))
+        value = rule(f"{group}.{f.name}", getattr(obj, f.name))
+        if isinstance(value, float) and math.isfinite(value) and abs(value) > MAX_MAGNITUDE:
+            raise ValueError(f"{group}.{f.name} must be at most {MAX_MAGNITUDE:g} in magnitude (SI units), "
+                             f"got {value!r}")
+        object.__setattr__(obj, f.name, value)
 
 
 @dataclass(frozen=True)

@@ -69,6 +69,8 @@ def preset_names() -> list[str]:
 
 def load_preset(name: str) -> TSMParams:
     """The named preset (see ``tsmdob presets``)."""
+    if not isinstance(name, str):
+        raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {name!r}")
     try:
         return PRESETS[name][1]()
     except KeyError:

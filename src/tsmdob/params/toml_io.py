@@ -78,6 +78,22 @@ def params_to_dict(params: TSMParams) -> dict:
     return out
 
 
+_ESCAPES = {"\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r", '"': '\\"', "\\": "\\\\"}
+
+
+def _toml_string(x: str) -> str:
+    """A TOML basic string: backslash, quote and every control character escaped."""
+    out = []
+    for ch in x:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def _value(x) -> str:
     if isinstance(x, bool):
         return "true" if x else "false"
@@ -88,7 +104,7 @@ def _value(x) -> str:
             return "inf" if x > 0 else "-inf"
         return repr(x)
     if isinstance(x, str):
-        return '"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return _toml_string(x)
     if isinstance(x, dict):
         return "{ " + ", ".join(f"{k} = {_value(v)}" for k, v in x.items()) + " }"
     if isinstance(x, list | tuple):
@@ -124,8 +140,14 @@ def read_toml(path) -> dict:
             return tomllib.load(fh)
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a TOML file") from None
+    except PermissionError:
+        raise ConfigError(f"{path}: not readable (permission denied)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text file (TOML must be UTF-8)") from None
 
 
 def load_config(path) -> TSMParams:

@@ -59,6 +59,10 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         analysis = data.pop("analysis", {})
         if not isinstance(analysis, dict) or set(analysis) - {"operating_point_N"}:
             raise ConfigError(f"[analysis] takes only operating_point_N, got {analysis!r}")
+        known = {"simulation", "reference", "sampling", "disturbance", "analysis", "nominal", *PARAM_SECTIONS}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"unknown table [{unknown[0]}] (allowed: {', '.join(sorted(known))})")
         if "plant" in sim:
             if set(data) & set(PARAM_SECTIONS):
                 raise ConfigError("give either simulation.plant or the parameter sections, not both")

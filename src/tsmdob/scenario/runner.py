@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..sim.controllers import PI
 from ..sim.metrics import nominal_response, run_metrics
+from ..sim.result import SimulationError
 from ..sim.sampled import simulate_sampled
 from ..sim.simulate import simulate
 from .config import load_scenario
@@ -30,10 +31,15 @@ def _run_one(s: Scenario, ctrl):
 def run_controllers(s: Scenario) -> tuple[dict, dict]:
     """Simulate the scenario under each of its controllers: (results, metrics), by name.
     Metrics include the deviation from the nominal closed loop P_n C/(1 + P_n C) for
-    every closed-loop controller."""
+    every closed-loop controller; a controller whose run diverged has no result and the
+    metrics ``{"status": "diverged", "message": ...}``."""
     results, metrics = {}, {}
     for key, ctrl in s.controllers().items():
-        res = _run_one(s, ctrl)
+        try:
+            res = _run_one(s, ctrl)
+        except SimulationError as exc:
+            metrics[key] = {"status": "diverged", "message": str(exc), "time_s": exc.time_s}
+            continue
         y_n = None if key == "open_loop" else nominal_response(
             s.design, PI.from_params(s.design), res.time, res.reference)
         m = run_metrics(res, y_n, s.tail_fraction)
@@ -42,6 +48,8 @@ def run_controllers(s: Scenario) -> tuple[dict, dict]:
             m["saturated_fraction"] = res.meta["saturated_fraction"]
         m["negative_tension"] = res.negative_tension
         m["min_tension_N"] = res.meta["min_tension_N"]
+        m["status"] = "ok"
+        m["nominal"] = s.design.name if s.nominal is not None else f"{s.params.name} (self)"
         results[key], metrics[key] = res, m
     return results, metrics
 
@@ -68,13 +76,35 @@ def write_outputs(out_dir, results: dict, metrics: dict) -> list[Path]:
     return paths
 
 
+def check_out_dir(out_dir) -> Path:
+    """``out_dir`` as a Path, refused before any work if it names something other than a folder."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ValueError(f"--out {str(out_dir)!r} exists and is not a folder")
+    return out_dir
+
+
 def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
     """Run every controller of the scenario, write CSVs, metrics.json and the figure;
-    return the metrics. Outputs are written only after all runs succeed."""
+    return the metrics. If a controller's run diverges, the others' outputs are still
+    written and a ``SimulationError`` then names the one that diverged and when."""
+    out_dir = check_out_dir(out_dir)
     results, metrics = run_controllers(s)
-    write_outputs(out_dir, results, metrics)
-    echo(format_metrics(metrics))
-    echo(f"wrote {', '.join(sorted(p.name for p in Path(out_dir).iterdir()))} to {out_dir}")
+    if results:
+        write_outputs(out_dir, results, metrics)
+    echo(format_metrics({k: m for k, m in metrics.items() if m["status"] == "ok"}))
+    nominal = s.design.name if s.nominal is not None else f"the plant itself ({s.params.name}; simulation.nominal = " \
+        '"self")'
+    echo(f"P_n and the gains designed on: {nominal}")
+    if results:
+        echo(f"wrote {', '.join(sorted(p.name for p in out_dir.iterdir()))} to {out_dir}")
+    failed = {k: m for k, m in metrics.items() if m["status"] != "ok"}
+    if failed:
+        for key, m in failed.items():
+            echo(f"{key}: {m['message']}")
+        kept = f"; the results of {', '.join(results)} are written to {out_dir}" if results else ""
+        (key, m), = list(failed.items())[:1]
+        raise SimulationError(f"{key} diverged", m["time_s"], {}, kept)
     return metrics
 
 

@@ -75,6 +75,8 @@ class PI:
     def from_params(cls, p: TSMParams, q: QFilter | None = None, **options) -> PI:
         """Gains of ``p.controller`` (``q`` and options are accepted and unused, as for every
         factory)."""
+        if not isinstance(p, TSMParams):
+            raise ValueError(f"params must be a TSMParams, got {p!r}")
         return cls(p.controller.proportional_gain_V_per_N, p.controller.integral_gain_V_per_Ns)
 
     def tf(self):
@@ -101,6 +103,10 @@ class PIDOB:
     kind = "pi_dob"
 
     def __post_init__(self):
+        if not isinstance(self.pi, PI):
+            raise ValueError(f"controller.pi must be a PI, got {self.pi!r}")
+        if not isinstance(self.nominal, TSMParams):
+            raise ValueError(f"controller.nominal must be a TSMParams (the nominal plant of P_n), got {self.nominal!r}")
         v.choice("controller.nominal_model", self.nominal_model, NOMINAL_MODELS)
         if self.q is None:
             object.__setattr__(self, "q", QFilter.first_order(
@@ -111,6 +117,9 @@ class PIDOB:
     @classmethod
     def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order") -> PIDOB:
         """Table 4 style: gains and tau from ``nominal.controller``, P_n from ``nominal``."""
+        if not isinstance(nominal, TSMParams):
+            raise ValueError(f"nominal must be a TSMParams (e.g. tsmdob.load_preset('lee2025-nominal')), "
+                             f"got {nominal!r}")
         return cls(PI.from_params(nominal), nominal, q, nominal_model)
 
     def nominal_coefficients(self):

@@ -58,9 +58,33 @@ def as_reference(reference):
         return paper_demo_reference()
     if isinstance(reference, numbers.Real) and not isinstance(reference, bool):
         return Step(float(reference))
-    if isinstance(reference, Reference) or callable(reference):
+    if isinstance(reference, Reference):
         return reference
+    if callable(reference):
+        return _PointwiseFallback(reference)
     raise ValueError(f"reference must be a Reference, a callable r(t) or a number, got {reference!r}")
+
+
+class _PointwiseFallback:
+    """A user's r(t): called on the whole time grid if it takes arrays, else point by point
+    (a scalar function such as ``lambda t: math.sin(t)``)."""
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def __call__(self, t):
+        t = np.asarray(t, float)
+        try:
+            r = np.asarray(self.fn(t), float)
+            if r.shape == t.shape:
+                return r
+        except (TypeError, ValueError):
+            pass
+        try:
+            return np.array([float(self.fn(float(x))) for x in t.ravel()]).reshape(t.shape)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"reference r(t) must give one number per time point (vectorised or scalar), "
+                             f"got an error: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -135,7 +159,14 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     step_s = v.positive("step_s", step_s)
     if step_s > duration_s:
         raise ValueError(f"step_s must be <= duration_s ({duration_s}), got {step_s}")
+    n_whole = round(duration_s / step_s)
+    if abs(n_whole * step_s - duration_s) > 1e-9 * duration_s:
+        raise ValueError(f"duration_s must be a whole number of steps of step_s = {step_s}, got {duration_s} "
+                         f"({duration_s / step_s:.6g} steps)")
     out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
+    if output_dt_s is not None and out_dt > duration_s:
+        raise ValueError(f"output_dt_s must be <= duration_s ({duration_s}), got {out_dt}")
+    force_tol_N = v.positive("force_tol_N", force_tol_N)
     if tension_limit_N is None:
         tension_limit_N = 0.05 * model.params.tendon.axial_stiffness_N
     tension_limit_N = v.positive("tension_limit_N", tension_limit_N)

@@ -22,7 +22,7 @@ class SimulationError(RuntimeError):
         self.state = state
         shown = ", ".join(f"{k}={np.array2string(np.asarray(v), precision=6, threshold=8)}"
                           for k, v in state.items())
-        super().__init__(f"{message} at t = {time_s:.9g} s{hint}; state: {shown}")
+        super().__init__(f"{message} at t = {time_s:.9g} s{hint}" + (f"; state: {shown}" if state else ""))
 
 
 def _frozen_array(a):

@@ -64,8 +64,11 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     res = simulate_prepared(prep, 2 if record_states else 1, state=state, disturbance=disturbance)
     if not error_estimate:
         return res
-    coarse = simulate_prepared(prepare(params, controller, reference, duration_s, step_s=2 * step_s,
-                                       output_dt_s=prep.every * step_s, **kw), 0, state=state)
-    diff = res.force - np.interp(res.time, coarse.time, coarse.force)
+    # the coarse run covers the whole number of double steps in the run
+    coarse_T = max(1, prep.n_steps // 2) * 2 * step_s
+    coarse = simulate_prepared(prepare(params, controller, reference, coarse_T, step_s=2 * step_s,
+                                       output_dt_s=min(prep.every * step_s, coarse_T), **kw), 0, state=state)
+    m = res.time <= coarse.time[-1] + 0.5 * step_s
+    diff = res.force[m] - np.interp(res.time[m], coarse.time, coarse.force)
     return res.replace(meta={"error_estimate_N": float(np.max(np.abs(diff))),
                              "error_estimate_rms_N": float(np.sqrt(np.mean(diff**2)))})

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..params import validate as v
 from ..scenario import Scenario, paper_scenario, scenario_from_dict, scenario_to_dict
-from .executors import make_executor
+from .executors import SerialExecutor, make_executor
 from .sampling import draw_samples, sample_plant, uncertainty_set
 from .store import chunk_path, has_chunks, load_sweep, read_spec, write_chunk, write_spec
 
@@ -74,6 +74,16 @@ def _progress(done, total, t0, stream=sys.stderr):
     stream.flush()
 
 
+def _differences(a, b, prefix=""):
+    """(dotted key, value in a, value in b) for every leaf where two settings trees differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b)):
+            out += _differences(a.get(k), b.get(k), f"{prefix}{k}.")
+        return out
+    return [] if a == b else [(prefix[:-1], a, b)]
+
+
 def _scenario_and_options(config):
     opts = dict(SWEEP_DEFAULTS)
     if config is None:
@@ -122,9 +132,10 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
         if not resume:
             raise ValueError(f"out_dir {str(out_dir)!r} already holds a sweep; pass resume=True (--resume) "
                              "to finish it, or choose another folder")
-        old = read_spec(out_dir)
-        if old != json.loads(json.dumps(spec)):
-            raise ValueError(f"out_dir {str(out_dir)!r} holds a sweep with other settings; cannot resume it")
+        old, new = read_spec(out_dir), json.loads(json.dumps(spec))
+        if old != new:
+            diffs = "; ".join(f"{k}: {a!r} there, {b!r} now" for k, a, b in _differences(old, new)[:5])
+            raise ValueError(f"out_dir {str(out_dir)!r} holds a sweep with other settings; cannot resume it ({diffs})")
     write_spec(out_dir, spec)
 
     cs = opts["chunk_size"]
@@ -136,16 +147,25 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
     t0 = time.perf_counter()
     done = len(chunks) - len(todo) if stop_after_chunks is None else 0
     total = len(chunks) if stop_after_chunks is None else len(todo)
+    futs = {}
     try:
-        futs = {ex.submit(run_chunk, spec, c, ids): c for c, ids in todo}
-        for fut in as_completed(futs):
-            write_chunk(out_dir, futs[fut], fut.result())
-            done += 1
-            _progress(done, total, t0)
+        if isinstance(ex, SerialExecutor):
+            # one chunk at a time, each stored as soon as it is computed
+            for c, ids in todo:
+                write_chunk(out_dir, c, run_chunk(spec, c, ids))
+                done += 1
+                _progress(done, total, t0)
+        else:
+            futs = {ex.submit(run_chunk, spec, c, ids): c for c, ids in todo}
+            for fut in as_completed(futs):
+                write_chunk(out_dir, futs[fut], fut.result())
+                done += 1
+                _progress(done, total, t0)
     except KeyboardInterrupt:
         for f in futs:
             f.cancel()
-        echo(f"\ninterrupted: finished chunks are kept in {out_dir}; run again with --resume")
+        echo(f"\ninterrupted: {done} of {len(chunks)} chunks are kept in {out_dir}; finish with the same command "
+             "and --resume")
         raise
     finally:
         ex.shutdown(wait=True)
