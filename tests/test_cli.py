@@ -81,3 +81,49 @@ def test_the_boundary_check_catches_every_kind_of_import_from_above():
     assert _imports_from_above("from tsmdob.params import groups") == ["tsmdob.params"]
     assert _imports_from_above("import tsmdob.sim.engine") == ["tsmdob.sim.engine"]
     assert _imports_from_above("from . import chain\nfrom tsmdob.kernels import layout\nimport numpy") == []
+
+
+def _all_parsers(parser):
+    import argparse
+
+    yield parser
+    for action in parser._actions:  # argparse keeps subparsers here
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                yield from _all_parsers(sub)
+
+
+def test_every_option_of_every_command_says_what_it_does():
+    from tsmdob.cli import build_parser
+
+    for p in _all_parsers(build_parser()):
+        for action in p._actions:
+            if action.dest not in ("help", "version", "command", "config_command", "func"):
+                assert action.help, f"{p.prog}: {action.option_strings or action.dest} has no help text"
+
+
+def test_version_and_help_tell_a_newcomer_what_this_is(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit):
+        main(["--version"])
+    assert capsys.readouterr().out.strip() == f"tsmdob {tsmdob.__version__}"
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "tendon-sheath" in out and "tsmdob reproduce" in out and "thin layer" not in out
+    with pytest.raises(SystemExit):
+        main(["config", "show", "--help"])
+    assert "lee2025-real" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    assert "[reference]" in capsys.readouterr().out
+
+
+def test_packaging_files_exist():
+    import pathlib
+
+    root = pathlib.Path(__file__).parents[1]
+    for name in ("LICENSE", "CITATION.cff", "CHANGELOG.md", "src/tsmdob/py.typed"):
+        assert (root / name).is_file(), name
+    assert "tsmdob-reproduce/" in (root / "README.md").read_text()

@@ -22,7 +22,7 @@ from .params import (
     save_config,
 )
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = ["capstan", "first_order_plant", "first_order_coefficients", "Arc", "ConfigError",
            "Controller", "Friction", "Link", "Motor", "SheathRoute", "Tendon", "TSMParams",

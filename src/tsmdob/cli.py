@@ -1,4 +1,4 @@
-"""The ``tsmdob`` command: a thin layer over the library."""
+"""The ``tsmdob`` command line: every command is a few lines over the library."""
 
 from __future__ import annotations
 
@@ -122,73 +122,100 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+DESCRIPTION = """tsmdob: force control of tendon-sheath mechanisms (C. Lee, Actuators 14 (2025) 320
+and beyond). Simulate the motor-driven tendon through its sheath (capstan friction,
+hysteresis, stretch) under PI, the paper's PI+DOB or your own controller; certify the
+linear design (Theorem 1) and predict the limit cycles it misses; sweep the uncertainty
+set; export the sampled-data controller as C99.
+
+Start with:  tsmdob reproduce        (the paper's Figure 4, written to tsmdob-reproduce/)
+             tsmdob analyze          (Theorem 1 and the limit cycle of the paper's design)
+             tsmdob config show lee2025-real > my.toml; edit; tsmdob simulate my.toml"""
+
+SCENARIO_HELP = ("scenario TOML: parameter sections (or simulation.plant = PRESET), [simulation], [reference], "
+                 "optional [nominal], [disturbance], [sampling], [analysis]; the format is in the README "
+                 "('Command line') and in tsmdob/scenario/__init__.py")
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults shown (where there is one to show), descriptions kept as written."""
+
+    def _get_help_string(self, action):
+        if action.default in (None, False) or "default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="tsmdob", description=__doc__)
-    sub = ap.add_subparsers(dest="command", required=True)
+    from . import __version__
 
-    sp = sub.add_parser("presets", help="list the built-in parameter sets")
-    sp.set_defaults(func=cmd_presets)
+    ap = argparse.ArgumentParser(prog="tsmdob", description=DESCRIPTION, formatter_class=_Formatter)
+    ap.add_argument("--version", action="version", version=f"tsmdob {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    sp = sub.add_parser("models", help="list the plant models (simulation.coupling)")
-    sp.set_defaults(func=cmd_models)
+    def cmd(name, help_, func, description=None):
+        sp = sub.add_parser(name, help=help_, description=description or help_, formatter_class=_Formatter)
+        sp.set_defaults(func=func)
+        return sp
 
-    sp = sub.add_parser("controllers", help="list the registered controllers (simulation.controller)")
-    sp.set_defaults(func=cmd_controllers)
+    cmd("presets", "list the built-in parameter sets", cmd_presets)
+    cmd("models", "list the plant models (simulation.coupling)", cmd_models)
+    cmd("controllers", "list the registered controllers (simulation.controller)", cmd_controllers)
 
-    sp = sub.add_parser("config", help="configuration files")
-    csub = sp.add_subparsers(dest="config_command", required=True)
-    cs = csub.add_parser("show", help="print a preset as a complete TOML file")
-    cs.add_argument("name")
+    sp = sub.add_parser("config", help="configuration files", description="configuration files",
+                        formatter_class=_Formatter)
+    csub = sp.add_subparsers(dest="config_command", required=True, metavar="SUBCOMMAND")
+    cs = csub.add_parser("show", help="print a preset as a complete TOML file",
+                         description=f"print a preset as a complete TOML file; presets: {', '.join(P.PRESETS)}",
+                         formatter_class=_Formatter)
+    cs.add_argument("name", choices=list(P.PRESETS), help="the preset to print")
     cs.set_defaults(func=cmd_config_show)
 
-    sp = sub.add_parser("model", help="closed-form quantities of a parameter set")
+    sp = cmd("model", "closed-form quantities of a parameter set (lambda, k_e, xi_B, P(s))", cmd_model)
     g = sp.add_mutually_exclusive_group()
     g.add_argument("--preset", help="preset name (default lee2025-real)")
     g.add_argument("config", nargs="?", help="parameter TOML file")
-    sp.add_argument("--json", action="store_true", help="print JSON")
-    sp.set_defaults(func=cmd_model)
+    sp.add_argument("--json", action="store_true", help="print JSON instead of text")
 
-    sp = sub.add_parser("reproduce", help="the paper's Figure 4: PI against PI+DOB")
-    sp.add_argument("--out", default="tsmdob-reproduce", help="output folder")
-    sp.set_defaults(func=cmd_reproduce)
+    sp = cmd("reproduce", "the paper's Figure 4: PI against PI+DOB on the built-in parameters", cmd_reproduce)
+    sp.add_argument("--out", default="tsmdob-reproduce", help="output folder (CSVs, metrics.json, figure4.png)")
 
-    sp = sub.add_parser("analyze", help="Theorem 1 verdicts over the uncertainty set, and tau*")
-    sp.add_argument("config", nargs="?", help="scenario TOML (plant, nominal, uncertainty margin)")
-    sp.add_argument("--json", action="store_true")
+    sp = cmd("analyze", "Theorem 1 verdicts over the uncertainty set, tau*, and the predicted limit cycle",
+             cmd_analyze)
+    sp.add_argument("config", nargs="?", help=SCENARIO_HELP + " (default: the paper's presets)")
+    sp.add_argument("--json", action="store_true", help="print the verdicts and predictions as JSON")
     sp.add_argument("--plots", metavar="DIR", help="write Bode and root-locus PNGs here")
     sp.add_argument("--linear-only", action="store_true",
                     help="only Theorem 1's linear verdicts, no limit-cycle prediction")
     sp.add_argument("--map", nargs=2, metavar=("PARAM1", "PARAM2"),
                     help="limit-cycle map over two parameters (e.g. q_time_constant_s integral_gain_V_per_Ns)")
-    sp.add_argument("--grid", type=int, default=7, help="grid points per map parameter (default 7)")
+    sp.add_argument("--grid", type=int, default=7, help="grid points per map parameter")
     sp.add_argument("--span", nargs=2, type=float, default=(0.3, 3.0), metavar=("LOW", "HIGH"),
-                    help="map range as factors of the scenario's values (default 0.3 3)")
-    sp.add_argument("--out", default="tsmdob-map", help="output folder of --map (default tsmdob-map)")
+                    help="map range as factors of the scenario's values")
+    sp.add_argument("--out", default="tsmdob-map", help="output folder of --map")
     sp.add_argument("--workers", type=int, default=None, help="processes for --map (default: all cores)")
-    sp.set_defaults(func=cmd_analyze)
 
-    sp = sub.add_parser("sweep", help="Monte Carlo sweep of PI against PI+DOB over the uncertainty set; "
-                        "'tsmdob sweep replay DIR SAMPLE_ID' re-runs one sample")
-    sp.add_argument("rest", nargs="*", metavar="CONFIG.toml | replay DIR SAMPLE_ID")
-    sp.add_argument("--samples", type=int, default=200)
+    sp = cmd("sweep", "Monte Carlo sweep of the scenario's controllers over the uncertainty set; "
+             "'tsmdob sweep replay DIR SAMPLE_ID' re-runs one sample", cmd_sweep)
+    sp.add_argument("rest", nargs="*", metavar="CONFIG.toml | replay DIR SAMPLE_ID",
+                    help="a scenario TOML (with an optional [sweep] table), or replay DIR SAMPLE_ID")
+    sp.add_argument("--samples", type=int, default=200, help="number of plants drawn from the uncertainty set")
     sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
-    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--seed", type=int, default=0, help="root seed of the draws (same seed, same plants)")
     sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
-    sp.add_argument("--out", default="tsmdob-sweep")
+    sp.add_argument("--out", default="tsmdob-sweep", help="output folder (Parquet chunks, summary, plots)")
     sp.add_argument("--resume", action="store_true", help="finish a sweep in --out, skipping done chunks")
-    sp.add_argument("--method", choices=["uniform", "lhs"], default=None)
-    sp.set_defaults(func=cmd_sweep)
+    sp.add_argument("--method", choices=["uniform", "lhs"], default=None,
+                    help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
 
-    sp = sub.add_parser("export-c", help="write the sampled-data controller as C99")
-    sp.add_argument("config")
+    sp = cmd("export-c", "write the sampled-data controller as C99", cmd_export_c)
+    sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
     sp.add_argument("--out", required=True, help="output folder")
     sp.add_argument("--float", action="store_true", help="single precision (default double)")
-    sp.set_defaults(func=cmd_export_c)
 
-    sp = sub.add_parser("simulate", help="simulate a scenario from a TOML file")
-    sp.add_argument("config")
+    sp = cmd("simulate", "simulate a scenario from a TOML file", cmd_simulate)
+    sp.add_argument("config", help=SCENARIO_HELP)
     sp.add_argument("--out", default="tsmdob-simulate", help="output folder")
-    sp.set_defaults(func=cmd_simulate)
     return ap
 
 
