@@ -2,6 +2,7 @@
 
 import ctypes
 import dataclasses
+import math
 import shutil
 import subprocess
 
@@ -197,3 +198,38 @@ def test_export_from_a_printed_preset_uses_documented_defaults(tmp_path, capsys)
     assert "T_s = 0.0001 s, zoh" in capsys.readouterr().out
     header = (tmp_path / "c" / "tsmdob_controller.h").read_text()
     assert "#define TSMDOB_SAMPLE_TIME_S 0.0001" in header and "typedef double tsmdob_real;" in header
+
+
+@pytest.mark.parametrize("v_max,anti_windup", [(4.0, True), (4.0, False), (math.inf, True)])
+def test_float_export_is_single_precision_throughout(tmp_path, v_max, anti_windup):
+    # for an FPU without doubles (Cortex-M4F): no double constant, no promotion to double
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler (cc) on this machine")
+    dc = DiscreteController.build(PIDOB.from_params(NOM), SampledSettings(v_max_V=v_max, anti_windup=anti_windup))
+    export_c(dc, tmp_path, real="float", nominal=NOM)
+    src = (tmp_path / "tsmdob_controller.c").read_text()
+    assert "HUGE_VAL" not in src and "1 ||" not in src and "0 ||" not in src and "1 &&" not in src
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion",
+                    "-Wfloat-conversion", "-c", str(tmp_path / "tsmdob_controller.c"), "-o",
+                    str(tmp_path / "ctl.o")], check=True)
+    lib = _compile(tmp_path, "float")
+    state = ctypes.create_string_buffer(lib.tsmdob_state_size())
+    lib.tsmdob_init(state)
+    dc.reset()
+    for r, y in zip(np.full(200, 5.0), np.linspace(0.0, 4.0, 200), strict=True):
+        assert lib.tsmdob_step(state, r, y) == pytest.approx(dc.step(r, y)[0], rel=1e-5, abs=1e-6)
+
+
+def test_float_export_cross_compiles_for_a_cortex_m4f(tmp_path):
+    arm = shutil.which("arm-none-eabi-gcc")
+    if arm is None:
+        pytest.skip("arm-none-eabi-gcc is absent (Debian: apt-get install gcc-arm-none-eabi)")
+    dc = DiscreteController.build(PIDOB.from_params(NOM), SampledSettings(v_max_V=12.0))
+    export_c(dc, tmp_path, real="float", nominal=NOM)
+    subprocess.run([arm, "-std=c99", "-O2", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
+                    "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-c", str(tmp_path / "tsmdob_controller.c"),
+                    "-o", str(tmp_path / "ctl.o")], check=True)
+    nm = subprocess.run([shutil.which("arm-none-eabi-nm") or "nm", "-u", str(tmp_path / "ctl.o")],
+                        capture_output=True, text=True, check=True).stdout
+    assert "__aeabi_d" not in nm  # no software double arithmetic pulled in
