@@ -130,3 +130,13 @@ def test_kharitonov_against_sampling_and_a_refuted_box():
 def test_bad_inputs(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_stability_interval_ends_are_confirmed_and_unbounded_ends_exactly_inf():
+    # p0 + q p1 = s^4 + 6 s^3 + (12) s^2 + ... with q on s^3 and s: Hurwitz for every q
+    # above the lower end (a floating eigenvalue near zero once gave 1.8e16 as an end)
+    lo, hi = stability_interval([1, 6, 12, 10, 3], [0, 1, 0, 1, 0])
+    assert hi == math.inf
+    assert is_hurwitz(np.array([1, 6, 12, 10, 3]) + 1e6 * np.array([0, 1, 0, 1, 0]))
+    assert not is_hurwitz(np.array([1, 6, 12, 10, 3]) + (lo * (1 + 1e-6)) * np.array([0, 1, 0, 1, 0]))
+    assert is_hurwitz(np.array([1, 6, 12, 10, 3]) + (lo * (1 - 1e-6)) * np.array([0, 1, 0, 1, 0]))

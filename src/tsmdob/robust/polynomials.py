@@ -169,8 +169,8 @@ def segment_is_hurwitz(p_a, p_b) -> SegmentVerdict:
 def stability_interval(p0, p1) -> tuple[float, float]:
     """(q_min, q_max): the largest interval around q = 0 on which p0 + q p1 stays
     Hurwitz (p0 must be Hurwitz). Ends are where the guardian map
-    det H(p0 + q p1) (a_n Delta_{n-1}) or the leading coefficient vanishes;
-    an unbounded end is inf or -inf."""
+    det H(p0 + q p1) (a_n Delta_{n-1}) or the leading coefficient vanishes, each
+    confirmed by the exact test on both sides; an unbounded end is exactly inf or -inf."""
     a, b = _coeffs(p0, "p0"), _coeffs(p1, "p1")
     if not is_hurwitz(a):
         raise ValueError(f"p0 must be Hurwitz, got {list(a)}")
@@ -189,9 +189,19 @@ def stability_interval(p0, p1) -> tuple[float, float]:
         for m in mu:
             if abs(m.imag) <= 1e-9 * max(1.0, abs(m)) and m.real != 0.0:
                 cands.append(-1.0 / m.real)
-    pos = [q for q in cands if q > 0]
-    neg = [q for q in cands if q < 0]
-    return (max(neg) if neg else -math.inf, min(pos) if pos else math.inf)
+    # a candidate is an end only if the exact test confirms it: Hurwitz just inside,
+    # not Hurwitz at it or just beyond (a floating eigenvalue near zero gives a huge
+    # spurious candidate, which the exact test rejects); no confirmed end: exactly inf
+    def end(qs):
+        for q in sorted(qs, key=abs):
+            inside, beyond = q * (1 - 1e-9), q * (1 + 1e-9)
+            if is_hurwitz(a + inside * b) and not (is_hurwitz(a + q * b) and is_hurwitz(a + beyond * b)):
+                return q
+        return None
+
+    q_pos = end([q for q in cands if q > 0])
+    q_neg = end([q for q in cands if q < 0])
+    return (-math.inf if q_neg is None else q_neg, math.inf if q_pos is None else q_pos)
 
 
 def kharitonov_polynomials(lower, upper) -> list[np.ndarray]:
