@@ -34,6 +34,10 @@ __all__ = ["prepare", "run", "check_status", "to_result", "as_reference", "trape
 DEFAULT_STEP_S = 1e-6
 #: Default spacing of recorded samples.
 DEFAULT_OUTPUT_DT_S = 5e-5
+#: Largest run the engine prepares (its input rows take 24 bytes a step) and the most rows
+#: it records: beyond these a typo in a step or a duration would exhaust memory.
+MAX_STEPS = 200_000_000
+MAX_RECORDED_ROWS = 5_000_000
 #: Channels a run with a disturbance adds (name: unit).
 DISTURBANCE_CHANNELS = {"input_disturbance": "V", "measurement": "N"}
 #: Newton iteration cap per step (the line search needs ~100 on rare steps at h = 100 us).
@@ -174,6 +178,12 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     ref = as_reference(reference)
     n_steps = int(round(duration_s / step_s))
     every = max(1, int(round(out_dt / step_s)))
+    if n_steps > MAX_STEPS:
+        raise ValueError(f"the run would take {n_steps:.3g} steps (duration_s / step_s; at most {MAX_STEPS:.0e}): "
+                         "raise step_s or shorten duration_s")
+    if n_steps // every > MAX_RECORDED_ROWS:
+        raise ValueError(f"the run would record {n_steps // every:.3g} rows (at most {MAX_RECORDED_ROWS:.0e}): "
+                         "raise output_dt_s")
     if disturbance is not None and not isinstance(disturbance, Disturbance):
         raise ValueError(f"disturbance must be a Disturbance, got {disturbance!r}")
     if inputs is None:
