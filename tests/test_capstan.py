@@ -136,7 +136,11 @@ def test_friction_exponent_paper_values():
 @settings(max_examples=60, deadline=None)
 @given(T_in=st.floats(0.0, 100.0), lam=st.floats(0.0, 3.0))
 def test_output_never_exceeds_input_while_pulling(T_in, lam):
-    assert capstan.output_tension(T_in, lam) <= T_in
+    # (A16) against the integrated capstan ODE (A5): dT/dx = -(mu/r) T over the wrap
+    out = capstan.output_tension(T_in, lam)
+    sol = solve_ivp(lambda x, T: [-lam * T[0]], (0.0, 1.0), [T_in], rtol=1e-12, atol=1e-12)
+    assert out == pytest.approx(sol.y[0, -1], rel=1e-9, abs=1e-12)
+    assert out <= T_in
 
 
 @settings(max_examples=60, deadline=None)

@@ -1,6 +1,7 @@
 """The command line as a user types it."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -19,8 +20,14 @@ def test_model_json_keys_and_values(capsys, name):
     out = json.loads(capsys.readouterr().out)
     assert list(out) == KEYS
     p = tsmdob.load_preset(name)
-    assert out["lambda"] == p.friction_exponent
-    assert out["beta0"] == p.beta0
+    m, arc = p.motor, p.route.arcs[0]
+    # (A13) lambda = mu l / r for the presets' single arc; (17) beta_0 from the raw fields
+    assert out["lambda"] == pytest.approx(p.friction.coulomb_coefficient * arc.length_m / arc.radius_m, rel=1e-12)
+    lam = p.friction.coulomb_coefficient * arc.length_m / arc.radius_m
+    ln = p.link
+    expected = (m.efficiency * m.gear_ratio * ln.joint_pulley_radius_m * m.torque_constant_Nm_per_A * math.exp(-lam)
+                / (ln.motor_pulley_radius_m * ln.contact_length_m))
+    assert out["beta0"] == pytest.approx(expected, rel=1e-12)
     assert out["segment_stiffness_N_per_m"] == 2e7
     assert out["dc_gain_N_per_V"] == pytest.approx(p.beta0 / p.motor.resistance_ohm)
 

@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -61,4 +60,5 @@ def test_dahl_state_stays_in_coulomb_band(z0, dq, v0):
 
 def test_no_friction_when_mu_zero():
     assert dahl_update(0.0, 1e-6, 0.0, SIGMA) == (0.0, 0.0, 0.0)
-    assert np.isfinite(dahl_step(0.0, 1e-9, -1e-3, 1e-6, 0.0, SIGMA)[0])
+    # with a velocity reversal inside the step, too: no friction state, no slope
+    assert dahl_step(0.0, 1e-9, -1e-3, 1e-6, 0.0, SIGMA) == (0.0, 0.0)

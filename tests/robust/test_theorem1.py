@@ -80,7 +80,14 @@ def test_physical_box_bounds_beta0_exactly():
     rng = np.random.default_rng(4)
     vals = [p.beta0 for p in phys.sample_params(rng, 300, "lhs")]
     assert lo <= min(vals) and max(vals) <= hi
-    assert min(vals) < lo * 1.5 and max(vals) > hi / 1.5
+    # exact: beta_0 is monotone in each parameter, so the box's vertices attain the bounds
+    import itertools
+
+    from tsmdob.robust.uncertainty import with_physical_values
+
+    corners = [with_physical_values(phys.base, dict(zip(phys.intervals, c, strict=True))).beta0
+               for c in itertools.product(*(phys.bounds(n) for n in phys.intervals))]
+    assert min(corners) == pytest.approx(lo, rel=1e-12) and max(corners) == pytest.approx(hi, rel=1e-12)
 
 
 def test_assumption1_reports_what_fails():

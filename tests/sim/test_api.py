@@ -74,7 +74,12 @@ def test_csv_columns_pandas_and_npz(run, tmp_path):
 def test_plot_returns_figure(run):
     import matplotlib.figure
 
-    assert isinstance(run.plot(), matplotlib.figure.Figure)
+    fig = run.plot()
+    assert isinstance(fig, matplotlib.figure.Figure)
+    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+    np.testing.assert_array_equal(lines["F_ext"].get_xdata(), run.time)  # the plotted data is the run's
+    np.testing.assert_array_equal(lines["F_ext"].get_ydata(), run.force)
+    assert "N" in fig.axes[0].get_ylabel()
 
 
 def test_negative_tension_is_flagged():

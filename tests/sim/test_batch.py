@@ -2,6 +2,7 @@
 what halving the step changes."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -23,8 +24,11 @@ def test_batch_equals_one_by_one_exactly():
         one = simulate(p, ctrl, paper_demo_reference(), 0.01, output_dt_s=1e-4)
         for name in ("force", "voltage", "d_hat", "current", "tension", "friction"):
             np.testing.assert_array_equal(r[name], one[name])
-    e = one.reference - one.force
-    assert b.metrics["rms_error_N"][-1] == np.sqrt(np.mean(e**2))
+    # the batch's metrics describe its own runs: the last plant's rms error from the
+    # single run's CSV columns, by the definition sqrt(mean(e^2)) written out in a loop
+    e = [r_ - f_ for r_, f_ in zip(one.columns()["reference_N"], one.columns()["force_N"], strict=True)]
+    assert b.metrics["rms_error_N"][-1] == pytest.approx(math.sqrt(sum(x * x for x in e) / len(e)), rel=1e-12)
+    assert b.metrics["rms_error_N"][0] != b.metrics["rms_error_N"][-1]  # one value per plant
 
 
 def test_batch_records_a_diverging_plant_and_goes_on():

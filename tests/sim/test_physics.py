@@ -235,7 +235,11 @@ def test_default_step_is_stable_over_the_admissible_range(log_mu, log_sigma, log
         friction=dataclasses.replace(REAL.friction, coulomb_coefficient=10**log_mu,
                                      dahl_stiffness_per_m=10**log_sigma),
         tendon=dataclasses.replace(REAL.tendon, segment_mass_kg=10**log_m, damping_Ns_per_m=b))
+    # simulate raises SimulationError on any non-finite state, so finishing is the
+    # stability check; halving the step changes F_ext by less than 3 % of the 5 N step:
+    # twice the README's stated sensitivity of stick-slip runs (halving the step moves
+    # pointwise forces by up to 1.5 % of the peak); measured worst here 2.2 % (m = 1e-6 kg,
+    # whose top chain mode is unresolved at 1 us)
     a = simulate(p, PI.from_params(NOM), Step(5.0), 0.005)
     c = simulate(p, PI.from_params(NOM), Step(5.0), 0.005, step_s=5e-7)
-    assert np.all(np.isfinite(a.force))
-    assert np.max(np.abs(a.force - np.interp(a.time, c.time, c.force))) < 0.1 * 5.0
+    assert np.max(np.abs(a.force - np.interp(a.time, c.time, c.force))) < 0.03 * 5.0

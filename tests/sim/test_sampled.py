@@ -167,7 +167,19 @@ def test_exported_c_matches_python(tmp_path, real, rtol, ctrl, method):
         assert np.all(np.abs(cu - py) <= rtol * scale)
         assert np.max(np.abs(cu[:, 0])) <= 4.0 * (1 + 1e-7)
     out = subprocess.run([str(tmp_path / "example")], capture_output=True, text=True, check=True).stdout
-    assert len(out.splitlines()) == 50
+    # the example closes the loop on P_n discretised exactly at T_s (ZOH): the same loop in
+    # Python, y+ = a y + b u with a = exp(-alpha_0 T_s / alpha_1), b = beta_0 (1 - a)/alpha_0
+    rows = np.array([[float(x) for x in line.split()] for line in out.splitlines()])
+    assert rows.shape == (50, 4)
+    a = math.exp(-NOM.alpha0 / NOM.alpha1 * 1e-4)
+    b = NOM.beta0 / NOM.alpha0 * (1.0 - a)
+    dc.reset()
+    y, expected = 0.0, []
+    for _ in range(50):
+        u, d_hat = dc.step(5.0, y)
+        expected.append((u, d_hat, y))
+        y = a * y + b * u
+    np.testing.assert_allclose(rows[:, 1:], expected, rtol=max(rtol, 1e-8) * 10, atol=1e-6)
 
 
 def test_cli_simulate_and_export_with_sampling(tmp_path, capsys):
