@@ -117,7 +117,12 @@ def cmd_sweep(args) -> int:
     text = sw.summarize(df)
     print(text)
     (Path(args.out) / "summary.txt").write_text(text + "\n")
-    for p in sw.sweep_plots(df, args.out):
+    import matplotlib.pyplot as plt
+
+    cdf, par, paths = sw.sweep_plots(df, args.out)
+    plt.close(cdf)
+    plt.close(par)
+    for p in paths:
         print(f"wrote {p}")
     return 0
 

@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 
 from .controller import controller_accept, controller_feedthrough, controller_outputs, controller_predict
+from .health import count_iterations, reset_diagnostics, step_health
 from .layout import DIAG, INP, SEGMENT_PARAMS, STEP
 from .trapezoid import record_row
 
@@ -114,34 +115,20 @@ def run_play_chain(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps,
     r = inputs[0, INP.reference]
     u, dh = controller_outputs(Cc, Dc, xc, r, ym)
     u += inputs[0, INP.voltage]
-    diag[DIAG.first_negative_tension_s] = -1.0
-    diag[DIAG.min_tension_N] = np.inf
-    diag[DIAG.newton_max] = 0.0
-    diag[DIAG.newton_total] = 0.0
-    diag[DIAG.failure_time_s] = -1.0
+    reset_diagnostics(diag)
     row = 0
     status = 0
     step = 0
     for step in range(n_steps + 1):
         t = step * h
         T_in = k_tq * i_a
-        tmin = T_in
         left = T_in
         for j in range(f):
-            if T[j] < tmin:
-                tmin = T[j]
             Fr[j] = T[j] - left  # massless balance: F_i = T_i - T_(i-1)
             N = 0.5 * phi[j] * (left + T[j])
             z[j] = Fr[j] / N if N != 0.0 else 0.0
             left = T[j]
-        if tmin < diag[DIAG.min_tension_N]:
-            diag[DIAG.min_tension_N] = tmin
-        if tmin < 0.0 and diag[DIAG.first_negative_tension_s] < 0.0:
-            diag[DIAG.first_negative_tension_s] = t
-        if not (math.isfinite(i_a) and math.isfinite(y) and math.isfinite(u)):
-            status = 1
-        elif abs(T_in) > t_lim or abs(T[f - 1]) > t_lim:
-            status = 3
+        status = step_health(diag, t, T_in, T, i_a, y, u, t_lim)
         if step % record_every == 0 or status != 0:
             if row < rec.shape[0]:
                 for j in range(f - 1, -1, -1):  # positions from the tensions (anchor fixed)
@@ -183,9 +170,7 @@ def run_play_chain(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps,
                 converged = True
                 break
             i1 = nxt
-        diag[DIAG.newton_total] += it
-        if it > diag[DIAG.newton_max]:
-            diag[DIAG.newton_max] = it
+        count_iterations(diag, it)
         if not converged:
             diag[DIAG.failure_time_s] = t
             status = 2

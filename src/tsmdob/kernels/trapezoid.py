@@ -51,6 +51,7 @@ from .drives import (
     drive_unknown_weight,
     drive_unknowns,
 )
+from .health import count_iterations, reset_diagnostics, step_health
 from .layout import DIAG, INP, NCOL_FIXED, STEP
 from .linalg import solve_bordered
 
@@ -182,11 +183,7 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     u, dh = controller_outputs(Cc, Dc, xc, r, ym)
     u += inputs[0, INP.voltage]
 
-    diag[DIAG.first_negative_tension_s] = -1.0
-    diag[DIAG.min_tension_N] = np.inf
-    diag[DIAG.newton_max] = 0.0
-    diag[DIAG.newton_total] = 0.0
-    diag[DIAG.failure_time_s] = -1.0
+    reset_diagnostics(diag)
     row = 0
     status = 0
     step = 0
@@ -200,19 +197,7 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             F0, F1 = F1, F0
         else:
             segment_forces(q, v, z, T_in, phi, k, b, G0, T0, F0)
-        # flag and check
-        tmin = T_in
-        for j in range(f):
-            if T0[j] < tmin:
-                tmin = T0[j]
-        if tmin < diag[DIAG.min_tension_N]:
-            diag[DIAG.min_tension_N] = tmin
-        if tmin < 0.0 and diag[DIAG.first_negative_tension_s] < 0.0:
-            diag[DIAG.first_negative_tension_s] = t
-        if not (math.isfinite(i_a) and math.isfinite(y) and math.isfinite(u)):
-            status = 1
-        elif abs(T_in) > t_lim or abs(T0[f - 1]) > t_lim:
-            status = 3
+        status = step_health(diag, t, T_in, T0, i_a, y, u, t_lim)
         if step % record_every == 0 or status != 0:
             if row < rec.shape[0]:
                 record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record_level)
@@ -276,9 +261,7 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             if big <= 1e-3 * ftol:
                 converged = True  # the update is below what the residual can resolve
                 break
-        diag[DIAG.newton_total] += it
-        if it > diag[DIAG.newton_max]:
-            diag[DIAG.newton_max] = it
+        count_iterations(diag, it)
         if not converged:
             diag[DIAG.failure_time_s] = t
             status = 2

@@ -61,3 +61,15 @@ def choice(name: str, value, options: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in options:
         _fail(name, value, "one of " + ", ".join(repr(o) for o in options))
     return value
+
+
+def table_of(section: str, table, allowed) -> dict:
+    """``table`` checked to be a table whose keys are all in ``allowed`` (a config file's
+    ``[section]``); the error names the first unknown key and lists the allowed ones."""
+    if not isinstance(table, dict):
+        raise ValueError(f"[{section}] must be a table, got {table!r}")
+    allowed = list(allowed)
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown key {section}.{unknown[0]} (allowed: {', '.join(allowed)})")
+    return table

@@ -31,8 +31,10 @@ def plot_tracking(result, ax=None, label="F_ext"):
     return ax.figure
 
 
-def plot_run_column(result, axes, letters="abcd", title="", segments=None):
-    """Four panels for one run: tracking, voltage (and d_hat), tensions, frictions."""
+def plot_run_column(result, axes, letters="abcd", title="", segments=None, inset=None):
+    """Four panels for one run: tracking, voltage (and d_hat), tensions, frictions.
+    ``inset``: (t0, t1) to zoom the tracking panel into (e.g. where a limit cycle
+    renders as a solid band); time is labelled on the bottom panel only."""
     segs = _segments(result, segments)
     a, b, c, d = axes
     plot_tracking(result, ax=a)
@@ -51,18 +53,33 @@ def plot_run_column(result, axes, letters="abcd", title="", segments=None):
     d.legend(loc="best", fontsize="small")
     for ax, letter in zip(axes, letters, strict=True):
         ax.set_title(f"({letter}) {title}", fontsize="small", loc="left")
-        ax.set_xlabel("time [s]")
+        ax.set_xlabel("")
         ax.grid(True, lw=0.3)
+    axes[-1].set_xlabel("time [s]")
+    a.annotate("F_ext = (rho_r / h) T_out", xy=(0.01, 0.03), xycoords="axes fraction", fontsize="x-small")
+    if inset is not None:
+        t0, t1 = inset
+        m = (result.time >= t0) & (result.time <= t1)
+        if m.any():
+            ins = a.inset_axes([0.55, 0.08, 0.42, 0.4])
+            ins.plot(result.time[m], result.reference[m], "k--", lw=0.8)
+            ins.plot(result.time[m], result.force[m], lw=0.8)
+            ins.set_xlim(t0, t1)
+            ins.tick_params(labelsize="xx-small")
+            ins.set_title(f"zoom {1e3 * t0:.0f}-{1e3 * t1:.0f} ms", fontsize="xx-small")
     return a.figure
 
 
 def figure4(pi_result, dob_result, segments=None, fig=None):
-    """8 panels: PI in the left column (a-d), PI+DOB in the right (e-h)."""
+    """8 panels: PI in the left column (a-d), PI+DOB in the right (e-h); the tracking
+    panels zoom into 300-320 ms, where the DOB's limit cycle is a solid band at full scale.
+    Panel (c)/(g) shows tensions; F_ext = (rho_r / h) T_out, eq. (3)."""
     if fig is None:
         fig = plt.figure(figsize=(11, 12))
     axes = fig.subplots(4, 2, sharex=True)
-    plot_run_column(pi_result, axes[:, 0], "abcd", "PI", segments)
-    plot_run_column(dob_result, axes[:, 1], "efgh", "PI+DOB", segments)
+    zoom = (0.30, 0.32) if dob_result.time[-1] >= 0.32 else None  # a few cycles of the DOB's limit cycle
+    plot_run_column(pi_result, axes[:, 0], "abcd", "PI", segments, inset=zoom)
+    plot_run_column(dob_result, axes[:, 1], "efgh", "PI+DOB", segments, inset=zoom)
     fig.tight_layout()
     return fig
 

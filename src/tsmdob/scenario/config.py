@@ -8,6 +8,7 @@ import copy
 import dataclasses
 from pathlib import Path
 
+from ..params import validate as v
 from ..params.presets import load_preset
 from ..params.toml_io import PARAM_SECTIONS, ConfigError, params_from_dict, params_to_dict, read_toml
 from ..sim.disturbance import disturbance_from_dict
@@ -82,13 +83,7 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
 
 
 def _sampling_from_table(t) -> SampledSettings:
-    if not isinstance(t, dict):
-        raise ConfigError(f"[sampling] must be a table, got {t!r}")
-    allowed = [f.name for f in dataclasses.fields(SampledSettings)]
-    unknown = sorted(set(t) - set(allowed))
-    if unknown:
-        raise ConfigError(f"unknown key sampling.{unknown[0]} (allowed: {', '.join(allowed)})")
-    return SampledSettings(**t)
+    return SampledSettings(**v.table_of("sampling", t, (f.name for f in dataclasses.fields(SampledSettings))))
 
 
 def load_scenario(path) -> Scenario:

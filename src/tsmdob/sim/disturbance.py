@@ -81,13 +81,7 @@ def _finite(name, x, t):
 def disturbance_from_dict(table: dict) -> Disturbance:
     """A :class:`Disturbance` from a ``[disturbance]`` table: ``input_V`` and
     ``measurement_N`` are signal tables of the kinds of ``[reference]``."""
-    if not isinstance(table, dict):
-        raise ValueError(f"[disturbance] must be a table, got {table!r}")
-    names = [f.name for f in dataclasses.fields(Disturbance)]
-    unknown = sorted(set(table) - set(names))
-    if unknown:
-        raise ValueError(f"unknown key disturbance.{unknown[0]} (allowed: {', '.join(names)})")
-    args = dict(table)
+    args = dict(v.table_of("disturbance", table, (f.name for f in dataclasses.fields(Disturbance))))
     for key in ("input_V", "measurement_N"):
         if key in args:
             try:

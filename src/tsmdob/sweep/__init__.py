@@ -25,9 +25,9 @@ from .store import load_sweep
 from .summary import summarize
 
 
-def sweep_plots(df, out_dir):
-    """The CDF and parameter plots of :func:`tsmdob.plots.sweep.sweep_plots` (matplotlib
-    is imported only when plotting)."""
+def sweep_plots(df, out_dir=None):
+    """The CDF and parameter figures of :func:`tsmdob.plots.sweep.sweep_plots` (matplotlib
+    is imported only when plotting): (cdf figure, parameter figure, saved paths)."""
     from ..plots.sweep import sweep_plots as plots
 
     return plots(df, out_dir)

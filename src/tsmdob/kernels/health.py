@@ -1,0 +1,45 @@
+"""What every engine records about a run and checks at every step, in one place."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .layout import DIAG
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def reset_diagnostics(diag):
+    diag[DIAG.first_negative_tension_s] = -1.0
+    diag[DIAG.min_tension_N] = np.inf
+    diag[DIAG.newton_max] = 0.0
+    diag[DIAG.newton_total] = 0.0
+    diag[DIAG.failure_time_s] = -1.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def step_health(diag, t, T_in, T, i_a, y, u, t_lim):
+    """Track the lowest tension (and when one first went negative) and return the step's
+    status: 0 fine, 1 non-finite state, 3 a tension beyond the divergence limit."""
+    tmin = T_in
+    for j in range(T.shape[0]):
+        if T[j] < tmin:
+            tmin = T[j]
+    if tmin < diag[DIAG.min_tension_N]:
+        diag[DIAG.min_tension_N] = tmin
+    if tmin < 0.0 and diag[DIAG.first_negative_tension_s] < 0.0:
+        diag[DIAG.first_negative_tension_s] = t
+    if not (math.isfinite(i_a) and math.isfinite(y) and math.isfinite(u)):
+        return 1
+    if abs(T_in) > t_lim or abs(T[T.shape[0] - 1]) > t_lim:
+        return 3
+    return 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def count_iterations(diag, it):
+    diag[DIAG.newton_total] += it
+    if it > diag[DIAG.newton_max]:
+        diag[DIAG.newton_max] = it
