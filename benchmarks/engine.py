@@ -4,7 +4,8 @@ explicit RK4 kernel, on the reproduce scenario (f = 20, PI+DOB, paper_demo_refer
     python benchmarks/engine.py            # full table (a few minutes)
     python benchmarks/engine.py --quick    # shorter windows, for a smoke run
 
-Single runs use one core in this process. Accuracy is measured against a converged
+Single runs use one core in this process. The reduced plant (``coupling="stall_reduced"``)
+is measured against the same full-plant reference. Accuracy is measured against a converged
 reference (tsmdob at 0.125 us): pointwise max |F_ext error| over the first 0.1 s (the
 ramp, before the PI+DOB limit cycle sets in), and, over t >= 0.3 s where the run has
 settled into its limit cycle, the error of that oscillation's amplitude (in N and %
@@ -95,6 +96,10 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
         res = simulate(REAL, ctrl_obj, REF, T, step_s=h, output_dt_s=DT_OUT)
         name = f"tsmdob trapezoid h={h * 1e6:g}us" + (" (default)" if h == 1e-6 else "")
         rows.append((name, res.meta["wall_time_s"] / T, *err_of(res.time, res.force)))
+    for h in (2e-5, 1e-4):  # the reduced plant: massless segments, pure-play friction
+        simulate(REAL, ctrl_obj, REF, 1e-3, coupling="stall_reduced", step_s=h)  # compile
+        res = simulate(REAL, ctrl_obj, REF, T, coupling="stall_reduced", step_s=h, output_dt_s=max(h, DT_OUT))
+        rows.append((f"reduced plant h={h * 1e6:g}us", res.meta["wall_time_s"] / T, *err_of(res.time, res.force)))
     model = plant_model(REAL)
     ctrl = as_state_space(ctrl_obj, REAL)
     for h in (2e-6, 1e-6, 7e-7, 5e-7, 4e-7, 3e-7, 2e-7, 1e-7, 5e-8):

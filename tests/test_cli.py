@@ -134,3 +134,11 @@ def test_packaging_files_exist():
     for name in ("LICENSE", "CITATION.cff", "CHANGELOG.md", "src/tsmdob/py.typed"):
         assert (root / name).is_file(), name
     assert "tsmdob-reproduce/" in (root / "README.md").read_text()
+
+
+def test_simulating_does_not_import_python_control():
+    # python-control and scipy.signal cost about 1 s of start-up; simulate does not need them
+    code = ("import sys, tsmdob; from tsmdob.sim import simulate, PIDOB, Disturbance; "
+            "print('control' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

@@ -3,16 +3,18 @@ P_n C / (1 + P_n C) (computed with python-control on the same reference)."""
 
 from __future__ import annotations
 
-import control
 import numpy as np
 
-from ..control import first_order_plant, nominal_closed_loop
 from ..params.groups import TSMParams
 from .controllers import PI
 
 
 def nominal_response(nominal: TSMParams, pi: PI, time, reference) -> np.ndarray:
     """y_n(t): the nominal closed loop driven by the sampled reference (linear interpolation)."""
+    import control  # python-control stays out of the simulate import path (start-up time)
+
+    from ..control import first_order_plant, nominal_closed_loop
+
     T = nominal_closed_loop(first_order_plant(nominal), pi.tf())
     return control.forced_response(T, T=np.asarray(time), U=np.asarray(reference)).outputs
 
