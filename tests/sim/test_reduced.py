@@ -56,3 +56,14 @@ def test_the_reduced_plant_has_no_smooth_reference():
 
     with pytest.raises(ValueError, match="no smooth right-hand side"):
         simulate_ivp(REAL, "pi", 1.0, 1e-4, coupling="stall_reduced")
+
+
+def test_one_flag_checks_a_reduced_run_against_the_full_plant():
+    res = simulate(REAL, PI.from_params(NOM), paper_demo_reference(), 0.2, coupling="stall_reduced", step_s=2e-5,
+                   check_full=True)
+    full = simulate(REAL, PI.from_params(NOM), paper_demo_reference(), 0.2)
+    e = res.force - np.interp(res.time, full.time, full.force)
+    assert res.meta["full_check_rms_N"] == pytest.approx(np.sqrt(np.mean(e**2)), rel=1e-12)
+    assert res.meta["full_check_rms_N"] < 0.01 * np.max(full.force)
+    with pytest.raises(ValueError, match="check_full needs a reduced plant model"):
+        simulate(REAL, "pi", 1.0, 0.001, check_full=True)

@@ -128,6 +128,9 @@ class PlantModel(ABC):
     kernel_type: ClassVar[type]
     #: channels this model records, name: unit
     channels: ClassVar[dict]
+    #: for a reduced model, the name of the full model it stands for (``simulate(...,
+    #: check_full=True)`` runs both)
+    full_model: ClassVar = None
     #: the engine entry point (the signature of ``kernels.run_trapezoid``) and its batch form
     kernel: ClassVar = staticmethod(run_trapezoid)
     batch_kernel: ClassVar = staticmethod(run_batch)

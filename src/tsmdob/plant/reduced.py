@@ -19,6 +19,7 @@ class ReducedStallPlant(StallSegmentPlant):
     """Stall coupling, massless segments, pure-play friction: the fast reduced plant."""
 
     name = "stall_reduced"
+    full_model = "stall"
     kernel_type = PlayStallPlant
     kernel = staticmethod(run_play_chain)
     batch_kernel = staticmethod(run_batch_play)

@@ -17,7 +17,7 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
              output_dt_s: float | None = None, nominal: TSMParams | None = None,
              record_states: bool = False, error_estimate: bool = False,
              force_tol_N: float = 1e-9, tension_limit_N: float | None = None,
-             disturbance=None, initial_state=None) -> SimulationResult:
+             disturbance=None, initial_state=None, check_full: bool = False) -> SimulationResult:
     """Simulate the motor-driven TSM of eqs. (1), (21)-(24) in closed loop.
 
     Parameters
@@ -54,6 +54,10 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
         layout ([q, v, z] per segment, i_a, theta_l, omega_l, controller states), or a
         result whose ``final_state`` to continue from (the new run's time and reference
         start again at 0).
+    check_full : for a reduced plant model (``coupling="stall_reduced"``), also run the full
+        model it stands for at the default step and report the difference in ``meta``:
+        ``full_check_rms_N``, ``full_check_max_N`` (F_ext) and the limit cycles of both
+        (``full_check_limit_cycle``: amplitude N and frequency Hz, reduced then full).
 
     Raises :class:`SimulationError` with the time and state if the run diverges.
     """
@@ -62,6 +66,8 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     prep = prepare(params, controller, reference, duration_s, step_s=step_s, output_dt_s=output_dt_s, **kw)
     state = initial_state_for(prep, initial_state)
     res = simulate_prepared(prep, 2 if record_states else 1, state=state, disturbance=disturbance)
+    if check_full:
+        res = _check_against_full(res, prep, params, controller, reference, duration_s, output_dt_s, kw)
     if not error_estimate:
         return res
     # the coarse run covers the whole number of double steps in the run
@@ -72,3 +78,20 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     diff = res.force[m] - np.interp(res.time[m], coarse.time, coarse.force)
     return res.replace(meta={"error_estimate_N": float(np.max(np.abs(diff))),
                              "error_estimate_rms_N": float(np.sqrt(np.mean(diff**2)))})
+
+
+def _check_against_full(res, prep, params, controller, reference, duration_s, output_dt_s, kw):
+    from .metrics import limit_cycle
+
+    full_name = prep.model.full_model
+    if full_name is None:
+        raise ValueError(f"check_full needs a reduced plant model (e.g. coupling='stall_reduced'), got "
+                         f"{prep.model.name!r}")
+    base = params if isinstance(params, TSMParams) else params.params
+    full = simulate_prepared(prepare(base, controller, reference, duration_s, step_s=DEFAULT_STEP_S,
+                                     output_dt_s=output_dt_s, **{**kw, "coupling": full_name}), 1,
+                             disturbance=kw.get("disturbance"))
+    diff = res.force - np.interp(res.time, full.time, full.force)
+    cycles = [list(map(float, limit_cycle(r.time, r.force - r.reference))) for r in (res, full)]
+    return res.replace(meta={"full_check_model": full_name, "full_check_rms_N": float(np.sqrt(np.mean(diff**2))),
+                             "full_check_max_N": float(np.max(np.abs(diff))), "full_check_limit_cycle": cycles})
