@@ -3,7 +3,6 @@
 numpy right-hand side for reference runs under ``scipy.integrate.solve_ivp``."""
 
 from .model import (
-    COUPLINGS,
     PLANT_MODELS,
     DynamicSegmentPlant,
     PlantModel,
@@ -17,4 +16,4 @@ from .model import (
 from .reduced import ReducedStallPlant
 
 __all__ = ["ReducedStallPlant", "PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant",
-           "StateLayout", "COUPLINGS", "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]
+           "StateLayout", "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]

@@ -53,7 +53,7 @@ from ..kernels.trapezoid import run_trapezoid
 from ..params.groups import TSMParams
 
 __all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
-           "PLANT_MODELS", "COUPLINGS", "plant_model", "register_plant_model", "segment_forces_np"]
+           "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]
 
 #: Channels every plant records (name: unit).
 COMMON_CHANNELS = {"time": "s", "reference": "N", "force": "N", "voltage": "V", "d_hat": "V", "current": "A",
@@ -397,7 +397,6 @@ def register_plant_model(cls: type[PlantModel]) -> type[PlantModel]:
 
 register_plant_model(StallSegmentPlant)
 register_plant_model(DynamicSegmentPlant)
-COUPLINGS = tuple(PLANT_MODELS)
 
 
 def plant_model(params: TSMParams, model="stall") -> PlantModel:
