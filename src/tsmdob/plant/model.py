@@ -98,10 +98,6 @@ class StateLayout:
         return slice(3 * self.f + 3, 3 * self.f + 3 + self.nc)
 
     @property
-    def plant_size(self):
-        return 3 * self.f + 3
-
-    @property
     def size(self):
         return 3 * self.f + 3 + self.nc
 
