@@ -183,4 +183,5 @@ def test_groups_have_units_in_field_names():
     for cls in (Motor, Tendon, Friction):
         for f in dataclasses.fields(cls):
             assert f.name.endswith(units) or f.name in {
-                "segments", "gear_ratio", "efficiency", "coulomb_coefficient"}, f.name
+                "segments", "gear_ratio", "efficiency", "coulomb_coefficient", "static_coefficient", "model", "slack",
+                "pretension_hold"}, f.name

@@ -2,6 +2,8 @@
 of the residual, the bordered tridiagonal solve against numpy.linalg.solve, and a bound
 on Newton's work at the default step (scipy's ODE tests bound nfev the same way)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -41,35 +43,56 @@ def _dense(lo, di, up, kappa):
     return J
 
 
-@pytest.mark.parametrize("coupling", ["stall", "dynamic"])
-def test_newton_jacobian_matches_finite_differences(coupling):
-    model = plant_model(REAL, coupling)
+def _variant(law, slack):
+    """The preset with another friction law (LuGre with a Stribeck bump and both damping
+    terms; regularised Coulomb with viscous friction) and/or tension-only springs."""
+    fr = {"dahl": REAL.friction,
+          "lugre": dataclasses.replace(REAL.friction, model="lugre", static_coefficient=0.25,
+                                       stribeck_velocity_m_per_s=2e-3, microdamping_s_per_m=1e-2,
+                                       viscous_coefficient_s_per_m=0.5),
+          "coulomb": dataclasses.replace(REAL.friction, model="coulomb", viscous_coefficient_s_per_m=0.5,
+                                         regularization_velocity_m_per_s=1e-3)}[law]
+    return REAL.replace(friction=fr, tendon=dataclasses.replace(REAL.tendon, slack=slack))
+
+
+@pytest.mark.parametrize("coupling,law,slack", [("stall", "dahl", False), ("dynamic", "dahl", False),
+                                                ("stall", "lugre", False), ("dynamic", "coulomb", False),
+                                                ("stall", "dahl", True), ("dynamic", "lugre", True)])
+def test_newton_jacobian_matches_finite_differences(coupling, law, slack):
+    model = plant_model(_variant(law, slack), coupling)
     plant, phi = model.kernel_plant(), model.phi
     q, v, z, i_a, th, om = _mid_run_state(coupling)
     f = q.size
+    if slack:
+        # compress spring 9 by about 15 N (slack), stretch spring 8: far from the kink at
+        # the step sizes below, so the finite differences stay on one side of it
+        q[8] += 1e-6
     off = 1 if coupling == "dynamic" else 0
     n = f + off
     T_in = model.tension_in(q[0], i_a, th)
-    G0, T0, F0 = np.empty(f), np.empty(f), np.empty(f)
-    segment_forces(q, v, z, float(T_in), phi, plant.k, plant.b, G0, T0, F0)
-    # the step's constants: i(n+1) = ic + di_x dq[0] + di_f dq[-1] (values of the size the
-    # engine sees for this plant under PI+DOB: di_f couples F_ext back into the current)
-    ic, di_x, di_f, H0 = i_a, 2.0e3 * (-1 if off else 1), -3.0e4, 0.01
+    G0, T0, F0, kt0 = np.empty(f), np.empty(f), np.empty(f), np.empty(f)
+    segment_forces(plant, q, v, z, float(T_in), phi, G0, T0, F0, kt0)
+    # the step's constants: i(n+1) = ic + di_x dq[0] + gi F_ext(n+1) (values of the size
+    # the engine sees for this plant under PI+DOB: gi couples F_ext back into the current)
+    ic, di_x, gi, H0 = i_a, 2.0e3 * (-1 if off else 1), 0.3, 0.01
     rng = np.random.default_rng(1)
     # around the predictor h v, with some segments reversing inside the step
     dq = H * v + 0.5 * H * np.abs(v).max() * rng.standard_normal(f)
     dq = np.concatenate([[H * om + 1e-9] if off else [], dq])
-    work = [np.empty(f) for _ in range(7)]
+    work = [np.empty(f) for _ in range(8)]
 
     def residual(x):
         res = np.empty(n)
-        out = step_residual(plant, phi, x, q, v, z, G0, H, ic, di_x, di_f, th, om, H0, *work, res)
+        out = step_residual(plant, phi, x, q, v, z, G0, H, ic, di_x, gi, th, om, H0, *work, res)
         return res, out
 
-    r0, (T_in1, dTin_x, dTin_q1, dTin_f, _) = residual(dq)
+    r0, (T_in1, dTin_x, dTin_q1, dTin_f, _, di_f) = residual(dq)
     lo, di, up = np.zeros(n), np.zeros(n), np.zeros(n)
-    q1, v1, z1, dz1, G1, T1, F1 = work
-    kappa = step_jacobian(plant, phi, H, T_in1, T1, z1, dz1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up)
+    q1, v1, z1, dz1, G1, T1, F1, kt1 = work
+    kappa = step_jacobian(plant, phi, H, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di,
+                          up)
+    if slack:
+        assert (kt1 == 0).sum() >= 1 and (kt1 > 0).sum() >= f - 2  # the slack branch is exercised
     J = _dense(lo, di, up, kappa)
     fd = np.empty((n, n))
     for j in range(n):
@@ -79,7 +102,8 @@ def test_newton_jacobian_matches_finite_differences(coupling):
         xm[j] -= e
         fd[:, j] = (residual(xp)[0] - residual(xm)[0]) / (2 * e)
     scale = np.abs(J).max(axis=1, keepdims=True)
-    np.testing.assert_allclose(J / scale, fd / scale, atol=1e-6)
+    # central differences at a relative step of 1e-6: accurate to about 1e-6 of a row's scale
+    np.testing.assert_allclose(J / scale, fd / scale, atol=1e-6 if law == "dahl" and not slack else 3e-6)
     assert kappa != 0.0  # the feedback corner is exercised
 
 

@@ -54,8 +54,8 @@ def test_result_channels_and_units(run):
 
 def test_csv_columns_pandas_and_npz(run, tmp_path):
     cols = ["time_s", "reference_N", "force_N", "voltage_V", "disturbance_estimate_V", "current_A",
-            "tension_in_N"] + [f"tension_{i}_N" for i in range(1, 21)] + [
-                f"friction_{i}_N" for i in range(1, 21)]
+            "tension_in_N", "proximal_displacement_m", "distal_displacement_m"] + [
+                f"tension_{i}_N" for i in range(1, 21)] + [f"friction_{i}_N" for i in range(1, 21)]
     df = run.to_pandas()
     assert list(df.columns) == cols
     path = run.save(tmp_path / "r.csv")

@@ -3,10 +3,12 @@ from the layers above is imported here; kernels compile on first call
 (``cache=True``), never at import.
 
 * :mod:`.layout`: named positions in the parameter, settings, input and record vectors;
-* :mod:`.friction`: the friction law of one segment (Dahl), as hooks;
+* :mod:`.friction`: the friction laws of one segment (Dahl, LuGre, Coulomb), as hooks;
+* :mod:`.spring`: the tendon's spring law (linear, tension-only), as a hook;
 * :mod:`.chain`: the segment forces, step state and the chain's Jacobian rows, once;
 * :mod:`.drives`: how the motor meets the chain (stall, dynamic coupling), as hooks;
-* :mod:`.registry`: a kernel type = a drive + a friction law (:func:`register_variant`);
+* :mod:`.registry`: a kernel type = a drive + a friction law + a spring law
+  (:func:`register_variant`, :func:`kernel_type`);
 * :mod:`.controller`: a linear controller inside the implicit step;
 * :mod:`.linalg`: the tridiagonal-plus-corner solve;
 * :mod:`.trapezoid`: the engine; :mod:`.batch`: many plants in parallel;
@@ -26,7 +28,7 @@ invalidate_stale_cache()
 
 from .controller import LinearController  # noqa: E402
 from .drives import DYNAMIC_HOOKS, STALL_HOOKS, DynamicPlant, StallPlant  # noqa: E402
-from .friction import DAHL, dahl_rate, dahl_step, dahl_update  # noqa: E402
+from .friction import COULOMB, DAHL, FRICTION_LAWS, LUGRE, dahl_rate, dahl_step, dahl_update  # noqa: E402
 from .layout import (  # noqa: E402
     COL,
     DIAG,
@@ -36,11 +38,14 @@ from .layout import (  # noqa: E402
     SEGMENT_PARAMS,
     STATUS_MESSAGES,
     STEP,
+    diag_size,
     record_width,
 )
-from .registry import HOOKS, register_variant  # noqa: E402
+from .registry import DRIVES, HOOKS, SPRINGS, kernel_type, register_variant  # noqa: E402
+from .spring import LINEAR, TENSION_ONLY  # noqa: E402
 from .trapezoid import run_trapezoid  # noqa: E402
 
 __all__ = ["run_trapezoid", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
-           "DynamicPlant", "register_variant", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "DAHL", "SEG", "SEGMENT_PARAMS",
-           "STEP", "INP", "DIAG", "COL", "NCOL_FIXED", "STATUS_MESSAGES", "record_width"]
+           "DynamicPlant", "register_variant", "kernel_type", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "DRIVES", "DAHL",
+           "LUGRE", "COULOMB", "FRICTION_LAWS", "LINEAR", "TENSION_ONLY", "SPRINGS", "SEG", "SEGMENT_PARAMS",
+           "diag_size", "STEP", "INP", "DIAG", "COL", "NCOL_FIXED", "STATUS_MESSAGES", "record_width"]

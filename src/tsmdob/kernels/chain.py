@@ -1,48 +1,68 @@
-"""The segment chain of eqs. (21)-(24): forces, the step state, and the chain's part
-of the Newton Jacobian. Written once, used by the implicit engine and the explicit
-peer (the numpy reference in :mod:`tsmdob.plant` is tested against it point by point).
+"""The segment chain of eqs. (21)-(24): forces, the step state, the distal force, and
+the chain's part of the Newton Jacobian. Written once, used by the implicit engine and
+the explicit peer (the numpy reference in :mod:`tsmdob.plant` is tested against it
+point by point).
 
-Positions are displacements from rest (x_i = (i-1) l/f + q_i), the distal anchor is
-fixed (q_{f+1} = 0): T_i = k (q_{i+1} - q_i), T_f = T_out = -k q_f, normal force
-N_i = phi_i (T_{i-1} + T_i)/2 with T_0 := T_in, friction F_i = z_i N_i, and the net
-force G_i = b (v_{i+1} - 2 v_i + v_{i-1}) + T_i - T_{i-1} - F_i (first segment:
-b (v_2 - v_1), last: v_{f+1} = 0).
+Positions are displacements from the rest state (x_i = (i-1) l/f + q_i, the tendon
+pretensioned to T_0 there), the distal anchor is fixed (q_{f+1} = 0): the springs carry
+T_i = S(T_0 + k (q_{i+1} - q_i)), T_f = T_out = S(T_0 - k q_f) with the spring law S
+(:mod:`tsmdob.kernels.spring`), normal force N_i = phi_i (T_{i-1} + T_i)/2 with
+T_0 := T_in, friction F_i = c_i N_i with the friction law's coefficient c_i
+(:mod:`tsmdob.kernels.friction`), and the net force
+G_i = b (v_{i+1} - 2 v_i + v_{i-1}) + T_i - T_{i-1} - F_i (first segment: b (v_2 - v_1),
+last: v_{f+1} = 0). F_ext = c_y T_out.
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-from .friction import friction_step
+from .friction import friction_coefficient, friction_step
+from .spring import spring_tension
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F):
-    """Net force G_i on each segment, tensions T_i (T_f = T_out) and friction F_i = z_i N_i
-    (inlined where it is called; :func:`segment_forces` is the same, called)."""
+def segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt):
+    """Net force G_i on each segment, tensions T_i (T_f = T_out), friction F_i = c_i N_i
+    and the springs' tangent stiffness kt_i = dT_i/d(stretch) (inlined where it is
+    called; :func:`segment_forces` is the same, called)."""
     f = q.shape[0]
+    k, b, T0 = plant.k, plant.b, plant.T0
     for i in range(f - 1):
-        T[i] = k * (q[i + 1] - q[i])
-    T[f - 1] = -k * q[f - 1]
+        Ti, s = spring_tension(plant, T0 + k * (q[i + 1] - q[i]))
+        T[i] = Ti
+        kt[i] = s * k
+    Ti, s = spring_tension(plant, T0 - k * q[f - 1])
+    T[f - 1] = Ti
+    kt[f - 1] = s * k
     for i in range(f):
         left = T_in if i == 0 else T[i - 1]
         N = 0.5 * phi[i] * (left + T[i])
-        F[i] = z[i] * N
+        F[i] = friction_coefficient(plant, z[i], v[i]) * N
         vl = v[0] if i == 0 else v[i - 1]  # first segment: b (v_2 - v_1)
         vr = v[i + 1] if i < f - 1 else 0.0
         G[i] = b * (vr - 2.0 * v[i] + vl) + T[i] - left - F[i]
 
 
 @njit(cache=True, error_model="numpy")
-def segment_forces(q, v, z, T_in, phi, k, b, G, T, F):
-    """Net force G_i on each segment, tensions T_i (T_f = T_out) and friction F_i = z_i N_i."""
-    segment_forces_inline(q, v, z, T_in, phi, k, b, G, T, F)
+def segment_forces(plant, q, v, z, T_in, phi, G, T, F, kt):
+    """Net force G_i on each segment, tensions T_i (T_f = T_out), friction F_i = c_i N_i
+    and tangent stiffness kt_i."""
+    segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def distal_force(plant, q):
+    """F_ext = c_y T_out at positions q, and dF_ext/dq_f."""
+    T, s = spring_tension(plant, plant.T0 - plant.k * q[q.shape[0] - 1])
+    return plant.c_y * T, -plant.c_y * plant.k * s
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1):
     """End-of-step positions, velocities (trapezoidal: v1 = 2 dq/h - v) and friction
-    states (with dz1/d dq) for step displacements dq[off:]."""
+    states, with dz1 = d c(n+1) / d dq the derivative of the end-of-step friction
+    coefficient, for step displacements dq[off:]."""
     for j in range(q.shape[0]):
         q1[j] = q[j] + dq[off + j]
         v1[j] = 2.0 * dq[off + j] * inv_h - v[j]
@@ -52,20 +72,24 @@ def segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def segment_jacobian(m, b, k, h, phi, T_in1, T1, z1, dz1, dTin_q1, off, lo, di, up):
+def segment_jacobian(plant, h, phi, T_in1, T1, z1, v1, dz1, kt, dTin_q1, off, lo, di, up):
     """The chain's rows of J = 2m/h^2 I - (1/2) dG(n+1)/d dq: diagonal and off-diagonals
-    of rows off..off+f-1. ``dTin_q1`` is dT_in(n+1)/d dq_1 from the drive."""
+    of rows off..off+f-1. ``kt``: the springs' tangent stiffness at n+1; ``dTin_q1``:
+    dT_in(n+1)/d dq_1 from the drive."""
     f = T1.shape[0]
-    bb = 2.0 * b / h
+    m = plant.m
+    bb = 2.0 * plant.b / h
     for j in range(f):
         left = T_in1 if j == 0 else T1[j - 1]
         N1 = 0.5 * phi[j] * (left + T1[j])
+        c1 = friction_coefficient(plant, z1[j], v1[j])
         if j == 0:
-            dG_dd = -bb - k - dTin_q1 - dz1[0] * N1 - z1[0] * 0.5 * phi[0] * (dTin_q1 - k)
+            dleft = dTin_q1
+            dG_dd = -bb - kt[0] - dleft - dz1[0] * N1 - c1 * 0.5 * phi[0] * (dleft - kt[0])
         else:
-            dG_dd = -2.0 * bb - 2.0 * k - dz1[j] * N1
+            dG_dd = -2.0 * bb - kt[j] - kt[j - 1] - dz1[j] * N1 - c1 * 0.5 * phi[j] * (kt[j - 1] - kt[j])
         di[off + j] = 2.0 * m / (h * h) - 0.5 * dG_dd
         if j < f - 1:
-            up[off + j] = -0.5 * (bb + k - z1[j] * 0.5 * phi[j] * k)
+            up[off + j] = -0.5 * (bb + kt[j] - c1 * 0.5 * phi[j] * kt[j])
         if j > 0:
-            lo[off + j] = -0.5 * (bb + k + z1[j] * 0.5 * phi[j] * k)
+            lo[off + j] = -0.5 * (bb + kt[j - 1] + c1 * 0.5 * phi[j] * kt[j - 1])

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import DIAG
+from .layout import DIAG, N_DIAG
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -17,6 +17,8 @@ def reset_diagnostics(diag):
     diag[DIAG.newton_max] = 0.0
     diag[DIAG.newton_total] = 0.0
     diag[DIAG.failure_time_s] = -1.0
+    for j in range(N_DIAG, diag.shape[0]):
+        diag[j] = 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -36,6 +38,16 @@ def step_health(diag, t, T_in, T, i_a, y, u, t_lim):
     if abs(T_in) > t_lim or abs(T[T.shape[0] - 1]) > t_lim:
         return 3
     return 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def count_slack(diag, T, kt, h):
+    """Add h to the slack time of every spring that is slack (zero tangent stiffness)
+    or pushing (negative tension) at this step."""
+    base = N_DIAG
+    for j in range(T.shape[0]):
+        if kt[j] == 0.0 or T[j] < 0.0:
+            diag[base + j] += h
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -18,8 +18,13 @@ def index(name: str, names) -> type[IntEnum]:
 #: segment mass m [kg], damping b [N s/m], stiffness k [N/m], Dahl sigma [1/m],
 #: Coulomb mu_c [-], inductance L [H], resistance R [ohm], back-EMF gain k_emf and
 #: torque gain k_torque (per coupling, see tsmdob.plant), pulley radius rho_l [m],
-#: shaft inertia J [kg m^2] and damping B [N m s/rad], force per tension c_y [-].
-SEGMENT_PARAMS = ("m", "b", "k", "sigma", "mu_c", "L", "R", "k_emf", "k_torque", "rho_l", "J", "B", "c_y")
+#: shaft inertia J [kg m^2] and damping B [N m s/rad], force per tension c_y [-],
+#: pretension T0 [N] (the springs' tension at rest, A9), and the parameters of the other
+#: friction laws (tsmdob.kernels.friction): static coefficient mu_s [-], Stribeck
+#: velocity v_s [m/s], micro-damping sigma_1 [s/m], viscous coefficient sigma_2 [s/m],
+#: regularisation velocity v_reg [m/s].
+SEGMENT_PARAMS = ("m", "b", "k", "sigma", "mu_c", "L", "R", "k_emf", "k_torque", "rho_l", "J", "B", "c_y",
+                  "T0", "mu_s", "v_s", "sigma_1", "sigma_2", "v_reg")
 SEG = index("SegmentParam", SEGMENT_PARAMS)
 
 #: Engine settings: step h [s], Newton force tolerance [N], Newton iteration cap,
@@ -35,7 +40,10 @@ INPUTS = ("reference", "voltage", "measurement")
 INP = index("Input", INPUTS)
 
 #: Fixed leading columns of a record row; then T_1..T_f, F_1..F_f, z_1..z_f, q_1..q_f, v_1..v_f.
-RECORD_COLUMNS = ("time", "reference", "force", "voltage", "d_hat", "current", "tension_in", "theta", "omega")
+#: The proximal displacement [m] is the tendon's at the motor pulley, positive when pulled
+#: toward the motor; the distal one the contact's, positive toward the motor (0 at a fixed anchor).
+RECORD_COLUMNS = ("time", "reference", "force", "voltage", "d_hat", "current", "tension_in", "theta", "omega",
+                  "proximal_displacement", "distal_displacement")
 COL = {name: j for j, name in enumerate(RECORD_COLUMNS)}
 NCOL_FIXED = len(RECORD_COLUMNS)
 #: Per-segment blocks recorded at record_level 1 and 2.
@@ -43,8 +51,16 @@ SEGMENT_BLOCKS = (("tension", "friction", "dahl"), ("position", "velocity"))
 
 #: Diagnostics the engine fills: first time a tension < 0 (or -1), minimum tension,
 #: max and total Newton iterations, time of failure (or -1).
+#: After these, one entry per segment spring T_1..T_f: the time it spent slack (a
+#: tension-only spring at zero force) or pushing (a linear spring below zero), s.
 DIAGNOSTICS = ("first_negative_tension_s", "min_tension_N", "newton_max", "newton_total", "failure_time_s")
 DIAG = index("Diagnostic", DIAGNOSTICS)
+N_DIAG = len(DIAGNOSTICS)
+
+
+def diag_size(f: int) -> int:
+    """Length of the diagnostics vector for f segments."""
+    return N_DIAG + f
 
 STATUS_MESSAGES = {
     0: "ok",

@@ -1,23 +1,32 @@
-"""Pairing a drive with a friction law into a kernel type the engine can run."""
+"""Pairing a drive with a friction law and a spring law into a kernel type the engine
+can run, and the kernel types tsmdob ships (:func:`kernel_type`)."""
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 from .drives import DRIVE_HOOKS, DYNAMIC_HOOKS, STALL_HOOKS, DynamicPlant, StallPlant
-from .friction import DAHL, FRICTION_HOOKS
+from .friction import FRICTION_HOOKS, FRICTION_LAWS
+from .layout import SEGMENT_PARAMS
+from .spring import LINEAR, SPRING_HOOKS, TENSION_ONLY
 
-__all__ = ["register_variant", "HOOKS"]
+__all__ = ["register_variant", "HOOKS", "kernel_type", "DRIVES", "SPRINGS"]
 
-#: every hook a kernel type needs: the drive's and the friction law's
-HOOKS = {**DRIVE_HOOKS, **FRICTION_HOOKS}
+#: every hook a kernel type needs: the drive's, the friction law's and the spring's
+HOOKS = {**DRIVE_HOOKS, **FRICTION_HOOKS, **SPRING_HOOKS}
+#: the drives and spring laws by name (the friction laws: ``friction.FRICTION_LAWS``)
+DRIVES = {"stall": STALL_HOOKS, "dynamic": DYNAMIC_HOOKS}
+SPRINGS = {"linear": LINEAR, "tension_only": TENSION_ONLY}
 
 
-def register_variant(cls, drive: dict, friction: dict):
+def register_variant(cls, drive: dict, friction: dict, spring: dict = LINEAR):
     """Make ``cls`` (a named tuple of plant parameters) runnable by the engine, with the
     drive implementations ``drive`` (every name of ``DRIVE_HOOKS``, e.g. from
-    :data:`STALL_HOOKS`) and the friction law ``friction`` (every name of
-    ``FRICTION_HOOKS``, e.g. :data:`~tsmdob.kernels.friction.DAHL`). Implementations are
-    njit functions with ``inline="always"`` and ``error_model="numpy"``."""
-    impls = {**drive, **friction}
+    :data:`STALL_HOOKS`), the friction law ``friction`` (every name of
+    ``FRICTION_HOOKS``, e.g. :data:`~tsmdob.kernels.friction.DAHL`) and the spring law
+    ``spring`` (default: the paper's linear spring). Implementations are njit functions
+    with ``inline="always"`` and ``error_model="numpy"``."""
+    impls = {**drive, **friction, **spring}
     missing = sorted(set(HOOKS) - set(impls))
     unknown = sorted(set(impls) - set(HOOKS))
     if missing or unknown:
@@ -27,5 +36,30 @@ def register_variant(cls, drive: dict, friction: dict):
         table[cls] = impls[name]
 
 
-register_variant(StallPlant, STALL_HOOKS, DAHL)
-register_variant(DynamicPlant, DYNAMIC_HOOKS, DAHL)
+_TYPES = {("stall", "dahl", "linear"): StallPlant, ("dynamic", "dahl", "linear"): DynamicPlant}
+
+
+def _camel(name: str) -> str:
+    return "".join(part.capitalize() for part in name.split("_"))
+
+
+for _drive in DRIVES:
+    for _law in FRICTION_LAWS:
+        for _spring in SPRINGS:
+            _key = (_drive, _law, _spring)
+            if _key not in _TYPES:
+                _name = f"{_camel(_drive)}{_camel(_law)}{_camel(_spring)}Plant"
+                # module-level, so numba's cache finds the class again by its qualified name
+                _TYPES[_key] = globals()[_name] = namedtuple(_name, SEGMENT_PARAMS)
+            register_variant(_TYPES[_key], DRIVES[_drive], FRICTION_LAWS[_law], SPRINGS[_spring])
+
+
+def kernel_type(drive: str = "stall", friction: str = "dahl", spring: str = "linear") -> type:
+    """The kernel type (named-tuple class) of a drive, a friction law and a spring law;
+    ``("stall", "dahl", "linear")`` is :class:`StallPlant`."""
+    key = (drive, friction, spring)
+    if key not in _TYPES:
+        raise ValueError(f"no kernel type for drive {drive!r}, friction {friction!r}, spring {spring!r} "
+                         f"(drives: {', '.join(DRIVES)}; friction: {', '.join(FRICTION_LAWS)}; "
+                         f"springs: {', '.join(SPRINGS)})")
+    return _TYPES[key]

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .chain import segment_forces_inline
+from .chain import distal_force, segment_forces_inline
 from .drives import drive_back_emf, drive_shaft_rates, drive_tension
 from .friction import friction_rate
 
@@ -19,12 +19,12 @@ def rhs(plant, phi, A, B, C, D, y, r, out):
     controller x' = A x + B [r, y], u = C[0] x + D[0] [r, y]."""
     f = phi.shape[0]
     rhs_into(plant, phi, A, B, C, D, y, r, out, np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f),
-             np.empty(f))
+             np.empty(f), np.empty(f))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def rhs_into(plant, phi, A, B, C, D, y, r, out, q, v, z, G, T, F):
-    """:func:`rhs` with work arrays (q, v, z, G, T, F of length f) from the caller."""
+def rhs_into(plant, phi, A, B, C, D, y, r, out, q, v, z, G, T, F, kt):
+    """:func:`rhs` with work arrays (q, v, z, G, T, F, kt of length f) from the caller."""
     f = phi.shape[0]
     nc = A.shape[0]
     for i in range(f):
@@ -33,12 +33,12 @@ def rhs_into(plant, phi, A, B, C, D, y, r, out, q, v, z, G, T, F):
         z[i] = y[2 * f + i]
     i_a, th, om = y[3 * f], y[3 * f + 1], y[3 * f + 2]
     T_in = drive_tension(plant, q, i_a, th)
-    segment_forces_inline(q, v, z, T_in, phi, plant.k, plant.b, G, T, F)
+    segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt)
     for i in range(f):
         out[i] = v[i]
         out[f + i] = G[i] / plant.m
         out[2 * f + i] = friction_rate(plant, z[i], v[i])
-    yy = -plant.c_y * plant.k * q[f - 1]
+    yy = distal_force(plant, q)[0]
     u = D[0, 0] * r + D[0, 1] * yy
     for a in range(nc):
         u += C[0, a] * y[3 * f + 3 + a]
@@ -63,26 +63,25 @@ def run_rk4(plant, phi, A, B, C, D, y, h, n_steps, ref_half, record_every, out_f
     k4 = np.empty(n)
     tmp = np.empty(n)
     f = phi.shape[0]
-    q, v, z, G, T, F = np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f)
-    gain = -plant.c_y * plant.k
+    q, v, z, G, T, F, kt = np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f)
     row = 0
     for s in range(n_steps + 1):
         if s % record_every == 0 and row < out_force.shape[0]:
-            out_force[row] = gain * y[f - 1]
+            out_force[row] = distal_force(plant, y[:f])[0]
             row += 1
         if s == n_steps:
             break
         r0, rm, r1 = ref_half[2 * s], ref_half[2 * s + 1], ref_half[2 * s + 2]
-        rhs_into(plant, phi, A, B, C, D, y, r0, k1, q, v, z, G, T, F)
+        rhs_into(plant, phi, A, B, C, D, y, r0, k1, q, v, z, G, T, F, kt)
         for j in range(n):
             tmp[j] = y[j] + 0.5 * h * k1[j]
-        rhs_into(plant, phi, A, B, C, D, tmp, rm, k2, q, v, z, G, T, F)
+        rhs_into(plant, phi, A, B, C, D, tmp, rm, k2, q, v, z, G, T, F, kt)
         for j in range(n):
             tmp[j] = y[j] + 0.5 * h * k2[j]
-        rhs_into(plant, phi, A, B, C, D, tmp, rm, k3, q, v, z, G, T, F)
+        rhs_into(plant, phi, A, B, C, D, tmp, rm, k3, q, v, z, G, T, F, kt)
         for j in range(n):
             tmp[j] = y[j] + h * k3[j]
-        rhs_into(plant, phi, A, B, C, D, tmp, r1, k4, q, v, z, G, T, F)
+        rhs_into(plant, phi, A, B, C, D, tmp, r1, k4, q, v, z, G, T, F, kt)
         bad = False
         for j in range(n):
             y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])

@@ -37,7 +37,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .chain import segment_forces, segment_forces_inline, segment_jacobian, segment_step_state
+from .chain import distal_force, segment_forces, segment_forces_inline, segment_jacobian, segment_step_state
 from .controller import controller_accept, controller_feedthrough, controller_outputs, controller_predict
 from .drives import (
     drive_accept,
@@ -45,13 +45,15 @@ from .drives import (
     drive_end_tension,
     drive_jacobian,
     drive_predict,
+    drive_proximal,
     drive_residual,
     drive_residual_weight,
     drive_tension,
     drive_unknown_weight,
     drive_unknowns,
 )
-from .health import count_iterations, reset_diagnostics, step_health
+from .friction import friction_coefficient
+from .health import count_iterations, count_slack, reset_diagnostics, step_health
 from .layout import DIAG, INP, NCOL_FIXED, STEP
 from .linalg import solve_bordered
 
@@ -60,33 +62,37 @@ DRIVE_STATES = 3
 
 
 @njit(cache=True, error_model="numpy")
-def step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, di_f, th, om, H0, q1, v1, z1, dz1, G1, T1, F1, res):
+def step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, gi, th, om, H0, q1, v1, z1, dz1, G1, T1, F1, kt1, res):
     """Residual of the trapezoidal step at the unknowns dq: m (v1 - v)/h - (G0 + G1)/2
-    per segment and the drive's rows. Fills the end-of-step state (q1, v1, z1 with
-    dz1/d dq, forces G1, T1, F1). Returns (T_in1, dT_in/d dq[0], dT_in/d dq_1,
-    dT_in/d dq_f, i1)."""
+    per segment and the drive's rows. The current is i(n+1) = ic + di_x dq[0] + gi
+    F_ext(n+1) (the controller's feedthrough of the measured force). Fills the
+    end-of-step state (q1, v1, z1 with dz1 = d c(n+1)/d dq, forces G1, T1, F1, tangent
+    stiffness kt1). Returns (T_in1, dT_in/d dq[0], dT_in/d dq_1, dT_in/d dq_f, i1,
+    di1/d dq_f)."""
     f = q.shape[0]
     off = drive_unknowns(plant)
-    n = f + off
     inv_h = 1.0 / h
     segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1)
-    i1 = ic + di_f * dq[n - 1] + di_x * dq[0]
+    y1, dy1 = distal_force(plant, q1)
+    di_f = gi * dy1
+    i1 = ic + gi * y1 + di_x * dq[0]
     T_in1, dTin_x, dTin_q1, dTin_f = drive_end_tension(plant, dq, q1, i1, th, di_x, di_f)
-    segment_forces_inline(q1, v1, z1, T_in1, phi, plant.k, plant.b, G1, T1, F1)
+    segment_forces_inline(plant, q1, v1, z1, T_in1, phi, G1, T1, F1, kt1)
     m_h = plant.m * inv_h
     for j in range(f):
         res[off + j] = m_h * (v1[j] - v[j]) - 0.5 * (G0[j] + G1[j])
     drive_residual(plant, dq, res, i1, T_in1, om, H0, h)
-    return T_in1, dTin_x, dTin_q1, dTin_f, i1
+    return T_in1, dTin_x, dTin_q1, dTin_f, i1, di_f
 
 
 @njit(cache=True, error_model="numpy")
-def step_jacobian(plant, phi, h, T_in1, T1, z1, dz1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up):
+def step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up):
     """d res / d dq at the last residual's state, as a tridiagonal (lo, di, up) and
     the corner kappa (returned) in row ``off``, column n-1."""
     off = drive_unknowns(plant)
-    segment_jacobian(plant.m, plant.b, plant.k, h, phi, T_in1, T1, z1, dz1, dTin_q1, off, lo, di, up)
-    return drive_jacobian(plant, phi[0], lo, di, up, z1, di_x, di_f, dTin_x, dTin_f, h)
+    segment_jacobian(plant, h, phi, T_in1, T1, z1, v1, dz1, kt1, dTin_q1, off, lo, di, up)
+    c1 = friction_coefficient(plant, z1[0], v1[0])
+    return drive_jacobian(plant, phi[0], lo, di, up, c1, di_x, di_f, dTin_x, dTin_f, h)
 
 
 @njit(cache=True, error_model="numpy")
@@ -101,7 +107,7 @@ def residual_norm(plant, res):
 
 
 @njit(cache=True, error_model="numpy")
-def record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record_level):
+def record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, prox, dist, T0, F0, z, q, v, record_level):
     rec[row, 0] = t
     rec[row, 1] = r
     rec[row, 2] = y
@@ -111,6 +117,8 @@ def record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, rec
     rec[row, 6] = T_in
     rec[row, 7] = th
     rec[row, 8] = om
+    rec[row, 9] = prox
+    rec[row, 10] = dist
     f = q.shape[0]
     base = NCOL_FIXED
     if record_level >= 1:
@@ -136,8 +144,8 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     """
     f = phi.shape[0]
     nc = M1.shape[0]
-    k, b = plant.k, plant.b
-    L, R, c_y = plant.L, plant.R, plant.c_y
+    k = plant.k
+    L, R = plant.L, plant.R
     h, ftol, max_iter, t_lim = (settings[STEP.h], settings[STEP.force_tol], int(settings[STEP.max_iter]),
                                 settings[STEP.tension_limit])
     q = state[0:f].copy()
@@ -154,6 +162,8 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     T1 = np.empty(f)
     F0 = np.empty(f)
     F1 = np.empty(f)
+    kt0 = np.empty(f)
+    kt1 = np.empty(f)
     z1 = np.empty(f)
     dz1 = np.empty(f)
     v1 = np.empty(f)
@@ -173,11 +183,11 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     e_0 = np.zeros(n)
     xpred = np.empty(nc)
     gu = controller_feedthrough(M1, M2, Cc, Dc)  # from y(n+1) into u(n+1)
-    gy = -c_y * k
     inv_a = 1.0 / (L / h + 0.5 * R)
+    gi = inv_a * 0.5 * gu  # from y(n+1) into i(n+1)
     inv_h = 1.0 / h
 
-    y = -c_y * k * q[f - 1]
+    y = distal_force(plant, q)[0]
     ym = y + inputs[0, INP.measurement]  # what the controller sees
     r = inputs[0, INP.reference]
     u, dh = controller_outputs(Cc, Dc, xc, r, ym)
@@ -195,26 +205,27 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             G0, G1 = G1, G0
             T0, T1 = T1, T0
             F0, F1 = F1, F0
+            kt0, kt1 = kt1, kt0
         else:
-            segment_forces(q, v, z, T_in, phi, k, b, G0, T0, F0)
+            segment_forces(plant, q, v, z, T_in, phi, G0, T0, F0, kt0)
         status = step_health(diag, t, T_in, T0, i_a, y, u, t_lim)
         if step % record_every == 0 or status != 0:
             if row < rec.shape[0]:
-                record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, T0, F0, z, q, v, record_level)
+                record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, drive_proximal(plant, q, th), 0.0, T0, F0, z,
+                           q, v, record_level)
                 row += 1
         if status != 0:
             diag[DIAG.failure_time_s] = t
             break
         if step == n_steps:
             break
+        count_slack(diag, T0, kt0, h)
 
         # ---- quantities at n that the step needs ---------------------------
         r1 = inputs[step + 1, INP.reference]
         m1 = inputs[step + 1, INP.measurement]
         u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, ym, xpred) + inputs[step + 1, INP.voltage] + gu * m1
-        y0 = -c_y * k * q[f - 1]
-        ic, di_x, H0 = drive_begin(plant, v, i_a, om, T_in, inv_a, h, u + u0 + gu * y0)
-        di_f = inv_a * 0.5 * gu * gy
+        ic, di_x, H0 = drive_begin(plant, v, i_a, om, T_in, inv_a, h, u + u0)
 
         # ---- Newton on the step displacements --------------------------------
         drive_predict(plant, dq, om, om_prev, h, step == 0)
@@ -227,8 +238,8 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
         alpha = 1.0
         while it < max_iter:
             it += 1
-            T_in1, dTin_x, dTin_q1, dTin_f, _ = step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, di_f, th, om,
-                                                              H0, q1, v1, z1, dz1, G1, T1, F1, res)
+            T_in1, dTin_x, dTin_q1, dTin_f, _, di_f = step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, gi, th,
+                                                                    om, H0, q1, v1, z1, dz1, G1, T1, F1, kt1, res)
             norm = residual_norm(plant, res)
             if not math.isfinite(norm):
                 break
@@ -246,7 +257,8 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             norm_prev = norm
             for j in range(n):
                 dq_old[j] = dq[j]
-            kappa = step_jacobian(plant, phi, h, T_in1, T1, z1, dz1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up)
+            kappa = step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo,
+                                  di, up)
             for j in range(n):
                 res[j] = -res[j]
             solve_bordered(lo, di, up, kappa, res, p_n, e_0, w, work)
@@ -277,8 +289,8 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             v[j] = v1[j]
             q[j] = q1[j]
         th, om = drive_accept(plant, dq, th, om, h)
-        y1 = -c_y * k * q[f - 1]
-        i_a = ic + di_f * dq[n - 1] + di_x * dq[0]
+        y1 = distal_force(plant, q)[0]
+        i_a = ic + gi * y1 + di_x * dq[0]
         ym = y1 + m1
         controller_accept(M2, xpred, ym, xc)
         r = r1

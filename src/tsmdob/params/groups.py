@@ -15,12 +15,33 @@ import numpy as np
 
 from . import validate as v
 
-__all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Controller", "TSMParams"]
+__all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Controller", "TSMParams",
+           "FRICTION_MODELS", "PRETENSION_HOLDS", "is_default"]
 
 
 #: Physical parameters in SI units stay below this magnitude (beyond it the models'
 #: matrices overflow or become singular long before the physics means anything).
 MAX_MAGNITUDE = 1e30
+
+
+#: friction laws (``friction.model``) and the friction fields each one uses
+FRICTION_MODELS = {
+    "dahl": ("coulomb_coefficient", "dahl_stiffness_per_m"),
+    "lugre": ("coulomb_coefficient", "dahl_stiffness_per_m", "static_coefficient", "stribeck_velocity_m_per_s",
+              "microdamping_s_per_m", "viscous_coefficient_s_per_m"),
+    "coulomb": ("coulomb_coefficient", "viscous_coefficient_s_per_m", "regularization_velocity_m_per_s"),
+}
+#: what holds a pretensioned tendon at rest (``tendon.pretension_hold``)
+PRETENSION_HOLDS = ("motor_bias", "controller")
+
+
+def is_default(group, name: str) -> bool:
+    """Whether an optional field (one with a default) of a parameter group holds its
+    default value; such fields are left out of written TOML, so files of the paper's
+    model stay as they were."""
+    fld = next(f for f in fields(group) if f.name == name)
+    return fld.default is not dataclasses.MISSING and getattr(group, name) == fld.default
+
 
 
 def _coerce(obj, group: str, rules: dict):
@@ -73,7 +94,17 @@ class Tendon:
     segments: int  # f, number of segments (>= 2 for the chain of (21)-(24))
     segment_mass_kg: float  # m, mass of one segment of length l/f
     damping_Ns_per_m: float  # b, damper between neighbouring segments
-    pretension_N: float = 0.0  # T_0 of (A9): tension at free length (0 in the paper's sim)
+    #: T_0 of (A9): the tension along the whole tendon at rest, a real pre-stretch of the
+    #: segment springs (0 in the paper's simulation)
+    pretension_N: float = 0.0
+    #: true: the springs carry tension only (zero force when compressed: the tendon goes
+    #: slack), and so does the motor end; false: the paper's linear springs, which can push
+    slack: bool = False
+    #: what holds T_0 at rest: "motor_bias" (the drive adds the holding voltage
+    #: R_a i_0, i_0 = rho_l T_0 / (eta n_g K_t), so rest is an equilibrium under any
+    #: controller) or "controller" (the motor starts at i_0 but the controller must supply
+    #: the voltage; without integral action the tendon relaxes)
+    pretension_hold: str = "motor_bias"
 
     def __post_init__(self):
         _coerce(self, "tendon", {
@@ -84,6 +115,8 @@ class Tendon:
             "segment_mass_kg": v.positive,
             "damping_Ns_per_m": v.nonnegative,
             "pretension_N": v.nonnegative,
+            "slack": v.flag,
+            "pretension_hold": lambda n, x: v.choice(n, x, PRETENSION_HOLDS),
         })
 
     @property
@@ -188,16 +221,57 @@ class SheathRoute:
 
 @dataclass(frozen=True)
 class Friction:
-    """Tendon-sheath friction: Coulomb coefficient and Dahl rest stiffness, eqs. (21), (A2)."""
+    """Tendon-sheath friction, proportional to each segment's normal force (the capstan).
+
+    ``model`` selects the law (equations in :mod:`tsmdob.kernels.friction`):
+
+    * ``"dahl"`` (the paper's, eqs. (21), (A2)): ``coulomb_coefficient`` mu_c and
+      ``dahl_stiffness_per_m`` sigma;
+    * ``"lugre"`` with a Stribeck curve: mu_c, ``static_coefficient`` mu_s >= mu_c
+      (default mu_c), ``stribeck_velocity_m_per_s`` v_s, sigma_0 =
+      ``dahl_stiffness_per_m``, ``microdamping_s_per_m`` sigma_1 and
+      ``viscous_coefficient_s_per_m`` sigma_2; steady sliding at v gives the coefficient
+      mu_c + (mu_s - mu_c) exp(-(v/v_s)^2) + sigma_2 |v|;
+    * ``"coulomb"``, regularised: mu_c tanh(v / v_reg) + sigma_2 v with
+      ``regularization_velocity_m_per_s`` v_reg (``dahl_stiffness_per_m`` unused).
+
+    A field the chosen law does not use must keep its default."""
 
     coulomb_coefficient: float  # mu_c
-    dahl_stiffness_per_m: float  # sigma, slope of mu_d against displacement at mu_d = 0
+    dahl_stiffness_per_m: float  # sigma (sigma_0 of LuGre), slope of mu_d against displacement at mu_d = 0
+    model: str = "dahl"
+    static_coefficient: float | None = None  # mu_s; None: equal to mu_c (see :attr:`mu_s`)
+    stribeck_velocity_m_per_s: float = 1e-3
+    microdamping_s_per_m: float = 0.0
+    viscous_coefficient_s_per_m: float = 0.0
+    regularization_velocity_m_per_s: float = 1e-4
 
     def __post_init__(self):
         _coerce(self, "friction", {
             "coulomb_coefficient": v.nonnegative,
             "dahl_stiffness_per_m": v.positive,
+            "model": lambda n, x: v.choice(n, x, tuple(FRICTION_MODELS)),
+            "static_coefficient": lambda n, x: None if x is None else v.nonnegative(n, x),
+            "stribeck_velocity_m_per_s": v.positive,
+            "microdamping_s_per_m": v.nonnegative,
+            "viscous_coefficient_s_per_m": v.nonnegative,
+            "regularization_velocity_m_per_s": v.positive,
         })
+        if self.mu_s < self.coulomb_coefficient:
+            raise ValueError(f"friction.static_coefficient must be >= friction.coulomb_coefficient "
+                             f"({self.coulomb_coefficient!r}), got {self.static_coefficient!r}")
+        used = FRICTION_MODELS[self.model]
+        for f in fields(self):
+            if f.name not in used and f.name != "model" and f.default is not dataclasses.MISSING \
+                    and not is_default(self, f.name):
+                raise ValueError(f"friction.{f.name} is not used by friction.model = {self.model!r} (it is used "
+                                 f"by {', '.join(repr(m) for m, u in FRICTION_MODELS.items() if f.name in u)}); "
+                                 f"got {getattr(self, f.name)!r}, leave it out or change the model")
+
+    @property
+    def mu_s(self) -> float:
+        """The static coefficient in use: ``static_coefficient``, or mu_c if unset."""
+        return self.coulomb_coefficient if self.static_coefficient is None else self.static_coefficient
 
 
 @dataclass(frozen=True)

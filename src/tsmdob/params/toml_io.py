@@ -14,7 +14,7 @@ import tomllib
 from dataclasses import MISSING, fields
 from pathlib import Path
 
-from .groups import Arc, Controller, Friction, Link, Motor, SheathRoute, Tendon, TSMParams
+from .groups import Arc, Controller, Friction, Link, Motor, SheathRoute, Tendon, TSMParams, is_default
 
 __all__ = ["load_config", "save_config", "params_from_dict", "params_to_dict", "dumps_toml",
            "read_toml"]
@@ -22,6 +22,9 @@ __all__ = ["load_config", "save_config", "params_from_dict", "params_to_dict", "
 GROUPS = {"motor": Motor, "tendon": Tendon, "friction": Friction, "link": Link,
           "controller": Controller}
 PARAM_SECTIONS = ("motor", "tendon", "route", "friction", "link", "controller")
+#: optional fields written only when set (see :func:`params_to_dict`)
+LATER_FIELDS = frozenset({"slack", "pretension_hold", "model", "static_coefficient", "stribeck_velocity_m_per_s",
+                          "microdamping_s_per_m", "viscous_coefficient_s_per_m", "regularization_velocity_m_per_s"})
 
 
 class ConfigError(ValueError):
@@ -74,7 +77,10 @@ def params_to_dict(params: TSMParams) -> dict:
             out[sec] = {"arcs": [{"length_m": a.length_m, "radius_m": a.radius_m}
                                  for a in group.arcs]}
         else:
-            out[sec] = {f.name: getattr(group, f.name) for f in fields(group)}
+            # fields added after the paper's model are written only when they differ from
+            # their defaults, so a file of the paper's model reads as it always did
+            out[sec] = {f.name: getattr(group, f.name) for f in fields(group)
+                        if not (f.name in LATER_FIELDS and is_default(group, f.name))}
     return out
 
 

@@ -57,6 +57,13 @@ def whole(name: str, value, minimum: int) -> int:
     return value
 
 
+def flag(name: str, value) -> bool:
+    """A true/false switch (a number is refused: ``1`` is not ``true`` in a config file)."""
+    if not isinstance(value, bool):
+        _fail(name, value, "true or false")
+    return value
+
+
 def choice(name: str, value, options: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in options:
         _fail(name, value, "one of " + ", ".join(repr(o) for o in options))

@@ -47,18 +47,19 @@ from typing import ClassVar
 import numpy as np
 
 from ..kernels.batch import run_batch
-from ..kernels.drives import DynamicPlant, StallPlant
 from ..kernels.layout import SEG, SEGMENT_PARAMS
+from ..kernels.registry import kernel_type as make_kernel_type
 from ..kernels.trapezoid import run_trapezoid
 from ..params.groups import TSMParams
 
 __all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
-           "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]
+           "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np", "friction_coefficient_np",
+           "friction_rate_np"]
 
 #: Channels every plant records (name: unit).
 COMMON_CHANNELS = {"time": "s", "reference": "N", "force": "N", "voltage": "V", "d_hat": "V", "current": "A",
-                   "tension_in": "N", "tension": "N", "friction": "N", "dahl": "-", "position": "m",
-                   "velocity": "m/s"}
+                   "tension_in": "N", "proximal_displacement": "m", "distal_displacement": "m", "tension": "N",
+                   "friction": "N", "dahl": "-", "position": "m", "velocity": "m/s"}
 
 
 @dataclass(frozen=True)
@@ -102,19 +103,52 @@ class StateLayout:
         return 3 * self.f + 3 + self.nc
 
 
-def segment_forces_np(q, v, z, T_in, phi, k, b):
+def segment_forces_np(q, v, z, T_in, phi, k, b, *, T0=0.0, tension_only=False):
     """numpy reference of :func:`tsmdob.kernels.chain.segment_forces`: (G, T, F) for q,
-    v, z of shape (..., f) and T_in of shape (...)."""
+    v and the friction coefficients z (Dahl's state; for other laws
+    :func:`friction_coefficient_np`) of shape (..., f) and T_in of shape (...), with
+    pretension ``T0`` and, if ``tension_only``, springs that carry tension only."""
     q, v, z = np.asarray(q, float), np.asarray(v, float), np.asarray(z, float)
     T = np.empty_like(q)
-    T[..., :-1] = k * (q[..., 1:] - q[..., :-1])
-    T[..., -1] = -k * q[..., -1]
+    T[..., :-1] = T0 + k * (q[..., 1:] - q[..., :-1])
+    T[..., -1] = T0 - k * q[..., -1]
+    if tension_only:
+        T = np.maximum(T, 0.0)
     left = np.concatenate([np.asarray(T_in, float)[..., None], T[..., :-1]], axis=-1)
     F = z * 0.5 * phi * (left + T)
     vl = np.concatenate([v[..., :1], v[..., :-1]], axis=-1)
     vr = np.concatenate([v[..., 1:], np.zeros_like(v[..., :1])], axis=-1)
     G = b * (vr - 2 * v + vl) + T - left - F
     return G, T, F
+
+
+def friction_coefficient_np(law: str, g: dict, z, v):
+    """numpy reference of the kernels' ``friction_coefficient`` (law by name, parameters
+    ``g`` by the names of SEGMENT_PARAMS; equations in :mod:`tsmdob.kernels.friction`)."""
+    z, v = np.asarray(z, float), np.asarray(v, float)
+    if law == "dahl":
+        return z
+    if law == "coulomb":
+        return g["mu_c"] * np.tanh(v / g["v_reg"]) + g["sigma_2"] * v
+    gv = stribeck_np(g, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bristle = np.where(gv > 0, v - z * np.abs(v) / gv, 0.0)
+    return np.where(gv > 0, z + g["sigma_1"] * bristle, 0.0) + g["sigma_2"] * v
+
+
+def stribeck_np(g: dict, v):
+    """g(v) = mu_c + (mu_s - mu_c) exp(-(v/v_s)^2), the LuGre bound."""
+    return g["mu_c"] + (g["mu_s"] - g["mu_c"]) * np.exp(-(np.asarray(v, float) / g["v_s"]) ** 2)
+
+
+def friction_rate_np(law: str, g: dict, z, v):
+    """numpy reference of the kernels' ``friction_rate``: dz/dt of the law's state."""
+    z, v = np.asarray(z, float), np.asarray(v, float)
+    if law == "coulomb":
+        return np.zeros_like(z)
+    bound = g["mu_c"] if law == "dahl" else stribeck_np(g, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(bound > 0, g["sigma"] * (v - z * np.abs(v) / bound), 0.0)
 
 
 class PlantModel(ABC):
@@ -183,6 +217,26 @@ class PlantModel(ABC):
     def tension_in(self, q1, i_a, theta):
         """T_in from q_1, the current and the shaft angle (numpy, any shape)."""
 
+    def holding_current(self) -> float:
+        """i_0, the current whose torque holds the pretension T_0 at rest, A:
+        rho_l T_0 / (eta n_g K_t)."""
+        return self.params.tendon.pretension_N / self.params.torque_to_tension_N_per_A
+
+    def holding_voltage(self) -> float:
+        """The voltage the drive adds at the plant input to hold T_0 at rest
+        (``tendon.pretension_hold = "motor_bias"``: R_a i_0; otherwise 0), V."""
+        if self.params.tendon.pretension_hold != "motor_bias":
+            return 0.0
+        return self.params.motor.resistance_ohm * self.holding_current()
+
+    def rest_state(self, nc: int) -> np.ndarray:
+        """The rest state in :meth:`layout`: the tendon at its pretension T_0 (the
+        positions are measured from there), the motor at its holding current, the
+        rest zero."""
+        y = np.zeros(self.layout(nc).size)
+        y[self.layout(nc).i] = self.holding_current()
+        return y
+
     @abstractmethod
     def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
         """(f(t, y), layout) for solve_ivp under a continuous controller."""
@@ -193,9 +247,28 @@ class PlantModel(ABC):
 
 
 class SegmentPlant(PlantModel):
-    """The segment plant (21)-(24) with the motor (1)-(2); the coupling variants below."""
+    """The segment plant (21)-(24) with the motor (1)-(2); the coupling variants below.
+    Its kernel type follows the parameters: the coupling, ``friction.model`` and
+    ``tendon.slack`` (:func:`tsmdob.kernels.kernel_type`)."""
 
     coupling: ClassVar[str]
+
+    @property
+    def kernel_type(self) -> type:
+        p = self.params
+        return make_kernel_type(self.coupling, p.friction.model, "tension_only" if p.tendon.slack else "linear")
+
+    @property
+    def friction_law(self) -> str:
+        return self.params.friction.model
+
+    def forces_np(self, q, v, z, T_in):
+        """(G, T, F) of the chain at states q, v, z (shape (..., f)) and T_in: the numpy
+        reference with this model's friction and spring laws."""
+        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        c = friction_coefficient_np(self.friction_law, g, z, v)
+        return segment_forces_np(q, v, c, T_in, self.phi, g["k"], g["b"], T0=g["T0"],
+                                 tension_only=self.params.tendon.slack)
 
     def param_values(self) -> dict:
         p = self.params
@@ -211,14 +284,21 @@ class SegmentPlant(PlantModel):
             "k_torque": m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A / per,
             "rho_l": ln.motor_pulley_radius_m, "J": m.inertia_kg_m2, "B": m.damping_Nms_per_rad,
             "c_y": ln.force_per_tension,
+            "T0": t.pretension_N, "mu_s": fr.mu_s, "v_s": fr.stribeck_velocity_m_per_s,
+            "sigma_1": fr.microdamping_s_per_m, "sigma_2": fr.viscous_coefficient_s_per_m,
+            "v_reg": fr.regularization_velocity_m_per_s,
         }
 
+    def distal_force_np(self, q):
+        """F_ext = c_y T_out from the positions q (shape (..., f)), N."""
+        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        T_out = g["T0"] - g["k"] * np.asarray(q, float)[..., -1]
+        return g["c_y"] * (np.maximum(T_out, 0.0) if self.params.tendon.slack else T_out)
+
     def friction_rate_np(self, g, z, v):
-        """dz/dt of the friction law (numpy reference of the kernel's ``friction_rate``):
-        Dahl, z' = sigma (v - z |v| / mu_c)."""
-        if g["mu_c"] <= 0:
-            return np.zeros_like(z)
-        return g["sigma"] * (v - z * np.abs(v) / g["mu_c"])
+        """dz/dt of the friction law (numpy reference of the kernel's ``friction_rate``);
+        Dahl: z' = sigma (v - z |v| / mu_c)."""
+        return friction_rate_np(self.friction_law, g, z, v)
 
     @abstractmethod
     def _shaft_rates(self, g, i_a, om, T_in):
@@ -233,22 +313,22 @@ class SegmentPlant(PlantModel):
         x_c' = A x_c + B [r, y], u = C[0] x_c + D[0] [r, y]."""
         pr = self.par_vector
         g = {name: pr[SEG[name]] for name in self.param_names()}
-        phi = self.phi
         lay = self.layout(ctrl_A.shape[0])
-        k, b, m = g["k"], g["b"], g["m"]
+        m = g["m"]
+        u_hold = self.holding_voltage()
 
         def rhs(t, y):
             q, v, z = y[lay.q], y[lay.v], y[lay.z]
             i_a, th, om = y[lay.i], y[lay.theta], y[lay.omega]
             xc = y[lay.xc]
             T_in = self.tension_in(q[0], i_a, th)
-            G, _, _ = segment_forces_np(q, v, z, T_in, phi, k, b)
+            G, T, _ = self.forces_np(q, v, z, T_in)
             dy = np.zeros_like(y)
             dy[lay.q] = v
             dy[lay.v] = G / m
             dy[lay.z] = self.friction_rate_np(g, z, v)
-            w = np.array([reference(t), -g["c_y"] * k * q[-1]])
-            u = ctrl_C[0] @ xc + ctrl_D[0] @ w
+            w = np.array([reference(t), g["c_y"] * T[-1]])
+            u = ctrl_C[0] @ xc + ctrl_D[0] @ w + u_hold
             dy[lay.i] = (u - g["R"] * i_a - self._back_emf(g, v[0], om)) / g["L"]
             dy[lay.theta], dy[lay.omega] = self._shaft_rates(g, i_a, om, T_in)
             dy[lay.xc] = ctrl_A @ xc + ctrl_B @ w
@@ -348,11 +428,15 @@ class StallSegmentPlant(SegmentPlant):
     """The paper's stall coupling: T_in = eta n_g K_t i_a / rho_l."""
 
     name = coupling = "stall"
-    kernel_type = StallPlant
     channels = COMMON_CHANNELS
 
     def tension_in(self, q1, i_a, theta):
-        return self.par_vector[SEG.k_torque] * np.asarray(i_a)
+        T = self.par_vector[SEG.k_torque] * np.asarray(i_a, float)
+        return np.maximum(T, 0.0) if self.params.tendon.slack else T
+
+    def proximal_displacement_np(self, q1, theta):
+        """The tendon's displacement at the motor pulley, positive toward the motor, m."""
+        return -np.asarray(q1, float)
 
     def _back_emf(self, g, v1, om):
         return -g["k_emf"] * v1
@@ -365,12 +449,16 @@ class DynamicSegmentPlant(SegmentPlant):
     """The shaft of eq. (2)/(4) pulls segment 1 through one more tendon spring."""
 
     name = coupling = "dynamic"
-    kernel_type = DynamicPlant
     channels = {**COMMON_CHANNELS, "theta": "rad", "omega": "rad/s"}
 
     def tension_in(self, q1, i_a, theta):
         p = self.par_vector
-        return p[SEG.k] * (np.asarray(q1) + p[SEG.rho_l] * np.asarray(theta))
+        T = p[SEG.T0] + p[SEG.k] * (np.asarray(q1, float) + p[SEG.rho_l] * np.asarray(theta, float))
+        return np.maximum(T, 0.0) if self.params.tendon.slack else T
+
+    def proximal_displacement_np(self, q1, theta):
+        """The tendon's displacement at the motor pulley (its rim), positive toward the motor, m."""
+        return self.par_vector[SEG.rho_l] * np.asarray(theta, float)
 
     def _back_emf(self, g, v1, om):
         return g["k_emf"] * om

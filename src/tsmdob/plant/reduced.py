@@ -24,6 +24,15 @@ class ReducedStallPlant(StallSegmentPlant):
     kernel = staticmethod(run_play_chain)
     batch_kernel = staticmethod(run_batch_play)
 
+    def __init__(self, params):
+        super().__init__(params)
+        t, fr = self.params.tendon, self.params.friction
+        for field, value, want in (("friction.model", fr.model, "dahl"), ("tendon.slack", t.slack, False),
+                                   ("tendon.pretension_N", t.pretension_N, 0.0)):
+            if value != want:
+                raise ValueError(f"the reduced plant (coupling 'stall_reduced') models the paper's tendon only: "
+                                 f"{field} must be {want!r}, got {value!r}; use coupling = 'stall'")
+
     def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
         raise ValueError("the reduced plant is quasi-static with play elements and has no smooth right-hand side; "
                          "check it against the full plant (coupling='stall') instead")

@@ -13,8 +13,8 @@ from ..params import validate as v
 from ..params.groups import TSMParams
 
 __all__ = ["Interval", "CoefficientUncertainty", "PhysicalUncertainty", "Assumption1",
-           "PHYSICAL_PARAMETERS", "first_order_uncertainty", "dynamic_model_polys", "with_physical_values",
-           "latin_hypercube"]
+           "PHYSICAL_PARAMETERS", "PLANT_PARAMETERS", "first_order_uncertainty", "dynamic_model_polys",
+           "with_physical_values", "latin_hypercube"]
 
 
 @dataclass(frozen=True)
@@ -160,6 +160,18 @@ PHYSICAL_PARAMETERS = {
     "inductance_H": ("motor", "inductance_H"),
     "resistance_ohm": ("motor", "resistance_ohm"),
 }
+#: Parameters of the segment plant that the first-order model does not see (the friction
+#: law's, the pretension). A sweep varies them when the plant and its nominal differ in
+#: them (write the other value in the scenario's ``[nominal]``); they may reach zero.
+PLANT_PARAMETERS = {
+    "pretension_N": ("tendon", "pretension_N"),
+    "dahl_stiffness_per_m": ("friction", "dahl_stiffness_per_m"),
+    "static_coefficient": ("friction", "static_coefficient"),
+    "stribeck_velocity_m_per_s": ("friction", "stribeck_velocity_m_per_s"),
+    "microdamping_s_per_m": ("friction", "microdamping_s_per_m"),
+    "viscous_coefficient_s_per_m": ("friction", "viscous_coefficient_s_per_m"),
+    "regularization_velocity_m_per_s": ("friction", "regularization_velocity_m_per_s"),
+}
 # sign of d beta_0 / d parameter (beta_0 = eta n_g rho_r K_t exp(-mu l/r)/(rho_l h))
 _BETA_MONOTONE = {"efficiency": 1, "gear_ratio": 1, "torque_constant_Nm_per_A": 1,
                   "coulomb_coefficient": -1, "route_radius_m": 1, "motor_pulley_radius_m": -1,
@@ -167,7 +179,9 @@ _BETA_MONOTONE = {"efficiency": 1, "gear_ratio": 1, "torque_constant_Nm_per_A": 
 
 
 def _value(p: TSMParams, name: str) -> float:
-    group, attr = PHYSICAL_PARAMETERS[name]
+    group, attr = {**PHYSICAL_PARAMETERS, **PLANT_PARAMETERS}[name]
+    if name == "static_coefficient":
+        return p.friction.mu_s
     if name == "route_radius_m":
         if len(p.route.arcs) != 1:
             raise ValueError("route_radius_m uncertainty needs a single-arc route")
@@ -175,12 +189,27 @@ def _value(p: TSMParams, name: str) -> float:
     return getattr(getattr(p, group), attr)
 
 
+def _varies(name: str, params) -> bool:
+    """Whether the parameter sets differ in a plant parameter that the first one's
+    friction law uses (mu_s only where some set gives it explicitly)."""
+    from ..params.groups import FRICTION_MODELS
+
+    group, attr = PLANT_PARAMETERS[name]
+    if group == "friction" and attr not in FRICTION_MODELS[params[0].friction.model]:
+        return False
+    if name == "static_coefficient" and all(p.friction.static_coefficient is None for p in params):
+        return False
+    return len({_value(p, name) for p in params}) > 1
+
+
 @dataclass(frozen=True)
 class PhysicalUncertainty:
     """Intervals of the physical parameters behind the first-order model (17).
 
-    ``intervals`` maps names of :data:`PHYSICAL_PARAMETERS` to :class:`Interval`;
-    parameters not named keep the value of ``base``. The tendon length is fixed.
+    ``intervals`` maps names of :data:`PHYSICAL_PARAMETERS` (and of
+    :data:`PLANT_PARAMETERS`, which the first-order model does not see) to
+    :class:`Interval`; parameters not named keep the value of ``base``. The tendon
+    length is fixed.
     """
 
     base: TSMParams
@@ -189,11 +218,13 @@ class PhysicalUncertainty:
     def __post_init__(self):
         out = {}
         for name, iv in self.intervals.items():
-            if name not in PHYSICAL_PARAMETERS:
+            if name not in PHYSICAL_PARAMETERS and name not in PLANT_PARAMETERS:
                 raise ValueError(f"unknown uncertain parameter {name!r} (allowed: "
-                                 f"{', '.join(PHYSICAL_PARAMETERS)})")
+                                 f"{', '.join([*PHYSICAL_PARAMETERS, *PLANT_PARAMETERS])})")
             iv = iv if isinstance(iv, Interval) else Interval(*iv)
-            if iv.lower <= 0.0:
+            if name in PLANT_PARAMETERS and iv.lower < 0.0:
+                raise ValueError(f"uncertainty.{name} must stay >= 0, got lower bound {iv.lower!r}")
+            if name in PHYSICAL_PARAMETERS and iv.lower <= 0.0:
                 raise ValueError(f"uncertainty.{name} must stay > 0, got lower bound {iv.lower!r}")
             out[name] = iv
         object.__setattr__(self, "intervals", out)
@@ -201,9 +232,13 @@ class PhysicalUncertainty:
     @classmethod
     def around(cls, *params: TSMParams, margin: float = 0.1, names=None) -> PhysicalUncertainty:
         """The smallest box holding every given parameter set, widened by ``margin``
-        (relative) on each side; efficiency is capped at 1."""
+        (relative) on each side; efficiency is capped at 1. By default it spans every
+        :data:`PHYSICAL_PARAMETERS` entry and the :data:`PLANT_PARAMETERS` entries in
+        which the given sets differ."""
         margin = v.nonnegative("margin", margin)
-        names = list(PHYSICAL_PARAMETERS) if names is None else list(names)
+        if names is None:
+            names = list(PHYSICAL_PARAMETERS) + [n for n in PLANT_PARAMETERS if _varies(n, params)]
+        names = list(names)
         iv = {}
         for name in names:
             vals = [_value(p, name) for p in params]
@@ -279,7 +314,7 @@ def with_physical_values(base: TSMParams, values: dict) -> TSMParams:
         if name == "route_radius_m":
             p = p.replace(route=SheathRoute.single_arc(p.tendon.length_m, val))
             continue
-        group, attr = PHYSICAL_PARAMETERS.get(name, ("motor", name))
+        group, attr = {**PHYSICAL_PARAMETERS, **PLANT_PARAMETERS}.get(name, ("motor", name))
         p = p.replace(**{group: dataclasses.replace(getattr(p, group), **{attr: val})})
     return p
 

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.layout import DIAG
 from .engine import DEFAULT_STEP_S, check_status, prepare, to_result
 from .metrics import DEFAULT_TAIL_FRACTION, limit_cycle
 from .result import SimulationError
@@ -91,7 +90,7 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
         rec = np.stack([pr.record_buffer(level) for pr in part])
         st = np.zeros(nb, dtype=np.int64)
         done = np.zeros(nb, dtype=np.int64)
-        diag = np.zeros((nb, len(DIAG)))
+        diag = np.zeros((nb, preps[0].diag_buffer().size))
         kc = [pr.kernel_controller for pr in part]
         part[0].model.batch_kernel(
             part[0].kernel_plant, np.array([pr.kernel_plant for pr in part], float), np.stack([pr.phi for pr in part]),

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.dob import ControllerSS
-from ..kernels import COL, DIAG, INP, STATUS_MESSAGES, LinearController, record_width
-from ..kernels.layout import INPUTS, NCOL_FIXED, SEGMENT_BLOCKS, STEP_SETTINGS
+from ..kernels import COL, DIAG, INP, STATUS_MESSAGES, LinearController, diag_size, record_width
+from ..kernels.layout import INPUTS, N_DIAG, NCOL_FIXED, SEGMENT_BLOCKS, STEP_SETTINGS
 from ..params import validate as v
 from ..params.groups import TSMParams
 from ..plant.model import PlantModel, plant_model
@@ -123,8 +123,12 @@ class PreparedRun:
         return self.model.layout(self.nc).size
 
     def initial_state(self) -> np.ndarray:
-        """The rest state: x_i = (i-1) l/f, all tensions, currents and controller states zero."""
-        return np.zeros(self.state_size)
+        """The rest state: x_i = (i-1) l/f with the tendon at its pretension T_0, the
+        motor at the current that holds it, controller states zero."""
+        return self.model.rest_state(self.nc)
+
+    def diag_buffer(self) -> np.ndarray:
+        return np.zeros(diag_size(self.f))
 
     def record_buffer(self, record_level: int, rows: int | None = None) -> np.ndarray:
         return np.full(((self.n_rec + 1) if rows is None else rows, record_width(self.f, record_level)), np.nan)
@@ -188,6 +192,7 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
         raise ValueError(f"disturbance must be a Disturbance, got {disturbance!r}")
     if inputs is None:
         inputs = sampled_inputs(ref, n_steps, step_s, voltage, disturbance)
+        inputs[:, INP.voltage] += model.holding_voltage()
     elif inputs.shape != (n_steps + 1, len(INPUTS)):
         raise ValueError(f"inputs must have shape {(n_steps + 1, len(INPUTS))}, got {inputs.shape}")
     M1, M2 = trapezoid_matrices(ctrl, step_s)
@@ -224,7 +229,7 @@ def warm_up(prep: PreparedRun):
     """Compile (or load from cache) the kernel outside the timed region, so that
     ``meta["wall_time_s"]`` is the simulation alone."""
     prep.model.kernel(prep.kernel_plant, prep.phi, *prep.kernel_controller, prep.inputs[:2], prep.initial_state(),
-                      prep.settings, 1, 1, prep.record_buffer(0, 3), 0, np.zeros(len(DIAG)))
+                      prep.settings, 1, 1, prep.record_buffer(0, 3), 0, prep.diag_buffer())
 
 
 def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_steps=None, rec=None) -> RawRun:
@@ -233,7 +238,7 @@ def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_
     loop runs one sample at a time)."""
     state = prep.initial_state() if state is None else np.array(state, float)
     rec = prep.record_buffer(record_level) if rec is None else rec
-    diag = np.zeros(len(DIAG))
+    diag = prep.diag_buffer()
     t0 = _time.perf_counter()
     status, _ = prep.model.kernel(prep.kernel_plant, prep.phi, *prep.kernel_controller,
                                   prep.inputs if inputs is None else inputs, state, prep.settings,
@@ -258,7 +263,8 @@ def check_status(prep: PreparedRun, status: int, rec, diag, state=None):
     if diag[DIAG.min_tension_N] < 0.0:
         hint += (f"; tensions had gone negative (min {diag[DIAG.min_tension_N]:.4g} N, first at "
                  f"t = {diag[DIAG.first_negative_tension_s]:.6g} s): the segment springs push and a negative "
-                 "normal force makes the friction feed energy in, so the loop is most likely unstable")
+                 "normal force makes the friction feed energy in, so the loop is most likely unstable (a real "
+                 "tendon cannot push: tendon.slack = true makes the springs tension-only)")
     elif status == 2:
         hint += "; try a smaller step_s"
     raise SimulationError(f"simulation stopped: {STATUS_MESSAGES[int(status)]}", float(diag[DIAG.failure_time_s]),
@@ -286,7 +292,7 @@ def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channe
     ch = {k: val for k, val in ch.items() if k in prep.model.channels}
     if disturbance is not None:
         idx = np.minimum(np.rint(ch["time"] / prep.step_s).astype(int), prep.inputs.shape[0] - 1)
-        ch["input_disturbance"] = prep.inputs[idx, INP.voltage].copy()
+        ch["input_disturbance"] = prep.inputs[idx, INP.voltage] - prep.model.holding_voltage()
         ch["measurement"] = ch["force"] + prep.inputs[idx, INP.measurement]
     ch.update(channels or {})
     info = {
@@ -298,6 +304,8 @@ def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channe
         "min_tension_N": float(diag[DIAG.min_tension_N]),
         "newton_iterations_max": int(diag[DIAG.newton_max]),
         "newton_iterations_mean": float(diag[DIAG.newton_total] / max(prep.n_steps, 1)),
+        # per segment spring T_1..T_f: time spent slack (tension-only) or pushing (linear), s
+        "slack_time_s": [float(x) for x in diag[N_DIAG:N_DIAG + f]],
         **(meta or {}),
     }
     if disturbance is not None:

@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 
 from ..kernels.layout import SEG
 from ..params.groups import TSMParams
-from ..plant.model import plant_model, segment_forces_np
+from ..plant.model import plant_model
 from .controllers import as_state_space
 from .engine import as_reference
 from .result import SimulationError, SimulationResult
@@ -45,7 +45,7 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
     ctrl = as_state_space(controller, model.params, nominal)
     ref = as_reference(reference)
     rhs, lay = model.rhs_factory(ctrl.A, ctrl.B, ctrl.C, ctrl.D, lambda t: float(ref(t)))
-    y0 = np.zeros(lay.size)
+    y0 = model.rest_state(ctrl.nstates)
     t_eval = np.arange(0.0, duration_s + 0.5 * output_dt_s, output_dt_s)
     t_eval = t_eval[t_eval <= duration_s]
     kw = {}
@@ -67,13 +67,15 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
     i_a, th = Y[:, lay.i], Y[:, lay.theta]
     p = model.par_vector
     T_in = model.tension_in(q[:, 0], i_a, th)
-    _, T, F = segment_forces_np(q, vel, z, T_in, model.phi, p[SEG.k], p[SEG.b])
+    _, T, F = model.forces_np(q, vel, z, T_in)
     r = np.asarray(ref(sol.t), float)
     y = p[SEG.c_y] * T[:, -1]
     W = np.column_stack([r, y])
     U = Y[:, lay.xc] @ ctrl.C.T + W @ ctrl.D.T
+    U[:, 0] += model.holding_voltage()
     ch = {"time": sol.t, "reference": r, "force": y, "voltage": U[:, 0], "d_hat": U[:, 1],
-          "current": i_a, "tension_in": T_in, "tension": T, "friction": F, "dahl": z,
+          "current": i_a, "tension_in": T_in, "proximal_displacement": model.proximal_displacement_np(q[:, 0], th),
+          "distal_displacement": np.zeros_like(th), "tension": T, "friction": F, "dahl": z,
           "position": q, "velocity": vel, "theta": th, "omega": Y[:, lay.omega]}
     ch = {k: val for k, val in ch.items() if k in model.channels}
     meta = {"params": model.params.name, "controller": ctrl.kind, "coupling": model.name,

@@ -99,6 +99,9 @@ class SimulationResult:
             "voltage_V": c["voltage"], "disturbance_estimate_V": c["d_hat"],
             "current_A": c["current"], "tension_in_N": c["tension_in"],
         }
+        for name in ("proximal_displacement", "distal_displacement"):
+            if name in c:
+                cols[f"{name}_m"] = c[name]
         cols.update({f"tension_{i + 1}_N": c["tension"][:, i] for i in range(f)})
         cols.update({f"friction_{i + 1}_N": c["friction"][:, i] for i in range(f)})
         return cols

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..control.dob import zero_controller
-from ..kernels.layout import DIAG, INP, INPUTS
+from ..kernels.layout import DIAG, INP, INPUTS, N_DIAG
 from ..params import validate as v
 from .controllers import DISCRETISATION_METHODS, controller_from_name
 from .engine import (
@@ -205,11 +205,12 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     level = 1
     rec = prep.record_buffer(level, n_samples * rows_per_chunk + 2)
     state = prep.initial_state()
-    diag_all = np.array([-1.0, np.inf, 0.0, 0.0, -1.0])
+    diag_all = prep.diag_buffer()
+    diag_all[:N_DIAG] = (-1.0, np.inf, 0.0, 0.0, -1.0)
     rng = np.random.default_rng(settings.noise_seed)
     noise = rng.normal(0.0, settings.noise_std_N, n_samples) if settings.noise_std_N > 0 else np.zeros(n_samples)
     lay = prep.model.layout(prep.nc)
-    c_y_k = prep.model.params.link.force_per_tension * prep.model.params.tendon.segment_stiffness_N_per_m
+    u_hold = prep.model.holding_voltage()
     history = [0.0] * settings.delay_samples
     meas = np.empty(n_samples)
     u_log = np.empty(n_samples)
@@ -225,7 +226,7 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     warm_up(prep)
     t0 = _time.perf_counter()
     for kk in range(n_samples):
-        y_now = -c_y_k * state[lay.q][-1]
+        y_now = float(prep.model.distal_force_np(state[lay.q]))
         f_log[kk] = y_now
         history.append(y_now)
         y = history.pop(0) + noise[kk] + v_samples[kk]
@@ -234,7 +235,8 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
         u, d_hat = ctrl.step(float(r_samples[kk]), y)
         saturated += abs(u) >= settings.v_max_V
         meas[kk], u_log[kk], d_log[kk] = y, u, d_hat
-        held[:, INP.voltage] = u if disturbance is None else u + disturbance.input_voltage(kk * Ts + t_chunk)
+        held[:, INP.voltage] = u + u_hold if disturbance is None else u + u_hold + disturbance.input_voltage(
+            kk * Ts + t_chunk)
         rows = rec[ptr:ptr + rows_per_chunk + 1]
         raw = run(prep, level, state=state, inputs=held, rec=rows)
         state = raw.state
@@ -246,6 +248,7 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
         diag_all[DIAG.min_tension_N] = min(diag_all[DIAG.min_tension_N], diag[DIAG.min_tension_N])
         diag_all[DIAG.newton_max] = max(diag_all[DIAG.newton_max], diag[DIAG.newton_max])
         diag_all[DIAG.newton_total] += diag[DIAG.newton_total]
+        diag_all[N_DIAG:] += diag[N_DIAG:]
         if raw.status != 0:
             diag_all[DIAG.failure_time_s] = diag[DIAG.failure_time_s] + t_k
             check_status(prep, raw.status, rec[:ptr + rows_per_chunk + 1], diag_all, state)

@@ -1,0 +1,85 @@
+"""Figures of the README's "The tendons users build" section: the capstan hysteresis
+loop T_out(T_in) under each friction law, and a release of the force to zero under PI
+with the paper's linear springs against a tension-only tendon.
+
+    python docs/make_tendon_figures.py [OUT_DIR]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import tsmdob  # noqa: E402
+from tsmdob.sim import OpenLoop, PiecewiseLinear, SimulationError, simulate  # noqa: E402
+
+REAL = tsmdob.load_preset("lee2025-real")
+NOM = tsmdob.load_preset("lee2025-nominal")
+LAWS = {
+    "Dahl (Table 2)": REAL.friction,
+    "LuGre, mu_s = 0.25, v_s = 2 mm/s": dataclasses.replace(
+        REAL.friction, model="lugre", static_coefficient=0.25, stribeck_velocity_m_per_s=2e-3,
+        microdamping_s_per_m=1e-2, viscous_coefficient_s_per_m=0.5),
+    "Coulomb, v_reg = 1 mm/s": dataclasses.replace(
+        REAL.friction, model="coulomb", viscous_coefficient_s_per_m=0.5, regularization_velocity_m_per_s=1e-3),
+}
+#: the release of the README and the tests: 5 N held, then back to 0 N in 0.5 ms
+RELEASE = PiecewiseLinear((0.0, 0.02, 0.05, 0.0505, 0.1), (0.0, 5.0, 5.0, 0.0, 0.0))
+
+
+def hysteresis_figure(path: Path):
+    # open loop, a slow voltage triangle: pull to 6 V, loosen to 1 V, pull again
+    volts = PiecewiseLinear((0.0, 0.3, 0.6, 0.9), (0.0, 6.0, 1.0, 6.0))
+    fig, ax = plt.subplots(figsize=(5.5, 4.2))
+    for label, fr in LAWS.items():
+        r = simulate(REAL.replace(friction=fr), OpenLoop(), volts, 0.9, output_dt_s=2e-4, record_states=True)
+        ax.plot(r.tension_in, r.tension[:, -1], label=label, lw=1.2)
+    t = np.linspace(0, 4.5, 2)
+    lam = REAL.friction_exponent
+    ax.plot(t, t * np.exp(-lam), "k:", lw=0.8, label="capstan exp(-lambda), exp(+lambda)")
+    ax.plot(t, t * np.exp(lam), "k:", lw=0.8)
+    ax.set(xlabel="T_in [N]", ylabel="T_out [N]", xlim=(0, 4.5), ylim=(0, 4.5),
+           title="Capstan hysteresis, open loop, slow voltage triangle")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def release_figure(path: Path):
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 5), sharex=True)
+    for slack, style in ((False, "C3"), (True, "C0")):
+        p = REAL.replace(tendon=dataclasses.replace(REAL.tendon, slack=slack))
+        label = "tension-only (slack = true)" if slack else "paper's linear springs"
+        try:
+            r = simulate(p, "pi", RELEASE, 0.1, nominal=NOM, record_states=True)
+        except SimulationError as exc:
+            label += f" (stopped at {exc.time_s * 1e3:.1f} ms)"
+            r = simulate(p, "pi", RELEASE, exc.time_s - 2e-4, nominal=NOM, record_states=True)
+        axes[0].plot(r.time * 1e3, r.force, style, lw=1, label=label)
+        axes[1].plot(r.time * 1e3, r.tension.min(axis=1), style, lw=1)
+    axes[0].plot(r.time * 1e3, r.reference, "k--", lw=0.8, label="reference")
+    axes[0].set(ylabel="F_ext [N]", ylim=(-3, 8), title="PI, the force released to zero in 0.5 ms")
+    axes[1].set(xlabel="time [ms]", ylabel="lowest segment tension [N]", ylim=(-60, 10))
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(out="docs"):
+    out = Path(out)
+    hysteresis_figure(out / "friction_laws.png")
+    release_figure(out / "slack_release.png")
+    print(f"wrote friction_laws.png, slack_release.png to {out}")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])
