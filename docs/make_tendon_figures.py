@@ -29,23 +29,25 @@ LAWS = {
         microdamping_s_per_m=1e-2, viscous_coefficient_s_per_m=0.5),
     "Coulomb, v_reg = 1 mm/s": dataclasses.replace(
         REAL.friction, model="coulomb", viscous_coefficient_s_per_m=0.5, regularization_velocity_m_per_s=1e-3),
+    "Coulomb, v_reg = 1 um/s": dataclasses.replace(
+        REAL.friction, model="coulomb", viscous_coefficient_s_per_m=0.5, regularization_velocity_m_per_s=1e-6),
 }
 #: the release of the README and the tests: 5 N held, then back to 0 N in 0.5 ms
 RELEASE = PiecewiseLinear((0.0, 0.02, 0.05, 0.0505, 0.1), (0.0, 5.0, 5.0, 0.0, 0.0))
 
 
 def hysteresis_figure(path: Path):
-    # open loop, a slow voltage triangle: pull to 6 V, loosen to 1 V, pull again
-    volts = PiecewiseLinear((0.0, 0.3, 0.6, 0.9), (0.0, 6.0, 1.0, 6.0))
+    # open loop, a slow voltage triangle: pull to 0.6 V, loosen to 0.1 V, pull again
+    volts = PiecewiseLinear((0.0, 0.3, 0.6, 0.9), (0.0, 0.6, 0.1, 0.6))
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
     for label, fr in LAWS.items():
         r = simulate(REAL.replace(friction=fr), OpenLoop(), volts, 0.9, output_dt_s=2e-4, record_states=True)
         ax.plot(r.tension_in, r.tension[:, -1], label=label, lw=1.2)
-    t = np.linspace(0, 4.5, 2)
+    t = np.linspace(0, ax.get_xlim()[1], 2)
     lam = REAL.friction_exponent
     ax.plot(t, t * np.exp(-lam), "k:", lw=0.8, label="capstan exp(-lambda), exp(+lambda)")
     ax.plot(t, t * np.exp(lam), "k:", lw=0.8)
-    ax.set(xlabel="T_in [N]", ylabel="T_out [N]", xlim=(0, 4.5), ylim=(0, 4.5),
+    ax.set(xlabel="T_in [N]", ylabel="T_out [N]", xlim=(0, None), ylim=(0, None),
            title="Capstan hysteresis, open loop, slow voltage triangle")
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()

@@ -258,3 +258,36 @@ def test_sweeps_vary_plant_parameters_where_plant_and_nominal_differ():
     # the first-order box ignores them
     assert PhysicalUncertainty.around(REAL, NOM).coefficients() == PhysicalUncertainty.around(
         _with(REAL, pretension_N=1.0), NOM).coefficients()
+
+
+# ---- refining the mesh keeps the tendon --------------------------------------------------
+def test_refining_the_mesh_describes_the_same_tendon():
+    # the lowest mode of the frictionless chain (stall coupling: a free end pulled by T_in,
+    # the anchor fixed) tends to the continuous fixed-free rod's,
+    # omega_1 = (pi / 2) sqrt(E A / (M l)) (6.25 kHz for Table 2)
+    t = REAL.tendon
+    omega_rod = math.pi / 2 * math.sqrt(t.axial_stiffness_N / (t.mass_kg * t.length_m))
+    errors = []
+    for f in (10, 20, 40, 80):
+        p = _with(segments=f)
+        tf = p.tendon
+        assert tf.segment_mass_kg * f == pytest.approx(t.mass_kg, rel=1e-12)
+        assert tf.segment_stiffness_N_per_m / f == pytest.approx(t.axial_stiffness_N / t.length_m, rel=1e-12)
+        assert tf.segment_damping_Ns_per_m / f == pytest.approx(t.damping_Ns / t.length_m, rel=1e-12)
+        assert p.segment_wrap_rad.sum() == pytest.approx(REAL.route.wrap_rad, rel=1e-12)
+        M, _, K = plant_model(p).mass_damping_stiffness()
+        omega = math.sqrt(np.linalg.eigvalsh(np.linalg.solve(M, K)).min())
+        errors.append(abs(omega - omega_rod) / omega_rod)
+    assert errors[-1] < 1e-3
+    assert all(a > b for a, b in zip(errors, errors[1:]))  # converges as the mesh refines
+
+
+def test_older_files_get_the_renamed_tendon_keys(tmp_path):
+    from tsmdob.params import ConfigError, dumps_toml, load_config, params_to_dict
+
+    d = params_to_dict(REAL)
+    d["tendon"]["segment_mass_kg"] = d["tendon"].pop("mass_kg") / 20
+    path = tmp_path / "old.toml"
+    path.write_text(dumps_toml(d))
+    with pytest.raises(ConfigError, match=r"tendon\.segment_mass_kg is now tendon\.mass_kg"):
+        load_config(path)

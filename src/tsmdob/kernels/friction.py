@@ -152,13 +152,15 @@ def bounded_update(z, dq, g, sigma):
 def lugre_coefficient(z, v, mu_c, mu_s, v_s, sigma_1, sigma_2):
     """c = zeta + sigma_1 (v - zeta |v| / g(v)) + sigma_2 v, with (dc/dzeta, dc/dv)."""
     g, dg = stribeck(v, mu_c, mu_s, v_s)
-    c, c_z, c_v = sigma_2 * v, 0.0, sigma_2
-    if g > 0.0:
-        av = abs(v)
-        sv = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
-        c += z + sigma_1 * (v - z * av / g)
-        c_z = 1.0 - sigma_1 * av / g
-        c_v += sigma_1 * (1.0 - z * sv / g + z * av * dg / (g * g))
+    # written without branches (an inlined branch here trips numba's SSA checks); without
+    # friction (g = 0) the state stays 0, and the floor on g keeps 0/0 out
+    on = (g > 0.0) * 1.0
+    g = max(g, 1e-12)
+    av = abs(v)
+    sv = (v > 0.0) * 1.0 - (v < 0.0) * 1.0
+    c = sigma_2 * v + on * (z + sigma_1 * (v - z * av / g))
+    c_z = on * (1.0 - sigma_1 * av / g)
+    c_v = sigma_2 + on * sigma_1 * (1.0 - z * sv / g + z * av * dg / (g * g))
     return c, c_z, c_v
 
 
