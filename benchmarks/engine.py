@@ -152,12 +152,12 @@ def main(argv=None):
     for label, ctrl, metric in (("PI+DOB", CTRL, "limit cycle"), ("PI", PI.from_params(NOM), "pointwise")):
         scenario_table(label, ctrl, metric, T, ivp_window)
 
-    print("\nscaling with the number of segments (default step, same total mass and stiffness per length):")
+    print("\nscaling with the number of segments (default step, the same tendon meshed finer):")
     for f in (10, 20, 50, 100, 200):
         import dataclasses
 
         t = REAL.tendon
-        p = REAL.replace(tendon=dataclasses.replace(t, segments=f, segment_mass_kg=t.segment_mass_kg * 20 / f))
+        p = REAL.replace(tendon=dataclasses.replace(t, segments=f))
         Tf = 0.1 if f <= 50 else 0.05
         res = simulate(p, PIDOB.from_params(NOM), REF, Tf, output_dt_s=1e-4)
         w = res.meta["wall_time_s"] / Tf

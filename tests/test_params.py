@@ -26,7 +26,7 @@ TABLES = {
     ("tendon", "length_m"): (0.2, 0.2),
     ("tendon", "segments"): (20, 20),
     ("tendon", "segment_mass_kg"): (8e-5, 8e-5),
-    ("tendon", "damping_Ns_per_m"): (8e-4, 8e-4),
+    ("tendon", "segment_damping_Ns_per_m"): (8e-4, 8e-4),
     ("friction", "dahl_stiffness_per_m"): (2e7, 2e7),
     ("friction", "coulomb_coefficient"): (0.15, 0.18),
     ("link", "motor_pulley_radius_m"): (0.01, 0.01),
@@ -50,7 +50,8 @@ TABLES = {
 def test_presets_equal_tables(col, name):
     p = tsmdob.load_preset(name)
     for (group, field), vals in TABLES.items():
-        assert getattr(getattr(p, group), field) == vals[col], (group, field)
+        # rel 1e-15: b = damping_Ns f / l is Table 2's 8e-4 to the last bit but one
+        assert getattr(getattr(p, group), field) == pytest.approx(vals[col], rel=1e-15), (group, field)
     radius = (0.4 / math.pi, 0.1)[col]  # Table 2, r
     assert p.route.arcs[0].radius_m == radius
     # derived rows of Table 2: k = 2e7, T_pre = 2e5, lambda = 0.2356 / 0.36
@@ -92,8 +93,8 @@ def test_stall_check():
 
 
 @pytest.mark.parametrize("build,match", [
-    (lambda: dataclasses.replace(tsmdob.load_preset("lee2025-real").tendon, segment_mass_kg=-0.003),
-     r"tendon\.segment_mass_kg must be > 0, got -0\.003"),
+    (lambda: dataclasses.replace(tsmdob.load_preset("lee2025-real").tendon, mass_kg=-0.003),
+     r"tendon\.mass_kg must be > 0, got -0\.003"),
     (lambda: dataclasses.replace(tsmdob.load_preset("lee2025-real").tendon, segments=20.0),
      r"tendon\.segments must be a whole number, got 20\.0"),
     (lambda: dataclasses.replace(tsmdob.load_preset("lee2025-real").tendon, segments=1),
@@ -178,7 +179,7 @@ def test_config_errors_for_missing_and_invalid_files(tmp_path):
 
 
 def test_groups_have_units_in_field_names():
-    units = ("_Pa", "_m2", "_m", "_kg", "_per_m", "_N", "_ohm", "_H", "_Nm", "_A", "_rad",
+    units = ("_Pa", "_m2", "_m", "_kg", "_per_m", "_N", "_Ns", "_ohm", "_H", "_Nm", "_A", "_rad",
              "_s", "_kg_m2")
     for cls in (Motor, Tendon, Friction):
         for f in dataclasses.fields(cls):

@@ -69,7 +69,7 @@ def test_multi_arc_route_gives_each_segment_its_own_capstan_ratio():
 def _linear_model(p):
     """x = [q_1..q_f, v_1..v_f, i_a] for the stall coupling without friction, from
     eqs. (1), (21)-(24) written out here independently of the package."""
-    f, k, b, m = p.tendon.segments, p.tendon.segment_stiffness_N_per_m, p.tendon.damping_Ns_per_m, \
+    f, k, b, m = p.tendon.segments, p.tendon.segment_stiffness_N_per_m, p.tendon.segment_damping_Ns_per_m, \
         p.tendon.segment_mass_kg
     mo, ln = p.motor, p.link
     cT = mo.efficiency * mo.gear_ratio * mo.torque_constant_Nm_per_A / ln.motor_pulley_radius_m
@@ -135,7 +135,7 @@ def test_energy_balance_and_friction_never_adds_energy():
     h = 2e-7
     volts = PiecewiseLinear((0.0, 0.002, 0.004, 0.006), (0.0, 4.0, 1.0, 3.0))
     res = simulate(p, OpenLoop(), volts, 0.006, step_s=h, output_dt_s=h, record_states=True)
-    k, b, m = p.tendon.segment_stiffness_N_per_m, p.tendon.damping_Ns_per_m, p.tendon.segment_mass_kg
+    k, b, m = p.tendon.segment_stiffness_N_per_m, p.tendon.segment_damping_Ns_per_m, p.tendon.segment_mass_kg
     q, v, t = res.position, res.velocity, res.time
     strain = np.column_stack([np.diff(q, axis=1), -q[:, -1]])  # T_i / k
     stored = 0.5 * k * np.sum(strain**2, axis=1) + 0.5 * m * np.sum(v**2, axis=1)
@@ -234,7 +234,8 @@ def test_default_step_is_stable_over_the_admissible_range(log_mu, log_sigma, log
     p = REAL.replace(
         friction=dataclasses.replace(REAL.friction, coulomb_coefficient=10**log_mu,
                                      dahl_stiffness_per_m=10**log_sigma),
-        tendon=dataclasses.replace(REAL.tendon, segment_mass_kg=10**log_m, damping_Ns_per_m=b))
+        tendon=dataclasses.replace(REAL.tendon, mass_kg=10**log_m * REAL.tendon.segments,
+                                   damping_Ns=b * REAL.tendon.segment_length_m))
     # simulate raises SimulationError on any non-finite state, so finishing is the
     # stability check. Accuracy: within 3 % of the 5 N step of a 0.25 us run (twice the
     # README's stated sensitivity of stick-slip runs, 1.5 % of the peak, which no step

@@ -199,7 +199,7 @@ def test_backlash_from_the_pretensioned_rest_matches_appendix_a():
     assert T_in_rise == pytest.approx(T0 * math.exp(lam), rel=1e-3)
     gaps = [xi_B - _discrete_backlash(_with(p, segments=f))[1] for f in (20, 40, 80, 160)]
     assert 0 < gaps[-1] < 0.01 * xi_B
-    assert all(1.8 < a / b < 2.2 for a, b in zip(gaps, gaps[1:]))  # halves with the segment length
+    assert all(1.8 < a / b < 2.2 for a, b in zip(gaps[:-1], gaps[1:], strict=True))  # halves with the segment length
     assert model.holding_voltage() > 0
     assert np.all(r.distal_displacement == 0.0)  # the fixed anchor
 
@@ -264,7 +264,8 @@ def test_sweeps_vary_plant_parameters_where_plant_and_nominal_differ():
 def test_refining_the_mesh_describes_the_same_tendon():
     # the lowest mode of the frictionless chain (stall coupling: a free end pulled by T_in,
     # the anchor fixed) tends to the continuous fixed-free rod's,
-    # omega_1 = (pi / 2) sqrt(E A / (M l)) (6.25 kHz for Table 2)
+    # omega_1 = (pi / 2) sqrt(E A / (M l)) (6.25 kHz for Table 2), at first order in 1/f
+    # (the lumped end mass; 2.5 % low at f = 20)
     t = REAL.tendon
     omega_rod = math.pi / 2 * math.sqrt(t.axial_stiffness_N / (t.mass_kg * t.length_m))
     errors = []
@@ -278,8 +279,8 @@ def test_refining_the_mesh_describes_the_same_tendon():
         M, _, K = plant_model(p).mass_damping_stiffness()
         omega = math.sqrt(np.linalg.eigvalsh(np.linalg.solve(M, K)).min())
         errors.append(abs(omega - omega_rod) / omega_rod)
-    assert errors[-1] < 1e-3
-    assert all(a > b for a, b in zip(errors, errors[1:]))  # converges as the mesh refines
+    assert errors[-1] < 1e-2
+    assert all(1.8 < a / b < 2.2 for a, b in zip(errors[:-1], errors[1:], strict=True))  # halves with 1/f
 
 
 def test_older_files_get_the_renamed_tendon_keys(tmp_path):

@@ -86,14 +86,22 @@ class Motor:
 
 @dataclass(frozen=True)
 class Tendon:
-    """Tendon and its discrete-segment model, Table 2, eqs. (21)-(24), (A9)-(A10)."""
+    """Tendon and its discrete-segment model, Table 2, eqs. (21)-(24), (A9)-(A10).
+
+    The fields describe the tendon, not the mesh: changing ``segments`` describes the
+    same tendon more finely. Each of the f segments has mass m = ``mass_kg`` / f, spring
+    k = E A f / l and damper b = ``damping_Ns`` f / l (a Kelvin-Voigt rod: tension
+    E A strain + ``damping_Ns`` strain rate), so the total mass, the end-to-end
+    stiffness k/f and damping b/f, and the wrap stay fixed. Table 2's m = 8e-5 kg and
+    b = 8e-4 N s/m at f = 20 are ``mass_kg`` = 1.6e-3 kg and ``damping_Ns`` = 8e-6 N s.
+    """
 
     youngs_modulus_Pa: float  # E
     area_m2: float  # A
     length_m: float  # l, free length
     segments: int  # f, number of segments (>= 2 for the chain of (21)-(24))
-    segment_mass_kg: float  # m, mass of one segment of length l/f
-    damping_Ns_per_m: float  # b, damper between neighbouring segments
+    mass_kg: float  # the whole tendon's mass; one segment's is m = mass_kg / f
+    damping_Ns: float  # strain damping of the tendon (eta A); a segment's damper is b = damping_Ns f / l
     #: T_0 of (A9): the tension along the whole tendon at rest, a real pre-stretch of the
     #: segment springs (0 in the paper's simulation)
     pretension_N: float = 0.0
@@ -112,8 +120,8 @@ class Tendon:
             "area_m2": v.positive,
             "length_m": v.positive,
             "segments": lambda n, x: v.whole(n, x, 2),
-            "segment_mass_kg": v.positive,
-            "damping_Ns_per_m": v.nonnegative,
+            "mass_kg": v.positive,
+            "damping_Ns": v.nonnegative,
             "pretension_N": v.nonnegative,
             "slack": v.flag,
             "pretension_hold": lambda n, x: v.choice(n, x, PRETENSION_HOLDS),
@@ -128,6 +136,16 @@ class Tendon:
     def segment_stiffness_N_per_m(self) -> float:
         """k = E A f / l (Table 2)."""
         return self.axial_stiffness_N * self.segments / self.length_m
+
+    @property
+    def segment_mass_kg(self) -> float:
+        """m = mass_kg / f, one segment's mass (Table 2: 8e-5 kg)."""
+        return self.mass_kg / self.segments
+
+    @property
+    def segment_damping_Ns_per_m(self) -> float:
+        """b = damping_Ns f / l, the damper between neighbouring segments (Table 2: 8e-4 N s/m)."""
+        return self.damping_Ns * self.segments / self.length_m
 
     @property
     def segment_length_m(self) -> float:

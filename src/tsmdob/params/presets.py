@@ -26,7 +26,8 @@ _TABLE4 = Controller(proportional_gain_V_per_N=0.1, integral_gain_V_per_Ns=1000.
 
 def _tendon() -> Tendon:
     return Tendon(youngs_modulus_Pa=200e9, area_m2=1e-6, length_m=0.2, segments=20,
-                  segment_mass_kg=8e-5, damping_Ns_per_m=8e-4, pretension_N=0.0)
+                  # Table 2 gives one segment of the f = 20 chain: m = 8e-5 kg, b = 8e-4 N s/m
+                  mass_kg=8e-5 * 20, damping_Ns=8e-4 * 0.2 / 20, pretension_N=0.0)
 
 
 def _real() -> TSMParams:

@@ -22,6 +22,10 @@ __all__ = ["load_config", "save_config", "params_from_dict", "params_to_dict", "
 GROUPS = {"motor": Motor, "tendon": Tendon, "friction": Friction, "link": Link,
           "controller": Controller}
 PARAM_SECTIONS = ("motor", "tendon", "route", "friction", "link", "controller")
+#: keys of older files and what replaced them (a mesh-independent tendon)
+RENAMED = {"tendon.segment_mass_kg": "tendon.mass_kg, the whole tendon's mass (segment_mass_kg x segments)",
+           "tendon.damping_Ns_per_m": "tendon.damping_Ns, the tendon's strain damping "
+                                      "(damping_Ns_per_m x length_m / segments)"}
 #: optional fields written only when set (see :func:`params_to_dict`)
 LATER_FIELDS = frozenset({"slack", "pretension_hold", "model", "static_coefficient", "stribeck_velocity_m_per_s",
                           "microdamping_s_per_m", "viscous_coefficient_s_per_m", "regularization_velocity_m_per_s"})
@@ -37,6 +41,9 @@ def _group_from_table(cls, table, where: str):
     names = [f.name for f in fields(cls)]
     required = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]
     unknown = sorted(set(table) - set(names))
+    renamed = [k for k in unknown if f"{where}.{k}" in RENAMED]
+    if renamed:
+        raise ConfigError(f"{where}.{renamed[0]} is now {RENAMED[f'{where}.{renamed[0]}']}")
     if unknown:
         raise ConfigError(f"unknown key {where}.{unknown[0]} (allowed: {', '.join(names)})")
     missing = [n for n in required if n not in table]

@@ -275,7 +275,7 @@ class SegmentPlant(PlantModel):
         m, t, fr, ln = p.motor, p.tendon, p.friction, p.link
         per = 1.0 if self.coupling == "dynamic" else ln.motor_pulley_radius_m
         return {
-            "m": t.segment_mass_kg, "b": t.damping_Ns_per_m, "k": t.segment_stiffness_N_per_m,
+            "m": t.segment_mass_kg, "b": t.segment_damping_Ns_per_m, "k": t.segment_stiffness_N_per_m,
             "sigma": fr.dahl_stiffness_per_m, "mu_c": fr.coulomb_coefficient,
             "L": m.inductance_H, "R": m.resistance_ohm,
             # back-EMF K_e n_g theta': per rad/s (dynamic) or per m/s of v_1 (stall)
