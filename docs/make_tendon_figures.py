@@ -1,6 +1,7 @@
 """Figures of the README's "The tendons users build" section: the capstan hysteresis
-loop T_out(T_in) under each friction law, and a release of the force to zero under PI
-with the paper's linear springs against a tension-only tendon.
+loop T_out(T_in) under each friction law, a release of the force to zero under PI
+with the paper's linear springs against a tension-only tendon, and a moving joint
+pressing on environments of two stiffnesses.
 
     python docs/make_tendon_figures.py [OUT_DIR]
 """
@@ -76,11 +77,34 @@ def release_figure(path: Path):
     plt.close(fig)
 
 
+def contact_figure(path: Path):
+    from tsmdob.params import Environment
+    from tsmdob.sim import Step
+
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 5), sharex=True)
+    link = dataclasses.replace(REAL.link, joint_inertia_kg_m2=1e-6, joint_damping_Nms_per_rad=1e-4)
+    for K, style in ((2e4, "C2"), (2e5, "C1"), (None, "k")):
+        p = REAL if K is None else REAL.replace(environment=Environment(K, 1.0), link=link)
+        label = "fixed anchor (paper)" if K is None else f"environment K = {K:.0e} N/m"
+        for ctrl, ls in (("pi", "-"), ("pi_dob", "--")):
+            r = simulate(p, ctrl, Step(5.0), 0.1, nominal=NOM)
+            axes[0].plot(r.time * 1e3, r.force, style, ls=ls, lw=1, label=f"{label}, {ctrl}")
+            axes[1].plot(r.time * 1e3, r.distal_displacement * 1e3 * p.link.contact_length_m
+                         / p.link.joint_pulley_radius_m, style, ls=ls, lw=1)
+    axes[0].set(ylabel="F_ext [N]", title="A moving joint pressing on an environment, 5 N step")
+    axes[1].set(xlabel="time [ms]", ylabel="contact displacement x_c [mm]")
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(out="docs"):
     out = Path(out)
     hysteresis_figure(out / "friction_laws.png")
     release_figure(out / "slack_release.png")
-    print(f"wrote friction_laws.png, slack_release.png to {out}")
+    contact_figure(out / "contact.png")
+    print(f"wrote friction_laws.png, slack_release.png, contact.png to {out}")
 
 
 if __name__ == "__main__":

@@ -55,11 +55,18 @@ def _variant(law, slack):
     return REAL.replace(friction=fr, tendon=dataclasses.replace(REAL.tendon, slack=slack))
 
 
-@pytest.mark.parametrize("coupling,law,slack", [("stall", "dahl", False), ("dynamic", "dahl", False),
-                                                ("stall", "lugre", False), ("dynamic", "coulomb", False),
-                                                ("stall", "dahl", True), ("dynamic", "lugre", True)])
-def test_newton_jacobian_matches_finite_differences(coupling, law, slack):
-    model = plant_model(_variant(law, slack), coupling)
+@pytest.mark.parametrize("coupling,law,slack,joint", [
+    ("stall", "dahl", False, False), ("dynamic", "dahl", False, False), ("stall", "lugre", False, False),
+    ("dynamic", "coulomb", False, False), ("stall", "dahl", True, False), ("dynamic", "lugre", True, False),
+    ("stall", "dahl", False, True), ("dynamic", "dahl", True, True)])
+def test_newton_jacobian_matches_finite_differences(coupling, law, slack, joint):
+    p = _variant(law, slack)
+    if joint:  # a moving joint against an environment: one more unknown, last
+        from tsmdob.params import Environment
+
+        p = p.replace(environment=Environment(1e6, 20.0),
+                      link=dataclasses.replace(p.link, joint_inertia_kg_m2=1e-6, joint_damping_Nms_per_rad=1e-4))
+    model = plant_model(p, coupling)
     plant, phi = model.kernel_plant(), model.phi
     q, v, z, i_a, th, om = _mid_run_state(coupling)
     f = q.size
@@ -71,26 +78,28 @@ def test_newton_jacobian_matches_finite_differences(coupling, law, slack):
     n = f + off
     T_in = model.tension_in(q[0], i_a, th)
     G0, T0, F0, kt0 = np.empty(f), np.empty(f), np.empty(f), np.empty(f)
-    segment_forces(plant, q, v, z, float(T_in), phi, G0, T0, F0, kt0)
+    segment_forces(plant, q, v, z, float(T_in), phi, G0, T0, F0, kt0, 0.0, 0.0)
     # the step's constants: i(n+1) = ic + di_x dq[0] + gi F_ext(n+1) (values of the size
     # the engine sees for this plant under PI+DOB: gi couples F_ext back into the current)
     ic, di_x, gi, H0 = i_a, 2.0e3 * (-1 if off else 1), 0.3, 0.01
     rng = np.random.default_rng(1)
     # around the predictor h v, with some segments reversing inside the step
     dq = H * v + 0.5 * H * np.abs(v).max() * rng.standard_normal(f)
-    dq = np.concatenate([[H * om + 1e-9] if off else [], dq])
+    dq = np.concatenate([[H * om + 1e-9] if off else [], dq, [2e-7] if joint else []])
+    n = dq.size
+    thr, omr, H0r = (1e-6, 0.05, 0.002) if joint else (0.0, 0.0, 0.0)  # a joint in motion
     work = [np.empty(f) for _ in range(8)]
 
     def residual(x):
         res = np.empty(n)
-        out = step_residual(plant, phi, x, q, v, z, G0, H, ic, di_x, gi, th, om, H0, *work, res)
+        out = step_residual(plant, phi, x, q, v, z, G0, H, ic, di_x, gi, th, om, H0, thr, omr, H0r, *work, res)
         return res, out
 
-    r0, (T_in1, dTin_x, dTin_q1, dTin_f, _, di_f) = residual(dq)
+    r0, (T_in1, dTin_x, dTin_q1, dTin_f, _, di_f, dF_th) = residual(dq)
     lo, di, up = np.zeros(n), np.zeros(n), np.zeros(n)
     q1, v1, z1, dz1, G1, T1, F1, kt1 = work
-    kappa = step_jacobian(plant, phi, H, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di,
-                          up)
+    kappa = step_jacobian(plant, phi, H, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, dF_th, lo,
+                          di, up)
     if slack:
         assert (kt1 == 0).sum() >= 1 and (kt1 > 0).sum() >= f - 2  # the slack branch is exercised
     J = _dense(lo, di, up, kappa)
@@ -103,7 +112,7 @@ def test_newton_jacobian_matches_finite_differences(coupling, law, slack):
         fd[:, j] = (residual(xp)[0] - residual(xm)[0]) / (2 * e)
     scale = np.abs(J).max(axis=1, keepdims=True)
     # central differences at a relative step of 1e-6: accurate to about 1e-6 of a row's scale
-    np.testing.assert_allclose(J / scale, fd / scale, atol=1e-6 if law == "dahl" and not slack else 3e-6)
+    np.testing.assert_allclose(J / scale, fd / scale, atol=1e-6 if law == "dahl" and not (slack or joint) else 3e-6)
     assert kappa != 0.0  # the feedback corner is exercised
 
 

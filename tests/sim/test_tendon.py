@@ -41,7 +41,7 @@ def test_segment_forces_match_the_numpy_reference(friction, slack, T0):
         z = 0.15 * rng.uniform(-1, 1, f)
         T_in = float(rng.uniform(-2, 8))
         G, T, F, kt = (np.empty(f) for _ in range(4))
-        segment_forces(plant, q, v, z, T_in, model.phi, G, T, F, kt)
+        segment_forces(plant, q, v, z, T_in, model.phi, G, T, F, kt, 0.0, 0.0)
         G_np, T_np, F_np = model.forces_np(q, v, z, T_in)
         np.testing.assert_allclose(T, T_np, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(F, F_np, rtol=1e-10, atol=1e-9)
@@ -291,4 +291,84 @@ def test_older_files_get_the_renamed_tendon_keys(tmp_path):
     path = tmp_path / "old.toml"
     path.write_text(dumps_toml(d))
     with pytest.raises(ConfigError, match=r"tendon\.segment_mass_kg is now tendon\.mass_kg"):
+        load_config(path)
+
+
+# ---- a moving joint against an environment -----------------------------------------------
+def _contact(K, D=20.0, J_r=1e-6, B_r=1e-4, p=REAL):
+    from tsmdob.params import Environment
+
+    return p.replace(environment=Environment(K, D),
+                     link=dataclasses.replace(p.link, joint_inertia_kg_m2=J_r, joint_damping_Nms_per_rad=B_r))
+
+
+OPEN_LOOP_PULL = PiecewiseLinear((0.0, 0.01, 0.015, 0.025), (0.0, 0.5, 0.2, 0.2))
+
+
+def test_contact_run_agrees_with_solve_ivp():
+    p = _contact(1e6)
+    ctrl = PI.from_params(NOM)
+    a = simulate_ivp(p, ctrl, Step(5.0), 0.002, method="Radau", rtol=1e-7, atol=1e-9, output_dt_s=1e-5)
+    b = simulate(p, ctrl, Step(5.0), 0.002, output_dt_s=1e-5)
+    n = min(len(a.time), len(b.time))
+    assert np.max(np.abs(a.force[:n] - b.force[:n])) < 0.01 * np.max(np.abs(a.force))
+    assert np.max(np.abs(a.distal_displacement[:n] - b.distal_displacement[:n])) < 0.01 * np.max(
+        np.abs(a.distal_displacement))
+
+
+def test_contact_static_balance_and_the_stiff_limit_is_the_anchor():
+    anchor = simulate(REAL, OpenLoop(), OPEN_LOOP_PULL, 0.025)
+    gaps = []
+    for K in (1e5, 1e6, 1e7, 1e8):
+        p = _contact(K)
+        r = simulate(p, OpenLoop(), OPEN_LOOP_PULL, 0.025, record_states=True)
+        # static force balance at the end of the run (the voltage held for 10 ms):
+        # rho_r T_out = h F_ext, and the contact's displacement x_c = h theta_r = F_ext / K
+        tail = slice(-40, None)
+        np.testing.assert_allclose(r.force[tail], p.link.force_per_tension * r.tension[tail, -1], rtol=1e-3)
+        x_c = r.distal_displacement[tail] * p.link.contact_length_m / p.link.joint_pulley_radius_m
+        np.testing.assert_allclose(r.force[tail], K * x_c, rtol=1e-2)
+        gaps.append(np.max(np.abs(r.force - anchor.force)))
+    # the run converges to the fixed-anchor run as the environment stiffens
+    assert all(a > b for a, b in zip(gaps[:-1], gaps[1:], strict=True))
+    assert gaps[-1] < 1e-3 * np.max(np.abs(anchor.force))
+
+
+def test_a_free_joint_moves_by_the_kinematics():
+    # zero stiffness: F_ext = 0, the joint turns as the tendon pulls it; (5):
+    # rho_l theta_l - delta(l) = rho_r theta_r, with the stall drive's rho_l theta_l the
+    # proximal displacement and delta(l) the tendon's stretch sum (T_i - T_0)/k
+    p = _contact(0.0, D=0.0, B_r=1e-3)
+    r = simulate(p, OpenLoop(), PiecewiseLinear((0.0, 0.01), (0.0, 0.2)), 0.01, output_dt_s=1e-5, record_states=True)
+    assert np.all(r.force == 0.0)
+    stretch = (r.tension - p.tendon.pretension_N).sum(axis=1) / p.tendon.segment_stiffness_N_per_m
+    np.testing.assert_allclose(r.proximal_displacement - stretch, r.distal_displacement, atol=1e-12)
+    assert r.distal_displacement[-1] > 10 * stretch[-1] > 0  # the joint moved, far more than the stretch
+    # and the joint's torque balance (3) without a contact force: rho_r T_out = J_r theta_r'' + B_r theta_r'
+    # (derivatives by central differences of the recorded angle, 10 us apart)
+    omega_r = np.gradient(r.distal_displacement, r.time) / p.link.joint_pulley_radius_m
+    accel = np.gradient(omega_r, r.time)
+    sl = slice(-30, -5)
+    np.testing.assert_allclose(p.link.joint_pulley_radius_m * r.tension[sl, -1], 1e-6 * accel[sl] + 1e-3 * omega_r[sl],
+                               rtol=0.01)
+
+
+def test_environment_from_toml_and_the_bad_inputs(tmp_path):
+    from tsmdob.params import ConfigError, dumps_toml, load_config, params_to_dict
+
+    p = _contact(2e5, D=5.0)
+    path = tmp_path / "contact.toml"
+    path.write_text(dumps_toml(params_to_dict(p)))
+    assert "[environment]" in path.read_text()
+    assert load_config(path) == p
+    assert "[environment]" not in dumps_toml(params_to_dict(REAL))  # the anchor writes no table
+    d = params_to_dict(p)
+    d["environment"]["stiffness_N_per_m"] = -1.0
+    path.write_text(dumps_toml(d))
+    with pytest.raises(ConfigError, match=r"environment\.stiffness_N_per_m must be >= 0, got -1\.0"):
+        load_config(path)
+    d = params_to_dict(p)
+    d["link"]["joint_inertia_kg_m2"] = 0.0
+    path.write_text(dumps_toml(d))
+    with pytest.raises(ConfigError, match=r"link\.joint_inertia_kg_m2 must be > 0 with an \[environment\]"):
         load_config(path)

@@ -4,13 +4,14 @@ the explicit peer (the numpy reference in :mod:`tsmdob.plant` is tested against 
 point by point).
 
 Positions are displacements from the rest state (x_i = (i-1) l/f + q_i, the tendon
-pretensioned to T_0 there), the distal anchor is fixed (q_{f+1} = 0): the springs carry
-T_i = S(T_0 + k (q_{i+1} - q_i)), T_f = T_out = S(T_0 - k q_f) with the spring law S
+pretensioned to T_0 there), the distal end at q_{f+1} (0 at the paper's fixed anchor,
+:mod:`tsmdob.kernels.distal`): the springs carry T_i = S(T_0 + k (q_{i+1} - q_i)),
+T_f = T_out with the spring law S
 (:mod:`tsmdob.kernels.spring`), normal force N_i = phi_i (T_{i-1} + T_i)/2 with
 T_0 := T_in, friction F_i = c_i N_i with the friction law's coefficient c_i
 (:mod:`tsmdob.kernels.friction`), and the net force
 G_i = b (v_{i+1} - 2 v_i + v_{i-1}) + T_i - T_{i-1} - F_i (first segment: b (v_2 - v_1),
-last: v_{f+1} = 0). F_ext = c_y T_out.
+last: v_{f+1} the distal end's).
 """
 
 from __future__ import annotations
@@ -22,17 +23,18 @@ from .spring import spring_tension
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt):
+def segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt, qd, vd):
     """Net force G_i on each segment, tensions T_i (T_f = T_out), friction F_i = c_i N_i
-    and the springs' tangent stiffness kt_i = dT_i/d(stretch) (inlined where it is
-    called; :func:`segment_forces` is the same, called)."""
+    and the springs' tangent stiffness kt_i = dT_i/d(stretch), with the distal end at
+    displacement qd and velocity vd (0, 0 at a fixed anchor; :mod:`tsmdob.kernels.distal`)
+    (inlined where it is called; :func:`segment_forces` is the same, called)."""
     f = q.shape[0]
     k, b, T0 = plant.k, plant.b, plant.T0
     for i in range(f - 1):
         Ti, s = spring_tension(plant, T0 + k * (q[i + 1] - q[i]))
         T[i] = Ti
         kt[i] = s * k
-    Ti, s = spring_tension(plant, T0 - k * q[f - 1])
+    Ti, s = spring_tension(plant, T0 + k * (qd - q[f - 1]))
     T[f - 1] = Ti
     kt[f - 1] = s * k
     for i in range(f):
@@ -40,22 +42,15 @@ def segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt):
         N = 0.5 * phi[i] * (left + T[i])
         F[i] = friction_coefficient(plant, z[i], v[i]) * N
         vl = v[0] if i == 0 else v[i - 1]  # first segment: b (v_2 - v_1)
-        vr = v[i + 1] if i < f - 1 else 0.0
+        vr = v[i + 1] if i < f - 1 else vd
         G[i] = b * (vr - 2.0 * v[i] + vl) + T[i] - left - F[i]
 
 
 @njit(cache=True, error_model="numpy")
-def segment_forces(plant, q, v, z, T_in, phi, G, T, F, kt):
+def segment_forces(plant, q, v, z, T_in, phi, G, T, F, kt, qd, vd):
     """Net force G_i on each segment, tensions T_i (T_f = T_out), friction F_i = c_i N_i
-    and tangent stiffness kt_i."""
-    segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def distal_force(plant, q):
-    """F_ext = c_y T_out at positions q, and dF_ext/dq_f."""
-    T, s = spring_tension(plant, plant.T0 - plant.k * q[q.shape[0] - 1])
-    return plant.c_y * T, -plant.c_y * plant.k * s
+    and tangent stiffness kt_i, the distal end at (qd, vd)."""
+    segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt, qd, vd)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

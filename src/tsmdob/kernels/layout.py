@@ -22,9 +22,11 @@ def index(name: str, names) -> type[IntEnum]:
 #: pretension T0 [N] (the springs' tension at rest, A9), and the parameters of the other
 #: friction laws (tsmdob.kernels.friction): static coefficient mu_s [-], Stribeck
 #: velocity v_s [m/s], micro-damping sigma_1 [s/m], viscous coefficient sigma_2 [s/m],
-#: regularisation velocity v_reg [m/s].
+#: regularisation velocity v_reg [m/s]; the robot joint (tsmdob.kernels.distal): joint pulley
+#: radius rho_r [m], contact length h [m], joint inertia J_r [kg m^2] and damping B_r
+#: [N m s/rad], the environment's stiffness K_env [N/m] and damping D_env [N s/m].
 SEGMENT_PARAMS = ("m", "b", "k", "sigma", "mu_c", "L", "R", "k_emf", "k_torque", "rho_l", "J", "B", "c_y",
-                  "T0", "mu_s", "v_s", "sigma_1", "sigma_2", "v_reg")
+                  "T0", "mu_s", "v_s", "sigma_1", "sigma_2", "v_reg", "rho_r", "h_c", "J_r", "B_r", "K_env", "D_env")
 SEG = index("SegmentParam", SEGMENT_PARAMS)
 
 #: Engine settings: step h [s], Newton force tolerance [N], Newton iteration cap,

@@ -1,14 +1,15 @@
 """A plain explicit peer for the benchmark: classical RK4 on the continuous plant,
 built from the same chain and drive routines as the engine, compiled with numba. It
 needs a step below the stability limit of the chain's top mode and of the Dahl
-relaxation rate sigma |v| / mu_c; it is not used by ``simulate``."""
+relaxation rate sigma |v| / mu_c; it is not used by ``simulate``. Fixed anchor only."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from .chain import distal_force, segment_forces_inline
+from .chain import segment_forces_inline
+from .distal import distal_force
 from .drives import drive_back_emf, drive_shaft_rates, drive_tension
 from .friction import friction_rate
 
@@ -33,12 +34,12 @@ def rhs_into(plant, phi, A, B, C, D, y, r, out, q, v, z, G, T, F, kt):
         z[i] = y[2 * f + i]
     i_a, th, om = y[3 * f], y[3 * f + 1], y[3 * f + 2]
     T_in = drive_tension(plant, q, i_a, th)
-    segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt)
+    segment_forces_inline(plant, q, v, z, T_in, phi, G, T, F, kt, 0.0, 0.0)
     for i in range(f):
         out[i] = v[i]
         out[f + i] = G[i] / plant.m
         out[2 * f + i] = friction_rate(plant, z[i], v[i])
-    yy = distal_force(plant, q)[0]
+    yy = distal_force(plant, q, 0.0, 0.0, 1.0)[0]
     u = D[0, 0] * r + D[0, 1] * yy
     for a in range(nc):
         u += C[0, a] * y[3 * f + 3 + a]
@@ -67,7 +68,7 @@ def run_rk4(plant, phi, A, B, C, D, y, h, n_steps, ref_half, record_every, out_f
     row = 0
     for s in range(n_steps + 1):
         if s % record_every == 0 and row < out_force.shape[0]:
-            out_force[row] = distal_force(plant, y[:f])[0]
+            out_force[row] = distal_force(plant, y[:f], 0.0, 0.0, 1.0)[0]
             row += 1
         if s == n_steps:
             break

@@ -37,8 +37,21 @@ import math
 import numpy as np
 from numba import njit
 
-from .chain import distal_force, segment_forces, segment_forces_inline, segment_jacobian, segment_step_state
+from .chain import segment_forces, segment_forces_inline, segment_jacobian, segment_step_state
 from .controller import controller_accept, controller_feedthrough, controller_outputs, controller_predict
+from .distal import (
+    distal_accept,
+    distal_force,
+    distal_jacobian,
+    distal_load,
+    distal_position,
+    distal_predict,
+    distal_residual,
+    distal_residual_weight,
+    distal_store,
+    distal_unknown_weight,
+    distal_unknowns,
+)
 from .drives import (
     drive_accept,
     drive_begin,
@@ -62,35 +75,43 @@ DRIVE_STATES = 3
 
 
 @njit(cache=True, error_model="numpy")
-def step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, gi, th, om, H0, q1, v1, z1, dz1, G1, T1, F1, kt1, res):
+def step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, gi, th, om, H0, thr, omr, H0r, q1, v1, z1, dz1, G1, T1,
+                  F1, kt1, res):
     """Residual of the trapezoidal step at the unknowns dq: m (v1 - v)/h - (G0 + G1)/2
-    per segment and the drive's rows. The current is i(n+1) = ic + di_x dq[0] + gi
-    F_ext(n+1) (the controller's feedthrough of the measured force). Fills the
-    end-of-step state (q1, v1, z1 with dz1 = d c(n+1)/d dq, forces G1, T1, F1, tangent
-    stiffness kt1). Returns (T_in1, dT_in/d dq[0], dT_in/d dq_1, dT_in/d dq_f, i1,
-    di1/d dq_f)."""
+    per segment, the drive's rows and the distal end's. The current is
+    i(n+1) = ic + di_x dq[0] + gi F_ext(n+1) (the controller's feedthrough of the
+    measured force). Fills the end-of-step state (q1, v1, z1 with dz1 = d c(n+1)/d dq,
+    forces G1, T1, F1, tangent stiffness kt1). Returns (T_in1, dT_in/d dq[0],
+    dT_in/d dq_1, dT_in/d dq[n-1], i1, di1/d dq[n-1], dF_ext/d theta_r)."""
     f = q.shape[0]
     off = drive_unknowns(plant)
     inv_h = 1.0 / h
     segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1)
-    y1, dy1 = distal_force(plant, q1)
-    di_f = gi * dy1
+    thr1, omr1 = distal_accept(plant, dq, thr, omr, h)
+    qd1, vd1 = distal_position(plant, thr1, omr1)
+    y1, dy_q, dy_th = distal_force(plant, q1, thr1, omr1, h)
+    di_f = gi * (dy_q + dy_th)  # the last unknown is q_f (anchor) or the joint's angle
     i1 = ic + gi * y1 + di_x * dq[0]
     T_in1, dTin_x, dTin_q1, dTin_f = drive_end_tension(plant, dq, q1, i1, th, di_x, di_f)
-    segment_forces_inline(plant, q1, v1, z1, T_in1, phi, G1, T1, F1, kt1)
+    segment_forces_inline(plant, q1, v1, z1, T_in1, phi, G1, T1, F1, kt1, qd1, vd1)
     m_h = plant.m * inv_h
     for j in range(f):
         res[off + j] = m_h * (v1[j] - v[j]) - 0.5 * (G0[j] + G1[j])
     drive_residual(plant, dq, res, i1, T_in1, om, H0, h)
-    return T_in1, dTin_x, dTin_q1, dTin_f, i1, di_f
+    distal_residual(plant, dq, res, T1[f - 1], y1, thr, omr, H0r, h)
+    return T_in1, dTin_x, dTin_q1, dTin_f, i1, di_f, dy_th
 
 
 @njit(cache=True, error_model="numpy")
-def step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo, di, up):
+def step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, dF_th, lo, di,
+                  up):
     """d res / d dq at the last residual's state, as a tridiagonal (lo, di, up) and
     the corner kappa (returned) in row ``off``, column n-1."""
     off = drive_unknowns(plant)
+    f = T1.shape[0]
     segment_jacobian(plant, h, phi, T_in1, T1, z1, v1, dz1, kt1, dTin_q1, off, lo, di, up)
+    c_f = friction_coefficient(plant, z1[f - 1], v1[f - 1])
+    distal_jacobian(plant, lo, di, up, c_f, phi[f - 1], kt1[f - 1], dF_th, h)
     c1 = friction_coefficient(plant, z1[0], v1[0])
     return drive_jacobian(plant, phi[0], lo, di, up, c1, di_x, di_f, dTin_x, dTin_f, h)
 
@@ -99,8 +120,10 @@ def step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, d
 def residual_norm(plant, res):
     """Largest residual, each row in N."""
     norm = 0.0
-    for j in range(res.shape[0]):
-        a_r = abs(res[j]) * drive_residual_weight(plant, j)
+    n = res.shape[0]
+    nd = distal_unknowns(plant)
+    for j in range(n):
+        a_r = abs(res[j]) * (distal_residual_weight(plant) if j >= n - nd else drive_residual_weight(plant, j))
         if a_r > norm:
             norm = a_r
     return norm
@@ -153,9 +176,13 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     z = state[2 * f:3 * f].copy()
     xc = state[3 * f + DRIVE_STATES:3 * f + DRIVE_STATES + nc].copy()
     i_a, th, om = state[3 * f], state[3 * f + 1], state[3 * f + 2]
+    joint_base = 3 * f + DRIVE_STATES + nc  # the distal end's state, if it has one
+    thr, omr = distal_load(plant, state, joint_base)
+    omr_prev = 0.0
 
     off = drive_unknowns(plant)
-    n = f + off
+    nd = distal_unknowns(plant)
+    n = f + off + nd
     G0 = np.empty(f)
     G1 = np.empty(f)
     T0 = np.empty(f)
@@ -187,7 +214,7 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     gi = inv_a * 0.5 * gu  # from y(n+1) into i(n+1)
     inv_h = 1.0 / h
 
-    y = distal_force(plant, q)[0]
+    y = distal_force(plant, q, thr, omr, h)[0]
     ym = y + inputs[0, INP.measurement]  # what the controller sees
     r = inputs[0, INP.reference]
     u, dh = controller_outputs(Cc, Dc, xc, r, ym)
@@ -207,12 +234,13 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             F0, F1 = F1, F0
             kt0, kt1 = kt1, kt0
         else:
-            segment_forces(plant, q, v, z, T_in, phi, G0, T0, F0, kt0)
+            qd, vd = distal_position(plant, thr, omr)
+            segment_forces(plant, q, v, z, T_in, phi, G0, T0, F0, kt0, qd, vd)
         status = step_health(diag, t, T_in, T0, i_a, y, u, t_lim)
         if step % record_every == 0 or status != 0:
             if row < rec.shape[0]:
-                record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, drive_proximal(plant, q, th), 0.0, T0, F0, z,
-                           q, v, record_level)
+                record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, drive_proximal(plant, q, th),
+                           -distal_position(plant, thr, omr)[0], T0, F0, z, q, v, record_level)
                 row += 1
         if status != 0:
             diag[DIAG.failure_time_s] = t
@@ -226,9 +254,11 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
         m1 = inputs[step + 1, INP.measurement]
         u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, ym, xpred) + inputs[step + 1, INP.voltage] + gu * m1
         ic, di_x, H0 = drive_begin(plant, v, i_a, om, T_in, inv_a, h, u + u0)
+        H0r = plant.rho_r * T0[f - 1] - plant.h_c * y - plant.B_r * omr  # the joint's torque (3), if any
 
         # ---- Newton on the step displacements --------------------------------
         drive_predict(plant, dq, om, om_prev, h, step == 0)
+        distal_predict(plant, dq, omr, omr_prev, h, step == 0)
         for j in range(f):
             dq[off + j] = 0.5 * h * (3.0 * v[j] - v_prev[j]) if step > 0 else h * v[j]
         it = 0
@@ -238,8 +268,9 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
         alpha = 1.0
         while it < max_iter:
             it += 1
-            T_in1, dTin_x, dTin_q1, dTin_f, _, di_f = step_residual(plant, phi, dq, q, v, z, G0, h, ic, di_x, gi, th,
-                                                                    om, H0, q1, v1, z1, dz1, G1, T1, F1, kt1, res)
+            T_in1, dTin_x, dTin_q1, dTin_f, _, di_f, dF_th = step_residual(
+                plant, phi, dq, q, v, z, G0, h, ic, di_x, gi, th, om, H0, thr, omr, H0r, q1, v1, z1, dz1, G1, T1, F1,
+                kt1, res)
             norm = residual_norm(plant, res)
             if not math.isfinite(norm):
                 break
@@ -257,15 +288,15 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             norm_prev = norm
             for j in range(n):
                 dq_old[j] = dq[j]
-            kappa = step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, lo,
-                                  di, up)
+            kappa = step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f,
+                                  dF_th, lo, di, up)
             for j in range(n):
                 res[j] = -res[j]
             solve_bordered(lo, di, up, kappa, res, p_n, e_0, w, work)
             big = 0.0
             for j in range(n):
                 dq[j] += p_n[j]
-                scale = k * drive_unknown_weight(plant, j)
+                scale = k * (distal_unknown_weight(plant) if j >= n - nd else drive_unknown_weight(plant, j))
                 if abs(p_n[j]) * scale > big:
                     big = abs(p_n[j]) * scale
             if not math.isfinite(big):
@@ -289,7 +320,9 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             v[j] = v1[j]
             q[j] = q1[j]
         th, om = drive_accept(plant, dq, th, om, h)
-        y1 = distal_force(plant, q)[0]
+        omr_prev = omr
+        thr, omr = distal_accept(plant, dq, thr, omr, h)
+        y1 = distal_force(plant, q, thr, omr, h)[0]
         i_a = ic + gi * y1 + di_x * dq[0]
         ym = y1 + m1
         controller_accept(M2, xpred, ym, xc)
@@ -302,4 +335,5 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     state[2 * f:3 * f] = z
     state[3 * f], state[3 * f + 1], state[3 * f + 2] = i_a, th, om
     state[3 * f + DRIVE_STATES:3 * f + DRIVE_STATES + nc] = xc
+    distal_store(plant, state, joint_base, thr, omr)
     return status, step

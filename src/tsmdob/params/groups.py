@@ -15,7 +15,7 @@ import numpy as np
 
 from . import validate as v
 
-__all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Controller", "TSMParams",
+__all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Environment", "Controller", "TSMParams",
            "FRICTION_MODELS", "PRETENSION_HOLDS", "is_default"]
 
 
@@ -318,6 +318,25 @@ class Link:
 
 
 @dataclass(frozen=True)
+class Environment:
+    """What the robot touches at the contact point (``link.contact_length_m`` from the
+    joint axis): a spring and a damper, F_ext = c_y T_0 + K x_c + D x_c', with x_c the
+    contact's displacement into it (its preload c_y T_0 holds the pretension at rest).
+    With an environment the joint (3) moves (``link.joint_inertia_kg_m2`` > 0 then);
+    without one (``TSMParams.environment = None``) the distal end is the paper's fixed
+    anchor."""
+
+    stiffness_N_per_m: float  # K
+    damping_Ns_per_m: float = 0.0  # D
+
+    def __post_init__(self):
+        _coerce(self, "environment", {
+            "stiffness_N_per_m": v.nonnegative,
+            "damping_Ns_per_m": v.nonnegative,
+        })
+
+
+@dataclass(frozen=True)
 class Controller:
     """PI gains (18) and Q-filter time constant (20), Table 4."""
 
@@ -343,11 +362,21 @@ class TSMParams:
     friction: Friction
     link: Link
     controller: Controller
+    #: the environment at the contact (a moving joint), or None: the fixed anchor
+    environment: Environment | None = None
     name: str = field(default="custom", compare=False)
 
     def __post_init__(self):
         for f in fields(self):
             if f.name == "name":
+                continue
+            if f.name == "environment":
+                if self.environment is not None and not isinstance(self.environment, Environment):
+                    raise ValueError(f"environment must be an Environment or None, got "
+                                     f"{type(self.environment).__name__}")
+                if self.environment is not None and self.link.joint_inertia_kg_m2 <= 0.0:
+                    raise ValueError(f"link.joint_inertia_kg_m2 must be > 0 with an [environment] (the joint "
+                                     f"moves), got {self.link.joint_inertia_kg_m2!r}")
                 continue
             want = f.type if isinstance(f.type, type) else globals()[f.type]
             if not isinstance(getattr(self, f.name), want):

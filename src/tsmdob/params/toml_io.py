@@ -14,14 +14,16 @@ import tomllib
 from dataclasses import MISSING, fields
 from pathlib import Path
 
-from .groups import Arc, Controller, Friction, Link, Motor, SheathRoute, Tendon, TSMParams, is_default
+from .groups import Arc, Controller, Environment, Friction, Link, Motor, SheathRoute, Tendon, TSMParams, is_default
 
 __all__ = ["load_config", "save_config", "params_from_dict", "params_to_dict", "dumps_toml",
            "read_toml"]
 
 GROUPS = {"motor": Motor, "tendon": Tendon, "friction": Friction, "link": Link,
           "controller": Controller}
-PARAM_SECTIONS = ("motor", "tendon", "route", "friction", "link", "controller")
+PARAM_SECTIONS = ("motor", "tendon", "route", "friction", "link", "controller", "environment")
+#: sections that may be left out (``[environment]``: absent means the fixed anchor)
+OPTIONAL_SECTIONS = ("environment",)
 #: keys of older files and what replaced them (a mesh-independent tendon)
 RENAMED = {"tendon.segment_mass_kg": "tendon.mass_kg, the whole tendon's mass (segment_mass_kg x segments)",
            "tendon.damping_Ns_per_m": "tendon.damping_Ns, the tendon's strain damping "
@@ -60,9 +62,11 @@ def params_from_dict(data: dict, *, source: str = "config", name: str = "custom"
             raise ConfigError(f"unknown section [{unknown[0]}] "
                               f"(allowed: {', '.join(PARAM_SECTIONS)})")
         for sec in PARAM_SECTIONS:
-            if sec not in data:
+            if sec not in data and sec not in OPTIONAL_SECTIONS:
                 raise ConfigError(f"missing section [{sec}]")
         groups = {sec: _group_from_table(cls, data[sec], sec) for sec, cls in GROUPS.items()}
+        if "environment" in data:
+            groups["environment"] = _group_from_table(Environment, data["environment"], "environment")
         route = data["route"]
         if not isinstance(route, dict) or set(route) != {"arcs"}:
             raise ConfigError(f"[route] must have exactly the key 'arcs', got {route!r}")
@@ -80,6 +84,8 @@ def params_to_dict(params: TSMParams) -> dict:
     out = {}
     for sec in PARAM_SECTIONS:
         group = getattr(params, sec)
+        if group is None:  # an optional section left out
+            continue
         if sec == "route":
             out[sec] = {"arcs": [{"length_m": a.length_m, "radius_m": a.radius_m}
                                  for a in group.arcs]}

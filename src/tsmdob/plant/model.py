@@ -64,11 +64,13 @@ COMMON_CHANNELS = {"time": "s", "reference": "N", "force": "N", "voltage": "V", 
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Layout of the state vector y = [q, v, z, i_a, theta_l, omega_l, xc] that the
-    engine, the explicit peer and the numpy reference share."""
+    """Layout of the state vector y = [q, v, z, i_a, theta_l, omega_l, xc] (then
+    theta_r, omega_r of a moving joint, ``joint``) that the engine, the explicit peer and
+    the numpy reference share."""
 
     f: int
     nc: int
+    joint: bool = False
 
     @property
     def q(self):
@@ -99,25 +101,35 @@ class StateLayout:
         return slice(3 * self.f + 3, 3 * self.f + 3 + self.nc)
 
     @property
-    def size(self):
+    def theta_r(self):
         return 3 * self.f + 3 + self.nc
 
+    @property
+    def omega_r(self):
+        return 3 * self.f + 4 + self.nc
 
-def segment_forces_np(q, v, z, T_in, phi, k, b, *, T0=0.0, tension_only=False):
+    @property
+    def size(self):
+        return 3 * self.f + 3 + self.nc + (2 if self.joint else 0)
+
+
+def segment_forces_np(q, v, z, T_in, phi, k, b, *, T0=0.0, tension_only=False, qd=0.0, vd=0.0):
     """numpy reference of :func:`tsmdob.kernels.chain.segment_forces`: (G, T, F) for q,
     v and the friction coefficients z (Dahl's state; for other laws
     :func:`friction_coefficient_np`) of shape (..., f) and T_in of shape (...), with
-    pretension ``T0`` and, if ``tension_only``, springs that carry tension only."""
+    pretension ``T0``, if ``tension_only`` springs that carry tension only, and the
+    distal end at displacement ``qd`` and velocity ``vd`` (0 at the fixed anchor)."""
     q, v, z = np.asarray(q, float), np.asarray(v, float), np.asarray(z, float)
+    qd, vd = np.asarray(qd, float), np.asarray(vd, float)
     T = np.empty_like(q)
     T[..., :-1] = T0 + k * (q[..., 1:] - q[..., :-1])
-    T[..., -1] = T0 - k * q[..., -1]
+    T[..., -1] = T0 + k * (qd - q[..., -1])
     if tension_only:
         T = np.maximum(T, 0.0)
     left = np.concatenate([np.asarray(T_in, float)[..., None], T[..., :-1]], axis=-1)
     F = z * 0.5 * phi * (left + T)
     vl = np.concatenate([v[..., :1], v[..., :-1]], axis=-1)
-    vr = np.concatenate([v[..., 1:], np.zeros_like(v[..., :1])], axis=-1)
+    vr = np.concatenate([v[..., 1:], np.broadcast_to(vd, v[..., :1].shape[:-1])[..., None]], axis=-1)
     G = b * (vr - 2 * v + vl) + T - left - F
     return G, T, F
 
@@ -183,7 +195,7 @@ class PlantModel(ABC):
         return np.ascontiguousarray(self.params.segment_wrap_rad, dtype=float)
 
     def layout(self, nc: int) -> StateLayout:
-        return StateLayout(self.f, nc)
+        return StateLayout(self.f, nc, self.params.environment is not None)
 
     @staticmethod
     def param_names() -> tuple:
@@ -256,19 +268,21 @@ class SegmentPlant(PlantModel):
     @property
     def kernel_type(self) -> type:
         p = self.params
-        return make_kernel_type(self.coupling, p.friction.model, "tension_only" if p.tendon.slack else "linear")
+        return make_kernel_type(self.coupling, p.friction.model, "tension_only" if p.tendon.slack else "linear",
+                                "anchor" if p.environment is None else "joint")
 
     @property
     def friction_law(self) -> str:
         return self.params.friction.model
 
-    def forces_np(self, q, v, z, T_in):
-        """(G, T, F) of the chain at states q, v, z (shape (..., f)) and T_in: the numpy
-        reference with this model's friction and spring laws."""
+    def forces_np(self, q, v, z, T_in, theta_r=0.0, omega_r=0.0):
+        """(G, T, F) of the chain at states q, v, z (shape (..., f)), T_in and the joint's
+        state: the numpy reference with this model's friction and spring laws."""
         g = dict(zip(self.param_names(), self.par_vector, strict=True))
         c = friction_coefficient_np(self.friction_law, g, z, v)
+        qd, vd = -g["rho_r"] * np.asarray(theta_r, float), -g["rho_r"] * np.asarray(omega_r, float)
         return segment_forces_np(q, v, c, T_in, self.phi, g["k"], g["b"], T0=g["T0"],
-                                 tension_only=self.params.tendon.slack)
+                                 tension_only=self.params.tendon.slack, qd=qd, vd=vd)
 
     def param_values(self) -> dict:
         p = self.params
@@ -287,13 +301,27 @@ class SegmentPlant(PlantModel):
             "T0": t.pretension_N, "mu_s": fr.mu_s, "v_s": fr.stribeck_velocity_m_per_s,
             "sigma_1": fr.microdamping_s_per_m, "sigma_2": fr.viscous_coefficient_s_per_m,
             "v_reg": fr.regularization_velocity_m_per_s,
+            "rho_r": ln.joint_pulley_radius_m, "h_c": ln.contact_length_m, "J_r": ln.joint_inertia_kg_m2,
+            "B_r": ln.joint_damping_Nms_per_rad,
+            "K_env": 0.0 if p.environment is None else p.environment.stiffness_N_per_m,
+            "D_env": 0.0 if p.environment is None else p.environment.damping_Ns_per_m,
         }
 
-    def distal_force_np(self, q):
-        """F_ext = c_y T_out from the positions q (shape (..., f)), N."""
+    def distal_force_np(self, q, theta_r=0.0, omega_r=0.0):
+        """F_ext from the positions q (shape (..., f)) and the joint's state, N: c_y T_out at
+        the fixed anchor, the environment's force with a moving joint."""
         g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        if self.params.environment is not None:
+            h = g["h_c"]
+            return g["c_y"] * g["T0"] + g["K_env"] * h * np.asarray(theta_r) + g["D_env"] * h * np.asarray(omega_r)
         T_out = g["T0"] - g["k"] * np.asarray(q, float)[..., -1]
         return g["c_y"] * (np.maximum(T_out, 0.0) if self.params.tendon.slack else T_out)
+
+    def force_from_state(self, state, nc: int) -> float:
+        """F_ext at a state vector of :meth:`layout` (nc controller states), N."""
+        lay = self.layout(nc)
+        th, om = (state[lay.theta_r], state[lay.omega_r]) if lay.joint else (0.0, 0.0)
+        return float(self.distal_force_np(state[lay.q], th, om))
 
     def friction_rate_np(self, g, z, v):
         """dz/dt of the friction law (numpy reference of the kernel's ``friction_rate``);
@@ -321,13 +349,18 @@ class SegmentPlant(PlantModel):
             q, v, z = y[lay.q], y[lay.v], y[lay.z]
             i_a, th, om = y[lay.i], y[lay.theta], y[lay.omega]
             xc = y[lay.xc]
+            thr, omr = (y[lay.theta_r], y[lay.omega_r]) if lay.joint else (0.0, 0.0)
             T_in = self.tension_in(q[0], i_a, th)
-            G, T, _ = self.forces_np(q, v, z, T_in)
+            G, T, _ = self.forces_np(q, v, z, T_in, thr, omr)
             dy = np.zeros_like(y)
             dy[lay.q] = v
             dy[lay.v] = G / m
             dy[lay.z] = self.friction_rate_np(g, z, v)
-            w = np.array([reference(t), g["c_y"] * T[-1]])
+            F_ext = self.distal_force_np(q, thr, omr)
+            if lay.joint:  # the joint (3)
+                dy[lay.theta_r] = omr
+                dy[lay.omega_r] = (g["rho_r"] * T[-1] - g["h_c"] * F_ext - g["B_r"] * omr) / g["J_r"]
+            w = np.array([reference(t), F_ext])
             u = ctrl_C[0] @ xc + ctrl_D[0] @ w + u_hold
             dy[lay.i] = (u - g["R"] * i_a - self._back_emf(g, v[0], om)) / g["L"]
             dy[lay.theta], dy[lay.omega] = self._shaft_rates(g, i_a, om, T_in)
@@ -421,6 +454,10 @@ class SegmentPlant(PlantModel):
         S[lay.theta, lay.omega] = True
         S[lay.omega, [lay.i, lay.theta, lay.omega, 0]] = True
         S[lay.xc, :] = True
+        if lay.joint:
+            S[lay.theta_r, lay.omega_r] = True
+            S[lay.omega_r, :] = True
+            S[:, lay.theta_r] = S[:, lay.omega_r] = True
         return S
 
 

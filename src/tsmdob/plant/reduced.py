@@ -28,7 +28,8 @@ class ReducedStallPlant(StallSegmentPlant):
         super().__init__(params)
         t, fr = self.params.tendon, self.params.friction
         for field, value, want in (("friction.model", fr.model, "dahl"), ("tendon.slack", t.slack, False),
-                                   ("tendon.pretension_N", t.pretension_N, 0.0)):
+                                   ("tendon.pretension_N", t.pretension_N, 0.0),
+                                   ("environment", self.params.environment, None)):
             if value != want:
                 raise ValueError(f"the reduced plant (coupling 'stall_reduced') models the paper's tendon only: "
                                  f"{field} must be {want!r}, got {value!r}; use coupling = 'stall'")

@@ -67,15 +67,16 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
     i_a, th = Y[:, lay.i], Y[:, lay.theta]
     p = model.par_vector
     T_in = model.tension_in(q[:, 0], i_a, th)
-    _, T, F = model.forces_np(q, vel, z, T_in)
+    thr, omr = (Y[:, lay.theta_r], Y[:, lay.omega_r]) if lay.joint else (np.zeros_like(th), np.zeros_like(th))
+    _, T, F = model.forces_np(q, vel, z, T_in, thr, omr)
     r = np.asarray(ref(sol.t), float)
-    y = p[SEG.c_y] * T[:, -1]
+    y = model.distal_force_np(q, thr, omr)
     W = np.column_stack([r, y])
     U = Y[:, lay.xc] @ ctrl.C.T + W @ ctrl.D.T
     U[:, 0] += model.holding_voltage()
     ch = {"time": sol.t, "reference": r, "force": y, "voltage": U[:, 0], "d_hat": U[:, 1],
           "current": i_a, "tension_in": T_in, "proximal_displacement": model.proximal_displacement_np(q[:, 0], th),
-          "distal_displacement": np.zeros_like(th), "tension": T, "friction": F, "dahl": z,
+          "distal_displacement": p[SEG.rho_r] * thr, "tension": T, "friction": F, "dahl": z,
           "position": q, "velocity": vel, "theta": th, "omega": Y[:, lay.omega]}
     ch = {k: val for k, val in ch.items() if k in model.channels}
     meta = {"params": model.params.name, "controller": ctrl.kind, "coupling": model.name,

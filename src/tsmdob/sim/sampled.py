@@ -209,7 +209,6 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     diag_all[:N_DIAG] = (-1.0, np.inf, 0.0, 0.0, -1.0)
     rng = np.random.default_rng(settings.noise_seed)
     noise = rng.normal(0.0, settings.noise_std_N, n_samples) if settings.noise_std_N > 0 else np.zeros(n_samples)
-    lay = prep.model.layout(prep.nc)
     u_hold = prep.model.holding_voltage()
     history = [0.0] * settings.delay_samples
     meas = np.empty(n_samples)
@@ -226,7 +225,7 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     warm_up(prep)
     t0 = _time.perf_counter()
     for kk in range(n_samples):
-        y_now = float(prep.model.distal_force_np(state[lay.q]))
+        y_now = prep.model.force_from_state(state, prep.nc)
         f_log[kk] = y_now
         history.append(y_now)
         y = history.pop(0) + noise[kk] + v_samples[kk]
