@@ -372,3 +372,12 @@ def test_environment_from_toml_and_the_bad_inputs(tmp_path):
     path.write_text(dumps_toml(d))
     with pytest.raises(ConfigError, match=r"link\.joint_inertia_kg_m2 must be > 0 with an \[environment\]"):
         load_config(path)
+
+
+def test_a_sweep_draw_keeps_the_static_coefficient_above_the_coulomb_one():
+    from tsmdob.robust.uncertainty import with_physical_values
+
+    p = with_physical_values(_with(friction=LUGRE), {"coulomb_coefficient": 0.3, "static_coefficient": 0.2})
+    assert p.friction.coulomb_coefficient == 0.3 and p.friction.mu_s == 0.3
+    p = with_physical_values(_with(friction=LUGRE), {"coulomb_coefficient": 0.1, "static_coefficient": 0.2})
+    assert p.friction.mu_s == 0.2

@@ -303,19 +303,29 @@ def latin_hypercube(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
 
 
 def with_physical_values(base: TSMParams, values: dict) -> TSMParams:
-    """A copy of ``base`` with the named :data:`PHYSICAL_PARAMETERS` set (and, for the
-    dynamic model, ``inertia_kg_m2`` / ``damping_Nms_per_rad`` of the motor)."""
+    """A copy of ``base`` with the named :data:`PHYSICAL_PARAMETERS` and
+    :data:`PLANT_PARAMETERS` set (and, for the dynamic model, ``inertia_kg_m2`` /
+    ``damping_Nms_per_rad`` of the motor). Each group is replaced once with all its new
+    values; a drawn static coefficient below the drawn Coulomb one is raised to it (the
+    LuGre law needs mu_s >= mu_c)."""
     import dataclasses
 
     from ..params.groups import SheathRoute
 
     p = base
+    by_group: dict[str, dict] = {}
     for name, val in values.items():
         if name == "route_radius_m":
             p = p.replace(route=SheathRoute.single_arc(p.tendon.length_m, val))
             continue
         group, attr = {**PHYSICAL_PARAMETERS, **PLANT_PARAMETERS}.get(name, ("motor", name))
-        p = p.replace(**{group: dataclasses.replace(getattr(p, group), **{attr: val})})
+        by_group.setdefault(group, {})[attr] = val
+    fr = by_group.get("friction", {})
+    if "static_coefficient" in fr:
+        fr["static_coefficient"] = max(fr["static_coefficient"],
+                                       fr.get("coulomb_coefficient", p.friction.coulomb_coefficient))
+    for group, changes in by_group.items():
+        p = p.replace(**{group: dataclasses.replace(getattr(p, group), **changes)})
     return p
 
 
