@@ -1,7 +1,7 @@
 """Figures of the README's "The tendons users build" section: the capstan hysteresis
 loop T_out(T_in) under each friction law, a release of the force to zero under PI
-with the paper's linear springs against a tension-only tendon, and a moving joint
-pressing on environments of two stiffnesses.
+with the paper's linear springs against a tension-only tendon, a moving joint
+pressing on environments of two stiffnesses, and a pull-pull pair through its dead band.
 
     python docs/make_tendon_figures.py [OUT_DIR]
 """
@@ -99,12 +99,33 @@ def contact_figure(path: Path):
     plt.close(fig)
 
 
+def pull_pull_figure(path: Path):
+    from tsmdob.params import Drive
+
+    p = REAL.replace(drive=Drive("pull_pull"), tendon=dataclasses.replace(REAL.tendon, pretension_N=3.0, slack=True))
+    volts = PiecewiseLinear((0.0, 0.25, 0.75, 1.0), (0.0, 0.4, -0.4, 0.0))
+    r = simulate(p, OpenLoop(), volts, 1.0, output_dt_s=5e-4)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+    axes[0].plot(r.proximal_displacement * 1e6, r.force, "C0", lw=1.2)
+    axes[0].set(xlabel="pulley rim travel rho_l theta_l [um]", ylabel="F_ext [N]",
+                title="pull-pull, T_0 = 3 N: the dead band")
+    axes[1].plot(r.time, r.tension_in, "C3", lw=1, label="T_in, tendon a")
+    axes[1].plot(r.time, r.tension_in_b, "C2", lw=1, label="T_in, tendon b")
+    axes[1].plot(r.time, r.force, "k", lw=1, label="F_ext")
+    axes[1].set(xlabel="time [s]", ylabel="[N]", title="open loop, voltage +-0.4 V, slack = true")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(out="docs"):
     out = Path(out)
     hysteresis_figure(out / "friction_laws.png")
     release_figure(out / "slack_release.png")
     contact_figure(out / "contact.png")
-    print(f"wrote friction_laws.png, slack_release.png, contact.png to {out}")
+    pull_pull_figure(out / "pull_pull.png")
+    print(f"wrote friction_laws.png, slack_release.png, contact.png, pull_pull.png to {out}")
 
 
 if __name__ == "__main__":

@@ -44,8 +44,9 @@ INP = index("Input", INPUTS)
 #: Fixed leading columns of a record row; then T_1..T_f, F_1..F_f, z_1..z_f, q_1..q_f, v_1..v_f.
 #: The proximal displacement [m] is the tendon's at the motor pulley, positive when pulled
 #: toward the motor; the distal one the contact's, positive toward the motor (0 at a fixed anchor).
-RECORD_COLUMNS = ("time", "reference", "force", "voltage", "d_hat", "current", "tension_in", "theta", "omega",
-                  "proximal_displacement", "distal_displacement")
+#: ``tension_in_b`` is the second tendon's T_in of a pull-pull drive (0 otherwise).
+RECORD_COLUMNS = ("time", "reference", "force", "voltage", "d_hat", "current", "tension_in", "tension_in_b", "theta",
+                  "omega", "proximal_displacement", "distal_displacement")
 COL = {name: j for j, name in enumerate(RECORD_COLUMNS)}
 NCOL_FIXED = len(RECORD_COLUMNS)
 #: Per-segment blocks recorded at record_level 1 and 2.

@@ -133,7 +133,8 @@ def run_play_chain(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps,
             if row < rec.shape[0]:
                 for j in range(f - 1, -1, -1):  # positions from the tensions (anchor fixed)
                     q[j] = (q[j + 1] if j < f - 1 else 0.0) - T[j] / k
-                record_row(rec, row, t, r, y, u, dh, i_a, T_in, 0.0, 0.0, -q[0], 0.0, T, Fr, z, q, v, record_level)
+                record_row(rec, row, t, r, y, u, dh, i_a, T_in, 0.0, 0.0, 0.0, -q[0], 0.0, T, Fr, z, q, v,
+                           record_level)
                 row += 1
         if status != 0:
             diag[DIAG.failure_time_s] = t

@@ -130,7 +130,7 @@ def residual_norm(plant, res):
 
 
 @njit(cache=True, error_model="numpy")
-def record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, prox, dist, T0, F0, z, q, v, record_level):
+def record_row(rec, row, t, r, y, u, dh, i_a, T_in, T_in_b, th, om, prox, dist, T0, F0, z, q, v, record_level):
     rec[row, 0] = t
     rec[row, 1] = r
     rec[row, 2] = y
@@ -138,10 +138,11 @@ def record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, prox, dist, T0, F0, 
     rec[row, 4] = dh
     rec[row, 5] = i_a
     rec[row, 6] = T_in
-    rec[row, 7] = th
-    rec[row, 8] = om
-    rec[row, 9] = prox
-    rec[row, 10] = dist
+    rec[row, 7] = T_in_b
+    rec[row, 8] = th
+    rec[row, 9] = om
+    rec[row, 10] = prox
+    rec[row, 11] = dist
     f = q.shape[0]
     base = NCOL_FIXED
     if record_level >= 1:
@@ -239,7 +240,7 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
         status = step_health(diag, t, T_in, T0, i_a, y, u, t_lim)
         if step % record_every == 0 or status != 0:
             if row < rec.shape[0]:
-                record_row(rec, row, t, r, y, u, dh, i_a, T_in, th, om, drive_proximal(plant, q, th),
+                record_row(rec, row, t, r, y, u, dh, i_a, T_in, 0.0, th, om, drive_proximal(plant, q, th),
                            -distal_position(plant, thr, omr)[0], T0, F0, z, q, v, record_level)
                 row += 1
         if status != 0:

@@ -1,6 +1,6 @@
 """Parameter groups, presets and TOML configuration."""
 
-from .groups import Arc, Controller, Environment, Friction, Link, Motor, SheathRoute, Tendon, TSMParams
+from .groups import Arc, Controller, Drive, Environment, Friction, Link, Motor, SheathRoute, Tendon, TSMParams
 from .presets import PRESETS, load_preset, preset_names
 from .toml_io import (
     ConfigError,
@@ -12,6 +12,6 @@ from .toml_io import (
     save_config,
 )
 
-__all__ = ["Arc", "Controller", "Environment", "Friction", "Link", "Motor", "SheathRoute", "Tendon",
+__all__ = ["Arc", "Controller", "Drive", "Environment", "Friction", "Link", "Motor", "SheathRoute", "Tendon",
            "TSMParams", "PRESETS", "load_preset", "preset_names", "ConfigError", "load_config",
            "save_config", "params_from_dict", "params_to_dict", "dumps_toml", "read_toml"]

@@ -15,7 +15,8 @@ import numpy as np
 
 from . import validate as v
 
-__all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Environment", "Controller", "TSMParams",
+__all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Environment", "Drive", "Controller",
+           "TSMParams",
            "FRICTION_MODELS", "PRETENSION_HOLDS", "is_default"]
 
 
@@ -337,6 +338,19 @@ class Environment:
 
 
 @dataclass(frozen=True)
+class Drive:
+    """How the motor drives the joint: ``"single"`` (the paper's one tendon) or
+    ``"pull_pull"``: two tendons antagonistic on one motor pulley and one joint pulley
+    (tendon b from ``tendon_b``, ``route_b``, ``friction_b``, copies of tendon a's where
+    absent; :mod:`tsmdob.kernels.pull_pull`)."""
+
+    kind: str = "single"
+
+    def __post_init__(self):
+        _coerce(self, "drive", {"kind": lambda n, x: v.choice(n, x, ("single", "pull_pull"))})
+
+
+@dataclass(frozen=True)
 class Controller:
     """PI gains (18) and Q-filter time constant (20), Table 4."""
 
@@ -352,6 +366,11 @@ class Controller:
         })
 
 
+#: optional groups of TSMParams (None: left out) and their types
+OPTIONAL_GROUPS = {"environment": Environment, "drive": Drive, "tendon_b": Tendon, "route_b": SheathRoute,
+                   "friction_b": Friction}
+
+
 @dataclass(frozen=True)
 class TSMParams:
     """A complete motor-driven tendon-sheath mechanism with its controller gains."""
@@ -364,6 +383,12 @@ class TSMParams:
     controller: Controller
     #: the environment at the contact (a moving joint), or None: the fixed anchor
     environment: Environment | None = None
+    #: the drive (None: the paper's single tendon) and, for a pull-pull drive, tendon b's
+    #: sections (None: copies of tendon a's)
+    drive: Drive | None = None
+    tendon_b: Tendon | None = None
+    route_b: SheathRoute | None = None
+    friction_b: Friction | None = None
     name: str = field(default="custom", compare=False)
 
     def __post_init__(self):
@@ -378,6 +403,12 @@ class TSMParams:
                     raise ValueError(f"link.joint_inertia_kg_m2 must be > 0 with an [environment] (the joint "
                                      f"moves), got {self.link.joint_inertia_kg_m2!r}")
                 continue
+            if f.name in OPTIONAL_GROUPS:
+                val = getattr(self, f.name)
+                if val is not None and not isinstance(val, OPTIONAL_GROUPS[f.name]):
+                    raise ValueError(f"{f.name} must be a {OPTIONAL_GROUPS[f.name].__name__} or None, got "
+                                     f"{type(val).__name__}")
+                continue
             want = f.type if isinstance(f.type, type) else globals()[f.type]
             if not isinstance(getattr(self, f.name), want):
                 raise ValueError(
@@ -387,6 +418,39 @@ class TSMParams:
             raise ValueError(
                 f"route length (sum of route.arcs[].length_m) must equal tendon.length_m "
                 f"within 1e-9 relative, got {lr!r} against {lt!r}")
+        if not self.pull_pull:
+            for name in ("tendon_b", "route_b", "friction_b"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"[{name}] needs drive.kind = 'pull_pull', got "
+                                     f"{'single' if self.drive is None else self.drive.kind!r}")
+        else:
+            b = self.tendon_b_params
+            lr, lt = b.route.length_m, b.tendon.length_m
+            if not math.isclose(lr, lt, rel_tol=1e-9, abs_tol=0.0):
+                raise ValueError(f"route_b length must equal tendon_b.length_m within 1e-9 relative, got {lr!r} "
+                                 f"against {lt!r}")
+            if b.friction.model != self.friction.model:
+                raise ValueError(f"friction_b.model must equal friction.model ({self.friction.model!r}), got "
+                                 f"{b.friction.model!r}")
+            if b.tendon.slack != self.tendon.slack:
+                raise ValueError(f"tendon_b.slack must equal tendon.slack ({self.tendon.slack!r}), got "
+                                 f"{b.tendon.slack!r}")
+            if self.environment is not None:
+                raise ValueError("a pull-pull drive ties both tendons to the joint as fixed anchors: leave out "
+                                 "[environment]")
+
+    @property
+    def pull_pull(self) -> bool:
+        """Whether the drive is the pull-pull pair."""
+        return self.drive is not None and self.drive.kind == "pull_pull"
+
+    @property
+    def tendon_b_params(self) -> TSMParams:
+        """Tendon b of a pull-pull drive as a single-tendon parameter set (its tendon,
+        route and friction, tendon a's where not given; the rest shared)."""
+        return dataclasses.replace(self, tendon=self.tendon_b or self.tendon, route=self.route_b or self.route,
+                                   friction=self.friction_b or self.friction, drive=None, tendon_b=None,
+                                   route_b=None, friction_b=None)
 
     def replace(self, **groups) -> TSMParams:
         """A copy with whole groups replaced, e.g. ``p.replace(friction=Friction(...))``."""

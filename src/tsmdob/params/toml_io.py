@@ -14,16 +14,31 @@ import tomllib
 from dataclasses import MISSING, fields
 from pathlib import Path
 
-from .groups import Arc, Controller, Environment, Friction, Link, Motor, SheathRoute, Tendon, TSMParams, is_default
+from .groups import (
+    Arc,
+    Controller,
+    Drive,
+    Environment,
+    Friction,
+    Link,
+    Motor,
+    SheathRoute,
+    Tendon,
+    TSMParams,
+    is_default,
+)
 
 __all__ = ["load_config", "save_config", "params_from_dict", "params_to_dict", "dumps_toml",
            "read_toml"]
 
 GROUPS = {"motor": Motor, "tendon": Tendon, "friction": Friction, "link": Link,
           "controller": Controller}
-PARAM_SECTIONS = ("motor", "tendon", "route", "friction", "link", "controller", "environment")
-#: sections that may be left out (``[environment]``: absent means the fixed anchor)
-OPTIONAL_SECTIONS = ("environment",)
+PARAM_SECTIONS = ("motor", "tendon", "route", "friction", "link", "controller", "environment", "drive", "tendon_b",
+                  "route_b", "friction_b")
+#: sections that may be left out (``[environment]``: the fixed anchor; ``[drive]``: one
+#: tendon; ``[tendon_b]``, ``[route_b]``, ``[friction_b]``: copies of tendon a's)
+OPTIONAL_SECTIONS = {"environment": Environment, "drive": Drive, "tendon_b": Tendon, "friction_b": Friction,
+                     "route_b": None}
 #: keys of older files and what replaced them (a mesh-independent tendon)
 RENAMED = {"tendon.segment_mass_kg": "tendon.mass_kg, the whole tendon's mass (segment_mass_kg x segments)",
            "tendon.damping_Ns_per_m": "tendon.damping_Ns, the tendon's strain damping "
@@ -54,6 +69,15 @@ def _group_from_table(cls, table, where: str):
     return cls(**table)
 
 
+def _route(route, sec: str) -> SheathRoute:
+    if not isinstance(route, dict) or set(route) != {"arcs"}:
+        raise ConfigError(f"[{sec}] must have exactly the key 'arcs', got {route!r}")
+    arcs = route["arcs"]
+    if not isinstance(arcs, list):
+        raise ConfigError(f"{sec}.arcs must be an array of tables, got {arcs!r}")
+    return SheathRoute(tuple(_group_from_table(Arc, a, f"{sec}.arcs[{j}]") for j, a in enumerate(arcs)))
+
+
 def params_from_dict(data: dict, *, source: str = "config", name: str = "custom") -> TSMParams:
     """Build :class:`TSMParams` from a dict shaped like the TOML file."""
     try:
@@ -65,17 +89,10 @@ def params_from_dict(data: dict, *, source: str = "config", name: str = "custom"
             if sec not in data and sec not in OPTIONAL_SECTIONS:
                 raise ConfigError(f"missing section [{sec}]")
         groups = {sec: _group_from_table(cls, data[sec], sec) for sec, cls in GROUPS.items()}
-        if "environment" in data:
-            groups["environment"] = _group_from_table(Environment, data["environment"], "environment")
-        route = data["route"]
-        if not isinstance(route, dict) or set(route) != {"arcs"}:
-            raise ConfigError(f"[route] must have exactly the key 'arcs', got {route!r}")
-        arcs = route["arcs"]
-        if not isinstance(arcs, list):
-            raise ConfigError(f"route.arcs must be an array of tables, got {arcs!r}")
-        route = SheathRoute(tuple(
-            _group_from_table(Arc, a, f"route.arcs[{j}]") for j, a in enumerate(arcs)))
-        return TSMParams(route=route, name=name, **groups)
+        for sec, cls in OPTIONAL_SECTIONS.items():
+            if sec in data:
+                groups[sec] = _route(data[sec], sec) if cls is None else _group_from_table(cls, data[sec], sec)
+        return TSMParams(route=_route(data["route"], "route"), name=name, **groups)
     except ValueError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
@@ -86,7 +103,7 @@ def params_to_dict(params: TSMParams) -> dict:
         group = getattr(params, sec)
         if group is None:  # an optional section left out
             continue
-        if sec == "route":
+        if sec in ("route", "route_b"):
             out[sec] = {"arcs": [{"length_m": a.length_m, "radius_m": a.radius_m}
                                  for a in group.arcs]}
         else:

@@ -13,7 +13,9 @@ from .model import (
     register_plant_model,
     segment_forces_np,
 )
+from .pull_pull import PullPullDynamicPlant, PullPullStallPlant
 from .reduced import ReducedStallPlant
 
-__all__ = ["ReducedStallPlant", "PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant",
+__all__ = ["ReducedStallPlant", "PullPullStallPlant", "PullPullDynamicPlant",
+           "PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant",
            "StateLayout", "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]

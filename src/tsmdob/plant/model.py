@@ -229,6 +229,11 @@ class PlantModel(ABC):
     def tension_in(self, q1, i_a, theta):
         """T_in from q_1, the current and the shaft angle (numpy, any shape)."""
 
+    def tension_in_states(self, q, i_a, theta):
+        """T_in at states q (shape (..., f)): :meth:`tension_in` of q_1 (a pull-pull drive
+        gives the pair (T_in,a, T_in,b))."""
+        return self.tension_in(np.asarray(q)[..., 0], i_a, theta)
+
     def holding_current(self) -> float:
         """i_0, the current whose torque holds the pretension T_0 at rest, A:
         rho_l T_0 / (eta n_g K_t)."""
@@ -527,6 +532,8 @@ def plant_model(params: TSMParams, model="stall") -> PlantModel:
         return model
     if isinstance(model, type) and issubclass(model, PlantModel):
         return model(params)
+    if getattr(params, "pull_pull", False) and model in ("stall", "dynamic"):
+        model = f"pull_pull_{model}"  # the coupling of the pull-pull drive (tsmdob.plant.pull_pull)
     if model not in PLANT_MODELS:
         raise ValueError(f"coupling must be one of {', '.join(PLANT_MODELS)}, got {model!r}")
     return PLANT_MODELS[model](params)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .engine import DEFAULT_STEP_S, check_status, prepare, to_result
+from .engine import DEFAULT_STEP_S, check_status, prepare, run, to_result
 from .metrics import DEFAULT_TAIL_FRACTION, limit_cycle
 from .result import SimulationError
 
@@ -92,12 +92,17 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
         done = np.zeros(nb, dtype=np.int64)
         diag = np.zeros((nb, preps[0].diag_buffer().size))
         kc = [pr.kernel_controller for pr in part]
-        part[0].model.batch_kernel(
-            part[0].kernel_plant, np.array([pr.kernel_plant for pr in part], float), np.stack([pr.phi for pr in part]),
-            np.stack([c.M1 for c in kc]).reshape(nb, nc, nc), np.stack([c.M2 for c in kc]).reshape(nb, nc, 2),
-            np.stack([c.C for c in kc]), np.stack([c.D for c in kc]), part[0].inputs,
-            np.stack([pr.initial_state() for pr in part]), np.stack([pr.settings for pr in part]),
-            part[0].n_steps, part[0].every, rec, level, st, done, diag)
+        if part[0].model.batch_kernel is None:  # a model without a batch kernel: one plant after another
+            for j, pr in enumerate(part):
+                raw = run(pr, level, rec=rec[j])
+                st[j], diag[j] = raw.status, raw.diag
+        else:
+            part[0].model.batch_kernel(
+                part[0].kernel_plant, np.array([pr.kernel_plant for pr in part], float),
+                np.stack([pr.phi for pr in part]), np.stack([c.M1 for c in kc]).reshape(nb, nc, nc),
+                np.stack([c.M2 for c in kc]).reshape(nb, nc, 2), np.stack([c.C for c in kc]),
+                np.stack([c.D for c in kc]), part[0].inputs, np.stack([pr.initial_state() for pr in part]),
+                np.stack([pr.settings for pr in part]), part[0].n_steps, part[0].every, rec, level, st, done, diag)
         for j, pr in enumerate(part):
             b = start + j
             status[b] = st[j]

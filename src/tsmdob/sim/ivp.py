@@ -66,7 +66,7 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
     q, vel, z = Y[:, lay.q], Y[:, lay.v], Y[:, lay.z]
     i_a, th = Y[:, lay.i], Y[:, lay.theta]
     p = model.par_vector
-    T_in = model.tension_in(q[:, 0], i_a, th)
+    T_in = model.tension_in_states(q, i_a, th)
     thr, omr = (Y[:, lay.theta_r], Y[:, lay.omega_r]) if lay.joint else (np.zeros_like(th), np.zeros_like(th))
     _, T, F = model.forces_np(q, vel, z, T_in, thr, omr)
     r = np.asarray(ref(sol.t), float)
@@ -75,7 +75,9 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
     U = Y[:, lay.xc] @ ctrl.C.T + W @ ctrl.D.T
     U[:, 0] += model.holding_voltage()
     ch = {"time": sol.t, "reference": r, "force": y, "voltage": U[:, 0], "d_hat": U[:, 1],
-          "current": i_a, "tension_in": T_in, "proximal_displacement": model.proximal_displacement_np(q[:, 0], th),
+          "current": i_a, "tension_in": T_in[0] if isinstance(T_in, tuple) else T_in,
+          "tension_in_b": T_in[1] if isinstance(T_in, tuple) else np.zeros_like(i_a),
+          "proximal_displacement": model.proximal_displacement_np(q[:, 0], th),
           "distal_displacement": p[SEG.rho_r] * thr, "tension": T, "friction": F, "dahl": z,
           "position": q, "velocity": vel, "theta": th, "omega": Y[:, lay.omega]}
     ch = {k: val for k, val in ch.items() if k in model.channels}
