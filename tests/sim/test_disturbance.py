@@ -88,7 +88,7 @@ def test_a_run_continues_from_another_runs_final_state():
     # the same trajectory up to Newton's tolerance (the predictor restarts)
     np.testing.assert_allclose(rest.force, whole.force[-rest.force.size:], atol=1e-6)
     assert rest.force[0] == first.force[-1]
-    with pytest.raises(ValueError, match="initial_state must have 3 f \\+ 3 \\+ n_c = 66 entries"):
+    with pytest.raises(ValueError, match="initial_state must have 66 entries"):
         simulate(REAL, ctrl, 1.0, 0.001, initial_state=np.zeros(5))
 
 

@@ -333,8 +333,9 @@ def initial_state_for(prep: PreparedRun, initial_state) -> np.ndarray | None:
     x = np.array(initial_state, float)
     n = prep.state_size
     if x.shape != (n,):
-        raise ValueError(f"initial_state must have 3 f + 3 + n_c = {n} entries ([q, v, z] per segment, i_a, "
-                         f"theta_l, omega_l, then the controller's {prep.nc} states), got shape {x.shape}")
+        joint = " and theta_r, omega_r of the moving joint" if prep.model.layout(prep.nc).joint else ""
+        raise ValueError(f"initial_state must have {n} entries ([q, v, z] per segment, i_a, theta_l, omega_l, then "
+                         f"the controller's {prep.nc} states{joint}), got shape {x.shape}")
     if not np.all(np.isfinite(x)):
         raise ValueError("initial_state must be finite")
     return x
