@@ -148,3 +148,37 @@ def test_compliance_aware_nominal_model_in_the_dob_and_analyze(tmp_path):
     res = analyze_scenario(s, limit_cycle=False)
     box = res["compliance_aware"]["alpha1_box_H"]
     assert box[0] > 2 * NOM.alpha1 and res["compliance_aware"]["theorem1_applies"]
+
+
+def test_the_p_dob_is_type_1_and_tracks_without_error_on_any_plant_of_the_set():
+    import control
+
+    from tsmdob.control import first_order_plant
+    from tsmdob.sim import PDOB
+
+    dob = PDOB.from_params(NOM)
+    K_r, K_y = dob.equivalent()
+    ss = dob.state_space().ss()
+    for w in (1.0, 30.0, 1e3, 3e4):
+        assert complex(ss[0, 0](1j * w)) == pytest.approx(complex(K_r(1j * w)), rel=1e-9)
+        assert complex(ss[0, 1](1j * w)) == pytest.approx(-complex(K_y(1j * w)), rel=1e-9)
+    assert sum(abs(p) < 1e-9 for p in control.poles(control.minreal(K_y, verbose=False))) == 1  # type 1
+    # the DOB makes the loop P_n at DC for any plant, and the feedforward r / P_n(0) then
+    # gives y = r: the closed loop's gain tends to 1 as s -> 0 (python-control, mismatched plant)
+    for plant in (REAL, NOM):
+        P = first_order_plant(plant)
+        T = P * K_r / (1 + P * K_y)
+        assert abs(complex(T(1e-7j)) - 1.0) < 1e-6
+
+
+def test_the_p_dob_does_not_hunt_where_pi_dob_does():
+    from tsmdob.sim import PDOB
+
+    tail = {}
+    for ctrl in (PDOB.from_params(NOM), PIDOB.from_params(NOM)):
+        r = simulate(REAL, ctrl, Step(5.0), 0.4)
+        t = r.time > 0.3
+        tail[ctrl.kind] = (np.ptp(r.force[t]), np.mean(r.reference[t] - r.force[t]))
+    # measured: P+DOB 5 mN peak to peak and 2 mN mean error; PI+DOB's limit cycle 1.7 N
+    assert tail["p_dob"][0] < 0.02 * tail["pi_dob"][0]
+    assert abs(tail["p_dob"][1]) < 0.005 * 5.0

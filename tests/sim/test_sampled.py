@@ -13,7 +13,7 @@ import pytest
 import tsmdob
 from tsmdob.cli import main
 from tsmdob.codegen import export_c
-from tsmdob.sim import PI, PIDOB, Step, as_state_space, simulate
+from tsmdob.sim import PDOB, PI, PIDOB, Step, as_state_space, simulate
 from tsmdob.sim.sampled import DiscreteController, SampledSettings, simulate_sampled
 
 REAL = tsmdob.load_preset("lee2025-real")
@@ -145,7 +145,8 @@ def _compile(tmp_path, real):
 
 
 @pytest.mark.parametrize("real,rtol", [("double", 1e-12), ("float", 1e-5)])
-@pytest.mark.parametrize("ctrl", [PIDOB.from_params(NOM), PI.from_params(NOM)], ids=["pi_dob", "pi"])
+@pytest.mark.parametrize("ctrl", [PIDOB.from_params(NOM), PI.from_params(NOM), PDOB.from_params(NOM)],
+                         ids=["pi_dob", "pi", "p_dob"])
 @pytest.mark.parametrize("method", ["zoh", "tustin"])
 def test_exported_c_matches_python(tmp_path, real, rtol, ctrl, method):
     settings = SampledSettings(sample_time_s=1e-4, method=method, v_max_V=4.0)

@@ -125,6 +125,9 @@ size_t tsmdob_state_size(void);
         decl.append("    int saturated;" if not aw else "    int saturated, hold;")
     body = "\n".join(decl) + "\n    (void)acc; (void)j;\n"
     body += parts["C"][0] + "    C_out += C_D * e;\n"
+    if "R" in ctrl.blocks:  # the static reference feedforward
+        consts += f"static const tsmdob_real R_D = {_lit(ctrl.blocks['R'][3][0, 0], real)};\n"
+        body += "    C_out += R_D * reference;\n"
     lin = "u_lin" if limited else "u"
     if dob:
         body += parts["F1"][0] + parts["F2"][0]

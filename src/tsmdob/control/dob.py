@@ -99,11 +99,13 @@ def pi_controller_ss(kp: float, ki: float) -> ControllerSS:
     return ControllerSS(A, B, C, D, "pi")
 
 
-def dob_controller(C_tf, Pn, Q) -> ControllerSS:
+def dob_controller(C_tf, Pn, Q, reference_gain: float = 0.0) -> ControllerSS:
     """PI (or any proper C) with the DOB of Figure 2, eqs. (11)-(13).
 
     ``C_tf`` and ``Pn`` are ``control.TransferFunction`` objects or (num, den) pairs;
-    ``Q`` is a :class:`QFilter` (or a transfer function / pair)."""
+    ``Q`` is a :class:`QFilter` (or a transfer function / pair). ``reference_gain`` adds
+    a static feedforward of the reference to the outer controller's output,
+    u_c = C e + reference_gain r (0: Figure 2)."""
     NQ, DQ = Q.polynomials() if isinstance(Q, QFilter) else tf_coefficients(Q)
     Nn, Dn = tf_coefficients(Pn)
     Ac, Bc, Cc, Dc = ss_matrices(C_tf)
@@ -118,7 +120,7 @@ def dob_controller(C_tf, Pn, Q) -> ControllerSS:
     # u = Cc xc + Dc (r - y) - C1 x1 - D1 y + C2 x2
     Cu = np.zeros((1, n))
     Cu[:, sc], Cu[:, s1], Cu[:, s2] = Cc, -C1, C2
-    Du = np.array([[Dc[0, 0], -Dc[0, 0] - D1[0, 0]]])
+    Du = np.array([[Dc[0, 0] + reference_gain, -Dc[0, 0] - D1[0, 0]]])
     Cd = np.zeros((1, n))
     Cd[:, s1], Cd[:, s2] = C1, -C2
     Dd = np.array([[0.0, D1[0, 0]]])

@@ -5,7 +5,16 @@ Drivers go through :mod:`tsmdob.sim.engine` (``prepare``, ``run``, ``check_statu
 ``to_result``)."""
 
 from .batch import BatchResult, simulate_batch
-from .controllers import CONTROLLERS, PI, PIDOB, OpenLoop, as_state_space, controller_from_name, register_controller
+from .controllers import (
+    CONTROLLERS,
+    PDOB,
+    PI,
+    PIDOB,
+    OpenLoop,
+    as_state_space,
+    controller_from_name,
+    register_controller,
+)
 from .disturbance import Disturbance, disturbance_from_dict
 from .engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from .references import (
@@ -25,7 +34,7 @@ from .result import SimulationError, SimulationResult
 from .simulate import simulate
 
 __all__ = ["simulate", "simulate_batch", "Disturbance", "disturbance_from_dict", "BatchResult", "DEFAULT_STEP_S",
-           "DEFAULT_OUTPUT_DT_S", "SimulationResult", "SimulationError", "OpenLoop", "PI", "PIDOB",
+           "DEFAULT_OUTPUT_DT_S", "SimulationResult", "SimulationError", "OpenLoop", "PI", "PIDOB", "PDOB",
            "controller_from_name", "as_state_space", "CONTROLLERS", "register_controller", "Reference", "Step", "Ramp",
            "Sine", "MultiSine", "Chirp", "PiecewiseLinear", "CsvReference", "Sum", "paper_demo_reference",
            "reference_from_dict"]

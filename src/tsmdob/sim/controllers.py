@@ -48,6 +48,14 @@ def discretise(num, den, sample_time_s: float, method: str):
     return tuple(np.atleast_2d(np.asarray(x, float)) for x in ss_matrices(G))
 
 
+def dob_blocks(coefficients, q, sample_time_s: float, method: str) -> dict:
+    """The DOB's discrete blocks: "F1" = Q P_n^-1 on y, "F2" = Q on the applied voltage."""
+    NQ, DQ = q.polynomials()
+    c = coefficients
+    return {"F1": discretise(np.polymul(NQ, [c.alpha1, c.alpha0]), np.polymul(DQ, [c.beta0]), sample_time_s, method),
+            "F2": discretise(NQ, DQ, sample_time_s, method)}
+
+
 @dataclass(frozen=True)
 class OpenLoop:
     """u(t) = r(t): the reference is read as the motor voltage in V."""
@@ -143,13 +151,81 @@ class PIDOB:
         return dob_equivalent(self.pi.tf(), ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
 
     def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
+        return {**self.pi.discrete_blocks(sample_time_s, method),
+                **dob_blocks(self.nominal_coefficients(), self.q, sample_time_s, method)}
+
+
+@dataclass(frozen=True)
+class PDOB:
+    """A proportional outer controller with the DOB of Figure 2 and a static reference
+    feedforward: u_c = k_P e + r / P_n(0), the plant input u = u_c - d_hat.
+
+    The DOB with a unity-DC Q makes the loop's low-frequency behaviour that of P_n for
+    any plant of the set (1/(1 - Q) is an integrator), so at DC y = P_n(0) u_c and
+    y = r exactly: the DOB supplies the integral action, and the loop stays type 1
+    instead of PI+DOB's type 2 (K_y = (k_P + Q P_n^-1)/(1 - Q) has one pole at 0). This
+    is the "do not double the integral action" structure of the DOB literature (e.g.
+    Shim and Jo's analysis; Ohnishi's original DOB is a P-type inner loop). Gains: k_P
+    and tau of the design's ``[controller]``."""
+
+    kp_V_per_N: float
+    nominal: TSMParams
+    q: QFilter = field(default=None)
+    nominal_model: str = "first_order"
+    kind = "p_dob"
+
+    def __post_init__(self):
+        object.__setattr__(self, "kp_V_per_N", v.nonnegative("controller.kp_V_per_N", self.kp_V_per_N))
+        if not isinstance(self.nominal, TSMParams):
+            raise ValueError(f"controller.nominal must be a TSMParams (the nominal plant of P_n), got {self.nominal!r}")
+        v.choice("controller.nominal_model", self.nominal_model, NOMINAL_MODELS)
+        if self.q is None:
+            object.__setattr__(self, "q", QFilter.first_order(self.nominal.controller.q_time_constant_s))
+        if not isinstance(self.q, QFilter):
+            raise ValueError(f"controller.q must be a QFilter, got {self.q!r}")
+
+    @classmethod
+    def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order") -> PDOB:
+        """k_P and tau from ``nominal.controller`` (Table 4's k_P), P_n from ``nominal``."""
+        if not isinstance(nominal, TSMParams):
+            raise ValueError(f"nominal must be a TSMParams, got {nominal!r}")
+        return cls(nominal.controller.proportional_gain_V_per_N, nominal, q, nominal_model)
+
+    def nominal_coefficients(self):
+        """(beta_0n, alpha_1n, alpha_0n) of the P_n this DOB inverts."""
+        return PIDOB.nominal_coefficients(self)
+
+    @property
+    def reference_gain_V_per_N(self) -> float:
+        """1 / P_n(0) = alpha_0n / beta_0n, V/N."""
         c = self.nominal_coefficients()
+        return c.alpha0 / c.beta0
+
+    def state_space(self) -> ControllerSS:
+        c = self.nominal_coefficients()
+        ss = dob_controller(((self.kp_V_per_N,), (1.0,)), ((c.beta0,), (c.alpha1, c.alpha0)), self.q,
+                            reference_gain=self.reference_gain_V_per_N)
+        return ControllerSS(ss.A, ss.B, ss.C, ss.D, self.kind)
+
+    def equivalent(self):
+        """(K_r, K_y) of u = K_r r - K_y y: K_r = (k_P + 1/P_n(0))/(1 - Q),
+        K_y = (k_P + Q P_n^-1)/(1 - Q) (python-control transfer functions)."""
+        import control
+
+        from ..control import dob_equivalent
+
+        c = self.nominal_coefficients()
+        K_r, K_y = dob_equivalent(control.tf([self.kp_V_per_N], [1.0]), ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
         NQ, DQ = self.q.polynomials()
-        blocks = self.pi.discrete_blocks(sample_time_s, method)
-        blocks["F1"] = discretise(np.polymul(NQ, [c.alpha1, c.alpha0]), np.polymul(DQ, [c.beta0]),
-                                  sample_time_s, method)
-        blocks["F2"] = discretise(NQ, DQ, sample_time_s, method)
-        return blocks
+        ff = control.tf([self.reference_gain_V_per_N], [1.0]) * control.tf(DQ, np.polysub(DQ, NQ))
+        return control.minreal(K_r + ff, verbose=False), K_y
+
+    def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
+        """The outer "C" (k_P on e), the reference feedforward "R" (a gain on r) and the
+        DOB's "F1", "F2"."""
+        return {"C": discretise([self.kp_V_per_N], [1.0], sample_time_s, method),
+                "R": (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[self.reference_gain_V_per_N]])),
+                **dob_blocks(self.nominal_coefficients(), self.q, sample_time_s, method)}
 
 
 class ControllerEntry(NamedTuple):
@@ -188,6 +264,8 @@ register_controller("open_loop", lambda design, q=None, **options: OpenLoop(), l
 register_controller("pi", PI.from_params, label="PI", description="PI of eq. (18), gains of [controller]")
 register_controller("pi_dob", PIDOB.from_params, label="PI+DOB",
                     description="PI with the DOB of Figure 2 on P_n of the nominal plant")
+register_controller("p_dob", PDOB.from_params, label="P+DOB",
+                    description="proportional control, the DOB and the feedforward r/P_n(0): type 1, no hunting")
 
 
 def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None = None,

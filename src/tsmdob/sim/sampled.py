@@ -102,9 +102,11 @@ class DiscreteController:
             raise ValueError(f"sampled-data control needs a controller with discrete blocks (pi, pi_dob) or a "
                              f"sampled_controller(settings) method, got {controller!r}")
         blocks = blocks_of(settings.sample_time_s, settings.method)
-        if "C" not in blocks or ("F1" in blocks) != ("F2" in blocks):
-            raise ValueError(f"discrete_blocks must give 'C' and either both or none of 'F1', 'F2', got "
-                             f"{sorted(blocks)}")
+        if "C" not in blocks or ("F1" in blocks) != ("F2" in blocks) or set(blocks) - {"C", "R", "F1", "F2"}:
+            raise ValueError(f"discrete_blocks must give 'C', optionally 'R' (a gain on r), and either both or none "
+                             f"of 'F1', 'F2', got {sorted(blocks)}")
+        if "R" in blocks and blocks["R"][0].shape[0] != 0:
+            raise ValueError("discrete block 'R' must be a static gain (no states)")
         out = cls(blocks, settings.sample_time_s, settings.v_max_V, settings.anti_windup, controller.kind)
         out.reset()
         return out
@@ -118,6 +120,8 @@ class DiscreteController:
         Ac, Bc, Cc, Dc = self.blocks["C"]
         e = r - y
         uc = float((Cc @ st["C"])[0] + Dc[0, 0] * e)
+        if "R" in self.blocks:  # a static feedforward of the reference
+            uc += float(self.blocks["R"][3][0, 0]) * r
         if "F1" in self.blocks:
             A1, B1, C1, D1 = self.blocks["F1"]
             A2, B2, C2, D2 = self.blocks["F2"]
