@@ -110,7 +110,7 @@ def test_no_nans_are_returned():
     ({"duration_s": -1.0}, r"duration_s must be > 0, got -1\.0"),
     ({"step_s": 0.0}, r"step_s must be > 0, got 0\.0"),
     ({"coupling": "rigid"}, r"coupling must be one of stall, dynamic, pull_pull_stall, .*, got 'rigid'"),
-    ({"controller": "pid"}, r"controller must be one of open_loop, pi, pi_dob, p_dob, got 'pid'"),
+    ({"controller": "pid"}, r"controller must be one of open_loop, pi, pi_dob, p_dob, .*got 'pid'"),
     ({"reference": "5"}, r"reference must be"),
     ({"step_s": 1.0, "duration_s": 0.1}, r"step_s must be <= duration_s"),
 ])

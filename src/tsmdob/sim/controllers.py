@@ -30,6 +30,7 @@ from ..control import QFilter, dob_controller, first_order_coefficients, open_lo
 from ..control.dob import ControllerSS, pi_controller_ss, ss_matrices
 from ..params import validate as v
 from ..params.groups import TSMParams
+from .feedforward import CapstanFeedforward
 
 __all__ = ["OpenLoop", "PI", "PIDOB", "controller_from_name", "as_state_space", "CONTROLLERS", "ControllerEntry",
            "register_controller", "controller_label", "discretise"]
@@ -266,6 +267,11 @@ register_controller("pi_dob", PIDOB.from_params, label="PI+DOB",
                     description="PI with the DOB of Figure 2 on P_n of the nominal plant")
 register_controller("p_dob", PDOB.from_params, label="P+DOB",
                     description="proportional control, the DOB and the feedforward r/P_n(0): type 1, no hunting")
+register_controller("capstan_ff", lambda design, q=None, **options: CapstanFeedforward(design),
+                    label="capstan FF", description="capstan feedforward through the nominal motor, open loop")
+register_controller("pi_capstan_ff",
+                    lambda design, q=None, **options: CapstanFeedforward(design, PI.from_params(design)),
+                    label="PI+capstan FF", description="PI of eq. (18) plus the capstan feedforward")
 
 
 def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None = None,
@@ -277,14 +283,21 @@ def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None
     return CONTROLLERS[name].factory(nominal or params, q)
 
 
-def as_state_space(controller, params: TSMParams | None = None, nominal: TSMParams | None = None
-                   ) -> ControllerSS:
-    """The state-space form of a controller (a registered name or any object of the
-    contract)."""
+def resolve_controller(controller, params: TSMParams | None = None, nominal: TSMParams | None = None):
+    """The controller object: a registered name designed on ``nominal`` (else ``params``),
+    or the object itself."""
     if isinstance(controller, str):
         if params is None:
             raise ValueError(f"controller {controller!r} is a name: its design parameters are needed")
         controller = controller_from_name(controller, params, nominal)
+    return controller
+
+
+def as_state_space(controller, params: TSMParams | None = None, nominal: TSMParams | None = None
+                   ) -> ControllerSS:
+    """The state-space form of a controller (a registered name or any object of the
+    contract)."""
+    controller = resolve_controller(controller, params, nominal)
     state_space = getattr(controller, "state_space", None)
     if state_space is None:
         raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)} or an object with "

@@ -20,7 +20,7 @@ from ..kernels.layout import INPUTS, N_DIAG, NCOL_FIXED, SEGMENT_BLOCKS, STEP_SE
 from ..params import validate as v
 from ..params.groups import TSMParams
 from ..plant.model import PlantModel, plant_model
-from .controllers import as_state_space
+from .controllers import as_state_space, resolve_controller
 from .disturbance import Disturbance
 from .references import Reference, Step, paper_demo_reference
 from .result import SimulationError, SimulationResult
@@ -105,6 +105,9 @@ class PreparedRun:
     n_steps: int
     every: int
     step_s: float
+    #: voltage at the plant input that is neither the controller's feedback nor the
+    #: disturbance (the pretension's holding voltage, a feedforward), per step, or None
+    known_voltage: np.ndarray | None = None
 
     @property
     def n_rec(self) -> int:
@@ -178,7 +181,8 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     if tension_limit_N is None:
         tension_limit_N = 0.05 * model.params.tendon.axial_stiffness_N
     tension_limit_N = v.positive("tension_limit_N", tension_limit_N)
-    ctrl = as_state_space(controller, model.params, nominal)
+    controller = resolve_controller(controller, model.params, nominal)
+    ctrl = as_state_space(controller)
     ref = as_reference(reference)
     n_steps = int(round(duration_s / step_s))
     every = max(1, int(round(out_dt / step_s)))
@@ -192,14 +196,20 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
         raise ValueError(f"disturbance must be a Disturbance, got {disturbance!r}")
     if inputs is None:
         inputs = sampled_inputs(ref, n_steps, step_s, voltage, disturbance)
-        inputs[:, INP.voltage] += model.holding_voltage()
+        known = np.full(n_steps + 1, model.holding_voltage())
+        feedforward = getattr(controller, "feedforward_voltage", None)
+        if feedforward is not None:  # a voltage the controller computes from the reference alone
+            known += feedforward(np.arange(n_steps + 1) * step_s, inputs[:, INP.reference])
+        inputs[:, INP.voltage] += known
     elif inputs.shape != (n_steps + 1, len(INPUTS)):
         raise ValueError(f"inputs must have shape {(n_steps + 1, len(INPUTS))}, got {inputs.shape}")
+    else:
+        known = None
     M1, M2 = trapezoid_matrices(ctrl, step_s)
     kctrl = LinearController(np.ascontiguousarray(M1), np.ascontiguousarray(M2), np.ascontiguousarray(ctrl.C),
                              np.ascontiguousarray(ctrl.D))
     return PreparedRun(model, ctrl, model.kernel_plant(), model.phi, kctrl, inputs,
-                       engine_settings(step_s, force_tol_N, tension_limit_N), n_steps, every, step_s)
+                       engine_settings(step_s, force_tol_N, tension_limit_N), n_steps, every, step_s, known)
 
 
 def sampled_inputs(reference, n_steps: int, step_s: float, voltage=None, disturbance=None) -> np.ndarray:
@@ -292,7 +302,8 @@ def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channe
     ch = {k: val for k, val in ch.items() if k in prep.model.channels}
     if disturbance is not None:
         idx = np.minimum(np.rint(ch["time"] / prep.step_s).astype(int), prep.inputs.shape[0] - 1)
-        ch["input_disturbance"] = prep.inputs[idx, INP.voltage] - prep.model.holding_voltage()
+        known = prep.known_voltage[idx] if prep.known_voltage is not None else prep.model.holding_voltage()
+        ch["input_disturbance"] = prep.inputs[idx, INP.voltage] - known
         ch["measurement"] = ch["force"] + prep.inputs[idx, INP.measurement]
     ch.update(channels or {})
     info = {
