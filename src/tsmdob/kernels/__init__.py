@@ -5,13 +5,15 @@ from the layers above is imported here; kernels compile on first call
 * :mod:`.layout`: named positions in the parameter, settings, input and record vectors;
 * :mod:`.friction`: the friction laws of one segment (Dahl, LuGre, Coulomb), as hooks;
 * :mod:`.spring`: the tendon's spring law (linear, tension-only), as a hook;
+* :mod:`.distal`: the distal end (fixed anchor, or a moving joint against an environment), as hooks;
 * :mod:`.chain`: the segment forces, step state and the chain's Jacobian rows, once;
 * :mod:`.drives`: how the motor meets the chain (stall, dynamic coupling), as hooks;
-* :mod:`.registry`: a kernel type = a drive + a friction law + a spring law
-  (:func:`register_variant`, :func:`kernel_type`);
+* :mod:`.registry`: a kernel type = a drive + a friction law + a spring law + a distal
+  end (:func:`register_variant`, :func:`kernel_type`);
 * :mod:`.controller`: a linear controller inside the implicit step;
 * :mod:`.linalg`: the tridiagonal-plus-corner solve;
 * :mod:`.trapezoid`: the engine; :mod:`.batch`: many plants in parallel;
+  :mod:`.play`: the reduced plant's engine; :mod:`.pull_pull`: the pull-pull pair's engine;
   :mod:`.rk4`: the explicit peer.
 
 Two rules keep the hot loop as fast as one hand-written function (measured: without

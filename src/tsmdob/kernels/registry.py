@@ -1,5 +1,5 @@
-"""Pairing a drive with a friction law and a spring law into a kernel type the engine
-can run, and the kernel types tsmdob ships (:func:`kernel_type`)."""
+"""Pairing a drive with a friction law, a spring law and a distal end into a kernel type
+the engine can run, and the kernel types tsmdob ships (:func:`kernel_type`)."""
 
 from __future__ import annotations
 
