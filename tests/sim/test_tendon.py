@@ -11,7 +11,7 @@ import pytest
 import tsmdob
 from tsmdob.kernels.chain import segment_forces
 from tsmdob.plant import plant_model
-from tsmdob.sim import PI, PIDOB, OpenLoop, PiecewiseLinear, SimulationError, Step, simulate
+from tsmdob.sim import CONTROLLERS, PI, PIDOB, OpenLoop, PiecewiseLinear, SimulationError, Step, simulate
 from tsmdob.sim.ivp import simulate_ivp
 
 REAL = tsmdob.load_preset("lee2025-real")
@@ -97,7 +97,7 @@ RELEASES = {"fast": PiecewiseLinear((0.0, 0.02, 0.05, 0.0505, 0.1), (0.0, 5.0, 5
 
 
 @pytest.mark.parametrize("release", list(RELEASES))
-@pytest.mark.parametrize("ctrl", ["open_loop", "pi", "pi_dob"])
+@pytest.mark.parametrize("ctrl", list(CONTROLLERS))  # every registered controller
 def test_a_slack_tendon_releases_to_zero_without_negative_tension(ctrl, release):
     p = _with(slack=True)
     r = simulate(p, ctrl, RELEASES[release], 0.1, nominal=NOM, record_states=True)
