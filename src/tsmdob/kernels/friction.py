@@ -70,16 +70,10 @@ def dahl_rate(z, v, mu_c, sigma):
 def dahl_update(z, dq, mu_c, sigma):
     """Exact Dahl state after a displacement dq of one sign.
 
-    Returns (z+, dz+/d dq, dz+/dz)."""
-    if mu_c <= 0.0:
-        return 0.0, 0.0, 0.0
-    if dq > 0.0:
-        e = math.exp(-sigma * dq / mu_c)
-        return mu_c + (z - mu_c) * e, sigma * (1.0 - z / mu_c) * e, e
-    if dq < 0.0:
-        e = math.exp(sigma * dq / mu_c)
-        return -mu_c + (z + mu_c) * e, sigma * (1.0 + z / mu_c) * e, e
-    return z, sigma, 1.0  # the mean of the two one-sided slopes
+    Returns (z+, dz+/d dq, dz+/dz) (at dq = 0 the slope is sigma, the mean of the two
+    one-sided slopes): :func:`bounded_update` with the bound mu_c."""
+    zp, dz, e, _ = bounded_update(z, dq, mu_c, sigma)
+    return zp, dz, e
 
 
 @njit(cache=True, inline="always", error_model="numpy")

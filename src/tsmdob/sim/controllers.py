@@ -98,6 +98,28 @@ class PI:
         return {"C": discretise([self.kp_V_per_N, self.ki_V_per_Ns], [1.0, 0.0], sample_time_s, method)}
 
 
+def check_dob_fields(ctrl):
+    """Validate a DOB controller's ``nominal``, ``nominal_model`` and ``q`` (default: Q of
+    (20) with the nominal's tau), shared by :class:`PIDOB` and :class:`PDOB`."""
+    if not isinstance(ctrl.nominal, TSMParams):
+        raise ValueError(f"controller.nominal must be a TSMParams (the nominal plant of P_n), got {ctrl.nominal!r}")
+    v.choice("controller.nominal_model", ctrl.nominal_model, NOMINAL_MODELS)
+    if ctrl.q is None:
+        object.__setattr__(ctrl, "q", QFilter.first_order(ctrl.nominal.controller.q_time_constant_s))
+    if not isinstance(ctrl.q, QFilter):
+        raise ValueError(f"controller.q must be a QFilter, got {ctrl.q!r}")
+
+
+def dob_nominal_coefficients(nominal: TSMParams, nominal_model: str):
+    """(beta_0n, alpha_1n, alpha_0n) of the P_n a DOB inverts: the first-order model (9),
+    or the compliance-aware one."""
+    from ..control import compliance_aware_coefficients
+
+    if nominal_model == "compliance_aware":
+        return compliance_aware_coefficients(nominal)
+    return first_order_coefficients(nominal)
+
+
 @dataclass(frozen=True)
 class PIDOB:
     """PI with the disturbance observer of Figure 2, built on the nominal
@@ -114,14 +136,7 @@ class PIDOB:
     def __post_init__(self):
         if not isinstance(self.pi, PI):
             raise ValueError(f"controller.pi must be a PI, got {self.pi!r}")
-        if not isinstance(self.nominal, TSMParams):
-            raise ValueError(f"controller.nominal must be a TSMParams (the nominal plant of P_n), got {self.nominal!r}")
-        v.choice("controller.nominal_model", self.nominal_model, NOMINAL_MODELS)
-        if self.q is None:
-            object.__setattr__(self, "q", QFilter.first_order(
-                self.nominal.controller.q_time_constant_s))
-        if not isinstance(self.q, QFilter):
-            raise ValueError(f"controller.q must be a QFilter, got {self.q!r}")
+        check_dob_fields(self)
 
     @classmethod
     def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order") -> PIDOB:
@@ -133,11 +148,7 @@ class PIDOB:
 
     def nominal_coefficients(self):
         """(beta_0n, alpha_1n, alpha_0n) of the P_n this DOB inverts."""
-        from ..control import compliance_aware_coefficients
-
-        if self.nominal_model == "compliance_aware":
-            return compliance_aware_coefficients(self.nominal)
-        return first_order_coefficients(self.nominal)
+        return dob_nominal_coefficients(self.nominal, self.nominal_model)
 
     def state_space(self) -> ControllerSS:
         c = self.nominal_coefficients()
@@ -177,13 +188,7 @@ class PDOB:
 
     def __post_init__(self):
         object.__setattr__(self, "kp_V_per_N", v.nonnegative("controller.kp_V_per_N", self.kp_V_per_N))
-        if not isinstance(self.nominal, TSMParams):
-            raise ValueError(f"controller.nominal must be a TSMParams (the nominal plant of P_n), got {self.nominal!r}")
-        v.choice("controller.nominal_model", self.nominal_model, NOMINAL_MODELS)
-        if self.q is None:
-            object.__setattr__(self, "q", QFilter.first_order(self.nominal.controller.q_time_constant_s))
-        if not isinstance(self.q, QFilter):
-            raise ValueError(f"controller.q must be a QFilter, got {self.q!r}")
+        check_dob_fields(self)
 
     @classmethod
     def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order") -> PDOB:
@@ -194,7 +199,7 @@ class PDOB:
 
     def nominal_coefficients(self):
         """(beta_0n, alpha_1n, alpha_0n) of the P_n this DOB inverts."""
-        return PIDOB.nominal_coefficients(self)
+        return dob_nominal_coefficients(self.nominal, self.nominal_model)
 
     @property
     def reference_gain_V_per_N(self) -> float:

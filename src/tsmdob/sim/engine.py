@@ -106,7 +106,8 @@ class PreparedRun:
     every: int
     step_s: float
     #: voltage at the plant input that is neither the controller's feedback nor the
-    #: disturbance (the pretension's holding voltage, a feedforward), per step, or None
+    #: disturbance (the pretension's holding voltage, a feedforward): per step or one
+    #: value for all, or None
     known_voltage: np.ndarray | None = None
 
     @property
@@ -196,11 +197,14 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
         raise ValueError(f"disturbance must be a Disturbance, got {disturbance!r}")
     if inputs is None:
         inputs = sampled_inputs(ref, n_steps, step_s, voltage, disturbance)
-        known = np.full(n_steps + 1, model.holding_voltage())
+        known = None
         feedforward = getattr(controller, "feedforward_voltage", None)
         if feedforward is not None:  # a voltage the controller computes from the reference alone
-            known += feedforward(np.arange(n_steps + 1) * step_s, inputs[:, INP.reference])
-        inputs[:, INP.voltage] += known
+            known = feedforward(np.arange(n_steps + 1) * step_s, inputs[:, INP.reference])
+        if model.holding_voltage() != 0.0:
+            known = model.holding_voltage() + (0.0 if known is None else known)
+        if known is not None:
+            inputs[:, INP.voltage] += known
     elif inputs.shape != (n_steps + 1, len(INPUTS)):
         raise ValueError(f"inputs must have shape {(n_steps + 1, len(INPUTS))}, got {inputs.shape}")
     else:
@@ -302,7 +306,7 @@ def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channe
     ch = {k: val for k, val in ch.items() if k in prep.model.channels}
     if disturbance is not None:
         idx = np.minimum(np.rint(ch["time"] / prep.step_s).astype(int), prep.inputs.shape[0] - 1)
-        known = prep.known_voltage[idx] if prep.known_voltage is not None else prep.model.holding_voltage()
+        known = 0.0 if prep.known_voltage is None else np.broadcast_to(prep.known_voltage, prep.inputs.shape[:1])[idx]
         ch["input_disturbance"] = prep.inputs[idx, INP.voltage] - known
         ch["measurement"] = ch["force"] + prep.inputs[idx, INP.measurement]
     ch.update(channels or {})
