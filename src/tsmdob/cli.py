@@ -127,6 +127,38 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    import matplotlib.pyplot as plt
+
+    from .plots.compare import compare_cdf_figure, compare_trace_figure
+    from .sweep.compare import compare, compare_summary, compare_traces, format_compare
+
+    names = args.controllers.split(",") if args.controllers else None
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} is a file, not a folder")
+    df = compare(args.config, names, args.samples, out_dir=out, workers=args.workers, seed=args.seed,
+                 scheduler=args.scheduler, resume=args.resume, step_s=args.step)
+    table = compare_summary(df)
+    text = format_compare(table, df["sample_id"].nunique())
+    print(text)
+    (out / "summary.md").write_text(text + "\n")
+    table.to_csv(out / "summary.csv")
+    fig = compare_cdf_figure(df)
+    fig.savefig(out / "compare_cdf.png", dpi=110)
+    plt.close(fig)
+    paths = [out / "summary.md", out / "summary.csv", out / "compare_cdf.png"]
+    if not args.no_traces:
+        for test, results in compare_traces(args.config, names, seed=args.seed, step_s=args.step).items():
+            fig = compare_trace_figure(results, test)
+            fig.savefig(out / f"trace_{test}.png", dpi=110)
+            plt.close(fig)
+            paths.append(out / f"trace_{test}.png")
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
 DESCRIPTION = """tsmdob: force control of tendon-sheath mechanisms (C. Lee, Actuators 14 (2025) 320
 and beyond). Simulate the motor-driven tendon through its sheath (capstan friction,
 hysteresis, stretch) under PI, the paper's PI+DOB or your own controller; certify the
@@ -212,6 +244,21 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--resume", action="store_true", help="finish a sweep in --out, skipping done chunks")
     sp.add_argument("--method", choices=["uniform", "lhs"], default=None,
                     help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
+
+    sp = cmd("compare", "every named controller on the same sampled plants in three tests (tracking, an "
+             "input-disturbance step, sensor noise): table, CDFs and traces", cmd_compare)
+    sp.add_argument("config", nargs="?", help=SCENARIO_HELP + "; optional [compare] and [sweep] tables "
+                    "(default: the paper's scenario)")
+    sp.add_argument("--controllers", help="comma-separated registered names (default: all but open_loop; "
+                    "see tsmdob controllers)")
+    sp.add_argument("--samples", type=int, default=200, help="number of plants drawn from the uncertainty set")
+    sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
+    sp.add_argument("--seed", type=int, default=0, help="root seed of the plants and the noise")
+    sp.add_argument("--step", type=float, default=None, help="engine step in s (default: sweep.step_s, 2e-6)")
+    sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    sp.add_argument("--out", default="tsmdob-compare", help="output folder (Parquet chunks, summary, figures)")
+    sp.add_argument("--resume", action="store_true", help="finish a comparison in --out, skipping done chunks")
+    sp.add_argument("--no-traces", action="store_true", help="skip the trace figures on the scenario's plant")
 
     sp = cmd("export-c", "write the sampled-data controller as C99", cmd_export_c)
     sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")

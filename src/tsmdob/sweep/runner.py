@@ -18,7 +18,8 @@ from .executors import SerialExecutor, make_executor
 from .sampling import draw_samples, sample_plant, uncertainty_set
 from .store import chunk_path, has_chunks, load_sweep, read_spec, write_chunk, write_spec
 
-__all__ = ["sweep", "run_chunk", "SWEEP_DEFAULTS", "METRICS", "sweep_controllers"]
+__all__ = ["sweep", "run_chunk", "run_spec", "sweep_spec", "scenario_and_options", "SWEEP_DEFAULTS", "METRICS",
+           "sweep_controllers"]
 
 SWEEP_DEFAULTS = {"margin": 0.1, "method": "uniform", "step_s": 2e-6, "chunk_size": 4}
 METRICS = ("rms_error_N", "max_error_N", "rms_deviation_from_nominal_N", "rms_voltage_V", "peak_current_A",
@@ -84,21 +85,28 @@ def _differences(a, b, prefix=""):
     return [] if a == b else [(prefix[:-1], a, b)]
 
 
-def _scenario_and_options(config):
+def scenario_and_options(config, extra: dict | None = None):
+    """(scenario, [sweep] options, {table: options}) of a config; ``extra`` maps further
+    tables a command reads (e.g. ``compare``) to their defaults (strict keys)."""
     opts = dict(SWEEP_DEFAULTS)
+    extra = extra or {}
+    tables = {name: dict(defaults) for name, defaults in extra.items()}
     if config is None:
-        return paper_scenario(), opts
+        return paper_scenario(), opts, tables
     if isinstance(config, Scenario):
-        return config, opts
+        return config, opts, tables
     from ..params.toml_io import ConfigError, read_toml
 
     data = read_toml(config)
-    table = data.pop("sweep", {})
-    unknown = sorted(set(table) - set(SWEEP_DEFAULTS))
-    if unknown:
-        raise ConfigError(f"{config}: unknown key sweep.{unknown[0]} (allowed: {', '.join(SWEEP_DEFAULTS)})")
-    opts.update(table)
-    return scenario_from_dict(data, source=str(config)), opts
+    for name, defaults in {"sweep": SWEEP_DEFAULTS, **extra}.items():
+        table = data.pop(name, {})
+        if not isinstance(table, dict):
+            raise ConfigError(f"{config}: [{name}] must be a table, got {table!r}")
+        unknown = sorted(set(table) - set(defaults))
+        if unknown:
+            raise ConfigError(f"{config}: unknown key {name}.{unknown[0]} (allowed: {', '.join(defaults)})")
+        (opts if name == "sweep" else tables[name]).update(table)
+    return scenario_from_dict(data, source=str(config)), opts, tables
 
 
 def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: int | None = None,
@@ -112,22 +120,37 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
     scenario and uncertainty set (real and nominal presets widened by 10 %). The
     scenario's controllers are compared (default PI and PI+DOB).
     """
+    scn, opts, _ = scenario_and_options(config)
+    spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size)
+    sweep_controllers(scn)
+    return run_spec(spec, out_dir, run_chunk, resume=resume, workers=workers, scheduler=scheduler,
+                    stop_after_chunks=stop_after_chunks, echo=echo)
+
+
+def sweep_spec(scn: Scenario, opts: dict, samples: int, seed: int, **overrides) -> dict:
+    """The settings of a sweep-like run (validated before any work): the scenario, the
+    uncertainty set's margin and sampling method, the seed and sample count, the engine
+    step and the chunk size (``overrides`` that are not None replace ``opts``)."""
     samples = v.whole("samples", samples, 1)
     seed = v.whole("seed", seed, 0)
-    scn, opts = _scenario_and_options(config)
-    for key, val in (("method", method), ("margin", margin), ("step_s", step_s), ("chunk_size", chunk_size)):
-        if val is not None:
-            opts[key] = val
+    opts = {**opts, **{k: val for k, val in overrides.items() if val is not None}}
     v.choice("sweep.method", opts["method"], ("uniform", "lhs"))
     opts["margin"] = v.nonnegative("sweep.margin", opts["margin"])
     opts["step_s"] = v.positive("sweep.step_s", opts["step_s"])
     opts["chunk_size"] = v.whole("sweep.chunk_size", opts["chunk_size"], 1)
     if scn.sampling is not None:
         raise ValueError("sweeps run the continuous-time controllers; remove [sampling] from the scenario")
-    sweep_controllers(scn)
     uncertainty_set(scn, opts["margin"])  # validates before any work
-    spec = {"scenario": scenario_to_dict(scn), "margin": opts["margin"], "method": opts["method"],
+    return {"scenario": scenario_to_dict(scn), "margin": opts["margin"], "method": opts["method"],
             "seed": seed, "samples": samples, "step_s": opts["step_s"], "chunk_size": opts["chunk_size"]}
+
+
+def run_spec(spec: dict, out_dir, chunk_fn, *, resume: bool = False, workers: int | None = None, scheduler=None,
+             stop_after_chunks: int | None = None, echo=print):
+    """Run (or resume) the chunks of ``spec`` (its ``samples`` and ``chunk_size``) with
+    ``chunk_fn(spec, chunk, ids) -> rows`` on the chosen executor, storing each chunk as it
+    finishes; returns every stored row as one DataFrame. Shared by :func:`sweep` and
+    :func:`tsmdob.sweep.compare.compare`."""
     if has_chunks(out_dir):
         if not resume:
             raise ValueError(f"out_dir {str(out_dir)!r} already holds a sweep; pass resume=True (--resume) "
@@ -138,7 +161,7 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
             raise ValueError(f"out_dir {str(out_dir)!r} holds a sweep with other settings; cannot resume it ({diffs})")
     write_spec(out_dir, spec)
 
-    cs = opts["chunk_size"]
+    cs, samples = spec["chunk_size"], spec["samples"]
     chunks = [(c, list(range(c * cs, min(samples, (c + 1) * cs)))) for c in range(math.ceil(samples / cs))]
     todo = [(c, ids) for c, ids in chunks if not chunk_path(out_dir, c).exists()]
     if stop_after_chunks is not None:
@@ -152,11 +175,11 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
         if isinstance(ex, SerialExecutor):
             # one chunk at a time, each stored as soon as it is computed
             for c, ids in todo:
-                write_chunk(out_dir, c, run_chunk(spec, c, ids))
+                write_chunk(out_dir, c, chunk_fn(spec, c, ids))
                 done += 1
                 _progress(done, total, t0)
         else:
-            futs = {ex.submit(run_chunk, spec, c, ids): c for c, ids in todo}
+            futs = {ex.submit(chunk_fn, spec, c, ids): c for c, ids in todo}
             for fut in as_completed(futs):
                 write_chunk(out_dir, futs[fut], fut.result())
                 done += 1

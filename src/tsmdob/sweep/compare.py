@@ -1,0 +1,257 @@
+"""``tsmdob compare``: every named controller on the same sampled plants (common random
+numbers) and the same three tests, on the sweep's executors and chunk store.
+
+The tests, each on every plant drawn from the scenario's uncertainty set:
+
+* ``tracking``: the scenario's own reference and duration; rms and max of r - F_ext,
+  rms voltage, peak current;
+* ``disturbance``: a ramp to the hold force (``hold_N``, default the scenario's
+  operating point, else r at the end of its reference) and, at ``disturbance_time_s``, a
+  step of ``disturbance_V`` in the plant's input voltage (d of Figure 2). Reported: the
+  limit cycle before the step (amplitude and frequency of F_ext - r over the second half
+  of the time before it, :func:`tsmdob.sim.metrics.limit_cycle`; a slow settling counts
+  too, so the hold before the step is long) and the peak deviation
+  max |F_ext - r| after it;
+* ``noise``: the same hold, ``noise_duration_s`` long, with white sensor noise of ``noise_std_N`` held at
+  ``noise_rate_Hz`` (so the noise does not depend on the engine step) on the measured
+  force; reported over the second half of the run: the voltage noise std(u) and the rms
+  force error the noise causes.
+
+Every controller sees the same plants (sample i's draw) and the same noise sequence
+(seeded by the comparison's seed), so their differences are the controllers'. The
+rows are tidy (one per sample, test and controller) and stored chunk by chunk like a
+sweep's, so a comparison scales out on Dask and resumes with ``--resume``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import validate as v
+from ..sim.controllers import CONTROLLERS, controller_label
+from ..sim.metrics import limit_cycle
+from ..sim.references import Ramp
+from .runner import run_spec, scenario_and_options, sweep_spec
+from .sampling import draw_samples, sample_plant
+
+__all__ = ["compare", "COMPARE_DEFAULTS", "TESTS", "TEST_METRICS", "SUMMARY_METRICS", "compare_summary",
+           "format_compare", "default_controllers", "inputs_for", "metrics_for", "compare_traces"]
+
+#: The ``[compare]`` table's keys and defaults (``hold_N = nan``: the scenario's operating point).
+COMPARE_DEFAULTS = {"hold_N": float("nan"), "ramp_s": 0.02, "hold_duration_s": 0.8, "disturbance_time_s": 0.5,
+                    "disturbance_V": 0.5, "noise_duration_s": 0.3, "noise_std_N": 0.02, "noise_rate_Hz": 10_000.0}
+TESTS = ("tracking", "disturbance", "noise")
+TEST_METRICS = {
+    "tracking": ("rms_error_N", "max_error_N", "rms_voltage_V", "peak_current_A"),
+    "disturbance": ("limit_cycle_amplitude_N", "limit_cycle_frequency_Hz", "peak_deviation_N"),
+    "noise": ("voltage_noise_V", "noise_rms_error_N"),
+}
+#: (test, metric, heading) of the comparison table.
+SUMMARY_METRICS = (("tracking", "rms_error_N", "rms error [N]"), ("tracking", "max_error_N", "max error [N]"),
+                   ("disturbance", "limit_cycle_amplitude_N", "limit cycle [N]"),
+                   ("disturbance", "peak_deviation_N", "peak dev. after d [N]"),
+                   ("noise", "voltage_noise_V", "voltage noise [V]"))
+
+
+def default_controllers() -> tuple:
+    """Every registered controller but open loop."""
+    return tuple(name for name in CONTROLLERS if name != "open_loop")
+
+
+def _settings(table: dict, scn) -> dict:
+    out = {}
+    for key, default in COMPARE_DEFAULTS.items():
+        val = table.get(key, default)
+        if key == "hold_N" and isinstance(val, float) and math.isnan(val):
+            val = (scn.operating_point_N if scn.operating_point_N is not None
+                   else float(np.asarray(scn.reference(np.array([scn.duration_s])), float)[0]))
+        out[key] = v.real(f"compare.{key}", val) if key == "hold_N" else (
+            v.nonnegative(f"compare.{key}", val) if key in ("disturbance_V", "noise_std_N")
+            else v.positive(f"compare.{key}", val))
+    if not out["ramp_s"] < out["disturbance_time_s"] < out["hold_duration_s"]:
+        raise ValueError(f"compare: need ramp_s < disturbance_time_s < hold_duration_s, got {out['ramp_s']}, "
+                         f"{out['disturbance_time_s']}, {out['hold_duration_s']}")
+    if not out["ramp_s"] < out["noise_duration_s"]:
+        raise ValueError(f"compare: need ramp_s < noise_duration_s, got {out['ramp_s']}, {out['noise_duration_s']}")
+    return out
+
+
+@dataclass(frozen=True)
+class _HeldNoise:
+    """White Gaussian noise of ``std`` held for 1/``rate_Hz`` (a sampled sensor), N."""
+
+    std: float
+    rate_Hz: float
+    duration_s: float
+    seed: int
+
+    def __call__(self, t):
+        n = int(math.ceil(self.duration_s * self.rate_Hz)) + 2
+        vals = np.random.default_rng(self.seed).normal(0.0, self.std, n)
+        idx = np.clip(np.floor(np.asarray(t, float) * self.rate_Hz).astype(np.int64), 0, n - 1)
+        return vals[idx]
+
+
+def inputs_for(scn, settings: dict, test: str, seed: int = 0):
+    """(reference, duration [s], Disturbance or None) of one test."""
+    from ..sim.disturbance import Disturbance
+    from ..sim.references import Step
+
+    if test == "tracking":
+        return scn.reference, scn.duration_s, scn.disturbance
+    hold = Ramp(settings["hold_N"], settings["ramp_s"])
+    if test == "disturbance":
+        return hold, settings["hold_duration_s"], Disturbance(input_V=Step(settings["disturbance_V"],
+                                                                           settings["disturbance_time_s"]))
+    if test == "noise":
+        T = settings["noise_duration_s"]
+        return hold, T, Disturbance(measurement_N=_HeldNoise(settings["noise_std_N"], settings["noise_rate_Hz"],
+                                                             T, seed))
+    raise ValueError(f"test must be one of {', '.join(TESTS)}, got {test!r}")
+
+
+def metrics_for(test: str, time, reference, force, voltage, current, settings: dict) -> dict:
+    """The metrics of :data:`TEST_METRICS` for one run's recorded channels."""
+    t = np.asarray(time, float)
+    e = np.asarray(force, float) - np.asarray(reference, float)
+    if test == "tracking":
+        return {"rms_error_N": float(np.sqrt(np.mean(e**2))), "max_error_N": float(np.max(np.abs(e))),
+                "rms_voltage_V": float(np.sqrt(np.mean(np.square(voltage)))),
+                "peak_current_A": float(np.max(np.abs(current)))}
+    td = settings["disturbance_time_s"]
+    if test == "disturbance":
+        before = (t >= 0.5 * td) & (t < td)
+        amp, freq = limit_cycle(t[before], e[before], 1.0)
+        return {"limit_cycle_amplitude_N": float(amp), "limit_cycle_frequency_Hz": float(freq),
+                "peak_deviation_N": float(np.max(np.abs(e[t >= td])))}
+    late = t >= 0.5 * settings["noise_duration_s"]
+    return {"voltage_noise_V": float(np.std(np.asarray(voltage, float)[late])),
+            "noise_rms_error_N": float(np.sqrt(np.mean(e[late] ** 2)))}
+
+
+def _noise_seed(spec) -> int:
+    return int(np.random.SeedSequence([spec["seed"], 7]).generate_state(1)[0])
+
+
+def run_compare_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
+    """One chunk of a comparison: every plant of ``ids`` under every controller in each test;
+    one row per (sample, test, controller)."""
+    from ..scenario import scenario_from_dict
+    from ..sim.batch import simulate_batch
+
+    s = scenario_from_dict(spec["scenario"])
+    drawn = draw_samples(spec, ids)
+    plants = [sample_plant(s.params, vals) for _, vals, _ in drawn]
+    ctrls = s.controllers()
+    settings = spec["compare"]
+    rows = []
+    for test in TESTS:
+        ref, T, dist = inputs_for(s, settings, test, _noise_seed(spec))
+        for name, ctrl in ctrls.items():
+            b = simulate_batch(plants, ctrl, ref, T, coupling=s.coupling, step_s=spec["step_s"],
+                               output_dt_s=s.output_dt_s, full_results=True, disturbance=dist,
+                               chunk_size=len(plants))
+            for j, (i, vals, seed_text) in enumerate(drawn):
+                row = {"sample_id": i, "chunk": chunk, "seed": seed_text, "test": test, "controller": name,
+                       "status": "ok" if b.status[j] == 0 else "diverged", "message": b.messages[j],
+                       **{f"param_{k}": x for k, x in vals.items()}}
+                res = b.results[j]
+                if res is None:
+                    row.update({m: float("nan") for m in TEST_METRICS[test]})
+                else:
+                    c = res.channels
+                    row.update(metrics_for(test, c["time"], c["reference"], c["force"], c["voltage"],
+                                            c["current"], settings))
+                rows.append(row)
+    return rows
+
+
+def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdob-compare",
+            workers: int | None = None, seed: int = 0, scheduler=None, resume: bool = False,
+            method: str | None = None, margin: float | None = None, step_s: float | None = None,
+            chunk_size: int | None = None, stop_after_chunks: int | None = None, echo=print):
+    """Compare ``controllers`` (registered names; default :func:`default_controllers`) on
+    ``samples`` plants of the scenario's uncertainty set in the three :data:`TESTS`.
+
+    ``config``: a scenario file (optional ``[sweep]`` and ``[compare]`` tables, the latter
+    with the keys of :data:`COMPARE_DEFAULTS`), a :class:`~tsmdob.scenario.Scenario`, or
+    None for the paper's scenario. Returns the tidy DataFrame of every stored row
+    (columns sample_id, test, controller, status, message, the sample's parameters and the
+    test's metrics); the chunks are in ``out_dir`` and a killed run resumes with
+    ``resume=True``."""
+    scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS})
+    names = tuple(controllers) if controllers else default_controllers()
+    for name in names:
+        v.choice("compare.controllers", name, tuple(CONTROLLERS))
+    if "open_loop" in names:
+        raise ValueError("compare runs closed-loop tests; 'open_loop' reads the reference as volts and cannot "
+                         "take part")
+    scn = scn.replace_controller(names)
+    settings = _settings(tables["compare"], scn)
+    spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size)
+    spec = {"kind": "compare", **spec, "compare": settings}
+    return run_spec(spec, out_dir, run_compare_chunk, resume=resume, workers=workers, scheduler=scheduler,
+                    stop_after_chunks=stop_after_chunks, echo=echo)
+
+
+def compare_summary(df):
+    """Median, p95 and worst of each :data:`SUMMARY_METRICS` entry per controller (a pandas
+    DataFrame indexed by controller, columns (heading, statistic)), with the count of
+    diverged runs."""
+    import pandas as pd
+
+    out = {}
+    for name in dict.fromkeys(df["controller"]):
+        sub = df[df["controller"] == name]
+        row = {("diverged runs", ""): int((sub["status"] != "ok").sum())}
+        for test, metric, head in SUMMARY_METRICS:
+            x = sub.loc[sub["test"] == test, metric].to_numpy(float)
+            x = x[np.isfinite(x)]
+            stats = (np.median(x), np.percentile(x, 95), np.max(x)) if x.size else (np.nan,) * 3
+            for stat, val in zip(("median", "p95", "worst"), stats, strict=True):
+                row[(head, stat)] = float(val)
+        out[name] = row
+    table = pd.DataFrame.from_dict(out, orient="index")
+    table.columns = pd.MultiIndex.from_tuples(table.columns)
+    return table
+
+
+def format_compare(table, samples: int | None = None) -> str:
+    """The comparison table as Markdown (one row per controller; median / p95 / worst)."""
+    heads = [h for h in dict.fromkeys(c[0] for c in table.columns) if h != "diverged runs"]
+    lines = [("" if samples is None else f"{samples} plants; ") + "each cell: median / p95 / worst", "",
+             "| controller | " + " | ".join(heads) + " | diverged |",
+             "|---" * (len(heads) + 2) + "|"]
+    for name, row in table.iterrows():
+        cells = [" / ".join(f"{row[(h, s)]:.3g}" for s in ("median", "p95", "worst")) for h in heads]
+        lines.append(f"| {controller_label(name)} | " + " | ".join(cells) + f" | {int(row[('diverged runs', '')])} |")
+    return "\n".join(lines)
+
+
+def compare_traces(config=None, controllers=None, *, seed: int = 0, step_s: float | None = None) -> dict:
+    """test -> {controller: SimulationResult, or the SimulationError of a run that
+    diverged} on the scenario's own plant, for the trace figures (same settings and noise
+    as :func:`compare` with this ``seed``)."""
+    from ..sim import simulate
+    from ..sim.result import SimulationError
+
+    scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS})
+    names = tuple(controllers) if controllers else default_controllers()
+    scn = scn.replace_controller(names)
+    settings = _settings(tables["compare"], scn)
+    step = step_s or opts["step_s"]
+    out = {}
+    ctrls = scn.controllers()
+    for test in TESTS:
+        ref, T, dist = inputs_for(scn, settings, test, _noise_seed({"seed": seed}))
+        out[test] = {}
+        for name, ctrl in ctrls.items():
+            try:
+                out[test][name] = simulate(scn.params, ctrl, ref, T, coupling=scn.coupling, step_s=step,
+                                           output_dt_s=scn.output_dt_s, disturbance=dist)
+            except SimulationError as exc:  # reported in the figure; the other controllers are drawn
+                out[test][name] = exc
+    return out
