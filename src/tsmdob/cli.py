@@ -159,6 +159,22 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_design(args) -> int:
+    import matplotlib.pyplot as plt
+
+    from .design import design, design_figures, format_design
+
+    res = design(args.config, args.structure, objective=args.objective, samples=args.samples, seed=args.seed,
+                 model=args.model, out_dir=args.out, maxiter=args.maxiter, popsize=args.popsize)
+    print(format_design(res))
+    for test, fig in design_figures(res, args.out).items():
+        plt.close(fig)
+        print(f"wrote {Path(args.out) / f'design_{test}.png'}")
+    for name in ("tuned.toml", "report.json", "report.md"):
+        print(f"wrote {Path(args.out) / name}")
+    return 0
+
+
 DESCRIPTION = """tsmdob: force control of tendon-sheath mechanisms (C. Lee, Actuators 14 (2025) 320
 and beyond). Simulate the motor-driven tendon through its sheath (capstan friction,
 hysteresis, stretch) under PI, the paper's PI+DOB or your own controller; certify the
@@ -259,6 +275,26 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default="tsmdob-compare", help="output folder (Parquet chunks, summary, figures)")
     sp.add_argument("--resume", action="store_true", help="finish a comparison in --out, skipping done chunks")
     sp.add_argument("--no-traces", action="store_true", help="skip the trace figures on the scenario's plant")
+
+    from .design.tune import DESIGN_DEFAULTS, STRUCTURES
+    from .robust.certify import DESIGN_MODELS
+
+    sp = cmd("design", "tune a controller structure over the uncertainty set: certified on the whole box, no "
+             "limit cycle, within the drive's limits; writes the tuned scenario and a report", cmd_design)
+    sp.add_argument("config", nargs="?", help=SCENARIO_HELP + "; optional [design], [compare] and [sweep] "
+                    "tables (default: the paper's scenario)")
+    sp.add_argument("--structure", required=True, choices=list(STRUCTURES), help="the structure to tune")
+    sp.add_argument("--objective", choices=["rms", "worst"], default=None,
+                    help=f"median or worst rms tracking error over the plants (default {DESIGN_DEFAULTS['objective']})")
+    sp.add_argument("--model", choices=list(DESIGN_MODELS), default=None,
+                    help=f"design model of the certificate (default {DESIGN_DEFAULTS['model']})")
+    sp.add_argument("--samples", type=int, default=16, help="plants drawn from the uncertainty set")
+    sp.add_argument("--seed", type=int, default=0, help="seed of the plants and of the optimiser")
+    sp.add_argument("--maxiter", type=int, default=None,
+                    help=f"differential-evolution generations (default {DESIGN_DEFAULTS['maxiter']})")
+    sp.add_argument("--popsize", type=int, default=None,
+                    help=f"population per parameter (default {DESIGN_DEFAULTS['popsize']})")
+    sp.add_argument("--out", default="tsmdob-design", help="output folder (tuned.toml, report, figures)")
 
     sp = cmd("export-c", "write the sampled-data controller as C99", cmd_export_c)
     sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")

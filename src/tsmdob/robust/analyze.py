@@ -4,48 +4,23 @@ set that holds both presets, for the stall (first-order) and the dynamic-couplin
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
 import control
 import numpy as np
 
-from ..control import QFilter, compliance_aware_coefficients, compliance_aware_plant, first_order_plant, pi_controller
+from ..control import QFilter, compliance_aware_plant, first_order_plant, pi_controller
 from ..control.loop import DOBLoop
 from ..params.groups import TSMParams
 from ..params.presets import load_preset
+from .certify import coefficient_box, motor_extras
 from .theorem1 import check_theorem1, design_q_filter, robustly_stable, tau_star
-from .uncertainty import CoefficientUncertainty, PhysicalUncertainty, dynamic_model_polys, with_physical_values
+from .uncertainty import CoefficientUncertainty, PhysicalUncertainty, dynamic_model_polys
 
 #: Relative margin added on each side of the box spanned by the real and nominal values.
 DEFAULT_MARGIN = 0.1
 TAU_SEARCH_MAX_S = 10.0
-
-
-def _vertex_box(unc: PhysicalUncertainty, extra: dict, polys, name: str) -> CoefficientUncertainty:
-    """Exact coefficient box of a model whose coefficients are each monotone in each
-    physical parameter: their extremes are at vertices of the physical box."""
-    names = list(unc.intervals) + list(extra)
-    ranges = [unc.bounds(n) for n in unc.intervals] + [extra[n] for n in extra]
-    nums, dens = [], []
-    for corner in itertools.product(*ranges):
-        p = with_physical_values(unc.base, dict(zip(names, corner, strict=True)))
-        N, D = polys(p)
-        nums.append(N)
-        dens.append(D)
-    nums, dens = np.array(nums), np.array(dens)
-    return CoefficientUncertainty(tuple(nums.min(0)), tuple(nums.max(0)), tuple(dens.min(0)),
-                                  tuple(dens.max(0)), name=name)
-
-
-def _dynamic_box(unc: PhysicalUncertainty, extra: dict) -> CoefficientUncertainty:
-    return _vertex_box(unc, extra, dynamic_model_polys, "dynamic coupling, relative degree 3")
-
-
-def _compliance_polys(p: TSMParams):
-    c = compliance_aware_coefficients(p)
-    return np.array([c.beta0]), np.array([c.alpha1, c.alpha0])
 
 
 def _verdicts(unc, Pn, C, Q, tau):
@@ -153,11 +128,7 @@ def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
                           "contains_nominal": unc.contains(Pn)}
 
     # dynamic coupling: relative degree 3
-    extra = {}
-    for name in ("inertia_kg_m2", "damping_Nms_per_rad"):
-        vals = [getattr(p.motor, name) for p in (real, nominal)]
-        extra[name] = (min(vals) * (1 - margin), max(vals) * (1 + margin))
-    dunc = _dynamic_box(phys, extra)
+    dunc = coefficient_box(phys, "dynamic", motor_extras(real, nominal, margin=margin))
     Nn, Dn = dynamic_model_polys(nominal)
     Pn_dyn = control.tf(Nn, Dn)
     dyn, rep = _verdicts(dunc, Pn_dyn, C, Q, tau)
@@ -172,7 +143,7 @@ def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
 
     # the compliance-aware first-order model: alpha_1 + L_s (the stretch's back-EMF), with
     # P_n of the same form (a DOB with nominal_model = "compliance_aware")
-    cunc = _vertex_box(phys, {}, _compliance_polys, "compliance-aware first order")
+    cunc = coefficient_box(phys, "compliance_aware")
     comp, _ = _verdicts(cunc, compliance_aware_plant(nominal), C, Q, tau)
     comp["alpha1_box_H"] = [cunc.den_lower[0], cunc.den_upper[0]]
     res["compliance_aware"] = comp

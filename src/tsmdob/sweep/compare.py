@@ -38,14 +38,15 @@ from .runner import run_spec, scenario_and_options, sweep_spec
 from .sampling import draw_samples, sample_plant
 
 __all__ = ["compare", "COMPARE_DEFAULTS", "TESTS", "TEST_METRICS", "SUMMARY_METRICS", "compare_summary",
-           "format_compare", "default_controllers", "inputs_for", "metrics_for", "compare_traces"]
+           "format_compare", "default_controllers", "inputs_for", "metrics_for", "compare_traces",
+           "evaluate_controller", "compare_settings", "noise_seed"]
 
 #: The ``[compare]`` table's keys and defaults (``hold_N = nan``: the scenario's operating point).
 COMPARE_DEFAULTS = {"hold_N": float("nan"), "ramp_s": 0.02, "hold_duration_s": 0.8, "disturbance_time_s": 0.5,
                     "disturbance_V": 0.5, "noise_duration_s": 0.3, "noise_std_N": 0.02, "noise_rate_Hz": 10_000.0}
 TESTS = ("tracking", "disturbance", "noise")
 TEST_METRICS = {
-    "tracking": ("rms_error_N", "max_error_N", "rms_voltage_V", "peak_current_A"),
+    "tracking": ("rms_error_N", "max_error_N", "rms_voltage_V", "peak_voltage_V", "peak_current_A"),
     "disturbance": ("limit_cycle_amplitude_N", "limit_cycle_frequency_Hz", "peak_deviation_N"),
     "noise": ("voltage_noise_V", "noise_rms_error_N"),
 }
@@ -61,7 +62,9 @@ def default_controllers() -> tuple:
     return tuple(name for name in CONTROLLERS if name != "open_loop")
 
 
-def _settings(table: dict, scn) -> dict:
+def compare_settings(table: dict, scn) -> dict:
+    """The validated test settings: ``table`` (a ``[compare]`` table) over
+    :data:`COMPARE_DEFAULTS`, the hold force resolved from the scenario ``scn``."""
     out = {}
     for key, default in COMPARE_DEFAULTS.items():
         val = table.get(key, default)
@@ -120,6 +123,7 @@ def metrics_for(test: str, time, reference, force, voltage, current, settings: d
     if test == "tracking":
         return {"rms_error_N": float(np.sqrt(np.mean(e**2))), "max_error_N": float(np.max(np.abs(e))),
                 "rms_voltage_V": float(np.sqrt(np.mean(np.square(voltage)))),
+                "peak_voltage_V": float(np.max(np.abs(voltage))),
                 "peak_current_A": float(np.max(np.abs(current)))}
     td = settings["disturbance_time_s"]
     if test == "disturbance":
@@ -132,40 +136,50 @@ def metrics_for(test: str, time, reference, force, voltage, current, settings: d
             "noise_rms_error_N": float(np.sqrt(np.mean(e[late] ** 2)))}
 
 
-def _noise_seed(spec) -> int:
+def noise_seed(spec) -> int:
+    """The seed of the sensor noise of a comparison (from its root seed)."""
     return int(np.random.SeedSequence([spec["seed"], 7]).generate_state(1)[0])
+
+
+def evaluate_controller(scn, ctrl, plants, settings: dict, *, step_s: float, coupling: str | None = None,
+                        noise_seed: int = 0, tests=TESTS) -> dict:
+    """test -> (status array, messages, {metric: array over plants}) of one controller
+    object on ``plants`` in each of ``tests`` (the scenario's reference and settings)."""
+    from ..sim.batch import simulate_batch
+
+    out = {}
+    for test in tests:
+        ref, T, dist = inputs_for(scn, settings, test, noise_seed)
+        b = simulate_batch(plants, ctrl, ref, T, coupling=coupling or scn.coupling, step_s=step_s,
+                           output_dt_s=scn.output_dt_s, full_results=True, disturbance=dist, chunk_size=len(plants))
+        m = {k: np.full(len(plants), np.nan) for k in TEST_METRICS[test]}
+        for j, res in enumerate(b.results):
+            if res is not None:
+                c = res.channels
+                for k, val in metrics_for(test, c["time"], c["reference"], c["force"], c["voltage"], c["current"],
+                                          settings).items():
+                    m[k][j] = val
+        out[test] = (b.status, b.messages, m)
+    return out
 
 
 def run_compare_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     """One chunk of a comparison: every plant of ``ids`` under every controller in each test;
     one row per (sample, test, controller)."""
     from ..scenario import scenario_from_dict
-    from ..sim.batch import simulate_batch
 
     s = scenario_from_dict(spec["scenario"])
     drawn = draw_samples(spec, ids)
     plants = [sample_plant(s.params, vals) for _, vals, _ in drawn]
-    ctrls = s.controllers()
-    settings = spec["compare"]
     rows = []
-    for test in TESTS:
-        ref, T, dist = inputs_for(s, settings, test, _noise_seed(spec))
-        for name, ctrl in ctrls.items():
-            b = simulate_batch(plants, ctrl, ref, T, coupling=s.coupling, step_s=spec["step_s"],
-                               output_dt_s=s.output_dt_s, full_results=True, disturbance=dist,
-                               chunk_size=len(plants))
+    for name, ctrl in s.controllers().items():
+        ev = evaluate_controller(s, ctrl, plants, spec["compare"], step_s=spec["step_s"], noise_seed=noise_seed(spec))
+        for test in TESTS:
+            status, messages, m = ev[test]
             for j, (i, vals, seed_text) in enumerate(drawn):
-                row = {"sample_id": i, "chunk": chunk, "seed": seed_text, "test": test, "controller": name,
-                       "status": "ok" if b.status[j] == 0 else "diverged", "message": b.messages[j],
-                       **{f"param_{k}": x for k, x in vals.items()}}
-                res = b.results[j]
-                if res is None:
-                    row.update({m: float("nan") for m in TEST_METRICS[test]})
-                else:
-                    c = res.channels
-                    row.update(metrics_for(test, c["time"], c["reference"], c["force"], c["voltage"],
-                                            c["current"], settings))
-                rows.append(row)
+                rows.append({"sample_id": i, "chunk": chunk, "seed": seed_text, "test": test, "controller": name,
+                             "status": "ok" if status[j] == 0 else "diverged", "message": messages[j],
+                             **{f"param_{k}": x for k, x in vals.items()}, **{k: float(a[j]) for k, a in m.items()}})
     return rows
 
 
@@ -190,7 +204,7 @@ def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdo
         raise ValueError("compare runs closed-loop tests; 'open_loop' reads the reference as volts and cannot "
                          "take part")
     scn = scn.replace_controller(names)
-    settings = _settings(tables["compare"], scn)
+    settings = compare_settings(tables["compare"], scn)
     spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size)
     spec = {"kind": "compare", **spec, "compare": settings}
     return run_spec(spec, out_dir, run_compare_chunk, resume=resume, workers=workers, scheduler=scheduler,
@@ -241,12 +255,12 @@ def compare_traces(config=None, controllers=None, *, seed: int = 0, step_s: floa
     scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS})
     names = tuple(controllers) if controllers else default_controllers()
     scn = scn.replace_controller(names)
-    settings = _settings(tables["compare"], scn)
+    settings = compare_settings(tables["compare"], scn)
     step = step_s or opts["step_s"]
     out = {}
     ctrls = scn.controllers()
     for test in TESTS:
-        ref, T, dist = inputs_for(scn, settings, test, _noise_seed({"seed": seed}))
+        ref, T, dist = inputs_for(scn, settings, test, noise_seed({"seed": seed}))
         out[test] = {}
         for name, ctrl in ctrls.items():
             try:

@@ -1,0 +1,360 @@
+"""``tsmdob design``: tune a controller structure over plants drawn from the uncertainty
+set, subject to a certificate over the whole box, no limit cycle and the drive's limits.
+
+The search (common random numbers: the same plants for every candidate):
+
+1. each candidate (gains, and tau where the structure has a DOB, on a log scale) is
+   first certified on the chosen design model over the whole coefficient box
+   (:func:`tsmdob.robust.certify.certify`: the Edge Theorem without a DOB, Theorem 1 and
+   the exact test of delta(s; tau) with one); an uncertified candidate scores
+   :data:`UNCERTIFIED`;
+2. a certified candidate runs the tracking test (the scenario's reference) and the hold
+   test of :mod:`tsmdob.sweep.compare` (a hold and an input-disturbance step) on every
+   drawn plant, on the fast path (the reduced plant at 10 us when the scenario's
+   coupling is ``stall``, else the scenario's own plant); its score is the median
+   (``objective = "rms"``) or the worst (``"worst"``) rms tracking error, plus
+   :data:`PENALTY_PER_N` per newton of limit-cycle amplitude above the threshold and the
+   same per unit of relative excess over the voltage and current limits;
+3. scipy's ``differential_evolution`` (seeded; global) then Nelder-Mead (local) minimise
+   the score;
+4. the best design and the scenario's own Table 4 PI are confirmed on the scenario's full
+   plant in all three tests of ``tsmdob compare``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..params import validate as v
+from ..robust.certify import DESIGN_MODELS, Certificate, certify, coefficient_box, design_plant, motor_extras
+from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed
+from ..sweep.runner import scenario_and_options, sweep_spec
+from ..sweep.sampling import draw_samples, sample_plant, uncertainty_set
+
+__all__ = ["Structure", "STRUCTURES", "DESIGN_DEFAULTS", "design", "DesignResult", "candidate_scenario",
+           "certify_scenario", "UNCERTIFIED", "PENALTY_PER_N",
+           "format_design", "write_design", "design_figures", "constraint_checks"]
+
+#: Score of a candidate without a certificate, or whose run diverged.
+UNCERTIFIED = 1.0e3
+#: Penalty per newton of limit cycle above the threshold (and per unit of relative limit excess).
+PENALTY_PER_N = 10.0
+
+
+@dataclass(frozen=True)
+class Structure:
+    """A tunable controller structure: the registered controller ``controller``, its
+    tunable ``[controller]`` fields with (lower, upper) bounds, whether it has a DOB (a Q
+    with tau) and an integrator in the outer controller."""
+
+    controller: str
+    bounds: dict
+    dob: bool
+    integral: bool
+
+
+_KP, _KI, _TAU = "proportional_gain_V_per_N", "integral_gain_V_per_Ns", "q_time_constant_s"
+#: Structures ``tsmdob design`` tunes.
+STRUCTURES = {
+    "pi": Structure("pi", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4)}, dob=False, integral=True),
+    "pi_dob": Structure("pi_dob", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4), _TAU: (1e-4, 5e-2)}, dob=True,
+                        integral=True),
+    "p_dob": Structure("p_dob", {_KP: (1e-3, 3.0), _TAU: (1e-4, 5e-2)}, dob=True, integral=False),
+    "pi_capstan_ff": Structure("pi_capstan_ff", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4)}, dob=False, integral=True),
+}
+
+#: The ``[design]`` table's keys and defaults.
+DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": math.inf,
+                   "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
+                   "design_step_s": 1e-5, "confirm_step_s": 1e-5}
+
+
+def candidate_scenario(scn, structure: str, values: dict):
+    """The scenario with ``structure`` as its controller and the ``[controller]`` fields of
+    ``values`` (names of :class:`tsmdob.params.Controller`)."""
+    ctl = dataclasses.replace(scn.params.controller, **values)
+    return dataclasses.replace(scn, params=scn.params.replace(controller=ctl), controller=(structure,))
+
+
+def certify_scenario(scn, structure: str, model: str, margin: float) -> Certificate:
+    """The certificate of the scenario's ``structure`` over its uncertainty set (widened by
+    ``margin``) on the design ``model``."""
+    import control
+
+    st = STRUCTURES[structure]
+    c = scn.params.controller
+    C = (control.tf([c.proportional_gain_V_per_N, c.integral_gain_V_per_Ns], [1.0, 0.0]) if st.integral
+         else control.tf([c.proportional_gain_V_per_N], [1.0]))
+    unc = coefficient_box(uncertainty_set(scn, margin), model,
+                          motor_extras(scn.params, scn.nominal or scn.params, margin=margin))
+    if st.dob:
+        ctrl = scn.controllers()[structure]
+        n = ctrl.nominal_coefficients()
+        return certify(C, unc, control.tf([n.beta0], [n.alpha1, n.alpha0]), scn.qfilter(), model=model)
+    return certify(C, unc, design_plant(scn.design, model), model=model)
+
+
+@dataclass
+class DesignResult:
+    """The tuned design: its ``[controller]`` values, the scenario, the certificate, the
+    fast-path score and metrics, the confirmation on the full plant (baseline and
+    tuned) and the search's history."""
+
+    structure: str
+    values: dict
+    scenario: object
+    certificate: Certificate
+    score: float
+    confirmation: dict
+    history: list
+    settings: dict
+    wall_time_s: float
+
+    def to_dict(self) -> dict:
+        return {"structure": self.structure, "values": self.values, "certificate": self.certificate.to_dict(),
+                "score": self.score, "confirmation": self.confirmation, "settings": self.settings,
+                "evaluations": len(self.history), "wall_time_s": self.wall_time_s}
+
+
+def _summary(ev: dict, limits: dict) -> dict:
+    """Median and worst of the tests' metrics over the plants (NaN-free), and diverged runs."""
+    out = {"diverged": int(sum(int(np.sum(ev[t][0] != 0)) for t in ev))}
+    for test, (_, _, m) in ev.items():
+        for k, a in m.items():
+            a = a[np.isfinite(a)]
+            out[f"{test}.{k}.median"] = float(np.median(a)) if a.size else math.nan
+            out[f"{test}.{k}.worst"] = float(np.max(a)) if a.size else math.nan
+    return out
+
+
+def _fast_coupling(scn) -> str:
+    if scn.coupling != "stall":
+        return scn.coupling
+    from ..plant import plant_model
+
+    try:
+        plant_model(scn.params, "stall_reduced")
+    except ValueError:
+        return "stall"
+    return "stall_reduced"
+
+
+def design(config=None, structure: str = "p_dob", *, objective: str | None = None, samples: int = 16,
+           seed: int = 0, model: str | None = None, out_dir=None, maxiter: int | None = None,
+           popsize: int | None = None, local_maxfev: int | None = None, margin: float | None = None,
+           echo=print, progress=sys.stderr) -> DesignResult:
+    """Tune ``structure`` (a key of :data:`STRUCTURES`) for the scenario ``config`` (a file
+    with optional ``[sweep]``, ``[compare]`` and ``[design]`` tables, a Scenario, or None
+    for the paper's) over ``samples`` plants of its uncertainty set. With ``out_dir``,
+    writes ``tuned.toml`` (a scenario that ``tsmdob simulate`` runs), ``report.json``,
+    ``report.md`` and figures. Same seed, same design."""
+    from scipy.optimize import differential_evolution, minimize
+
+    t_start = time.perf_counter()
+    v.choice("design.structure", structure, tuple(STRUCTURES))
+    scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS, "design": DESIGN_DEFAULTS})
+    d = dict(DESIGN_DEFAULTS)
+    d.update(tables["design"])
+    for key, val in (("objective", objective), ("model", model), ("maxiter", maxiter), ("popsize", popsize),
+                     ("local_maxfev", local_maxfev)):
+        if val is not None:
+            d[key] = val
+    v.choice("design.objective", d["objective"], ("rms", "worst"))
+    v.choice("design.model", d["model"], DESIGN_MODELS)
+    for key in ("maxiter", "popsize", "local_maxfev"):
+        d[key] = v.whole(f"design.{key}", d[key], 1)
+    for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "confirm_step_s"):
+        d[key] = v.positive(f"design.{key}", d[key], allow_inf=key.endswith("limit_V") or key.endswith("limit_A"))
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        if out_dir.exists() and not out_dir.is_dir():
+            raise ValueError(f"out_dir {str(out_dir)!r} is a file, not a folder")
+        if (out_dir / "tuned.toml").exists():
+            raise ValueError(f"out_dir {str(out_dir)!r} already holds a design (tuned.toml); choose another folder")
+    st = STRUCTURES[structure]
+    base = candidate_scenario(scn, structure, {})
+    spec = sweep_spec(base, opts, samples, seed, margin=margin)
+    settings = compare_settings(tables["compare"], scn)
+    plants = [sample_plant(scn.params, vals) for _, vals, _ in draw_samples(spec, range(spec["samples"]))]
+    fast = _fast_coupling(scn)
+    echo(f"design: {structure} on {len(plants)} plants of the uncertainty set (margin {spec['margin']}), "
+         f"objective {d['objective']} rms error, certificate on the {d['model']} model; search on the "
+         f"{fast} plant at {d['design_step_s']:g} s, confirmation on the {scn.coupling} plant at "
+         f"{d['confirm_step_s']:g} s")
+    names = list(st.bounds)
+    lo = np.log10([st.bounds[n][0] for n in names])
+    hi = np.log10([st.bounds[n][1] for n in names])
+    history, cache = [], {}
+    nseed = noise_seed(spec)
+
+    def values_at(x):
+        return {n: float(10.0 ** xi) for n, xi in zip(names, x, strict=True)}
+
+    def score(x):
+        key = tuple(np.round(np.asarray(x, float), 12))
+        if key in cache:
+            return cache[key]
+        vals = values_at(x)
+        cand = candidate_scenario(scn, structure, vals)
+        cert = certify_scenario(cand, structure, d["model"], spec["margin"])
+        J, summ = UNCERTIFIED, {}
+        if cert.ok:
+            ev = evaluate_controller(cand, cand.controllers()[structure], plants, settings,
+                                     step_s=d["design_step_s"], coupling=fast, noise_seed=nseed,
+                                     tests=("tracking", "disturbance"))
+            summ = _summary(ev, {})
+            if summ["diverged"] == 0:
+                J = summ["tracking.rms_error_N." + ("median" if d["objective"] == "rms" else "worst")]
+                J += PENALTY_PER_N * max(0.0, summ["disturbance.limit_cycle_amplitude_N.worst"] - d["limit_cycle_N"])
+                J += PENALTY_PER_N * max(0.0, summ["tracking.peak_voltage_V.worst"] / d["voltage_limit_V"] - 1.0)
+                J += PENALTY_PER_N * max(0.0, summ["tracking.peak_current_A.worst"] / d["current_limit_A"] - 1.0)
+        cache[key] = J
+        history.append({"values": vals, "certified": cert.ok, "score": J, **summ})
+        return J
+
+    def report_progress(xk, convergence=None):
+        best = min(h["score"] for h in history)
+        if progress is not None:
+            progress.write(f"  {len(history)} evaluations, best score {best:.5g}\n")
+            progress.flush()
+
+    de = differential_evolution(score, list(zip(lo, hi, strict=True)), seed=seed, maxiter=d["maxiter"],
+                                popsize=d["popsize"], polish=False, init="latinhypercube", tol=1e-3,
+                                callback=report_progress)
+    loc = minimize(score, de.x, method="Nelder-Mead",
+                   options={"maxfev": d["local_maxfev"], "xatol": 1e-3, "fatol": 1e-6})
+    x_best = loc.x if loc.fun <= de.fun else de.x
+    # the search's bounds hold for the local step too
+    x_best = np.clip(x_best, lo, hi)
+    J_best = score(x_best)
+    if J_best >= UNCERTIFIED:
+        raise ValueError(f"design: no certified, non-diverging {structure} design was found within the bounds "
+                         f"{st.bounds} on the {d['model']} model; widen the search or choose another structure")
+    vals = values_at(x_best)
+    tuned = candidate_scenario(scn, structure, vals)
+    cert = certify_scenario(tuned, structure, d["model"], spec["margin"])
+    echo(f"best: {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())}; certificate: {cert.message}; "
+         f"score {J_best:.5g} after {len(history)} evaluations")
+    # confirmation on the full plant: Table 4's PI (the scenario's gains) and the tuned design
+    confirmation = {}
+    pi_base = candidate_scenario(scn, "pi", {})
+    for label, sc, name in (("table4_pi", pi_base, "pi"), ("tuned", tuned, structure)):
+        ev = evaluate_controller(sc, sc.controllers()[name], plants, settings, step_s=d["confirm_step_s"],
+                                 noise_seed=nseed)
+        confirmation[label] = _summary(ev, {})
+    res = DesignResult(structure, vals, tuned, cert, float(J_best), confirmation, history,
+                       {**d, "samples": spec["samples"], "seed": seed, "margin": spec["margin"],
+                        "fast_coupling": fast, "confirm_coupling": scn.coupling, "compare": settings,
+                        "baseline_controller": scn.params.controller},
+                       time.perf_counter() - t_start)
+    if out_dir is not None:
+        write_design(res, out_dir)
+    return res
+
+
+REPORT_ROWS = (("tracking.rms_error_N", "rms tracking error [N]"), ("tracking.max_error_N", "max error [N]"),
+               ("disturbance.limit_cycle_amplitude_N", "limit cycle at the hold [N]"),
+               ("disturbance.peak_deviation_N", "peak deviation after d [N]"),
+               ("noise.voltage_noise_V", "voltage noise [V]"), ("tracking.peak_current_A", "peak current [A]"))
+
+
+def format_design(res: DesignResult) -> str:
+    """The report as Markdown: the tuned values, the certificate and the confirmation table."""
+    c = res.confirmation
+    lines = [f"# tsmdob design: {res.structure}", "",
+             "tuned: " + ", ".join(f"{k} = {val:.5g}" for k, val in res.values.items()),
+             f"certificate ({res.certificate.model} model, whole box): {res.certificate.message}",
+             f"{res.settings['samples']} plants, seed {res.settings['seed']}; search on the "
+             f"{res.settings['fast_coupling']} plant, confirmation on the {res.settings['confirm_coupling']} plant "
+             f"at {res.settings['confirm_step_s']:g} s; {len(res.history)} evaluations, {res.wall_time_s:.0f} s", "",
+             "| metric (median / worst over the plants) | Table 4 PI | tuned |", "|---|---|---|"]
+    for key, head in REPORT_ROWS:
+        cells = [f"{c[k][key + '.median']:.4g} / {c[k][key + '.worst']:.4g}" for k in ("table4_pi", "tuned")]
+        lines.append(f"| {head} | " + " | ".join(cells) + " |")
+    lines.append(f"| diverged runs | {c['table4_pi']['diverged']} | {c['tuned']['diverged']} |")
+    ratio = c["tuned"]["tracking.rms_error_N.worst"] / c["table4_pi"]["tracking.rms_error_N.worst"]
+    lines += ["", f"worst-case rms tracking error, tuned / Table 4 PI: {ratio:.3f}"]
+    lines += [f"confirmed on the full plant: {msg}" for msg in constraint_checks(res)]
+    return "\n".join(lines)
+
+
+def constraint_checks(res: DesignResult) -> list[str]:
+    """The design's constraints as the confirmation on the full plant found them (the
+    search screened them on the fast path): one line each, saying held or missed and by
+    how much."""
+    c, st = res.confirmation["tuned"], res.settings
+    out = []
+    for key, limit, what in (("disturbance.limit_cycle_amplitude_N.worst", st["limit_cycle_N"], "limit cycle [N]"),
+                             ("tracking.peak_voltage_V.worst", st["voltage_limit_V"], "peak voltage [V]"),
+                             ("tracking.peak_current_A.worst", st["current_limit_A"], "peak current [A]")):
+        val = c[key]
+        out.append(f"{what} {val:.4g} {'<=' if val <= limit else '>'} {limit:.4g}: "
+                   + ("held" if val <= limit else f"MISSED by {100 * (val / limit - 1):.0f} %"))
+    if c["diverged"]:
+        out.append(f"{c['diverged']} runs diverged")
+    return out
+
+
+def _jsonable(x):
+    return dataclasses.asdict(x) if dataclasses.is_dataclass(x) else float(x)
+
+
+def design_figures(res: DesignResult, out_dir=None) -> dict:
+    """test -> figure of Table 4's PI against the tuned design on the scenario's own plant
+    (full plant, the confirmation step), for the tracking and disturbance tests; saved as
+    ``design_<test>.png`` in ``out_dir`` when given."""
+    from ..plots.compare import compare_trace_figure
+    from ..sim import simulate
+    from ..sim.controllers import controller_label
+    from ..sim.result import SimulationError
+    from ..sweep.compare import inputs_for
+
+    s = res.scenario
+    pi_base = dataclasses.replace(s, params=s.params.replace(controller=res.settings["baseline_controller"]),
+                                  controller=("pi",))
+    figs = {}
+    for test in ("tracking", "disturbance"):
+        runs = {}
+        for label, sc, name in (("Table 4 PI", pi_base, "pi"),
+                                (f"tuned {controller_label(res.structure)}", s, res.structure)):
+            ref, T, dist = inputs_for(sc, res.settings["compare"], test)
+            try:
+                runs[label] = simulate(sc.params, sc.controllers()[name], ref, T, coupling=sc.coupling,
+                                       step_s=res.settings["confirm_step_s"], output_dt_s=sc.output_dt_s,
+                                       disturbance=dist)
+            except SimulationError as exc:
+                runs[label] = exc
+        figs[test] = compare_trace_figure(runs, test)
+        if out_dir is not None:
+            figs[test].savefig(Path(out_dir) / f"design_{test}.png", dpi=110)
+    return figs
+
+
+def write_design(res: DesignResult, out_dir) -> list[Path]:
+    """tuned.toml, report.json and report.md in ``out_dir`` (each written whole, then renamed)."""
+    import os
+
+    from ..params.toml_io import dumps_toml
+    from ..scenario import scenario_to_dict
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    texts = {"tuned.toml": dumps_toml(scenario_to_dict(res.scenario),
+                                      header=f"tsmdob design: tuned {res.structure} ({res.certificate.message})"),
+             "report.json": json.dumps(res.to_dict(), indent=1, default=_jsonable),
+             "report.md": format_design(res) + "\n"}
+    paths = []
+    for name, text in texts.items():
+        tmp = out_dir / f".{name}.tmp"
+        tmp.write_text(text)
+        os.replace(tmp, out_dir / name)
+        paths.append(out_dir / name)
+    return paths
