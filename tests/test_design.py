@@ -138,3 +138,47 @@ def test_cli_design_writes_its_outputs(tmp_path, capsys):
     assert "| rms tracking error [N] |" in text
     for name in ("tuned.toml", "report.json", "report.md", "design_tracking.png", "design_disturbance.png"):
         assert (out / name).stat().st_size > 0
+
+
+def test_dob_on_the_dynamic_nominal_model_against_python_control():
+    # P+DOB with the cubic P_n of the dynamic coupling and a relative-degree-3 Q: its
+    # y -> u transfer is -(k_P + Q P_n^-1) / (1 - Q), built here with python-control
+    from tsmdob.robust.uncertainty import dynamic_model_polys
+    from tsmdob.sim.controllers import PDOB
+
+    q = QFilter.binomial(3, 3, 5e-5)
+    ctrl = PDOB(0.2, NOM, q, nominal_model="dynamic")
+    G_uy = ctrl.state_space().ss()[0, 1]
+    N, D = dynamic_model_polys(NOM)
+    Q = q.tf()
+    want = -(control.tf([0.2], [1.0]) + Q * control.tf(D, N)) / (1 - Q)
+    w = np.array([10.0, 300.0, 3e3, 3e4])
+    assert np.allclose(G_uy(1j * w), want(1j * w), rtol=1e-6)
+    # the feedforward is 1 / P_n(0)
+    assert ctrl.reference_gain_V_per_N == pytest.approx(D[-1] / N[-1], rel=1e-12)
+
+
+def test_a_certified_dob_on_the_dynamic_coupling_is_stable_where_table4_pi_is_not():
+    import dataclasses
+
+    from tsmdob.robust.theorem1 import tau_star
+    from tsmdob.sim import simulate
+    from tsmdob.sim.result import SimulationError
+    from tsmdob.sweep.sampling import uncertainty_set
+
+    s = dataclasses.replace(paper_scenario(), coupling="dynamic", nominal_model="dynamic", q_order=3,
+                            q_relative_degree=3, duration_s=0.1)
+    from tsmdob.design.tune import candidate_scenario
+
+    cand = candidate_scenario(s, "p_dob", {"proportional_gain_V_per_N": 0.1})
+    unc = coefficient_box(uncertainty_set(s, 0.1), "dynamic", motor_extras(s.params, s.nominal, margin=0.1))
+    ts = tau_star(unc, control.tf(*cand.controllers()["p_dob"].nominal_polys()), control.tf([0.1], [1.0]),
+                  cand.qfilter(), tau_min=1e-8)
+    assert ts.bounded and ts.tau_star_s > 0
+    cand = candidate_scenario(s, "p_dob", {"proportional_gain_V_per_N": 0.1, "q_time_constant_s": 0.5 * ts.tau_star_s})
+    assert certify_scenario(cand, "p_dob", "dynamic", 0.1).ok
+    res = simulate(cand.params, cand.controllers()["p_dob"], s.reference, 0.1, coupling="dynamic", step_s=2e-6)
+    # it tracks: the error at the end of the 0.1 s ramp to 5 N is a small part of it
+    assert abs(res.force[-1] - res.reference[-1]) < 0.05 * res.reference[-1]
+    with pytest.raises(SimulationError):
+        simulate(s.params, "pi", s.reference, 0.1, coupling="dynamic", step_s=2e-6)

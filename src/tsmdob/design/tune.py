@@ -65,9 +65,9 @@ _KP, _KI, _TAU = "proportional_gain_V_per_N", "integral_gain_V_per_Ns", "q_time_
 #: Structures ``tsmdob design`` tunes.
 STRUCTURES = {
     "pi": Structure("pi", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4)}, dob=False, integral=True),
-    "pi_dob": Structure("pi_dob", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4), _TAU: (1e-4, 5e-2)}, dob=True,
+    "pi_dob": Structure("pi_dob", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4), _TAU: (1e-5, 5e-2)}, dob=True,
                         integral=True),
-    "p_dob": Structure("p_dob", {_KP: (1e-3, 3.0), _TAU: (1e-4, 5e-2)}, dob=True, integral=False),
+    "p_dob": Structure("p_dob", {_KP: (1e-3, 3.0), _TAU: (1e-5, 5e-2)}, dob=True, integral=False),
     "pi_capstan_ff": Structure("pi_capstan_ff", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4)}, dob=False, integral=True),
 }
 
@@ -97,8 +97,7 @@ def certify_scenario(scn, structure: str, model: str, margin: float) -> Certific
                           motor_extras(scn.params, scn.nominal or scn.params, margin=margin))
     if st.dob:
         ctrl = scn.controllers()[structure]
-        n = ctrl.nominal_coefficients()
-        return certify(C, unc, control.tf([n.beta0], [n.alpha1, n.alpha0]), scn.qfilter(), model=model)
+        return certify(C, unc, control.tf(*ctrl.nominal_polys()), scn.qfilter(), model=model)
     return certify(C, unc, design_plant(scn.design, model), model=model)
 
 

@@ -34,14 +34,17 @@ def force_metrics(time, reference, force, voltage, current, y_nominal=None, tail
 
 @dataclass
 class BatchResult:
-    """status[b] (0 ok; see kernels.STATUS_MESSAGES), messages, metrics[name][b], and
-    ``results`` (one SimulationResult each) when full results were asked for."""
+    """status[b] (0 ok; see kernels.STATUS_MESSAGES), messages, metrics[name][b],
+    ``channels`` (time, reference, force, voltage, current as runs x recorded samples; NaN
+    rows for runs that diverged) and ``results`` (one SimulationResult each) when full
+    results were asked for."""
 
     status: np.ndarray
     messages: list
     metrics: dict
     wall_time_s: float
     results: list | None = None
+    channels: dict | None = None
 
 
 def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 1.0, *,
@@ -129,4 +132,4 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
                           chans["current"][ok], y_nominal, tail_fraction)
         for k, val in m.items():
             metrics[k][ok] = val
-    return BatchResult(status, messages, metrics, wall, results)
+    return BatchResult(status, messages, metrics, wall, results, chans)

@@ -35,8 +35,9 @@ from .feedforward import CapstanFeedforward
 __all__ = ["OpenLoop", "PI", "PIDOB", "controller_from_name", "as_state_space", "CONTROLLERS", "ControllerEntry",
            "register_controller", "controller_label", "discretise"]
 
-#: The nominal models a DOB can invert.
-NOMINAL_MODELS = ("first_order", "compliance_aware")
+#: The nominal models a DOB can invert: the first-order (9), the compliance-aware first
+#: order, and the dynamic coupling's relative-degree-3 model (needs a Q of relative degree >= 3).
+NOMINAL_MODELS = ("first_order", "compliance_aware", "dynamic")
 #: Discretisation methods: tsmdob's name -> python-control's ``sample_system`` name.
 DISCRETISATION_METHODS = {"zoh": "zoh", "tustin": "tustin", "backward_euler": "backward_diff"}
 
@@ -49,11 +50,12 @@ def discretise(num, den, sample_time_s: float, method: str):
     return tuple(np.atleast_2d(np.asarray(x, float)) for x in ss_matrices(G))
 
 
-def dob_blocks(coefficients, q, sample_time_s: float, method: str) -> dict:
-    """The DOB's discrete blocks: "F1" = Q P_n^-1 on y, "F2" = Q on the applied voltage."""
+def dob_blocks(polys, q, sample_time_s: float, method: str) -> dict:
+    """The DOB's discrete blocks: "F1" = Q P_n^-1 on y, "F2" = Q on the applied voltage
+    (``polys`` = (N_n, D_n) of P_n)."""
     NQ, DQ = q.polynomials()
-    c = coefficients
-    return {"F1": discretise(np.polymul(NQ, [c.alpha1, c.alpha0]), np.polymul(DQ, [c.beta0]), sample_time_s, method),
+    Nn, Dn = polys
+    return {"F1": discretise(np.polymul(NQ, Dn), np.polymul(DQ, Nn), sample_time_s, method),
             "F2": discretise(NQ, DQ, sample_time_s, method)}
 
 
@@ -111,13 +113,28 @@ def check_dob_fields(ctrl):
 
 
 def dob_nominal_coefficients(nominal: TSMParams, nominal_model: str):
-    """(beta_0n, alpha_1n, alpha_0n) of the P_n a DOB inverts: the first-order model (9),
+    """(beta_0n, alpha_1n, alpha_0n) of the first-order P_n a DOB inverts: the model (9),
     or the compliance-aware one."""
     from ..control import compliance_aware_coefficients
 
     if nominal_model == "compliance_aware":
         return compliance_aware_coefficients(nominal)
+    if nominal_model == "dynamic":
+        raise ValueError("the dynamic nominal model has no first-order coefficients; use nominal_polys()")
     return first_order_coefficients(nominal)
+
+
+def dob_nominal_polys(nominal: TSMParams, nominal_model: str) -> tuple[tuple, tuple]:
+    """(N_n, D_n) of the P_n a DOB inverts (highest power first): (beta_0n,) and
+    (alpha_1n, alpha_0n) for the first-order models, the dynamic coupling's cubic model
+    (:func:`tsmdob.robust.uncertainty.dynamic_model_polys`) for ``"dynamic"``."""
+    if nominal_model == "dynamic":
+        from ..robust.uncertainty import dynamic_model_polys
+
+        N, D = dynamic_model_polys(nominal)
+        return tuple(map(float, N)), tuple(map(float, D))
+    c = dob_nominal_coefficients(nominal, nominal_model)
+    return (c.beta0,), (c.alpha1, c.alpha0)
 
 
 @dataclass(frozen=True)
@@ -147,24 +164,26 @@ class PIDOB:
         return cls(PI.from_params(nominal), nominal, q, nominal_model)
 
     def nominal_coefficients(self):
-        """(beta_0n, alpha_1n, alpha_0n) of the P_n this DOB inverts."""
+        """(beta_0n, alpha_1n, alpha_0n) of the first-order P_n this DOB inverts."""
         return dob_nominal_coefficients(self.nominal, self.nominal_model)
 
+    def nominal_polys(self):
+        """(N_n, D_n) of the P_n this DOB inverts."""
+        return dob_nominal_polys(self.nominal, self.nominal_model)
+
     def state_space(self) -> ControllerSS:
-        c = self.nominal_coefficients()
         C = ((self.pi.kp_V_per_N, self.pi.ki_V_per_Ns), (1.0, 0.0))
-        return dob_controller(C, ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
+        return dob_controller(C, self.nominal_polys(), self.q)
 
     def equivalent(self):
         """(K_r, K_y): this controller as u = K_r r - K_y y (:func:`tsmdob.control.dob_equivalent`)."""
         from ..control import dob_equivalent
 
-        c = self.nominal_coefficients()
-        return dob_equivalent(self.pi.tf(), ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
+        return dob_equivalent(self.pi.tf(), self.nominal_polys(), self.q)
 
     def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
         return {**self.pi.discrete_blocks(sample_time_s, method),
-                **dob_blocks(self.nominal_coefficients(), self.q, sample_time_s, method)}
+                **dob_blocks(self.nominal_polys(), self.q, sample_time_s, method)}
 
 
 @dataclass(frozen=True)
@@ -198,18 +217,21 @@ class PDOB:
         return cls(nominal.controller.proportional_gain_V_per_N, nominal, q, nominal_model)
 
     def nominal_coefficients(self):
-        """(beta_0n, alpha_1n, alpha_0n) of the P_n this DOB inverts."""
+        """(beta_0n, alpha_1n, alpha_0n) of the first-order P_n this DOB inverts."""
         return dob_nominal_coefficients(self.nominal, self.nominal_model)
+
+    def nominal_polys(self):
+        """(N_n, D_n) of the P_n this DOB inverts."""
+        return dob_nominal_polys(self.nominal, self.nominal_model)
 
     @property
     def reference_gain_V_per_N(self) -> float:
-        """1 / P_n(0) = alpha_0n / beta_0n, V/N."""
-        c = self.nominal_coefficients()
-        return c.alpha0 / c.beta0
+        """1 / P_n(0) (= alpha_0n / beta_0n for the first-order models), V/N."""
+        N, D = self.nominal_polys()
+        return D[-1] / N[-1]
 
     def state_space(self) -> ControllerSS:
-        c = self.nominal_coefficients()
-        ss = dob_controller(((self.kp_V_per_N,), (1.0,)), ((c.beta0,), (c.alpha1, c.alpha0)), self.q,
+        ss = dob_controller(((self.kp_V_per_N,), (1.0,)), self.nominal_polys(), self.q,
                             reference_gain=self.reference_gain_V_per_N)
         return ControllerSS(ss.A, ss.B, ss.C, ss.D, self.kind)
 
@@ -220,8 +242,7 @@ class PDOB:
 
         from ..control import dob_equivalent
 
-        c = self.nominal_coefficients()
-        K_r, K_y = dob_equivalent(control.tf([self.kp_V_per_N], [1.0]), ((c.beta0,), (c.alpha1, c.alpha0)), self.q)
+        K_r, K_y = dob_equivalent(control.tf([self.kp_V_per_N], [1.0]), self.nominal_polys(), self.q)
         NQ, DQ = self.q.polynomials()
         ff = control.tf([self.reference_gain_V_per_N], [1.0]) * control.tf(DQ, np.polysub(DQ, NQ))
         return control.minreal(K_r + ff, verbose=False), K_y
@@ -231,7 +252,7 @@ class PDOB:
         DOB's "F1", "F2"."""
         return {"C": discretise([self.kp_V_per_N], [1.0], sample_time_s, method),
                 "R": (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[self.reference_gain_V_per_N]])),
-                **dob_blocks(self.nominal_coefficients(), self.q, sample_time_s, method)}
+                **dob_blocks(self.nominal_polys(), self.q, sample_time_s, method)}
 
 
 class ControllerEntry(NamedTuple):

@@ -151,14 +151,13 @@ def evaluate_controller(scn, ctrl, plants, settings: dict, *, step_s: float, cou
     for test in tests:
         ref, T, dist = inputs_for(scn, settings, test, noise_seed)
         b = simulate_batch(plants, ctrl, ref, T, coupling=coupling or scn.coupling, step_s=step_s,
-                           output_dt_s=scn.output_dt_s, full_results=True, disturbance=dist, chunk_size=len(plants))
+                           output_dt_s=scn.output_dt_s, disturbance=dist, chunk_size=len(plants))
         m = {k: np.full(len(plants), np.nan) for k in TEST_METRICS[test]}
-        for j, res in enumerate(b.results):
-            if res is not None:
-                c = res.channels
-                for k, val in metrics_for(test, c["time"], c["reference"], c["force"], c["voltage"], c["current"],
-                                          settings).items():
-                    m[k][j] = val
+        c = b.channels
+        for j in np.flatnonzero(b.status == 0):
+            for k, val in metrics_for(test, c["time"][j], c["reference"][j], c["force"][j], c["voltage"][j],
+                                      c["current"][j], settings).items():
+                m[k][j] = val
         out[test] = (b.status, b.messages, m)
     return out
 
