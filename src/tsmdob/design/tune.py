@@ -11,7 +11,10 @@ The search (common random numbers: the same plants for every candidate):
 2. a certified candidate runs the tracking test (the scenario's reference) and the hold
    test of :mod:`tsmdob.sweep.compare` (a hold and an input-disturbance step) on every
    drawn plant, on the fast path (the reduced plant at 10 us when the scenario's
-   coupling is ``stall``, else the scenario's own plant); its score is the median
+   coupling is ``stall``, else the scenario's own plant); a candidate that beats the
+   best score so far is scored again on the full plant and keeps that score (the reduced
+   plant has no chain dynamics and misses the hunting of high-gain designs, so only
+   full-plant scores can win); its score is the median
    (``objective = "rms"``) or the worst (``"worst"``) rms tracking error, plus
    :data:`PENALTY_PER_N` per newton of limit-cycle amplitude above the threshold and the
    same per unit of relative excess over the voltage and current limits;
@@ -197,6 +200,20 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     def values_at(x):
         return {n: float(10.0 ** xi) for n, xi in zip(names, x, strict=True)}
 
+    def scored(cand, coupling, step):
+        ev = evaluate_controller(cand, cand.controllers()[structure], plants, settings, step_s=step,
+                                 coupling=coupling, noise_seed=nseed, tests=("tracking", "disturbance"))
+        summ = _summary(ev, {})
+        if summ["diverged"]:
+            return UNCERTIFIED, summ
+        J = summ["tracking.rms_error_N." + ("median" if d["objective"] == "rms" else "worst")]
+        J += PENALTY_PER_N * max(0.0, summ["disturbance.limit_cycle_amplitude_N.worst"] - d["limit_cycle_N"])
+        J += PENALTY_PER_N * max(0.0, summ["tracking.peak_voltage_V.worst"] / d["voltage_limit_V"] - 1.0)
+        J += PENALTY_PER_N * max(0.0, summ["tracking.peak_current_A.worst"] / d["current_limit_A"] - 1.0)
+        return J, summ
+
+    best_checked = [math.inf]
+
     def score(x):
         key = tuple(np.round(np.asarray(x, float), 12))
         if key in cache:
@@ -204,19 +221,19 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         vals = values_at(x)
         cand = candidate_scenario(scn, structure, vals)
         cert = certify_scenario(cand, structure, d["model"], spec["margin"])
-        J, summ = UNCERTIFIED, {}
+        J, summ, path = UNCERTIFIED, {}, None
         if cert.ok:
-            ev = evaluate_controller(cand, cand.controllers()[structure], plants, settings,
-                                     step_s=d["design_step_s"], coupling=fast, noise_seed=nseed,
-                                     tests=("tracking", "disturbance"))
-            summ = _summary(ev, {})
-            if summ["diverged"] == 0:
-                J = summ["tracking.rms_error_N." + ("median" if d["objective"] == "rms" else "worst")]
-                J += PENALTY_PER_N * max(0.0, summ["disturbance.limit_cycle_amplitude_N.worst"] - d["limit_cycle_N"])
-                J += PENALTY_PER_N * max(0.0, summ["tracking.peak_voltage_V.worst"] / d["voltage_limit_V"] - 1.0)
-                J += PENALTY_PER_N * max(0.0, summ["tracking.peak_current_A.worst"] / d["current_limit_A"] - 1.0)
+            J, summ = scored(cand, fast, d["design_step_s"])
+            path = fast
+            if fast != scn.coupling and J < best_checked[0]:
+                # a new best on the fast path is scored again on the full plant: the reduced
+                # plant misses the chain's dynamics, which matter at high gains
+                J, summ = scored(cand, scn.coupling, d["design_step_s"])
+                path = scn.coupling
+            if path == scn.coupling:
+                best_checked[0] = min(best_checked[0], J)
         cache[key] = J
-        history.append({"values": vals, "certified": cert.ok, "score": J, **summ})
+        history.append({"values": vals, "certified": cert.ok, "score": J, "scored_on": path, **summ})
         return J
 
     def report_progress(xk, convergence=None):
