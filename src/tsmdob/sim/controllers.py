@@ -30,7 +30,7 @@ from ..control import QFilter, dob_controller, first_order_coefficients, open_lo
 from ..control.dob import ControllerSS, pi_controller_ss, ss_matrices
 from ..params import validate as v
 from ..params.groups import TSMParams
-from .feedforward import CapstanFeedforward
+from .feedforward import CapstanFeedforward, HysteresisInverse
 
 __all__ = ["OpenLoop", "PI", "PIDOB", "controller_from_name", "as_state_space", "CONTROLLERS", "ControllerEntry",
            "register_controller", "controller_label", "discretise"]
@@ -298,6 +298,11 @@ register_controller("capstan_ff", lambda design, q=None, **options: CapstanFeedf
 register_controller("pi_capstan_ff",
                     lambda design, q=None, **options: CapstanFeedforward(design, PI.from_params(design)),
                     label="PI+capstan FF", description="PI of eq. (18) plus the capstan feedforward")
+register_controller("hysteresis_ff", lambda design, q=None, **options: HysteresisInverse(design),
+                    label="inverse hysteresis", description="the capstan hysteresis inverted with memory, open loop")
+register_controller("pi_hysteresis_ff",
+                    lambda design, q=None, **options: HysteresisInverse(design, PI.from_params(design)),
+                    label="PI+inverse hysteresis", description="PI of eq. (18) plus the inverse hysteresis")
 
 
 def controller_from_name(name: str, params: TSMParams, nominal: TSMParams | None = None,

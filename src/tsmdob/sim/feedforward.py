@@ -1,4 +1,5 @@
-"""Capstan feedforward (after Kesner and Howe 2011, and Phee et al. 2010): the proximal
+"""Capstan feedforward (after Kesner and Howe 2011, and Phee et al. 2010), and the inverse
+hysteresis compensation with memory (:class:`HysteresisInverse`, after Do et al.): the proximal
 tension the capstan needs for the wanted distal force, sent through the nominal motor
 model as a voltage.
 
@@ -27,7 +28,7 @@ from ..control.dob import ControllerSS, zero_controller
 from ..params import validate as v
 from ..params.groups import TSMParams
 
-__all__ = ["CapstanFeedforward"]
+__all__ = ["CapstanFeedforward", "HysteresisInverse", "branch_state"]
 
 
 @dataclass(frozen=True)
@@ -64,9 +65,21 @@ class CapstanFeedforward:
 
     def proximal_tension(self, r, rdot):
         """T_in = (h / rho_r) r exp(lambda_n tanh(r' / r'_s)), N."""
+        return self.tension_on_branch(r, np.tanh(np.asarray(rdot, float) / self.reversal_rate_N_per_s))
+
+    def tension_on_branch(self, r, s):
+        """T_in = (h / rho_r) r exp(lambda_n s) for the branch state s in [-1, 1] (+1: the
+        pulling branch of (A16), -1: the loosening one), N."""
         p = self.nominal
-        s = np.tanh(np.asarray(rdot, float) / self.reversal_rate_N_per_s)
-        return np.asarray(r, float) / p.link.force_per_tension * np.exp(p.friction_exponent * s)
+        return np.asarray(r, float) / p.link.force_per_tension * np.exp(p.friction_exponent * np.asarray(s, float))
+
+    def branch(self, t, r) -> np.ndarray:
+        """The branch state s(t) on the grid: tanh(r' / r'_s) (derivative by ``numpy.gradient``)."""
+        return np.tanh(np.gradient(r, t) / self.reversal_rate_N_per_s)
+
+    def branch_step(self, s_prev, r_prev, r, sample_time_s: float) -> float:
+        """The branch state at the next sample of the sampled-data loop (backward difference)."""
+        return 0.0 if r_prev is None else math.tanh((r - r_prev) / sample_time_s / self.reversal_rate_N_per_s)
 
     def feedforward_voltage(self, t, r) -> np.ndarray:
         """u_ff on a time grid ``t`` for the reference values ``r`` there, V (derivatives
@@ -74,7 +87,7 @@ class CapstanFeedforward:
         t, r = np.asarray(t, float), np.asarray(r, float)
         if t.size < 2:
             return np.zeros_like(r)
-        i = self.proximal_tension(r, np.gradient(r, t)) / self.nominal.torque_to_tension_N_per_A
+        i = self.tension_on_branch(r, self.branch(t, r)) / self.nominal.torque_to_tension_N_per_A
         m = self.nominal.motor
         return m.resistance_ohm * i + m.inductance_H * np.gradient(i, t)
 
@@ -87,6 +100,66 @@ class CapstanFeedforward:
         return _SampledFeedforward(self, inner, settings.sample_time_s, settings.v_max_V)
 
 
+def branch_state(r, width_N: float, s0: float = 0.0) -> np.ndarray:
+    """The rate-independent branch state of the inverse hysteresis on the samples of a
+    reference ``r``: ds = (sgn(dr) - s) |dr| / w, integrated exactly over each sample,
+
+        s(k+1) = sgn(dr) - (sgn(dr) - s(k)) exp(-|dr| / w),
+
+    so s moves from one capstan branch (-1 loosening, +1 pulling) to the other over a
+    change of the reference of a few ``width_N`` after each reversal, and holds while the
+    reference holds (numpy reference of the loop; a Python loop over the samples)."""
+    r = np.asarray(r, float)
+    out = np.empty_like(r)
+    s = float(s0)
+    out[0] = s
+    dr = np.diff(r)
+    decay = np.exp(-np.abs(dr) / width_N)
+    sg = np.sign(dr)
+    for k in range(dr.size):
+        s = sg[k] - (sg[k] - s) * decay[k]
+        out[k + 1] = s
+    return out
+
+
+@dataclass(frozen=True)
+class HysteresisInverse(CapstanFeedforward):
+    """Inverse hysteresis compensation (after Do, Tjahjowidodo, Lau and Phee, 2014-2015):
+    the TSM's force hysteresis from T_in to T_out, modelled as the capstan's backlash-like
+    loop with branch slopes e^-lambda (pulling) and e^+lambda (loosening) of (A16),
+    inverted as a feedforward with memory: T_in = (h / rho_r) r exp(lambda_n s), where the
+    branch state s (:func:`branch_state`) crosses the band over ``transition_N`` of
+    reference change after a reversal and keeps its branch while the reference holds
+    (the capstan feedforward's tanh(r'/r'_s) falls back to the middle of the band at
+    every hold). lambda_n from the nominal parameters or from identification; alone
+    (``feedback=None``) or with a feedback controller (PI)."""
+
+    transition_N: float = 0.05
+
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, "transition_N", v.positive("controller.transition_N", self.transition_N))
+
+    @property
+    def kind(self) -> str:
+        return "hysteresis_ff" if self.feedback is None else f"{self.feedback.kind}_hysteresis_ff"
+
+    def branch(self, t, r) -> np.ndarray:
+        """s on the grid: :func:`branch_state`, evaluated every 10 us at most (the loop in
+        Python stays cheap at 1 us steps) and interpolated."""
+        t, r = np.asarray(t, float), np.asarray(r, float)
+        every = max(1, int(round(1e-5 / (t[1] - t[0])))) if t.size > 1 else 1
+        idx = np.r_[np.arange(0, t.size, every), t.size - 1] if (t.size - 1) % every else np.arange(0, t.size, every)
+        return np.interp(t, t[idx], branch_state(r[idx], self.transition_N))
+
+    def branch_step(self, s_prev, r_prev, r, sample_time_s: float) -> float:
+        if r_prev is None:
+            return 0.0
+        dr = r - r_prev
+        sg = math.copysign(1.0, dr) if dr != 0.0 else 0.0
+        return sg - (sg - s_prev) * math.exp(-abs(dr) / self.transition_N)
+
+
 class _SampledFeedforward:
     def __init__(self, ff: CapstanFeedforward, inner, sample_time_s: float, v_max_V: float):
         self.ff, self.inner, self.Ts, self.v_max_V = ff, inner, sample_time_s, v_max_V
@@ -96,13 +169,14 @@ class _SampledFeedforward:
     def reset(self):
         self.r_prev = None
         self.i_prev = None
+        self.s = 0.0
         if self.inner is not None:
             self.inner.reset()
 
     def step(self, r: float, y: float) -> tuple[float, float]:
         u_fb, d_hat = self.inner.step(r, y) if self.inner is not None else (0.0, 0.0)
-        rdot = 0.0 if self.r_prev is None else (r - self.r_prev) / self.Ts
-        i = float(self.ff.proximal_tension(r, rdot)) / self.ff.nominal.torque_to_tension_N_per_A
+        self.s = self.ff.branch_step(self.s, self.r_prev, r, self.Ts)
+        i = float(self.ff.tension_on_branch(r, self.s)) / self.ff.nominal.torque_to_tension_N_per_A
         di = 0.0 if self.i_prev is None else (i - self.i_prev) / self.Ts
         self.r_prev, self.i_prev = r, i
         m = self.ff.nominal.motor
