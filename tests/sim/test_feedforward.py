@@ -125,3 +125,22 @@ def test_inverse_hysteresis_in_the_sampled_loop_matches_its_branch_state():
     e_c = np.sqrt(np.mean((cont.reference - cont.force) ** 2))
     e_s = np.sqrt(np.mean((samp.reference - samp.force) ** 2))
     assert e_s < 1.2 * e_c
+
+
+def test_a_dob_with_capstan_feedforward_sees_it_as_applied_voltage():
+    from tsmdob.sim.controllers import CONTROLLERS
+
+    ctrl = CONTROLLERS["pi_dob_capstan_ff"].factory(REAL)
+    with pytest.raises(ValueError, match="sampled-data loop"):
+        simulate(REAL, ctrl, paper_demo_reference(), 0.01)
+    # the DOB sees the feedforward as part of the voltage it applies: at DC (Q(0) = 1)
+    # d_hat = y / P_n(0) - u with u the whole applied voltage; a DOB blind to it would
+    # estimate y / P_n(0) - (u - u_ff), u_ff (1.5 V here) more. Means over the last 40 ms
+    # (PI+DOB hunts around the hold, so single samples would not do)
+    ref = PiecewiseLinear((0.0, 0.05, 0.2), (0.0, 5.0, 5.0))
+    res = simulate_sampled(REAL, ctrl, ref, 0.2, settings=SampledSettings(sample_time_s=1e-5))
+    late = res.time > 0.16
+    inv_pn0 = 1.0 / tsmdob.first_order_plant(REAL).dcgain()
+    u_ff = float(ctrl.feedforward_voltage(np.array([0.19, 0.2]), np.array([5.0, 5.0]))[-1])
+    want = inv_pn0 * res.force[late].mean() - res.voltage[late].mean()
+    assert res.d_hat[late].mean() == pytest.approx(want, abs=0.05 * u_ff)

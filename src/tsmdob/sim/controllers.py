@@ -203,6 +203,9 @@ class PDOB:
     nominal: TSMParams
     q: QFilter = field(default=None)
     nominal_model: str = "first_order"
+    #: the static reference feedforward r / P_n(0) (off where another feedforward, e.g. the
+    #: capstan's, supplies the voltage the reference needs)
+    reference_feedforward: bool = True
     kind = "p_dob"
 
     def __post_init__(self):
@@ -226,7 +229,10 @@ class PDOB:
 
     @property
     def reference_gain_V_per_N(self) -> float:
-        """1 / P_n(0) (= alpha_0n / beta_0n for the first-order models), V/N."""
+        """1 / P_n(0) (= alpha_0n / beta_0n for the first-order models), V/N; 0 without the
+        reference feedforward."""
+        if not self.reference_feedforward:
+            return 0.0
         N, D = self.nominal_polys()
         return D[-1] / N[-1]
 
@@ -298,6 +304,11 @@ register_controller("capstan_ff", lambda design, q=None, **options: CapstanFeedf
 register_controller("pi_capstan_ff",
                     lambda design, q=None, **options: CapstanFeedforward(design, PI.from_params(design)),
                     label="PI+capstan FF", description="PI of eq. (18) plus the capstan feedforward")
+register_controller("pi_dob_capstan_ff",
+                    lambda design, q=None, **options: CapstanFeedforward(
+                        design, PIDOB.from_params(design, q, **options)),
+                    label="PI+DOB+capstan FF",
+                    description="PI+DOB with the capstan feedforward inside the DOB (sampled-data loop only)")
 register_controller("hysteresis_ff", lambda design, q=None, **options: HysteresisInverse(design),
                     label="inverse hysteresis", description="the capstan hysteresis inverted with memory, open loop")
 register_controller("pi_hysteresis_ff",

@@ -56,8 +56,20 @@ class CapstanFeedforward:
     def kind(self) -> str:
         return "capstan_ff" if self.feedback is None else f"{self.feedback.kind}_capstan_ff"
 
+    @property
+    def continuous(self) -> bool:
+        """Whether the continuous engine can run it: not with a DOB as the feedback, which
+        must see the feedforward as part of its applied voltage (the sampled-data loop
+        does that; the engine adds the feedforward at the plant input, where a DOB would
+        estimate it as a disturbance and cancel it)."""
+        return self.feedback is None or not hasattr(self.feedback, "nominal_polys")
+
     def state_space(self) -> ControllerSS:
         """The feedback part (u = 0 without one); the feedforward enters as a voltage."""
+        if not self.continuous:
+            raise ValueError(f"{self.kind}: a DOB with feedforward runs in the sampled-data loop "
+                             "(simulate_sampled, or a [sampling] table), where the DOB sees the feedforward as "
+                             "part of the voltage it applies")
         if self.feedback is None:
             return zero_controller()
         ss = self.feedback.state_space()
@@ -174,13 +186,15 @@ class _SampledFeedforward:
             self.inner.reset()
 
     def step(self, r: float, y: float) -> tuple[float, float]:
-        u_fb, d_hat = self.inner.step(r, y) if self.inner is not None else (0.0, 0.0)
         self.s = self.ff.branch_step(self.s, self.r_prev, r, self.Ts)
         i = float(self.ff.tension_on_branch(r, self.s)) / self.ff.nominal.torque_to_tension_N_per_A
         di = 0.0 if self.i_prev is None else (i - self.i_prev) / self.Ts
         self.r_prev, self.i_prev = r, i
         m = self.ff.nominal.motor
-        u = u_fb + m.resistance_ohm * i + m.inductance_H * di
+        u_ff = m.resistance_ohm * i + m.inductance_H * di
+        if self.inner is not None:  # the feedback (a DOB included) sees the feedforward in its applied voltage
+            return self.inner.step(r, y, u_extra=u_ff)
+        u = u_ff
         if math.isfinite(self.v_max_V):
             u = min(max(u, -self.v_max_V), self.v_max_V)
-        return u, d_hat
+        return u, 0.0

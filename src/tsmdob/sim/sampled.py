@@ -114,12 +114,14 @@ class DiscreteController:
     def reset(self):
         self.state = {k: np.zeros(b[0].shape[0]) for k, b in self.blocks.items()}
 
-    def step(self, r: float, y: float) -> tuple[float, float]:
-        """One sample: returns (applied voltage, d_hat)."""
+    def step(self, r: float, y: float, u_extra: float = 0.0) -> tuple[float, float]:
+        """One sample: returns (applied voltage, d_hat). ``u_extra`` (V) is added to the
+        commanded voltage before the DOB and the saturation, so a DOB sees a feedforward
+        as part of the voltage it applies (and does not estimate it as a disturbance)."""
         st = self.state
         Ac, Bc, Cc, Dc = self.blocks["C"]
         e = r - y
-        uc = float((Cc @ st["C"])[0] + Dc[0, 0] * e)
+        uc = float((Cc @ st["C"])[0] + Dc[0, 0] * e) + u_extra
         if "R" in self.blocks:  # a static feedforward of the reference
             uc += float(self.blocks["R"][3][0, 0]) * r
         if "F1" in self.blocks:

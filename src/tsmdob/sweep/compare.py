@@ -58,8 +58,13 @@ SUMMARY_METRICS = (("tracking", "rms_error_N", "rms error [N]"), ("tracking", "m
 
 
 def default_controllers() -> tuple:
-    """Every registered controller but open loop."""
-    return tuple(name for name in CONTROLLERS if name != "open_loop")
+    """Every registered controller the continuous engine runs, but open loop (those that
+    need the sampled-data loop, such as a DOB with feedforward, are left out)."""
+    from ..params.presets import load_preset
+
+    p = load_preset("lee2025-nominal")
+    return tuple(name for name in CONTROLLERS
+                 if name != "open_loop" and getattr(CONTROLLERS[name].factory(p), "continuous", True))
 
 
 def compare_settings(table: dict, scn) -> dict:
