@@ -182,3 +182,17 @@ def test_a_certified_dob_on_the_dynamic_coupling_is_stable_where_table4_pi_is_no
     assert abs(res.force[-1] - res.reference[-1]) < 0.05 * res.reference[-1]
     with pytest.raises(SimulationError):
         simulate(s.params, "pi", s.reference, 0.1, coupling="dynamic", step_s=2e-6)
+
+
+def test_analyze_certifies_every_controller_of_the_scenario(tmp_path, capsys):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[simulation]\nplant = "lee2025-real"\nnominal = "lee2025-nominal"\n'
+                   'controller = ["pi", "p_dob", "pi_capstan_ff", "capstan_ff"]\n'
+                   '[reference]\nkind = "step"\namplitude = 5.0\n')
+    assert main(["analyze", str(cfg), "--json", "--linear-only"]) == 0
+    certs = json.loads(capsys.readouterr().out)["certificates"]
+    assert set(certs) == {"pi", "p_dob", "pi_capstan_ff"}  # the feedforward alone has no loop
+    assert certs["pi"]["first_order"]["ok"] and certs["p_dob"]["first_order"]["ok"]
+    # Table 4's PI does not stabilise the dynamic model (python-control: see the test above)
+    assert not certs["pi"]["dynamic"]["ok"] and not certs["pi"]["dynamic"]["conditions"]["nominal_stable"]
+    assert certs["pi_capstan_ff"] == certs["pi"]  # a feedforward leaves the loop alone

@@ -37,10 +37,10 @@ from pathlib import Path
 import numpy as np
 
 from ..params import validate as v
-from ..robust.certify import DESIGN_MODELS, Certificate, certify, coefficient_box, design_plant, motor_extras
+from ..robust.certify import DESIGN_MODELS, Certificate
 from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed
 from ..sweep.runner import scenario_and_options, sweep_spec
-from ..sweep.sampling import draw_samples, sample_plant, uncertainty_set
+from ..sweep.sampling import draw_samples, sample_plant
 
 __all__ = ["Structure", "STRUCTURES", "DESIGN_DEFAULTS", "design", "DesignResult", "candidate_scenario",
            "certify_scenario", "UNCERTIFIED", "PENALTY_PER_N",
@@ -89,19 +89,10 @@ def candidate_scenario(scn, structure: str, values: dict):
 
 def certify_scenario(scn, structure: str, model: str, margin: float) -> Certificate:
     """The certificate of the scenario's ``structure`` over its uncertainty set (widened by
-    ``margin``) on the design ``model``."""
-    import control
+    ``margin``) on the design ``model`` (:func:`tsmdob.scenario.analysis.controller_certificate`)."""
+    from ..scenario.analysis import controller_certificate
 
-    st = STRUCTURES[structure]
-    c = scn.params.controller
-    C = (control.tf([c.proportional_gain_V_per_N, c.integral_gain_V_per_Ns], [1.0, 0.0]) if st.integral
-         else control.tf([c.proportional_gain_V_per_N], [1.0]))
-    unc = coefficient_box(uncertainty_set(scn, margin), model,
-                          motor_extras(scn.params, scn.nominal or scn.params, margin=margin))
-    if st.dob:
-        ctrl = scn.controllers()[structure]
-        return certify(C, unc, control.tf(*ctrl.nominal_polys()), scn.qfilter(), model=model)
-    return certify(C, unc, design_plant(scn.design, model), model=model)
+    return controller_certificate(scn, scn.controllers()[structure], model, margin)
 
 
 @dataclass

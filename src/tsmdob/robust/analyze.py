@@ -220,6 +220,10 @@ def format_analysis(res) -> str:
         c = res["compliance_aware"]
         out += block("Compliance-aware first-order model (alpha_1 + L_s, P_n of the same form):", c)
         out.append(f"  alpha_1 + L_s in [{c['alpha1_box_H'][0]:.4g}, {c['alpha1_box_H'][1]:.4g}] H")
+    if res.get("certificates"):
+        out.append("Each controller of the scenario over the whole box, per design model:")
+        for name, per in res["certificates"].items():
+            out.append(f"  {name}: " + "; ".join(f"[{_mark(c['ok'])}] {m} ({c['message']})" for m, c in per.items()))
     if "limit_cycle" in res:
         out += _limit_cycle_lines(res)
     return "\n".join(out)

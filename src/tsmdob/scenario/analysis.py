@@ -4,10 +4,59 @@ and, beside them, what the nonlinear loop does (:mod:`tsmdob.sim.limit_cycle`)."
 from __future__ import annotations
 
 from ..robust.analyze import AnalysisResult, analyze
+from ..robust.certify import DESIGN_MODELS, Certificate, certify, coefficient_box, design_plant, motor_extras
 from ..sim.limit_cycle import linear_stability, predict_limit_cycle
 from .model import Scenario, paper_scenario
 
-__all__ = ["analyze_scenario"]
+__all__ = ["analyze_scenario", "controller_certificate", "scenario_certificates"]
+
+
+def _loop_parts(ctrl):
+    """(C, Q or None, P_n or None) of a controller the certificate knows, else None."""
+    import control
+
+    from ..sim.controllers import PDOB, PI, PIDOB
+    from ..sim.feedforward import CapstanFeedforward
+
+    if isinstance(ctrl, CapstanFeedforward):  # the feedforward does not change the loop
+        ctrl = ctrl.feedback
+    if isinstance(ctrl, PI):
+        return ctrl.tf(), None, None
+    if isinstance(ctrl, PIDOB):
+        return ctrl.pi.tf(), ctrl.q, control.tf(*ctrl.nominal_polys())
+    if isinstance(ctrl, PDOB):
+        return control.tf([ctrl.kp_V_per_N], [1.0]), ctrl.q, control.tf(*ctrl.nominal_polys())
+    return None
+
+
+def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
+                           margin: float | None = None) -> Certificate | None:
+    """The certificate (:func:`tsmdob.robust.certify.certify`) of a controller object over
+    the scenario's uncertainty set (widened by ``margin``, default the scenario's) on the
+    design ``model``; None for a controller without a loop to certify (open loop, a
+    feedforward alone, a controller of unknown structure)."""
+    parts = _loop_parts(ctrl)
+    if parts is None:
+        return None
+    from ..robust.uncertainty import PhysicalUncertainty
+
+    margin = s.uncertainty_margin if margin is None else margin
+    nominal = s.nominal or s.params
+    unc = coefficient_box(PhysicalUncertainty.around(s.params, nominal, margin=margin), model,
+                          motor_extras(s.params, nominal, margin=margin))
+    C, Q, Pn = parts
+    return certify(C, unc, Pn if Pn is not None else design_plant(s.design, model), Q, model=model)
+
+
+def scenario_certificates(s: Scenario, margin: float | None = None) -> dict:
+    """controller name -> design model -> certificate dict, for the scenario's controllers
+    on each of :data:`~tsmdob.robust.certify.DESIGN_MODELS`."""
+    out = {}
+    for name, ctrl in s.controllers().items():
+        certs = {m: controller_certificate(s, ctrl, m, margin) for m in DESIGN_MODELS}
+        if all(c is not None for c in certs.values()):
+            out[name] = {m: c.to_dict() for m, c in certs.items()}
+    return out
 
 
 def analyze_scenario(s: Scenario | None = None, *, limit_cycle: bool = True) -> AnalysisResult:
@@ -15,11 +64,15 @@ def analyze_scenario(s: Scenario | None = None, *, limit_cycle: bool = True) -> 
     scenario: the paper's presets), and, with ``limit_cycle``, the predicted limit cycle
     of its DOB controller (or its first closed-loop controller) at the operating point
     (``[analysis] operating_point_N``, else the reference's value at the end of the run)
-    and the dynamic coupling's linear stability."""
+    and the dynamic coupling's linear stability. For each of the scenario's controllers
+    with a loop to certify, ``certificates`` holds its certificate over the whole box on
+    each design model (:func:`scenario_certificates`)."""
     res = analyze() if s is None else analyze(s.params, s.design, s.uncertainty_margin)
+    s_eff = s or paper_scenario()
+    res = res.with_nonlinear({"certificates": scenario_certificates(s_eff)})
     if not limit_cycle:
         return res
-    s = s or paper_scenario()
+    s = s_eff
     ctrls = {k: c for k, c in s.controllers().items() if k != "open_loop"}
     if not ctrls:
         return res
@@ -28,5 +81,5 @@ def analyze_scenario(s: Scenario | None = None, *, limit_cycle: bool = True) -> 
     nonlinear = predict_limit_cycle(s.params, ctrl, op)
     nonlinear["limit_cycle"]["controller"] = ctrl.kind
     nonlinear["dynamic_coupling_linear"] = linear_stability(s.params, ctrl, "dynamic")
-    return res.with_nonlinear(nonlinear)
+    return res.with_nonlinear({**res.nonlinear, **nonlinear})
 
