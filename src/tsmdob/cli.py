@@ -127,6 +127,95 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def _check_out(path: str, suffix: str, what: str) -> Path:
+    """An output path checked before any work: the right suffix, an existing folder, not a folder itself."""
+    out = Path(path)
+    if out.suffix != suffix:
+        raise ValueError(f"{what} must end in {suffix}, got {path!r}")
+    if out.is_dir():
+        raise ValueError(f"{what} {path!r} is a directory")
+    if not out.parent.is_dir():
+        raise ValueError(f"{what} {path!r}: the folder {str(out.parent)!r} does not exist")
+    return out
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write through a temporary file and a rename: never a half-written file."""
+    import os
+
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def cmd_identify(args) -> int:
+    from . import identify as ident
+
+    base = _params_from(args)
+    if args.plan:
+        if args.logs:
+            raise ValueError("--plan writes an excitation; give no logs with it")
+        out = _check_out(args.out or f"plan_{args.plan}.csv", ".csv", "--out")
+        plan = ident.plan_excitation(args.plan, base, voltage_limit_V=args.voltage_limit,
+                                     current_limit_A=args.current_limit, duration_s=args.duration,
+                                     sample_time_s=args.sample_time, seed=args.seed)
+        ident.write_log(plan, out)
+        print(f"wrote {out} ({plan.time.size} samples, {plan.duration_s:g} s, peak {plan['voltage_V'].max():.4g} V)")
+        return 0
+    if not args.logs:
+        raise ValueError("tsmdob identify needs at least one LOG.csv (or --plan KIND)")
+    out = _check_out(args.out, ".toml", "--out") if args.out else None
+    scen = _check_out(args.scenario, ".toml", "--scenario") if args.scenario else None
+    if args.plots and Path(args.plots).exists() and not Path(args.plots).is_dir():
+        raise ValueError(f"--plots {args.plots!r} exists and is not a directory")
+    logs = [ident.read_log(p) for p in args.logs]
+    res = ident.identify(logs, base, resistance_ohm=args.resistance, confidence=args.confidence)
+    params, mapped = ident.identified_params(res, base, model=args.model)
+    data = res.to_dict()
+    data["model"] = args.model
+    data["fields_from_fit"] = mapped
+    if scen is not None:
+        box = ident.identified_box(res, params, model=args.model)
+        data["uncertainty"] = {k: list(b) for k, b in box.items()}
+    if out is not None:
+        _write_text(out, P.dumps_toml(P.params_to_dict(params), header=(
+            f"tsmdob identify: {', '.join(args.logs)} on the base {base.name}\n"
+            f"fields from the fit: {', '.join(mapped) or 'none'}\nSI units; see field names")))
+    if scen is not None:
+        _write_text(scen, P.dumps_toml({**P.params_to_dict(params), "uncertainty": data["uncertainty"]}, header=(
+            f"tsmdob identify: the identified plant and the uncertainty box over {len(logs)} log(s)\n"
+            f"[uncertainty] is what tsmdob analyze and tsmdob sweep vary")))
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        print(f"identified from {len(logs)} log(s) ({100 * res.confidence:g} % intervals):")
+        for key, e in res.pooled().items():
+            print(f"  {key:<30s} {e.value:>12.6g}  [{e.lower:.6g}, {e.upper:.6g}] {e.unit}")
+        for src, rms in data["rms_residual"].items():
+            print(f"  rms residual {src}: " + ", ".join(f"{k} {x:.4g}" for k, x in rms.items()))
+        for field, why in mapped.items():
+            print(f"  {field} <- {why}")
+    where = sys.stderr if args.json else sys.stdout
+    for path in (out, scen):
+        if path is not None:
+            print(f"wrote {path}", file=where)
+    if args.plots:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from .plots.identify import identification_figure
+
+        d = Path(args.plots)
+        d.mkdir(parents=True, exist_ok=True)
+        fig = identification_figure(res, logs)
+        fig.savefig(d / "identify.png", dpi=120)
+        plt.close(fig)
+        print(f"wrote {d / 'identify.png'}", file=where)
+    return 0
+
+
 DESCRIPTION = """tsmdob: force control of tendon-sheath mechanisms (C. Lee, Actuators 14 (2025) 320
 and beyond). Simulate the motor-driven tendon through its sheath (capstan friction,
 hysteresis, stretch) under PI, the paper's PI+DOB or your own controller; certify the
@@ -212,6 +301,37 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--resume", action="store_true", help="finish a sweep in --out, skipping done chunks")
     sp.add_argument("--method", choices=["uniform", "lhs"], default=None,
                     help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
+
+    sp = cmd("identify", "fit the first-order model (17), the capstan parameters (Appendix A) and their "
+             "uncertainty to rig logs; or, with --plan, write an excitation to run on the rig", cmd_identify)
+    sp.add_argument("logs", nargs="*", metavar="LOG.csv",
+                    help="rig logs: CSV with time_s and any of voltage_V, current_A, force_N, tension_in_N, "
+                         "tension_out_N, motor_angle_rad, proximal_displacement_m (tsmdob/identify/log.py)")
+    g = sp.add_mutually_exclusive_group()
+    g.add_argument("--preset", help="base parameter set: the fields the logs do not determine (default lee2025-real)")
+    g.add_argument("--config", help="base parameter TOML file instead of a preset")
+    sp.add_argument("--model", choices=["compliance_aware", "first_order"], default="compliance_aware",
+                    help="how the fitted alpha_1 maps onto motor.inductance_H: alpha_1 - L_s (the stall plant then "
+                         "has the measured time constant) or alpha_1 as is (the paper's (17))")
+    sp.add_argument("--resistance", type=float, default=None,
+                    help="R_a in ohm that alpha_0 is fixed to (default: the base's)")
+    sp.add_argument("--confidence", type=float, default=0.95, help="confidence level of the intervals")
+    sp.add_argument("--out", default=None,
+                    help="write the identified parameter TOML here (with --plan: the plan CSV, default "
+                         "plan_KIND.csv)")
+    sp.add_argument("--scenario", default=None,
+                    help="also write a scenario TOML: the identified plant and an [uncertainty] box over the logs "
+                         "(for tsmdob analyze and tsmdob sweep)")
+    sp.add_argument("--json", action="store_true", help="print the values, intervals, box and residuals as JSON")
+    sp.add_argument("--plots", metavar="DIR", help="write identify.png (measured against fitted) here")
+    sp.add_argument("--plan", choices=["chirp", "prbs", "staircase", "pull_release"], default=None,
+                    help="write an excitation (time_s, voltage_V) instead of identifying")
+    sp.add_argument("--voltage-limit", type=float, default=12.0, help="--plan: the amplifier's voltage limit, V")
+    sp.add_argument("--current-limit", type=float, default=None,
+                    help="--plan: current limit in A (default: the motor's continuous current)")
+    sp.add_argument("--duration", type=float, default=None, help="--plan: length in s (default: per kind)")
+    sp.add_argument("--sample-time", type=float, default=5e-5, help="--plan: the DAQ's sample time, s")
+    sp.add_argument("--seed", type=int, default=0, help="--plan: seed of prbs and staircase")
 
     sp = cmd("export-c", "write the sampled-data controller as C99", cmd_export_c)
     sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")

@@ -131,23 +131,25 @@ class AnalysisResult:
 
 
 def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
-            margin: float = DEFAULT_MARGIN) -> AnalysisResult:
+            margin: float = DEFAULT_MARGIN, physical: PhysicalUncertainty | None = None) -> AnalysisResult:
     """Theorem 1 for the nominal preset's PI and Q of (20), decided over the box spanned by
     ``real`` and ``nominal`` (default: the paper's presets) widened by ``margin`` on each
-    side; for the first-order model (17) and for the dynamic coupling."""
+    side, or over ``physical`` when given (a scenario's ``[uncertainty]`` table, e.g. an
+    identified box; ``margin`` then only widens the motor's inertia and damping of the
+    dynamic model); for the first-order model (17) and for the dynamic coupling."""
     real = real or load_preset("lee2025-real")
     nominal = nominal or load_preset("lee2025-nominal")
     c = nominal.controller
     C = pi_controller(c.proportional_gain_V_per_N, c.integral_gain_V_per_Ns)
     tau = c.q_time_constant_s
     Q = QFilter.first_order(tau)
-    phys = PhysicalUncertainty.around(real, nominal, margin=margin)
+    phys = PhysicalUncertainty.around(real, nominal, margin=margin) if physical is None else physical
     Pn = first_order_plant(nominal)
 
     # the paper's model: first order (17)
     unc = phys.coefficients()
     res, _ = _verdicts(unc, Pn, C, Q, tau)
-    res["uncertainty"] = {"margin": margin, "physical": {n: [iv.lower, iv.upper]
+    res["uncertainty"] = {"margin": margin, "given": physical is not None, "physical": {n: [iv.lower, iv.upper]
                                                           for n, iv in phys.intervals.items()},
                           "contains_real": unc.contains(first_order_plant(real)),
                           "contains_nominal": unc.contains(Pn)}
@@ -238,7 +240,9 @@ def format_analysis(res) -> str:
 
     out = block("Paper's model (stall coupling, first order (17)), PI of Table 4, Q of (20):", res)
     u = res["uncertainty"]
-    out.append(f"  uncertainty: real and nominal values widened by {100 * u['margin']:.0f} % "
+    spanned = ("the scenario's [uncertainty] box" if u.get("given") else
+               f"real and nominal values widened by {100 * u['margin']:.0f} %")
+    out.append(f"  uncertainty: {spanned} "
                f"(contains real plant: {u['contains_real']}, nominal: {u['contains_nominal']})")
     d = res["dynamic_coupling"]
     out += block("Dynamic coupling (relative degree 3), same PI and Q:", d)

@@ -13,8 +13,11 @@ A scenario file has the parameter sections of :mod:`tsmdob.params.toml_io` (or
 ``measurement_N`` signal tables of the kinds of ``[reference]``, ``noise_std_N``,
 ``noise_seed``), an ``[analysis]`` table (``operating_point_N`` for the limit-cycle
 prediction of ``tsmdob analyze``), a ``[nominal]`` table (the nominal plant's parameter
-sections and ``name``; or ``simulation.nominal = "<preset>"``) and a ``[sampling]``
-table::
+sections and ``name``; or ``simulation.nominal = "<preset>"``), an ``[uncertainty]`` table
+(``name = [lower, upper]`` for names of ``tsmdob.robust.PHYSICAL_PARAMETERS`` and
+``PLANT_PARAMETERS``: the box ``tsmdob analyze`` and ``tsmdob sweep`` use instead of the
+plant-nominal span widened by the margin; ``tsmdob identify --scenario`` writes one) and a
+``[sampling]`` table::
 
     [simulation]
     controller = "compare"     # a registered controller (open_loop | pi | pi_dob), a list

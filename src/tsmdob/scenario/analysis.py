@@ -11,12 +11,14 @@ __all__ = ["analyze_scenario"]
 
 
 def analyze_scenario(s: Scenario | None = None, *, limit_cycle: bool = True) -> AnalysisResult:
-    """The linear verdicts for the scenario's plant, nominal and margin (without a
-    scenario: the paper's presets), and, with ``limit_cycle``, the predicted limit cycle
-    of its DOB controller (or its first closed-loop controller) at the operating point
+    """The linear verdicts for the scenario's plant, nominal and margin, or its
+    ``[uncertainty]`` box when it has one (without a scenario: the paper's presets), and,
+    with ``limit_cycle``, the predicted limit cycle of its DOB controller (or its first
+    closed-loop controller) at the operating point
     (``[analysis] operating_point_N``, else the reference's value at the end of the run)
     and the dynamic coupling's linear stability."""
-    res = analyze() if s is None else analyze(s.params, s.design, s.uncertainty_margin)
+    res = analyze() if s is None else analyze(s.params, s.design, s.uncertainty_margin,
+                                              physical=s.physical_uncertainty())
     if not limit_cycle:
         return res
     s = s or paper_scenario()

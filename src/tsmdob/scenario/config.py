@@ -58,9 +58,11 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         sampling = data.pop("sampling", None)
         disturbance = data.pop("disturbance", None)
         analysis = data.pop("analysis", {})
+        uncertainty = data.pop("uncertainty", None)
         if not isinstance(analysis, dict) or set(analysis) - {"operating_point_N"}:
             raise ConfigError(f"[analysis] takes only operating_point_N, got {analysis!r}")
-        known = {"simulation", "reference", "sampling", "disturbance", "analysis", "nominal", *PARAM_SECTIONS}
+        known = {"simulation", "reference", "sampling", "disturbance", "analysis", "nominal", "uncertainty",
+                 *PARAM_SECTIONS}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ConfigError(f"unknown table [{unknown[0]}] (allowed: {', '.join(sorted(known))})")
@@ -76,7 +78,7 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         if disturbance is not None:
             disturbance = disturbance_from_dict(disturbance)
         return Scenario(params=params, reference=reference, nominal=nominal, name=Path(source).stem,
-                        sampling=sampling, disturbance=disturbance, **analysis, **sim)
+                        sampling=sampling, disturbance=disturbance, uncertainty=uncertainty, **analysis, **sim)
     except (ValueError, TypeError) as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith(f"{source}:") else f"{source}: {msg}") from None
@@ -108,6 +110,8 @@ def scenario_to_dict(s: Scenario) -> dict:
         out["sampling"] = {f.name: getattr(s.sampling, f.name) for f in dataclasses.fields(SampledSettings)}
     if s.disturbance is not None:
         out["disturbance"] = s.disturbance.to_dict()
+    if s.uncertainty is not None:
+        out["uncertainty"] = {k: list(b) for k, b in s.uncertainty.items()}
     if s.operating_point_N is not None:
         out["analysis"] = {"operating_point_N": s.operating_point_N}
     return out

@@ -40,6 +40,10 @@ class Scenario:
     tail_fraction: float = 0.2  # share of the run, at its end, that the limit-cycle metrics look at
     operating_point_N: float | None = None  # for tsmdob analyze's limit-cycle prediction; None: r at the end
     nominal_model: str = "first_order"  # the DOB's P_n: first_order (9) or compliance_aware
+    #: an explicit uncertainty box, name -> (lower, upper) over names of
+    #: PHYSICAL_PARAMETERS / PLANT_PARAMETERS (e.g. from ``tsmdob identify``); None: the box
+    #: spanned by the plant and the nominal, widened by the margin
+    uncertainty: dict | None = None
     name: str = field(default="scenario", compare=False)
 
     def __post_init__(self):
@@ -69,8 +73,28 @@ class Scenario:
         self.qfilter()  # validates order and relative degree
         if self.disturbance is not None and not isinstance(self.disturbance, Disturbance):
             raise ValueError(f"disturbance must be a Disturbance, got {self.disturbance!r}")
+        if self.uncertainty is not None:
+            if not isinstance(self.uncertainty, dict) or not self.uncertainty:
+                raise ValueError(f"[uncertainty] must be a non-empty table of name = [lower, upper], "
+                                 f"got {self.uncertainty!r}")
+            box = {}
+            for name, pair in self.uncertainty.items():
+                if not isinstance(pair, list | tuple) or len(pair) != 2:
+                    raise ValueError(f"uncertainty.{name} must be [lower, upper], got {pair!r}")
+                box[name] = (v.real(f"uncertainty.{name}[0]", pair[0]), v.real(f"uncertainty.{name}[1]", pair[1]))
+            object.__setattr__(self, "uncertainty", box)
+            self.physical_uncertainty()  # validates the names and the intervals
         if self.sampling is not None and "open_loop" in self.controller_names:
             raise ValueError("simulation.controller = 'open_loop' cannot be combined with [sampling]")
+
+    def physical_uncertainty(self):
+        """The ``[uncertainty]`` box as a :class:`~tsmdob.robust.PhysicalUncertainty` around
+        the plant, or None when the scenario has none."""
+        if self.uncertainty is None:
+            return None
+        from ..robust.uncertainty import PhysicalUncertainty
+
+        return PhysicalUncertainty(self.params, dict(self.uncertainty))
 
     @property
     def controller_names(self) -> tuple:

@@ -11,7 +11,11 @@ __all__ = ["uncertainty_set", "draw_samples", "sample_plant"]
 
 
 def uncertainty_set(s: Scenario, margin: float) -> PhysicalUncertainty:
-    """The box spanned by the scenario's plant and nominal values, widened by ``margin``."""
+    """The scenario's ``[uncertainty]`` box as given (``margin`` unused), or else the box
+    spanned by its plant and nominal values, widened by ``margin``."""
+    given = s.physical_uncertainty()
+    if given is not None:
+        return given
     return PhysicalUncertainty.around(s.params, s.nominal or s.params, margin=margin)
 
 
