@@ -109,7 +109,11 @@ class LeastSquaresFit:
     def positive(self, j: int, unit: str, confidence: float, scale: float = 1.0) -> Estimate:
         """Parameter ``j`` fitted as a logarithm, as a positive :class:`Estimate` (times ``scale``)."""
         x, h = self.x[j], self.half_width[j]
-        return Estimate(scale * math.exp(x), scale * math.exp(x - h), scale * math.exp(x + h), unit, confidence)
+
+        def exp(a):  # an interval too wide for a float is infinite (and refused by check_determined)
+            return math.exp(a) if a < 700.0 else math.inf
+
+        return Estimate(scale * exp(x), scale * exp(x - h), scale * exp(x + h), unit, confidence)
 
     def linear(self, j: int, unit: str, confidence: float) -> Estimate:
         """Parameter ``j`` fitted as is, as an :class:`Estimate`."""

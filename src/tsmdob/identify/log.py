@@ -98,7 +98,8 @@ class RigLog:
                 raise LogError(f"{src}: column {name!r} has {a.size} rows, 'time_s' has {n}")
             bad = np.flatnonzero(~np.isfinite(a))
             if bad.size:
-                raise LogError(f"{src}: column {name!r} row {bad[0] + 1} must be a finite number, got {a[bad[0]]!r}")
+                raise LogError(f"{src}: column {name!r} row {bad[0] + 1} must be a finite number, "
+                               f"got {float(a[bad[0]])!r}")
             out[name] = _frozen(a)
         t = out["time_s"]
         if t.size < MIN_SAMPLES:
@@ -107,8 +108,8 @@ class RigLog:
         bad = np.flatnonzero(steps <= 0.0)
         if bad.size:
             k = bad[0] + 1
-            raise LogError(f"{src}: column 'time_s' must be strictly increasing, got {t[k]!r} at row {k + 1} "
-                           f"after {t[k - 1]!r}")
+            raise LogError(f"{src}: column 'time_s' must be strictly increasing, got {float(t[k])!r} at row {k + 1} "
+                           f"after {float(t[k - 1])!r}")
         ordered = {c: out[c] for c in LOG_COLUMNS if c in out}
         object.__setattr__(self, "columns", MappingProxyType(ordered))
 
