@@ -32,9 +32,10 @@ def _loop_parts(ctrl):
 def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
                            margin: float | None = None) -> Certificate | None:
     """The certificate (:func:`tsmdob.robust.certify.certify`) of a controller object over
-    the scenario's uncertainty set (widened by ``margin``, default the scenario's) on the
-    design ``model``; None for a controller without a loop to certify (open loop, a
-    feedforward alone, a controller of unknown structure)."""
+    the scenario's uncertainty set (its ``[uncertainty]`` box, else plant and nominal
+    widened by ``margin``, default the scenario's) on the design ``model``; None for a
+    controller without a loop to certify (open loop, a feedforward alone, a controller of
+    unknown structure)."""
     parts = _loop_parts(ctrl)
     if parts is None:
         return None
@@ -42,8 +43,8 @@ def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
 
     margin = s.uncertainty_margin if margin is None else margin
     nominal = s.nominal or s.params
-    unc = coefficient_box(PhysicalUncertainty.around(s.params, nominal, margin=margin), model,
-                          motor_extras(s.params, nominal, margin=margin))
+    phys = s.physical_uncertainty() or PhysicalUncertainty.around(s.params, nominal, margin=margin)
+    unc = coefficient_box(phys, model, motor_extras(s.params, nominal, margin=margin))
     C, Q, Pn = parts
     return certify(C, unc, Pn if Pn is not None else design_plant(s.design, model), Q, model=model)
 
@@ -60,14 +61,16 @@ def scenario_certificates(s: Scenario, margin: float | None = None) -> dict:
 
 
 def analyze_scenario(s: Scenario | None = None, *, limit_cycle: bool = True) -> AnalysisResult:
-    """The linear verdicts for the scenario's plant, nominal and margin (without a
-    scenario: the paper's presets), and, with ``limit_cycle``, the predicted limit cycle
-    of its DOB controller (or its first closed-loop controller) at the operating point
+    """The linear verdicts for the scenario's plant, nominal and margin, or its
+    ``[uncertainty]`` box when it has one (without a scenario: the paper's presets), and,
+    with ``limit_cycle``, the predicted limit cycle of its DOB controller (or its first
+    closed-loop controller) at the operating point
     (``[analysis] operating_point_N``, else the reference's value at the end of the run)
     and the dynamic coupling's linear stability. For each of the scenario's controllers
     with a loop to certify, ``certificates`` holds its certificate over the whole box on
     each design model (:func:`scenario_certificates`)."""
-    res = analyze() if s is None else analyze(s.params, s.design, s.uncertainty_margin)
+    res = analyze() if s is None else analyze(s.params, s.design, s.uncertainty_margin,
+                                              physical=s.physical_uncertainty())
     s_eff = s or paper_scenario()
     res = res.with_nonlinear({"certificates": scenario_certificates(s_eff)})
     if not limit_cycle:
