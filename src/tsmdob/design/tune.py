@@ -17,7 +17,9 @@ The search (common random numbers: the same plants for every candidate):
    full-plant scores can win); its score is the median
    (``objective = "rms"``) or the worst (``"worst"``) rms tracking error, plus
    :data:`PENALTY_PER_N` per newton of limit-cycle amplitude above the threshold and the
-   same per unit of relative excess over the voltage and current limits;
+   same per unit of relative excess over the voltage limit (in any of the three tests,
+   sensor noise included: a fast DOB on a high-order P_n amplifies it) and the current
+   limit; tau is searched no lower than 4 engine steps;
 3. scipy's ``differential_evolution`` (seeded; global) then Nelder-Mead (local) minimise
    the score;
 4. the best design and the scenario's own Table 4 PI are confirmed on the scenario's full
@@ -75,7 +77,7 @@ STRUCTURES = {
 }
 
 #: The ``[design]`` table's keys and defaults.
-DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": math.inf,
+DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
                    "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
                    "design_step_s": 1e-5, "confirm_step_s": 1e-5}
 
@@ -126,6 +128,11 @@ def _summary(ev: dict, limits: dict) -> dict:
             out[f"{test}.{k}.median"] = float(np.median(a)) if a.size else math.nan
             out[f"{test}.{k}.worst"] = float(np.max(a)) if a.size else math.nan
     return out
+
+
+def peak_voltage(summ: dict) -> float:
+    """The largest |u| over the plants in any of the three tests (V)."""
+    return max(summ[f"{test}.peak_voltage_V.worst"] for test in ("tracking", "disturbance", "noise"))
 
 
 def _fast_coupling(scn) -> str:
@@ -183,8 +190,12 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
          f"{fast} plant at {d['design_step_s']:g} s, confirmation on the {scn.coupling} plant at "
          f"{d['confirm_step_s']:g} s")
     names = list(st.bounds)
-    lo = np.log10([st.bounds[n][0] for n in names])
-    hi = np.log10([st.bounds[n][1] for n in names])
+    bounds = dict(st.bounds)
+    if _TAU in bounds:  # the engine must resolve the Q-filter: tau >= 4 steps of the search and the confirmation
+        t_min = 4.0 * max(d["design_step_s"], d["confirm_step_s"])
+        bounds[_TAU] = (max(bounds[_TAU][0], t_min), bounds[_TAU][1])
+    lo = np.log10([bounds[n][0] for n in names])
+    hi = np.log10([bounds[n][1] for n in names])
     history, cache = [], {}
     nseed = noise_seed(spec)
 
@@ -193,13 +204,13 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
 
     def scored(cand, coupling, step):
         ev = evaluate_controller(cand, cand.controllers()[structure], plants, settings, step_s=step,
-                                 coupling=coupling, noise_seed=nseed, tests=("tracking", "disturbance"))
+                                 coupling=coupling, noise_seed=nseed)
         summ = _summary(ev, {})
         if summ["diverged"]:
             return UNCERTIFIED, summ
         J = summ["tracking.rms_error_N." + ("median" if d["objective"] == "rms" else "worst")]
         J += PENALTY_PER_N * max(0.0, summ["disturbance.limit_cycle_amplitude_N.worst"] - d["limit_cycle_N"])
-        J += PENALTY_PER_N * max(0.0, summ["tracking.peak_voltage_V.worst"] / d["voltage_limit_V"] - 1.0)
+        J += PENALTY_PER_N * max(0.0, peak_voltage(summ) / d["voltage_limit_V"] - 1.0)
         J += PENALTY_PER_N * max(0.0, summ["tracking.peak_current_A.worst"] / d["current_limit_A"] - 1.0)
         return J, summ
 
@@ -300,9 +311,9 @@ def constraint_checks(res: DesignResult) -> list[str]:
     c, st = res.confirmation["tuned"], res.settings
     out = []
     for key, limit, what in (("disturbance.limit_cycle_amplitude_N.worst", st["limit_cycle_N"], "limit cycle [N]"),
-                             ("tracking.peak_voltage_V.worst", st["voltage_limit_V"], "peak voltage [V]"),
+                             (None, st["voltage_limit_V"], "peak voltage in the three tests [V]"),
                              ("tracking.peak_current_A.worst", st["current_limit_A"], "peak current [A]")):
-        val = c[key]
+        val = peak_voltage(c) if key is None else c[key]
         out.append(f"{what} {val:.4g} {'<=' if val <= limit else '>'} {limit:.4g}: "
                    + ("held" if val <= limit else f"MISSED by {100 * (val / limit - 1):.0f} %"))
     if c["diverged"]:

@@ -47,8 +47,8 @@ COMPARE_DEFAULTS = {"hold_N": float("nan"), "ramp_s": 0.02, "hold_duration_s": 0
 TESTS = ("tracking", "disturbance", "noise")
 TEST_METRICS = {
     "tracking": ("rms_error_N", "max_error_N", "rms_voltage_V", "peak_voltage_V", "peak_current_A"),
-    "disturbance": ("limit_cycle_amplitude_N", "limit_cycle_frequency_Hz", "peak_deviation_N"),
-    "noise": ("voltage_noise_V", "noise_rms_error_N"),
+    "disturbance": ("limit_cycle_amplitude_N", "limit_cycle_frequency_Hz", "peak_deviation_N", "peak_voltage_V"),
+    "noise": ("voltage_noise_V", "noise_rms_error_N", "peak_voltage_V"),
 }
 #: (test, metric, heading) of the comparison table.
 SUMMARY_METRICS = (("tracking", "rms_error_N", "rms error [N]"), ("tracking", "max_error_N", "max error [N]"),
@@ -135,10 +135,12 @@ def metrics_for(test: str, time, reference, force, voltage, current, settings: d
         before = (t >= 0.5 * td) & (t < td)
         amp, freq = limit_cycle(t[before], e[before], 1.0)
         return {"limit_cycle_amplitude_N": float(amp), "limit_cycle_frequency_Hz": float(freq),
-                "peak_deviation_N": float(np.max(np.abs(e[t >= td])))}
+                "peak_deviation_N": float(np.max(np.abs(e[t >= td]))),
+                "peak_voltage_V": float(np.max(np.abs(voltage)))}
     late = t >= 0.5 * settings["noise_duration_s"]
     return {"voltage_noise_V": float(np.std(np.asarray(voltage, float)[late])),
-            "noise_rms_error_N": float(np.sqrt(np.mean(e[late] ** 2)))}
+            "noise_rms_error_N": float(np.sqrt(np.mean(e[late] ** 2))),
+            "peak_voltage_V": float(np.max(np.abs(voltage)))}
 
 
 def noise_seed(spec) -> int:
