@@ -196,3 +196,16 @@ def test_analyze_certifies_every_controller_of_the_scenario(tmp_path, capsys):
     # Table 4's PI does not stabilise the dynamic model (python-control: see the test above)
     assert not certs["pi"]["dynamic"]["ok"] and not certs["pi"]["dynamic"]["conditions"]["nominal_stable"]
     assert certs["pi_capstan_ff"] == certs["pi"]  # a feedforward leaves the loop alone
+
+
+def test_the_dynamic_coupling_example_is_a_valid_design_scenario():
+    from pathlib import Path
+
+    from tsmdob.design.tune import DESIGN_DEFAULTS
+    from tsmdob.sweep.compare import COMPARE_DEFAULTS
+    from tsmdob.sweep.runner import scenario_and_options
+
+    path = Path(__file__).parents[1] / "docs" / "examples" / "dynamic_coupling_design.toml"
+    s, _, tables = scenario_and_options(path, {"design": DESIGN_DEFAULTS, "compare": COMPARE_DEFAULTS})
+    assert s.coupling == "dynamic" and s.nominal_model == "dynamic" and s.q_relative_degree == 3
+    assert tables["design"]["model"] == "dynamic"
