@@ -1,0 +1,28 @@
+"""The documentation site builds with warnings as errors (MkDocs strict mode): every
+API page's docstrings parse, every link resolves and the gallery's scripts run."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[1]
+
+
+def test_the_site_builds_without_warnings(tmp_path):
+    pytest.importorskip("mkdocs", reason="the docs extra: pip install -e '.[docs]' (part of '.[test]')")
+    if not (ROOT / "mkdocs.yml").exists():
+        pytest.skip("no mkdocs.yml: not a source checkout")
+    out = tmp_path / "site"
+    proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(out)], cwd=ROOT,
+                          capture_output=True, text=True, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},
+                          timeout=1200)
+    warnings = [ln for ln in (proc.stdout + proc.stderr).splitlines() if "WARNING" in ln]
+    assert proc.returncode == 0, "\n".join(warnings) or proc.stderr[-3000:]
+    assert (out / "index.html").exists() and (out / "api" / "sim" / "index.html").exists()
+    # the gallery ran: its figures are in the site
+    assert list((out / "generated" / "gallery").rglob("*.png"))
+    shutil.rmtree(out)
