@@ -4,6 +4,10 @@ Which fits run on a log depends on its columns:
 
 * ``tension_in_N`` with ``tension_out_N`` or ``force_N``: the capstan fit (lambda, T_0,
   and with a displacement k_e and xi_B; :mod:`.capstan_fit`);
+* with also ``voltage_V`` and a reversal of T_in (a pull, then a release), and unless
+  told not to (``friction=False``): the Dahl stiffness sigma (:mod:`.friction_fit`), on
+  the base with everything else identified (a second pass: it needs mu, E, T_0 of the
+  capstan fit and the motor of the first-order fit);
 * otherwise ``voltage_V`` with ``force_N``: the first-order model (17) from voltage to
   force; with ``current_A`` also voltage to current and the static current-to-force gain
   (F_ext = beta_0 i_a at stall, eq. (7)).
@@ -25,12 +29,14 @@ import math
 from dataclasses import dataclass, field
 
 from ..params.groups import TSMParams
-from .capstan_fit import CapstanFit, fit_capstan
+from .capstan_fit import CapstanFit, first_pull, fit_capstan
 from .estimate import DEFAULT_CONFIDENCE, Estimate, IdentificationError
 from .first_order import FirstOrderFit, StaticGainFit, fit_first_order, fit_static_gain
+from .friction_fit import DahlFit, fit_dahl_stiffness
 from .log import LogError, RigLog
 
-__all__ = ["LogIdentification", "Identification", "identify", "identify_log", "identified_params", "identified_box",
+__all__ = ["has_reversal_data",
+           "LogIdentification", "Identification", "identify", "identify_log", "identified_params", "identified_box",
            "MODELS", "SUMMARY_KEYS"]
 
 #: How alpha_1 maps onto ``motor.inductance_H``: ``compliance_aware``: L_a = alpha_1 - L_s
@@ -42,7 +48,7 @@ MODELS = ("compliance_aware", "first_order")
 SUMMARY_KEYS = {"lambda": "-", "coulomb_coefficient": "-", "effective_stiffness_N_per_m": "N/m", "backlash_m": "m",
                 "pretension_N": "N", "axial_stiffness_N": "N", "beta0": "N/A", "alpha1": "H", "alpha0": "ohm",
                 "time_constant_s": "s", "dc_gain_N_per_V": "N/V", "beta0_from_current": "N/A",
-                "resistance_from_current_ohm": "ohm"}
+                "resistance_from_current_ohm": "ohm", "dahl_stiffness_per_m": "1/m"}
 
 
 @dataclass(frozen=True)
@@ -56,6 +62,7 @@ class LogIdentification:
     current : voltage to current.
     current_force : the static current-to-force gain (beta_0 at stall).
     capstan : Appendix A's parameters.
+    dahl : the Dahl stiffness sigma (eq. (21)).
     """
 
     source: str
@@ -63,6 +70,7 @@ class LogIdentification:
     current: FirstOrderFit | None = None
     current_force: StaticGainFit | None = None
     capstan: CapstanFit | None = None
+    dahl: DahlFit | None = None
 
     def estimates(self) -> dict[str, Estimate]:
         """This log's estimates under the keys of :data:`SUMMARY_KEYS`."""
@@ -75,6 +83,8 @@ class LogIdentification:
                              ("backlash_m", c.backlash_m), ("axial_stiffness_N", c.axial_stiffness_N)):
                 if est is not None:
                     out[key] = est
+        if self.dahl is not None:
+            out["dahl_stiffness_per_m"] = self.dahl.dahl_stiffness_per_m
         if self.force is not None:
             f = self.force
             out.update(beta0=f.beta0, alpha1=f.alpha1, alpha0=f.alpha0, time_constant_s=f.time_constant_s,
@@ -97,6 +107,8 @@ class LogIdentification:
             out["force_N_from_current"] = self.current_force.rms_residual
         if self.capstan is not None:
             out["tension_out_N"] = self.capstan.rms_residual_N
+        if self.dahl is not None:
+            out["tension_out_N_after_reversals"] = self.dahl.rms_residual_N
         return out
 
 
@@ -201,8 +213,27 @@ def identify_log(log: RigLog, base: TSMParams, *, resistance_ohm: float | None =
     return LogIdentification(log.source, force=force, current=cur, current_force=cf)
 
 
+def has_reversal_data(log: RigLog) -> bool:
+    """Whether a log has what the Dahl stiffness fit needs: ``voltage_V``, ``tension_in_N``,
+    ``tension_out_N`` or ``force_N``, and a reversal of T_in (it falls after rising).
+
+    Parameters
+    ----------
+    log : the rig log.
+
+    Returns
+    -------
+    bool
+    """
+    if not ("voltage_V" in log and "tension_in_N" in log and ("tension_out_N" in log or "force_N" in log)):
+        return False
+    T = log["tension_in_N"]
+    return 3 <= first_pull(T) < T.size
+
+
 def identify(logs, base: TSMParams, *, resistance_ohm: float | None = None,
-             confidence: float = DEFAULT_CONFIDENCE) -> Identification:
+             confidence: float = DEFAULT_CONFIDENCE, friction: bool = True,
+             model: str = "compliance_aware") -> Identification:
     """Identify the model and its uncertainty from one or more rig logs.
 
     Parameters
@@ -212,6 +243,10 @@ def identify(logs, base: TSMParams, *, resistance_ohm: float | None = None,
         link and whatever the logs do not determine).
     resistance_ohm : R_a, ohm, that alpha_0 is fixed to (None: the base's).
     confidence : the intervals' confidence level, in (0, 1).
+    friction : fit the Dahl stiffness sigma to the logs that allow it
+        (:func:`has_reversal_data`); it costs some 30 simulations of each such log.
+    model : how alpha_1 maps onto the inductance for the plant the sigma fit simulates,
+        one of :data:`MODELS`.
 
     Returns
     -------
@@ -232,8 +267,16 @@ def identify(logs, base: TSMParams, *, resistance_ohm: float | None = None,
     logs = (logs,) if isinstance(logs, RigLog) else tuple(logs)
     if not logs:
         raise ValueError("identify needs at least one log")
-    return Identification(tuple(identify_log(lg, base, resistance_ohm=resistance_ohm, confidence=conf)
-                                for lg in logs), base, conf)
+    v.choice("model", model, MODELS)
+    fits = tuple(identify_log(lg, base, resistance_ohm=resistance_ohm, confidence=conf) for lg in logs)
+    first = Identification(fits, base, conf)
+    if not friction or not any(f.capstan is not None and has_reversal_data(lg) for f, lg in zip(fits, logs,
+                                                                                                  strict=True)):
+        return first
+    plant, _ = identified_params(first, model=model)
+    return Identification(tuple(dataclasses.replace(f, dahl=fit_dahl_stiffness(lg, plant, confidence=conf))
+                                if f.capstan is not None and has_reversal_data(lg) else f
+                                for f, lg in zip(fits, logs, strict=True)), base, conf)
 
 
 def _efficiency(p: TSMParams, beta0: float) -> float:
@@ -284,6 +327,9 @@ def identified_params(ident: Identification, base: TSMParams | None = None, *, m
     if "axial_stiffness_N" in vals:
         tendon["youngs_modulus_Pa"] = vals["axial_stiffness_N"] / p.tendon.area_m2
         fields["tendon.youngs_modulus_Pa"] = "E A = k_e l (e^lambda - 1)/lambda (A20), over the base area"
+    if "dahl_stiffness_per_m" in vals:
+        p = p.replace(friction=dataclasses.replace(p.friction, dahl_stiffness_per_m=vals["dahl_stiffness_per_m"]))
+        fields["friction.dahl_stiffness_per_m"] = "sigma of the plateaus after the reversals (21)"
     if "pretension_N" in vals:
         tendon["pretension_N"] = max(vals["pretension_N"], 0.0)
         fields["tendon.pretension_N"] = "T_0 of the first pull (A14)"
