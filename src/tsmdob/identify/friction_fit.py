@@ -15,14 +15,26 @@ voltage (the ``open_loop`` controller reads its reference as volts). The log mus
 at rest at the pretension T_0: its first voltage is what holds T_0 there, and the drive
 adds its own holding voltage, so the reference is the logged voltage minus the first.
 
-* parameters: log sigma, and log c, a gain on the voltage above the holding voltage that
-  absorbs an error of the motor's torque-to-tension gain (efficiency, K_t, R_a) of the
-  parameters given;
-* residuals: T_in over the whole log (this pins c), and T_out (or F_ext h / rho_r) in the
-  windows after each reversal where the quasi-static loop of (A16) is flat, each window
-  lengthened by half its length (this carries sigma); each scaled by its noise level
-  (estimated from the column's second differences);
-* interval: cov = s^2 (J^T J)^-1 on (log sigma, log c) (:mod:`.estimate`).
+* c, a gain on the voltage above the first (rest) voltage that absorbs a small error of
+  the motor's torque-to-tension gain: the least-squares ratio of the logged T_in - T_in(0)
+  to the simulated one (one simulation; T_in is linear in the voltage, eq. (7));
+* sigma: the misfit of T_out (or F_ext h / rho_r) in the windows after each reversal
+  where the quasi-static loop of (A16) is flat, each lengthened by half its length, with
+  each window's mean misfit taken off (the plateau's level moves with the gain and lambda
+  as much as with sigma; sigma sets its shape), scaled by the noise level (from the
+  column's second differences). T_out is a rough function of sigma at the 0.01 N level
+  (single segments switch between sticking and slipping), so a local finite-difference
+  Jacobian (scipy.optimize.least_squares) measures the roughness, not the slope: the
+  misfit is evaluated on a coarse grid (sigma0/30 .. 30 sigma0, 17 points) and a fine one
+  (11 points 0.1 apart in log sigma) around its best point, and a parabola through the
+  fine grid's best 7 points gives log sigma;
+* interval: cov = s^2 (J^T J)^-1 on log sigma with J^T J the parabola's curvature (the
+  secant form of :mod:`.estimate`'s formula).
+
+Measured limits (tests/identify/test_identify_friction_fit.py): with the rest of the plant
+right, sigma = 6e6 1/m is recovered within -4 .. +10 % over four noise seeds; with lambda
+0.9 % off or the efficiency 5 % off the misfit has no minimum and the fit refuses. So
+sigma is only as good as mu, E and the motor gain it is fitted with.
 
 Every evaluation is one simulation of the whole log (the friction state carries the
 history); keep logs short (0.1 s is 0.1-0.2 s of computing at a 2 us step).

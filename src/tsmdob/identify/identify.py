@@ -274,9 +274,16 @@ def identify(logs, base: TSMParams, *, resistance_ohm: float | None = None,
                                                                                                   strict=True)):
         return first
     plant, _ = identified_params(first, model=model)
-    return Identification(tuple(dataclasses.replace(f, dahl=fit_dahl_stiffness(lg, plant, confidence=conf))
-                                if f.capstan is not None and has_reversal_data(lg) else f
-                                for f, lg in zip(fits, logs, strict=True)), base, conf)
+
+    def dahl(lg):
+        try:
+            return fit_dahl_stiffness(lg, plant, confidence=conf)
+        except IdentificationError as exc:
+            raise IdentificationError(f"{exc} (skip the sigma fit with --no-friction / friction=False)") from None
+
+    return Identification(tuple(dataclasses.replace(f, dahl=dahl(lg)) if f.capstan is not None
+                                and has_reversal_data(lg) else f for f, lg in zip(fits, logs, strict=True)),
+                          base, conf)
 
 
 def _efficiency(p: TSMParams, beta0: float) -> float:
