@@ -218,7 +218,7 @@ def cmd_identify(args) -> int:
         raise ValueError(f"--plots {args.plots!r} exists and is not a directory")
     logs = [ident.read_log(p) for p in args.logs]
     res = ident.identify(logs, base, resistance_ohm=args.resistance, confidence=args.confidence,
-                         friction=not args.no_friction, model=args.model)
+                         friction=args.friction, model=args.model)
     params, mapped = ident.identified_params(res, base, model=args.model)
     data = res.to_dict()
     data["model"] = args.model
@@ -400,9 +400,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--resistance", type=float, default=None,
                     help="R_a in ohm that alpha_0 is fixed to (default: the base's)")
     sp.add_argument("--confidence", type=float, default=0.95, help="confidence level of the intervals")
-    sp.add_argument("--no-friction", action="store_true",
-                    help="skip the Dahl stiffness fit (sigma from the plateaus after the reversals of a "
-                         "pull-release log with voltage_V; some 30 simulations of the log)")
+    sp.add_argument("--friction", action="store_true",
+                    help="also fit the Dahl stiffness sigma (from the plateaus after the reversals of a "
+                         "pull-release log with voltage_V; some 30 simulations of the log; it needs lambda and "
+                         "the drive's gain right to well under 1 %%, see the README)")
     sp.add_argument("--out", default=None,
                     help="write the identified parameter TOML here (with --plan: the plan CSV, default "
                          "plan_KIND.csv)")

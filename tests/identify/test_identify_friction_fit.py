@@ -74,8 +74,8 @@ def test_pure_play_is_refused():
         fit_dahl_stiffness(log, _plant(2e7))
 
 
-def test_identify_can_skip_sigma(log):
-    assert "dahl_stiffness_per_m" not in identify([log], _plant(2e7), friction=False).to_dict()
+def test_identify_fits_sigma_only_when_asked(log):
+    assert "dahl_stiffness_per_m" not in identify([log], _plant(2e7)).to_dict()
 
 
 @pytest.mark.xfail(strict=True, reason="known limitation: in identify() the plant has the capstan fit's lambda, "
@@ -84,7 +84,7 @@ def test_identify_can_skip_sigma(log):
                                        "well under 1 %")
 def test_identify_maps_sigma(log):
     base = _plant(2e7)
-    res = identify([log], base)
+    res = identify([log], base, friction=True)
     d = res.to_dict()
     assert d["dahl_stiffness_per_m"] == pytest.approx(SIGMA, rel=0.15)
     assert d["units"]["dahl_stiffness_per_m"] == "1/m" and len(d["intervals"]["dahl_stiffness_per_m"]) == 2

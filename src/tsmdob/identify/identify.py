@@ -232,7 +232,7 @@ def has_reversal_data(log: RigLog) -> bool:
 
 
 def identify(logs, base: TSMParams, *, resistance_ohm: float | None = None,
-             confidence: float = DEFAULT_CONFIDENCE, friction: bool = True,
+             confidence: float = DEFAULT_CONFIDENCE, friction: bool = False,
              model: str = "compliance_aware") -> Identification:
     """Identify the model and its uncertainty from one or more rig logs.
 
@@ -243,8 +243,10 @@ def identify(logs, base: TSMParams, *, resistance_ohm: float | None = None,
         link and whatever the logs do not determine).
     resistance_ohm : R_a, ohm, that alpha_0 is fixed to (None: the base's).
     confidence : the intervals' confidence level, in (0, 1).
-    friction : fit the Dahl stiffness sigma to the logs that allow it
-        (:func:`has_reversal_data`); it costs some 30 simulations of each such log.
+    friction : also fit the Dahl stiffness sigma to the logs that allow it
+        (:func:`has_reversal_data`); it costs some 30 simulations of each such log, and
+        it needs lambda and the drive's gain right to well under 1 % (off by default:
+        see :func:`tsmdob.identify.friction_fit.fit_dahl_stiffness`).
     model : how alpha_1 maps onto the inductance for the plant the sigma fit simulates,
         one of :data:`MODELS`.
 
@@ -279,7 +281,7 @@ def identify(logs, base: TSMParams, *, resistance_ohm: float | None = None,
         try:
             return fit_dahl_stiffness(lg, plant, confidence=conf)
         except IdentificationError as exc:
-            raise IdentificationError(f"{exc} (skip the sigma fit with --no-friction / friction=False)") from None
+            raise IdentificationError(f"{exc} (the sigma fit is optional: drop --friction / friction=True)") from None
 
     return Identification(tuple(dataclasses.replace(f, dahl=dahl(lg)) if f.capstan is not None
                                 and has_reversal_data(lg) else f for f, lg in zip(fits, logs, strict=True)),
