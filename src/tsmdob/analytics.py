@@ -37,6 +37,7 @@ def model_summary(params: TSMParams) -> dict[str, float]:
 
 
 def format_summary(params: TSMParams, summary: dict[str, float]) -> str:
+    """The summary of :func:`model_summary` as text, one labelled line per quantity with its unit."""
     lines = [f"{params.name}:"]
     for key, val in summary.items():
         label, unit = MODEL_KEYS[key]

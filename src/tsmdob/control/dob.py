@@ -28,6 +28,7 @@ class ControllerSS:
 
     @property
     def nstates(self) -> int:
+        """Number of controller states (rows of A)."""
         return self.A.shape[0]
 
     def state_space(self) -> ControllerSS:

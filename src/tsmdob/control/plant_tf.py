@@ -17,6 +17,25 @@ class FirstOrderCoefficients(NamedTuple):
 
 
 def first_order_coefficients(params: TSMParams) -> FirstOrderCoefficients:
+    """The coefficients of P(s) = beta_0/(alpha_1 s + alpha_0), eq. (8)/(17), by name.
+
+    Parameters
+    ----------
+    params : TSMParams
+        The plant (or the nominal preset, for P_n of eq. (9)).
+
+    Returns
+    -------
+    FirstOrderCoefficients
+        ``beta0`` (N/A), ``alpha1`` = L_a (H), ``alpha0`` = R_a (ohm).
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> c = first_order_coefficients(load_preset("lee2025-nominal"))
+    >>> round(c.alpha0, 6)
+    3.0
+    """
     return FirstOrderCoefficients(params.beta0, params.alpha1, params.alpha0)
 
 

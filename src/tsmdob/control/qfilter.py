@@ -66,10 +66,12 @@ class QFilter:
 
     @property
     def order(self) -> int:
+        """n_q, the degree of the denominator D_Q of eq. (13)."""
         return len(self.denominator) - 1
 
     @property
     def relative_degree(self) -> int:
+        """nu_q = deg D_Q - deg N_Q of eq. (13)."""
         return len(self.denominator) - len(self.numerator)
 
     def _scaled(self, coeffs, tau):

@@ -19,6 +19,7 @@ STAMP = "tsmdob-kernel-sources.sha1"
 
 
 def sources_digest(folder: Path) -> str:
+    """SHA-1 hex digest of the names and contents of every ``*.py`` file in ``folder``."""
     h = hashlib.sha1()
     for path in sorted(folder.glob("*.py")):
         h.update(path.name.encode())

@@ -12,6 +12,7 @@ from .layout import DIAG, N_DIAG
 
 @njit(cache=True, inline="always", error_model="numpy")
 def reset_diagnostics(diag):
+    """Reset the diagnostics vector ``diag`` in place to its start-of-run values."""
     diag[DIAG.first_negative_tension_s] = -1.0
     diag[DIAG.min_tension_N] = np.inf
     diag[DIAG.newton_max] = 0.0
@@ -52,6 +53,7 @@ def count_slack(diag, T, kt, h):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def count_iterations(diag, it):
+    """Add one step's Newton iteration count ``it`` to the total and the maximum in ``diag``."""
     diag[DIAG.newton_total] += it
     if it > diag[DIAG.newton_max]:
         diag[DIAG.newton_max] = it

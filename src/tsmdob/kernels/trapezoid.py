@@ -131,6 +131,8 @@ def residual_norm(plant, res):
 
 @njit(cache=True, error_model="numpy")
 def record_row(rec, row, t, r, y, u, dh, i_a, T_in, T_in_b, th, om, prox, dist, T0, F0, z, q, v, record_level):
+    """Write one recorded sample (time, signals and, at ``record_level`` >= 1, the per-segment
+    states) into row ``row`` of ``rec``."""
     rec[row, 0] = t
     rec[row, 1] = r
     rec[row, 2] = y

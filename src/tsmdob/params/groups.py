@@ -150,6 +150,7 @@ class Tendon:
 
     @property
     def segment_length_m(self) -> float:
+        """l/f, one segment's rest length, m (Table 2: 0.01 m)."""
         return self.length_m / self.segments
 
     @property
@@ -173,6 +174,7 @@ class Arc:
 
     @property
     def wrap_rad(self) -> float:
+        """The arc's wrap angle length_m/radius_m, rad (0 for a straight arc)."""
         return self.length_m / self.radius_m
 
 
@@ -215,10 +217,12 @@ class SheathRoute:
 
     @classmethod
     def single_arc(cls, length_m: float, radius_m: float) -> SheathRoute:
+        """A route of one arc of length ``length_m`` and radius ``radius_m``, both in m."""
         return cls((Arc(length_m, radius_m),))
 
     @property
     def length_m(self) -> float:
+        """The route's total length, the sum of its arcs' lengths, m."""
         return math.fsum(a.length_m for a in self.arcs)
 
     @property

@@ -65,6 +65,7 @@ PRESETS = {
 
 
 def preset_names() -> list[str]:
+    """The names of the presets accepted by :func:`load_preset`."""
     return list(PRESETS)
 
 

@@ -98,6 +98,7 @@ def params_from_dict(data: dict, *, source: str = "config", name: str = "custom"
 
 
 def params_to_dict(params: TSMParams) -> dict:
+    """``params`` as a dict of TOML tables, one per parameter section (inverse of :func:`params_from_dict`)."""
     out = {}
     for sec in PARAM_SECTIONS:
         group = getattr(params, sec)
@@ -170,6 +171,23 @@ def dumps_toml(data: dict, header: str = "") -> str:
 
 
 def read_toml(path) -> dict:
+    """Read a TOML file into a dict.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to read.
+
+    Returns
+    -------
+    dict
+        The file's tables.
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing, unreadable, not UTF-8 or not valid TOML; the message names the path.
+    """
     path = Path(path)
     try:
         with path.open("rb") as fh:

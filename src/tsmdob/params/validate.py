@@ -25,6 +25,7 @@ def real(name: str, value, *, allow_inf: bool = False) -> float:
 
 
 def positive(name: str, value, *, allow_inf: bool = False) -> float:
+    """``value`` as a float, checked to be > 0 (``inf`` allowed with ``allow_inf``); else ``ValueError``."""
     value = real(name, value, allow_inf=allow_inf)
     if not value > 0.0:
         _fail(name, value, "> 0")
@@ -32,6 +33,7 @@ def positive(name: str, value, *, allow_inf: bool = False) -> float:
 
 
 def nonnegative(name: str, value) -> float:
+    """``value`` as a finite float, checked to be >= 0; else ``ValueError``."""
     value = real(name, value)
     if not value >= 0.0:
         _fail(name, value, ">= 0")
@@ -39,6 +41,7 @@ def nonnegative(name: str, value) -> float:
 
 
 def in_range(name: str, value, lo: float, hi: float, *, lo_open: bool = True) -> float:
+    """``value`` as a finite float, checked to lie in (lo, hi] (or [lo, hi] if not ``lo_open``); else ``ValueError``."""
     value = real(name, value)
     ok = (value > lo if lo_open else value >= lo) and value <= hi
     if not ok:
@@ -65,6 +68,7 @@ def flag(name: str, value) -> bool:
 
 
 def choice(name: str, value, options: tuple[str, ...]) -> str:
+    """``value``, checked to be one of the strings ``options``; else ``ValueError`` listing them."""
     if not isinstance(value, str) or value not in options:
         _fail(name, value, "one of " + ", ".join(repr(o) for o in options))
     return value

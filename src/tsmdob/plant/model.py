@@ -74,42 +74,52 @@ class StateLayout:
 
     @property
     def q(self):
+        """Slice of the segment displacements q_1..q_f (m)."""
         return slice(0, self.f)
 
     @property
     def v(self):
+        """Slice of the segment velocities v_1..v_f (m/s)."""
         return slice(self.f, 2 * self.f)
 
     @property
     def z(self):
+        """Slice of the friction states z_1..z_f (Dahl's mu_{d,i}, dimensionless)."""
         return slice(2 * self.f, 3 * self.f)
 
     @property
     def i(self):
+        """Index of the armature current i_a (A)."""
         return 3 * self.f
 
     @property
     def theta(self):
+        """Index of the motor pulley angle theta_l (rad)."""
         return 3 * self.f + 1
 
     @property
     def omega(self):
+        """Index of the motor pulley rate omega_l = dtheta_l/dt (rad/s)."""
         return 3 * self.f + 2
 
     @property
     def xc(self):
+        """Slice of the controller states."""
         return slice(3 * self.f + 3, 3 * self.f + 3 + self.nc)
 
     @property
     def theta_r(self):
+        """Index of the joint angle theta_r (rad) of a moving joint, eq. (3)."""
         return 3 * self.f + 3 + self.nc
 
     @property
     def omega_r(self):
+        """Index of the joint rate omega_r (rad/s) of a moving joint, eq. (3)."""
         return 3 * self.f + 4 + self.nc
 
     @property
     def size(self):
+        """Length of the state vector."""
         return 3 * self.f + 3 + self.nc + (2 if self.joint else 0)
 
 
@@ -187,6 +197,7 @@ class PlantModel(ABC):
 
     @property
     def f(self) -> int:
+        """f, the number of tendon segments (Table 2: 20)."""
         return self.params.tendon.segments
 
     @property
@@ -195,10 +206,12 @@ class PlantModel(ABC):
         return np.ascontiguousarray(self.params.segment_wrap_rad, dtype=float)
 
     def layout(self, nc: int) -> StateLayout:
+        """The :class:`StateLayout` of this model with ``nc`` controller states."""
         return StateLayout(self.f, nc, self.params.environment is not None)
 
     @staticmethod
     def param_names() -> tuple:
+        """Names of the kernel parameter vector's entries, in order."""
         return SEGMENT_PARAMS
 
     @abstractmethod
@@ -272,12 +285,15 @@ class SegmentPlant(PlantModel):
 
     @property
     def kernel_type(self) -> type:
+        """The numba jitclass of this coupling, friction law, spring law and distal end
+        (:mod:`tsmdob.kernels.registry`)."""
         p = self.params
         return make_kernel_type(self.coupling, p.friction.model, "tension_only" if p.tendon.slack else "linear",
                                 "anchor" if p.environment is None else "joint")
 
     @property
     def friction_law(self) -> str:
+        """The friction law's name (``params.friction.model``, e.g. ``"dahl"``)."""
         return self.params.friction.model
 
     def forces_np(self, q, v, z, T_in, theta_r=0.0, omega_r=0.0):
@@ -290,6 +306,7 @@ class SegmentPlant(PlantModel):
                                  tension_only=self.params.tendon.slack, qd=qd, vd=vd)
 
     def param_values(self) -> dict:
+        """The kernel parameter vector's values by name (SI units; ``k_emf`` per rad/s or per m/s of v_1)."""
         p = self.params
         m, t, fr, ln = p.motor, p.tendon, p.friction, p.link
         per = 1.0 if self.coupling == "dynamic" else ln.motor_pulley_radius_m
@@ -443,6 +460,8 @@ class SegmentPlant(PlantModel):
                           name=f"segment plant [{self.name}, frictionless]")
 
     def jac_sparsity(self, nc: int) -> np.ndarray:
+        """Boolean sparsity pattern of the right-hand side's Jacobian with ``nc`` controller states,
+        for ``solve_ivp``."""
         f = self.f
         lay = self.layout(nc)
         S = np.zeros((lay.size, lay.size), dtype=bool)
@@ -473,6 +492,7 @@ class StallSegmentPlant(SegmentPlant):
     channels = COMMON_CHANNELS
 
     def tension_in(self, q1, i_a, theta):
+        """T_in = eta n_g K_t i_a / rho_l, N: the stall reading's torque balance (zero floor for a slack tendon)."""
         T = self.par_vector[SEG.k_torque] * np.asarray(i_a, float)
         return np.maximum(T, 0.0) if self.params.tendon.slack else T
 
@@ -494,6 +514,7 @@ class DynamicSegmentPlant(SegmentPlant):
     channels = {**COMMON_CHANNELS, "theta": "rad", "omega": "rad/s"}
 
     def tension_in(self, q1, i_a, theta):
+        """T_in = T_0 + k (q_1 + rho_l theta_l), N: the dynamic reading's tendon spring to the pulley."""
         p = self.par_vector
         T = p[SEG.T0] + p[SEG.k] * (np.asarray(q1, float) + p[SEG.rho_l] * np.asarray(theta, float))
         return np.maximum(T, 0.0) if self.params.tendon.slack else T

@@ -42,22 +42,27 @@ class PullPullPlant(SegmentPlant):
 
     @property
     def f_a(self) -> int:
+        """Number of segments of tendon a (they come first in the state)."""
         return self.params.tendon.segments
 
     @property
     def f(self) -> int:
+        """Total number of segments, tendon a's then tendon b's."""
         return self.f_a + self.params_b.tendon.segments
 
     @property
     def phi(self) -> np.ndarray:
+        """The segments' wrap angles phi_i, rad: tendon a's then tendon b's."""
         return np.ascontiguousarray(np.concatenate([self.tendon_a.phi, self.tendon_b.phi]), dtype=float)
 
     @property
     def kernel_type(self) -> type:
+        """The numba jitclass of both tendons (the stall variant; the pulley is handled by the pull-pull kernel)."""
         p = self.params
         return make_kernel_type("stall", p.friction.model, "tension_only" if p.tendon.slack else "linear", "anchor")
 
     def param_values(self) -> dict:
+        """Tendon a's parameter values by name, with the pulley's torque and back-EMF constants per rad/s."""
         vals = super().param_values()
         m, ln = self.params.motor, self.params.link
         # the pulley's torque and back-EMF per rad/s, as the dynamic coupling's
@@ -69,6 +74,7 @@ class PullPullPlant(SegmentPlant):
         return vals
 
     def kernel_plant(self):
+        """(plant a, plant b, f_a): the jitclass instances of both tendons for the pull-pull kernel."""
         cls = self.kernel_type
         a = cls(*(float(x) for x in self.par_vector))
         b_vals = dict(zip(self.param_names(), self.par_vector, strict=True))
@@ -101,9 +107,11 @@ class PullPullPlant(SegmentPlant):
         return Ta, Tb
 
     def tension_in(self, q1, i_a, theta):
+        """Not available for two tendons: always raises ``ValueError`` (use :meth:`tension_in_states`)."""
         raise ValueError("a pull-pull drive has two T_in: use tension_in_states(q, i_a, theta)")
 
     def tension_in_states(self, q, i_a, theta):
+        """(T_in,a, T_in,b), N, from the states ``q`` (shape (..., f)), i_a and theta_l."""
         q = np.asarray(q, float)
         return self.tensions_in_np(q[..., 0], q[..., self.f_a], theta)
 
@@ -122,6 +130,7 @@ class PullPullPlant(SegmentPlant):
                 np.concatenate([Fa, Fb], axis=-1))
 
     def distal_force_np(self, q, theta_r=0.0, omega_r=0.0):
+        """F_ext = (rho_r / h)(T_out,a - T_out,b), N."""
         qa, qb = self._split(q)
         return self.tendon_a.distal_force_np(qa) - self.tendon_b.distal_force_np(qb)
 
@@ -172,10 +181,12 @@ class PullPullPlant(SegmentPlant):
         raise ValueError("the pull-pull pulley's rates need both tensions: see rhs_factory")
 
     def jac_sparsity(self, nc: int) -> np.ndarray:
+        """A full (dense) Jacobian pattern: the pulley couples both chains."""
         size = self.layout(nc).size
         return np.ones((size, size), dtype=bool)
 
     def mass_damping_stiffness(self):
+        """Not available for two tendons: always raises ``ValueError``."""
         raise ValueError("the linear chain models are for one tendon; the pull-pull drive has two")
 
 

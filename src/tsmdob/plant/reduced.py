@@ -35,5 +35,6 @@ class ReducedStallPlant(StallSegmentPlant):
                                  f"{field} must be {want!r}, got {value!r}; use coupling = 'stall'")
 
     def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
+        """Not available (the reduced plant is quasi-static): always raises ``ValueError``."""
         raise ValueError("the reduced plant is quasi-static with play elements and has no smooth right-hand side; "
                          "check it against the full plant (coupling='stall') instead")

@@ -94,9 +94,11 @@ class AnalysisResult:
     nonlinear: dict | None = None
 
     def to_dict(self) -> dict:
+        """The verdicts and the nonlinear results in one flat dict (JSON-ready)."""
         return {**self.verdicts, **(self.nonlinear or {})}
 
     def with_nonlinear(self, nonlinear: dict) -> AnalysisResult:
+        """A copy with :attr:`nonlinear` set to ``nonlinear``."""
         import dataclasses
 
         return dataclasses.replace(self, nonlinear=dict(nonlinear))

@@ -106,6 +106,7 @@ class Certificate:
     message: str
 
     def to_dict(self) -> dict:
+        """The certificate as a JSON-ready dict."""
         return {"ok": self.ok, "model": self.model, "conditions": dict(self.conditions), "message": self.message}
 
 

@@ -37,6 +37,31 @@ def qfilter_admissible(Q: QFilter, nu: int) -> tuple[bool, str]:
 
 @dataclass(frozen=True)
 class Theorem1Report:
+    """The conditions of Theorem 1 over an uncertainty set, each with the numbers behind it.
+
+    Attributes
+    ----------
+    assumption1 : Assumption1
+        The checks of Assumption 1 (eq. (10)) on the coefficient box.
+    nominal_stable : bool
+        (1a): D_n D_C + N_n N_C, the nominal loop P_n C/(1 + P_n C), is Hurwitz.
+    nominal_poles : numpy.ndarray
+        The roots of D_n D_C + N_n N_C, rad/s.
+    minimum_phase : bool
+        (1b): every numerator N of the box is Hurwitz (so p_s of (16a) is, with (1a)).
+    numerator_degree : int
+        deg N = n - nu.
+    fast_polynomial_stable : bool
+        (2): p_f(s) of (16b) is Hurwitz over the whole range of the high-frequency gain ratio.
+    gain_ratio_range : tuple of float
+        (lower, upper) of lim_{s->inf} P(s)/P_n(s) over the box.
+    p_f_lower, p_f_upper : numpy.ndarray
+        p_f of (16b) at the two ends of that range, highest power first.
+    q_admissible : bool
+        The Q-filter's relative degree nu_q >= nu, eq. (13).
+    q_message : str
+        Why the Q-filter is not admissible (empty if it is).
+    """
     assumption1: Assumption1
     nominal_stable: bool
     nominal_poles: np.ndarray
@@ -51,6 +76,7 @@ class Theorem1Report:
 
     @property
     def conditions_hold(self) -> bool:
+        """True if Assumption 1, (1a), (1b), (2) and the Q-filter's relative degree all hold: some tau* > 0 exists."""
         return (self.assumption1.ok and self.nominal_stable and self.minimum_phase
                 and self.fast_polynomial_stable and self.q_admissible)
 
@@ -62,6 +88,37 @@ def _pad_add(a, b):
 
 def check_theorem1(unc: CoefficientUncertainty, Pn: control.TransferFunction,
                    C: control.TransferFunction, Q: QFilter) -> Theorem1Report:
+    """Check the conditions of Theorem 1 for the DOB loop of Figure 2 over a coefficient box.
+
+    Parameters
+    ----------
+    unc : CoefficientUncertainty
+        The set of plants P = N/D of Assumption 1, eq. (10).
+    Pn : control.TransferFunction
+        The nominal model P_n(s), eq. (9).
+    C : control.TransferFunction
+        The outer controller C(s), e.g. the PI of eq. (18).
+    Q : QFilter
+        The Q-filter Q(s; tau) of eq. (13).
+
+    Returns
+    -------
+    Theorem1Report
+        Each condition with the numbers behind it; ``conditions_hold`` is the verdict.
+        Theorem 1 then guarantees robust stability for 0 < tau <= tau*, with tau*
+        from :func:`tau_star`.
+
+    Examples
+    --------
+    >>> from tsmdob.control import QFilter, first_order_plant, pi_controller
+    >>> from tsmdob.params import load_preset
+    >>> from tsmdob.robust import first_order_uncertainty
+    >>> real, nom = load_preset("lee2025-real"), load_preset("lee2025-nominal")
+    >>> unc = first_order_uncertainty(real, nom, margin=0.1)
+    >>> rep = check_theorem1(unc, first_order_plant(nom), pi_controller(0.1, 1000.0), QFilter.first_order(1e-3))
+    >>> rep.conditions_hold
+    True
+    """
     a1 = unc.assumption1()
     Nn, Dn = tf_polys(Pn)
     NC, DC = tf_polys(C)

@@ -19,6 +19,7 @@ __all__ = ["Interval", "CoefficientUncertainty", "PhysicalUncertainty", "Assumpt
 
 @dataclass(frozen=True)
 class Interval:
+    """A closed interval [lower, upper] of one physical parameter (SI units); ``x in interval`` tests membership."""
     lower: float
     upper: float
 
@@ -35,6 +36,7 @@ class Interval:
 
     @property
     def mid(self):
+        """The midpoint (lower + upper)/2."""
         return 0.5 * (self.lower + self.upper)
 
 
@@ -52,9 +54,11 @@ class Assumption1:
 
     @property
     def ok(self):
+        """True if every check of Assumption 1 holds."""
         return self.order_ok and self.leading_denominator_ok and self.leading_numerator_ok
 
     def failures(self) -> list[str]:
+        """One sentence per failed check of Assumption 1 (empty if all hold)."""
         out = []
         if not self.order_ok:
             out.append(f"need n >= nu >= 1, got n = {self.n}, nu = {self.nu}")
@@ -92,13 +96,16 @@ class CoefficientUncertainty:
 
     @property
     def n(self) -> int:
+        """n, the degree of the denominator of eq. (10)."""
         return len(self.den_lower) - 1
 
     @property
     def nu(self) -> int:
+        """nu, the relative degree of eq. (10)."""
         return len(self.den_lower) - len(self.num_lower)
 
     def assumption1(self) -> Assumption1:
+        """The checks of Assumption 1 on this box: n >= nu >= 1, 0 outside [alpha_n] and [beta_{n-nu}]."""
         def excl(lo, hi):
             return not (lo <= 0.0 <= hi)
 
@@ -121,6 +128,7 @@ class CoefficientUncertainty:
         return min(cands), max(cands)
 
     def contains(self, P: control.TransferFunction, rtol: float = 0.0) -> bool:
+        """True if every coefficient of ``P`` lies in its interval (widened by ``rtol`` of each bound)."""
         from ..control.loop import tf_polys
 
         N, D = tf_polys(P)
@@ -137,11 +145,13 @@ class CoefficientUncertainty:
         return (np.array(self.num_lower + self.den_lower), np.array(self.num_upper + self.den_upper))
 
     def plant(self, coeffs) -> control.TransferFunction:
+        """The plant N/D of a coefficient vector ``coeffs`` (numerator first, highest power first)."""
         c = np.asarray(coeffs, float)
         k = len(self.num_lower)
         return control.tf(c[:k], c[k:])
 
     def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        """``size`` coefficient vectors drawn uniformly from the box, shape (size, number of coefficients)."""
         lo, hi = self.box()
         return lo + (hi - lo) * rng.random((size, lo.size))
 
@@ -249,6 +259,7 @@ class PhysicalUncertainty:
         return cls(params[0], iv)
 
     def bounds(self, name) -> tuple[float, float]:
+        """(lower, upper) of the physical parameter ``name``; its base value twice if it does not vary."""
         if name in self.intervals:
             return self.intervals[name].lower, self.intervals[name].upper
         val = _value(self.base, name)

@@ -45,6 +45,28 @@ def _nominal_from(sim: dict, data: dict, source: str):
 
 
 def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
+    """Build a :class:`Scenario` from the tables of a scenario file.
+
+    Parameters
+    ----------
+    data : dict
+        The file's tables: ``[simulation]`` (or ``simulation.plant`` naming a preset),
+        the parameter sections, and optionally ``[reference]``, ``[nominal]``,
+        ``[sampling]``, ``[disturbance]``, ``[analysis]`` and ``[uncertainty]``.
+        Not modified.
+    source : str
+        The file's name, used in error messages and as the scenario's name (its stem).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario; :func:`scenario_to_dict` gives ``data`` back.
+
+    Raises
+    ------
+    ConfigError
+        On an unknown table or key or an invalid value; the message names ``source`` and the field.
+    """
     try:
         data = copy.deepcopy(data)  # the tables below are consumed; never the caller's
         sim = data.pop("simulation", {})
@@ -89,6 +111,23 @@ def _sampling_from_table(t) -> SampledSettings:
 
 
 def load_scenario(path) -> Scenario:
+    """Read a scenario file (TOML) written by hand (or from :func:`scenario_to_dict`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The scenario file.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario, named after the file's stem.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read, is not valid TOML, or holds an invalid scenario.
+    """
     return scenario_from_dict(read_toml(path), source=str(path))
 
 

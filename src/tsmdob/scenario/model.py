@@ -24,6 +24,49 @@ COMPARE = ("pi", "pi_dob")
 
 @dataclass(frozen=True)
 class Scenario:
+    """What to simulate: the plant, the reference, the controllers and the settings of a run.
+
+    Built by :func:`load_scenario` from a TOML file or directly; every field is checked
+    on construction (``ValueError`` naming the field).
+
+    Attributes
+    ----------
+    params : TSMParams
+        The real plant (Tables 2-3).
+    reference : Reference
+        The force reference r(t), N.
+    controller : str or tuple of str
+        A registered controller name, ``"compare"`` (PI against PI+DOB) or a tuple of names.
+    coupling : str
+        The plant model's name (``"stall"``, ``"dynamic"``, ...; ``tsmdob.plant.PLANT_MODELS``).
+    duration_s : float
+        Simulated time, s.
+    step_s : float
+        The engine's fixed step, s.
+    output_dt_s : float
+        Spacing of recorded samples, s.
+    nominal : TSMParams or None
+        The nominal plant of P_n (eq. (9)); None: the plant's own first-order model.
+    q_order, q_relative_degree : int
+        n_q and nu_q of the Q-filter (13); 1 and 1 give Q of (20).
+    uncertainty_margin : float
+        For ``tsmdob analyze``: the relative widening of the uncertainty box.
+    sampling : SampledSettings or None
+        Sampled-data controller settings; None: continuous-time controller.
+    disturbance : Disturbance or None
+        The input disturbance d and measurement noise v of Figure 2.
+    tail_fraction : float
+        Share of the run, at its end, that the limit-cycle metrics look at (0, 1].
+    operating_point_N : float or None
+        Force for the limit-cycle prediction, N; None: the reference at the end of the run.
+    nominal_model : str
+        The DOB's P_n: ``"first_order"`` (eq. (9)) or ``"compliance_aware"``.
+    uncertainty : dict or None
+        An explicit box, parameter name -> (lower, upper) in SI units; None: the box
+        spanned by the plant and the nominal, widened by ``uncertainty_margin``.
+    name : str
+        The scenario's name (a file's stem), used for output files.
+    """
     params: TSMParams
     reference: Reference
     controller: str | tuple = "compare"  # a registered name, "compare", or a tuple of names
@@ -110,9 +153,11 @@ class Scenario:
         return nom.replace(controller=self.params.controller)
 
     def replace_controller(self, controller) -> Scenario:
+        """A copy of the scenario running ``controller`` (a name, ``"compare"`` or a tuple of names)."""
         return dataclasses.replace(self, controller=controller)
 
     def qfilter(self) -> QFilter:
+        """The Q-filter (13) of order ``q_order`` and relative degree ``q_relative_degree`` with the plant's tau, s."""
         return QFilter.binomial(self.q_order, self.q_relative_degree,
                                 self.params.controller.q_time_constant_s)
 

@@ -6,6 +6,8 @@ __all__ = ["format_metrics"]
 
 
 def format_metrics(metrics: dict) -> str:
+    """The metrics of :func:`run_scenario` as a text table, one column per controller, with a note
+    on negative tensions."""
     keys = ["rms_error_N", "max_error_N", "rms_deviation_from_nominal_N", "rms_voltage_V",
             "peak_current_A", "limit_cycle_amplitude_N", "limit_cycle_frequency_Hz", "wall_time_s",
             "rms_voltage_noise_V", "saturated_fraction"]

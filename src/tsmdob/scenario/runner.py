@@ -109,6 +109,7 @@ def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
 
 
 def reproduce(out_dir="tsmdob-reproduce", echo=print) -> dict:
+    """Run :func:`paper_scenario` (Figure 4) into ``out_dir`` and return its metrics (see :func:`run_scenario`)."""
     t0 = time.perf_counter()
     m = run_scenario(paper_scenario(), out_dir, echo=echo)
     echo(f"total {time.perf_counter() - t0:.1f} s (JIT compile included)")
@@ -116,5 +117,6 @@ def reproduce(out_dir="tsmdob-reproduce", echo=print) -> dict:
 
 
 def simulate_config(path, out_dir, echo=print) -> dict:
+    """Load the scenario file ``path`` (:func:`load_scenario`), run it into ``out_dir`` and return its metrics."""
     s = load_scenario(path)  # fails before any simulation on a bad file
     return run_scenario(s, out_dir, echo=echo)

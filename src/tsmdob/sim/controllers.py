@@ -66,6 +66,7 @@ class OpenLoop:
     kind = "open_loop"
 
     def state_space(self) -> ControllerSS:
+        """The static pass-through controller u = r (r read as volts)."""
         return open_loop_controller()
 
 
@@ -91,12 +92,15 @@ class PI:
         return cls(p.controller.proportional_gain_V_per_N, p.controller.integral_gain_V_per_Ns)
 
     def tf(self):
+        """C(s) = k_P + k_I/s of eq. (18) as a python-control transfer function (V/N)."""
         return pi_controller(self.kp_V_per_N, self.ki_V_per_Ns)
 
     def state_space(self) -> ControllerSS:
+        """The controller contract's state-space form of eq. (18): inputs (r, y), outputs (u, d_hat = 0)."""
         return pi_controller_ss(self.kp_V_per_N, self.ki_V_per_Ns)
 
     def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
+        """``{"C": (A, B, C, D)}``: C(s) of eq. (18) discretised at ``sample_time_s`` (s) by ``method``."""
         return {"C": discretise([self.kp_V_per_N, self.ki_V_per_Ns], [1.0, 0.0], sample_time_s, method)}
 
 
@@ -172,6 +176,7 @@ class PIDOB:
         return dob_nominal_polys(self.nominal, self.nominal_model)
 
     def state_space(self) -> ControllerSS:
+        """The state-space form of Figure 2: PI of (18), P_n and Q, inputs (r, y), outputs (u, d_hat)."""
         C = ((self.pi.kp_V_per_N, self.pi.ki_V_per_Ns), (1.0, 0.0))
         return dob_controller(C, self.nominal_polys(), self.q)
 
@@ -182,6 +187,7 @@ class PIDOB:
         return dob_equivalent(self.pi.tf(), self.nominal_polys(), self.q)
 
     def discrete_blocks(self, sample_time_s: float, method: str) -> dict:
+        """The discrete blocks ``C`` (PI), ``F1`` (Q P_n^-1) and ``F2`` (Q) at ``sample_time_s`` (s) by ``method``."""
         return {**self.pi.discrete_blocks(sample_time_s, method),
                 **dob_blocks(self.nominal_polys(), self.q, sample_time_s, method)}
 
@@ -237,6 +243,7 @@ class PDOB:
         return D[-1] / N[-1]
 
     def state_space(self) -> ControllerSS:
+        """The state-space form: k_P e + r/P_n(0) with the DOB of Figure 2, inputs (r, y), outputs (u, d_hat)."""
         ss = dob_controller(((self.kp_V_per_N,), (1.0,)), self.nominal_polys(), self.q,
                             reference_gain=self.reference_gain_V_per_N)
         return ControllerSS(ss.A, ss.B, ss.C, ss.D, self.kind)

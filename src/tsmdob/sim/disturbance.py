@@ -59,6 +59,7 @@ class Disturbance:
         return out
 
     def to_dict(self) -> dict:
+        """The disturbance as TOML-ready tables; ``ValueError`` if a field is a plain callable."""
         out = {}
         for f in dataclasses.fields(self):
             val = getattr(self, f.name)

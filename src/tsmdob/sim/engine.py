@@ -112,18 +112,22 @@ class PreparedRun:
 
     @property
     def n_rec(self) -> int:
+        """Number of recorded samples (the start included)."""
         return self.n_steps // self.every + 1
 
     @property
     def f(self) -> int:
+        """f, the number of tendon segments."""
         return self.model.f
 
     @property
     def nc(self) -> int:
+        """Number of controller states."""
         return self.controller.nstates
 
     @property
     def state_size(self) -> int:
+        """Length of the engine's state vector."""
         return self.model.layout(self.nc).size
 
     def initial_state(self) -> np.ndarray:
@@ -132,9 +136,11 @@ class PreparedRun:
         return self.model.rest_state(self.nc)
 
     def diag_buffer(self) -> np.ndarray:
+        """A zeroed diagnostics vector for the kernel."""
         return np.zeros(diag_size(self.f))
 
     def record_buffer(self, record_level: int, rows: int | None = None) -> np.ndarray:
+        """A NaN-filled record array for the kernel (``rows`` rows, default one more than :attr:`n_rec`)."""
         return np.full(((self.n_rec + 1) if rows is None else rows, record_width(self.f, record_level)), np.nan)
 
 
@@ -151,6 +157,7 @@ class RawRun:
 
 def engine_settings(step_s: float, force_tol_N: float, tension_limit_N: float,
                     max_iter: int = DEFAULT_MAX_NEWTON_ITERATIONS) -> np.ndarray:
+    """The kernel's step settings: step h (s), Newton force tolerance (N), iteration limit, tension limit (N)."""
     vals = {"h": step_s, "force_tol": force_tol_N, "max_iter": float(max_iter), "tension_limit": tension_limit_N}
     return np.array([vals[n] for n in STEP_SETTINGS], float)
 

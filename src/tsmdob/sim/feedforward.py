@@ -54,6 +54,7 @@ class CapstanFeedforward:
 
     @property
     def kind(self) -> str:
+        """The controller's name: ``"capstan_ff"``, or ``"<feedback>_capstan_ff"`` with a feedback controller."""
         return "capstan_ff" if self.feedback is None else f"{self.feedback.kind}_capstan_ff"
 
     @property
@@ -154,6 +155,7 @@ class HysteresisInverse(CapstanFeedforward):
 
     @property
     def kind(self) -> str:
+        """The controller's name: ``"hysteresis_ff"``, or ``"<feedback>_hysteresis_ff"`` with a feedback controller."""
         return "hysteresis_ff" if self.feedback is None else f"{self.feedback.kind}_hysteresis_ff"
 
     def branch(self, t, r) -> np.ndarray:
@@ -165,6 +167,8 @@ class HysteresisInverse(CapstanFeedforward):
         return np.interp(t, t[idx], branch_state(r[idx], self.transition_N))
 
     def branch_step(self, s_prev, r_prev, r, sample_time_s: float) -> float:
+        """The branch state s after a sample from ``r_prev`` to ``r`` (N), starting from ``s_prev``
+        (0 at the first sample)."""
         if r_prev is None:
             return 0.0
         dr = r - r_prev

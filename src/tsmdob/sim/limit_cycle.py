@@ -48,6 +48,8 @@ NO_CYCLE_BELOW_N = 0.01
 
 @dataclass(frozen=True)
 class LimitCyclePrediction:
+    """Whether a limit cycle is predicted at ``operating_point_N`` (N), with its amplitude (N),
+    frequency (Hz) and the method used."""
     predicted: bool
     amplitude_N: float
     frequency_Hz: float
@@ -56,6 +58,7 @@ class LimitCyclePrediction:
     detail: str = ""
 
     def to_dict(self) -> dict:
+        """The prediction as a JSON-ready dict (non-finite numbers as None)."""
         return {k: (None if isinstance(x, float) and not math.isfinite(x) else x) for k, x in asdict(self).items()}
 
 

@@ -27,6 +27,7 @@ class Reference:
         raise NotImplementedError
 
     def to_dict(self) -> dict:
+        """The reference as a TOML-ready table (``kind`` and its fields); :func:`reference_from_dict` reads it back."""
         d = {"kind": self.kind}
         for f in fields(self):
             val = getattr(self, f.name)
@@ -211,6 +212,7 @@ class CsvReference(Reference):
         return self._inner(t)
 
     def to_dict(self):
+        """The reference as a TOML-ready table: ``kind``, ``path`` and ``column``."""
         return {"kind": self.kind, "path": self.path, "column": self.column}
 
 

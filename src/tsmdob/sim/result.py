@@ -78,10 +78,12 @@ class SimulationResult:
 
     @property
     def segments(self) -> int:
+        """f, the number of tendon segments recorded."""
         return self.channels["tension"].shape[1]
 
     @property
     def tension_out(self) -> np.ndarray:
+        """T_out = T_f, the distal spring's tension at each sample, N."""
         return self.channels["tension"][:, -1]
 
     @property

@@ -112,6 +112,7 @@ class DiscreteController:
         return out
 
     def reset(self):
+        """Set every block's state to zero."""
         self.state = {k: np.zeros(b[0].shape[0]) for k, b in self.blocks.items()}
 
     def step(self, r: float, y: float, u_extra: float = 0.0) -> tuple[float, float]:

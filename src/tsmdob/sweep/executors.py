@@ -12,6 +12,7 @@ class SerialExecutor(Executor):
     """Runs each task when submitted, in this process."""
 
     def submit(self, fn, *args, **kwargs):
+        """Run ``fn(*args, **kwargs)`` now; a ``Future`` holding its result or exception."""
         fut = Future()
         try:
             fut.set_result(fn(*args, **kwargs))

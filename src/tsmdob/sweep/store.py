@@ -13,10 +13,12 @@ SPEC_NAME = "sweep.json"
 
 
 def chunk_path(out_dir, chunk: int) -> Path:
+    """The path of chunk number ``chunk`` in the sweep folder ``out_dir``."""
     return Path(out_dir) / f"chunk-{chunk:05d}.parquet"
 
 
 def write_chunk(out_dir, chunk: int, rows: list[dict]) -> Path:
+    """Write ``rows`` as chunk ``chunk`` (Parquet, through a temporary file) and return its path."""
     import pandas as pd
 
     path = chunk_path(out_dir, chunk)
@@ -27,10 +29,12 @@ def write_chunk(out_dir, chunk: int, rows: list[dict]) -> Path:
 
 
 def has_chunks(out_dir) -> bool:
+    """True if ``out_dir`` exists and holds at least one chunk."""
     return Path(out_dir).exists() and any(Path(out_dir).glob("chunk-*.parquet"))
 
 
 def write_spec(out_dir, spec: dict):
+    """Write the sweep's settings ``spec`` to ``sweep.json`` in ``out_dir`` (created if needed)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = out_dir / (SPEC_NAME + ".tmp")
@@ -39,6 +43,7 @@ def write_spec(out_dir, spec: dict):
 
 
 def read_spec(out_dir) -> dict:
+    """The sweep's settings, read from ``sweep.json`` in ``out_dir``."""
     return json.loads((Path(out_dir) / SPEC_NAME).read_text())
 
 
