@@ -52,13 +52,66 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
                    nominal=None, full_results: bool = False, y_nominal=None,
                    chunk_size: int = 256, force_tol_N: float = 1e-9, disturbance=None,
                    tail_fraction: float = DEFAULT_TAIL_FRACTION) -> BatchResult:
-    """Simulate every plant of ``plants`` (a list of TSMParams) under ``controller``
-    (one for all, or a list with one per plant) on one reference, in parallel.
+    """Simulate many plants on one reference, in parallel across cores.
 
-    Returns per-plant metrics (and the full results with ``full_results=True``); a plant
-    that diverges gets its status and message, the others go on. With the same inputs
-    a plant's run is bit-identical to :func:`simulate`'s. ``disturbance`` (the same for
-    every plant) is as for :func:`simulate`.
+    Every plant of ``plants`` runs under ``controller`` (one for all, or one per plant);
+    with the same inputs a plant's run is bit-identical to :func:`~tsmdob.sim.simulate`'s.
+    A plant that diverges gets its status and message; the others go on.
+
+    Parameters
+    ----------
+    plants : list of TSMParams
+        The plants; all need the same segment count, plant model and controller order.
+    controller : str or object or list, default "pi"
+        One controller for all plants (as for :func:`~tsmdob.sim.simulate`), or a list with
+        one per plant.
+    reference : Reference, callable or float, optional
+        The force reference r(t), N, as for :func:`~tsmdob.sim.simulate`.
+    duration_s : float, default 1.0
+        Simulated time, s.
+    coupling : str, default "stall"
+        The plant model's name (``tsmdob.plant.PLANT_MODELS``).
+    step_s : float, default 1e-6
+        The engine's fixed step, s.
+    output_dt_s : float, default 1e-4
+        Spacing of recorded samples, s.
+    nominal : TSMParams, optional
+        The nominal plant that named controllers are designed on (P_n of eq. (9)).
+    full_results : bool, default False
+        Also keep one :class:`SimulationResult` per plant (None for a plant that diverged).
+    y_nominal : array_like, optional
+        A nominal response F_ext(t), N, on the recorded grid; adds the metric
+        ``rms_deviation_from_nominal_N``.
+    chunk_size : int, default 256
+        Plants per call of the batch kernel.
+    force_tol_N : float, default 1e-9
+        Newton tolerance on each segment's force balance, N.
+    disturbance : Disturbance, optional
+        The same d and v for every plant, as for :func:`~tsmdob.sim.simulate`.
+    tail_fraction : float, default 0.2
+        Share of the run, at its end, that the limit-cycle metrics look at.
+
+    Returns
+    -------
+    BatchResult
+        ``status`` (0: ok), ``messages``, ``metrics[name][plant]`` (``rms_error_N``,
+        ``max_error_N``, ``rms_voltage_V``, ``peak_current_A``, ``limit_cycle_amplitude_N``,
+        ``limit_cycle_frequency_Hz``; NaN for a plant that diverged), ``wall_time_s``,
+        ``channels`` and, with ``full_results``, ``results``.
+
+    Raises
+    ------
+    ValueError
+        If ``plants`` is empty, the controller list does not match it, or the plants differ
+        in segment count, controller order or plant model.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> real = load_preset("lee2025-real")
+    >>> out = simulate_batch([real, real.replace(name="copy")], "pi", 5.0, 0.01)
+    >>> out.status.tolist()
+    [0, 0]
     """
     plants = list(plants)
     if not plants:

@@ -26,20 +26,48 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
                  output_dt_s: float = 5e-5, max_step: float = np.inf) -> SimulationResult:
     """Simulate the plant model's numpy right-hand side with ``scipy.integrate.solve_ivp``.
 
+    A reference for tests and benchmarks: slow, with the same channels as
+    :func:`~tsmdob.sim.simulate`.
+
     Parameters
     ----------
-    params, controller, reference, coupling, nominal : as for :func:`~tsmdob.sim.simulate`.
-    duration_s : simulated time (keep it short: the stiff chain costs minutes per
-        simulated 10 ms).
-    method : a solve_ivp method; for ``"Radau"`` and ``"BDF"`` the Jacobian's sparsity
-        pattern is given.
-    rtol, atol : solve_ivp's tolerances; ``atol`` is scaled per state kind (positions by
-        1e-7 m, velocities by 1e-4 m/s, Dahl states by 1e-2).
-    output_dt_s : spacing of the returned samples.
-    max_step : solve_ivp's largest step.
+    params : TSMParams or PlantModel
+        The real plant, as for :func:`~tsmdob.sim.simulate`.
+    controller : str or object, default "pi"
+        As for :func:`~tsmdob.sim.simulate`.
+    reference : Reference, callable or float, optional
+        The force reference r(t), N, as for :func:`~tsmdob.sim.simulate`.
+    duration_s : float, default 0.01
+        Simulated time, s. Keep it short: the stiff chain costs minutes per simulated 10 ms.
+    coupling : str, default "stall"
+        The plant model's name (``tsmdob.plant.PLANT_MODELS``).
+    nominal : TSMParams, optional
+        The nominal plant that named controllers are designed on (P_n of eq. (9)).
+    method : str, default "Radau"
+        A ``solve_ivp`` method; for ``"Radau"`` and ``"BDF"`` the Jacobian's sparsity pattern
+        is given.
+    rtol : float, default 1e-8
+        ``solve_ivp``'s relative tolerance.
+    atol : float, default 1e-12
+        ``solve_ivp``'s absolute tolerance, scaled per state kind (positions by 1e-7 m,
+        velocities by 1e-4 m/s, Dahl states by 1e-2).
+    output_dt_s : float, default 5e-5
+        Spacing of the returned samples, s.
+    max_step : float, default inf
+        ``solve_ivp``'s largest step, s.
 
-    Returns a :class:`SimulationResult` with ``meta["nfev"]``; raises
-    :class:`SimulationError` if solve_ivp fails.
+    Returns
+    -------
+    SimulationResult
+        The channels of :func:`~tsmdob.sim.simulate`, with ``meta["nfev"]``.
+
+    Raises
+    ------
+    SimulationError
+        If ``solve_ivp`` fails.
+    ValueError
+        If the plant model has no smooth right-hand side (the reduced and pull-pull stall
+        models).
     """
     model = plant_model(params, coupling)
     ctrl = as_state_space(controller, model.params, nominal)

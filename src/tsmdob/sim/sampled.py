@@ -171,22 +171,66 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
                      settings: SampledSettings | None = None, coupling: str = "stall",
                      step_s: float | None = None, output_dt_s: float | None = None, nominal=None,
                      disturbance=None):
-    """Simulate the sampled-data loop: the discrete controller updates every T_s from the
-    (delayed, noisy, quantised) measurement; the voltage is held between samples.
+    """Simulate the sampled-data loop: a discrete controller with the voltage held between samples.
 
-    The plant is advanced by the same engine as :func:`~tsmdob.sim.simulate` (with no
-    continuous controller; the held voltage enters through the engine's voltage input),
-    whose step must divide T_s (default: the engine default, or T_s if smaller). Returns a
-    :class:`SimulationResult` with the extra channel ``measurement`` (the controller's
-    input, held between samples), ``meta["saturated_fraction"]`` and
-    ``meta["rms_voltage_noise_V"]`` and ``meta["rms_force_noise_N"]`` (std of the
-    sample-to-sample change of u and of the true F_ext / sqrt 2: white noise in full, a
-    deterministic signal by about T_s |d/dt|; compare with a noise-free run to separate
-    the two, as ``docs/make_noise_tradeoff.py`` does).
+    The controller updates every T_s from the (delayed, noisy, quantised) measurement. The
+    plant is advanced by the same engine as :func:`~tsmdob.sim.simulate` (with no continuous
+    controller; the held voltage enters through the engine's voltage input).
 
-    ``disturbance``: d (``input_V``) is added to the held voltage at the plant's input,
-    v (``measurement_N``) to the force the sampler reads; sensor noise belongs to
-    ``settings.noise_std_N`` here.
+    Parameters
+    ----------
+    params : TSMParams
+        The real plant (Tables 2-3).
+    controller : str or object, default "pi_dob"
+        A registered name or a controller with ``discrete_blocks`` (:class:`PI`, :class:`PIDOB`,
+        or a feedforward wrapping one).
+    reference : Reference, callable or float, optional
+        The force reference r(t), N, as for :func:`~tsmdob.sim.simulate`.
+    duration_s : float, default 1.0
+        Simulated time, s; at least one sample time.
+    settings : SampledSettings, optional
+        Sample time T_s, discretisation method, delay, sensor noise, ADC resolution, voltage
+        limit and anti-windup. Default: ``SampledSettings()`` (10 kHz, ZOH, ideal sensor).
+    coupling : str, default "stall"
+        The plant model's name (``tsmdob.plant.PLANT_MODELS``).
+    step_s : float, optional
+        The engine's step, s; it must divide T_s. Default: the engine default (1 us), or T_s if
+        smaller.
+    output_dt_s : float, optional
+        Spacing of recorded samples, s (default 50 us).
+    nominal : TSMParams, optional
+        The nominal plant that named controllers are designed on (P_n of eq. (9)).
+    disturbance : Disturbance, optional
+        d (``input_V``) is added to the held voltage at the plant's input, v
+        (``measurement_N``) to the force the sampler reads. Sensor noise belongs to
+        ``settings.noise_std_N`` here.
+
+    Returns
+    -------
+    SimulationResult
+        The channels of :func:`~tsmdob.sim.simulate` and ``measurement`` (the controller's
+        input, held between samples, N), with ``meta["saturated_fraction"]``,
+        ``meta["rms_voltage_noise_V"]`` and ``meta["rms_force_noise_N"]`` (std of the
+        sample-to-sample change of u and of the true F_ext / sqrt 2: white noise in full, a
+        deterministic signal by about T_s |d/dt|; compare with a noise-free run to separate
+        the two, as ``docs/make_noise_tradeoff.py`` does).
+
+    Raises
+    ------
+    ValueError
+        If ``step_s`` does not divide T_s, ``duration_s`` is shorter than T_s, or
+        ``disturbance.noise_std_N`` is set (give it as ``settings.noise_std_N``).
+    SimulationError
+        If the run diverges.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> res = simulate_sampled(load_preset("lee2025-real"), "pi_dob", 5.0, 0.01,
+    ...                        settings=SampledSettings(sample_time_s=1e-4),
+    ...                        nominal=load_preset("lee2025-nominal"))
+    >>> "measurement" in res.channels
+    True
     """
     settings = settings or SampledSettings()
     Ts = settings.sample_time_s

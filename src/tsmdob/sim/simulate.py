@@ -22,44 +22,83 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
 
     Parameters
     ----------
-    params : the real plant (a TSMParams), or a :class:`~tsmdob.plant.PlantModel`.
-    controller : a registered name (``"open_loop"``: reference read as volts, ``"pi"``
-        (18), ``"pi_dob"``: Figure 2 with Q of (20); see ``tsmdob.sim.CONTROLLERS``), or any
+    params : TSMParams or PlantModel
+        The real plant: its parameters (Tables 2-3), or a :class:`~tsmdob.plant.PlantModel`.
+    controller : str or object, default "pi"
+        A registered name (``"open_loop"``: reference read as volts, ``"pi"``: eq. (18),
+        ``"pi_dob"``: Figure 2 with Q of (20); see ``tsmdob.sim.CONTROLLERS``), or any
         object with ``state_space()`` (:class:`OpenLoop`, :class:`PI`, :class:`PIDOB`,
         :class:`~tsmdob.control.ControllerSS`, ...). Named controllers take their gains and
-        P_n from ``nominal`` (default: ``params`` itself).
-    reference : a :mod:`~tsmdob.sim.references` signal, any vectorised ``r(t)`` in N, or a
-        number (a step). Default: :func:`paper_demo_reference`.
-    duration_s : simulated time.
-    coupling : the plant model's name, ``"stall"`` (paper) or ``"dynamic"`` (see
+        P_n from ``nominal``.
+    reference : Reference, callable or float, optional
+        The force reference r(t), N: a :mod:`~tsmdob.sim.references` signal, any vectorised
+        ``r(t)``, or a number (a step). Default: :func:`paper_demo_reference`.
+    duration_s : float, default 1.0
+        Simulated time, s.
+    coupling : str, default "stall"
+        The plant model's name, ``"stall"`` (paper) or ``"dynamic"`` (see
         :mod:`tsmdob.plant.model`; ``tsmdob.plant.PLANT_MODELS`` lists them).
-    step_s : the engine's fixed step (default 1 us).
-    output_dt_s : spacing of recorded samples (rounded to a whole number of steps;
-        default 50 us or the step if larger).
-    record_states : also record positions and velocities.
-    error_estimate : also run at twice the step and report, in ``meta``, the largest and
-        the rms difference of F_ext between the two (``error_estimate_N``,
-        ``error_estimate_rms_N``), at half again the cost. For a run in the asymptotic
-        regime this bounds the error for any order of convergence >= 1; friction runs
-        with stick-slip are sensitive to perturbations (pointwise differences of ~0.1 %
-        of the peak after a few ms at any step), and there it is an indicator only.
-    force_tol_N : Newton tolerance on each segment's force balance.
-    tension_limit_N : |T_in| or |T_out| beyond this stops the run as diverged; default
-        0.05 E A (5 % strain, ten times the yield strain of steel).
-    disturbance : a :class:`~tsmdob.sim.disturbance.Disturbance`: d added to the plant's
-        input voltage, v (a signal and/or seeded noise) added to the measured force. The
-        result then has the channels ``input_disturbance`` and ``measurement`` and
+    step_s : float, default 1e-6
+        The engine's fixed step, s.
+    output_dt_s : float, optional
+        Spacing of recorded samples, s, rounded to a whole number of steps. Default: 50 us,
+        or the step if larger.
+    nominal : TSMParams, optional
+        The nominal plant that named controllers are designed on (P_n of eq. (9)).
+        Default: ``params`` itself.
+    record_states : bool, default False
+        Also record the segments' positions and velocities.
+    error_estimate : bool, default False
+        Also run at twice the step and report, in ``meta``, the largest and the rms
+        difference of F_ext between the two (``error_estimate_N``, ``error_estimate_rms_N``),
+        at half again the cost. For a run in the asymptotic regime this bounds the error for
+        any order of convergence >= 1; friction runs with stick-slip are sensitive to
+        perturbations (pointwise differences of ~0.1 % of the peak after a few ms at any
+        step), and there it is an indicator only.
+    force_tol_N : float, default 1e-9
+        Newton tolerance on each segment's force balance, N.
+    tension_limit_N : float, optional
+        |T_in| or |T_out| beyond this, N, stops the run as diverged. Default: 0.05 E A
+        (5 % strain, ten times the yield strain of steel).
+    disturbance : Disturbance, optional
+        A :class:`~tsmdob.sim.disturbance.Disturbance`: d added to the plant's input
+        voltage, v (a signal and/or seeded noise) added to the measured force. The result
+        then has the channels ``input_disturbance`` and ``measurement`` and
         ``meta["disturbance"]``; ``voltage`` is the plant's input (controller output + d).
-    initial_state : start from this state instead of rest: an array in the engine's
-        layout ([q, v, z] per segment, i_a, theta_l, omega_l, controller states), or a
-        result whose ``final_state`` to continue from (the new run's time and reference
-        start again at 0).
-    check_full : for a reduced plant model (``coupling="stall_reduced"``), also run the full
-        model it stands for at the default step and report the difference in ``meta``:
-        ``full_check_rms_N``, ``full_check_max_N`` (F_ext) and the limit cycles of both
-        (``full_check_limit_cycle``: amplitude N and frequency Hz, reduced then full).
+    initial_state : numpy.ndarray or SimulationResult, optional
+        Start from this state instead of rest: an array in the engine's layout
+        ([q, v, z] per segment, i_a, theta_l, omega_l, controller states), or a result whose
+        ``final_state`` to continue from (the new run's time and reference start again at 0).
+    check_full : bool, default False
+        For a reduced plant model (``coupling="stall_reduced"``), also run the full model it
+        stands for at the default step and report the difference in ``meta``:
+        ``full_check_rms_N``, ``full_check_max_N`` (F_ext, N) and the limit cycles of both
+        (``full_check_limit_cycle``: amplitude in N and frequency in Hz, reduced then full).
 
-    Raises :class:`SimulationError` with the time and state if the run diverges.
+    Returns
+    -------
+    SimulationResult
+        The recorded channels (``time`` s, ``reference`` and ``force`` = F_ext N,
+        ``voltage`` and ``d_hat`` V, ``current`` A, ``tension_in``, ``tension`` and
+        ``friction`` N, ...) and ``meta``.
+
+    Raises
+    ------
+    SimulationError
+        If the run diverges (a tension beyond ``tension_limit_N`` or Newton failing); it
+        carries the time and the state.
+    ValueError
+        If an input is invalid, or ``check_full`` is given for a model that is not reduced.
+
+    Examples
+    --------
+    A 5 N step under PI+DOB, designed on the nominal preset, for 10 ms:
+
+    >>> from tsmdob.params import load_preset
+    >>> res = simulate(load_preset("lee2025-real"), "pi_dob", 5.0, 0.01,
+    ...                nominal=load_preset("lee2025-nominal"))
+    >>> res.time.shape
+    (201,)
     """
     kw = dict(coupling=coupling, nominal=nominal, force_tol_N=force_tol_N, tension_limit_N=tension_limit_N,
               disturbance=disturbance)
