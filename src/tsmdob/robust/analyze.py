@@ -109,11 +109,49 @@ class AnalysisResult:
 
 def analyze(real: TSMParams | None = None, nominal: TSMParams | None = None,
             margin: float = DEFAULT_MARGIN, physical: PhysicalUncertainty | None = None) -> AnalysisResult:
-    """Theorem 1 for the nominal preset's PI and Q of (20), decided over the box spanned by
-    ``real`` and ``nominal`` (default: the paper's presets) widened by ``margin`` on each
-    side, or over ``physical`` when given (a scenario's ``[uncertainty]`` table, e.g. an
-    identified box; ``margin`` then only widens the motor's inertia and damping of the
-    dynamic model); for the first-order model (17) and for the dynamic coupling."""
+    """Decide Theorem 1 for the nominal preset's PI (18) and Q of (20) over an uncertainty box.
+
+    The box is spanned by ``real`` and ``nominal`` and widened by ``margin`` on each side, or
+    is ``physical`` when given. The verdicts are reached for the first-order model (17), for
+    the dynamic coupling (relative degree 3, also with an admissible relative-degree-3 Q)
+    and for the compliance-aware first-order model.
+
+    Parameters
+    ----------
+    real : TSMParams, optional
+        The real plant. Default: the ``"lee2025-real"`` preset.
+    nominal : TSMParams, optional
+        The nominal plant of P_n (eq. (9)); its controller section gives k_P, k_I and tau.
+        Default: the ``"lee2025-nominal"`` preset.
+    margin : float, default 0.1
+        Relative widening of the box on each side. With ``physical`` it only widens the
+        motor's inertia and damping of the dynamic model.
+    physical : PhysicalUncertainty, optional
+        An explicit box of physical parameters (a scenario's ``[uncertainty]`` table, e.g. an
+        identified box).
+
+    Returns
+    -------
+    AnalysisResult
+        ``verdicts`` (JSON-ready; also by key, e.g. ``res["theorem1_applies"]``): each
+        condition of Theorem 1 as a boolean with its numbers in a ``*_details`` entry,
+        ``robustly_stable_at_tau``, ``tau_star_s`` (s), ``uncertainty``, and the same under
+        ``"dynamic_coupling"`` and ``"compliance_aware"``; plus the design (C, Q, P_n) and the
+        coefficient box.
+
+    Raises
+    ------
+    ValueError
+        If an interval of the box is invalid (e.g. a non-positive physical parameter).
+
+    Examples
+    --------
+    >>> res = analyze()  # Tables 2-4, margin 10 %
+    >>> res["theorem1_applies"], res["robustly_stable_at_tau"]
+    (True, True)
+    >>> res["dynamic_coupling"]["theorem1_applies"]
+    False
+    """
     real = real or load_preset("lee2025-real")
     nominal = nominal or load_preset("lee2025-nominal")
     c = nominal.controller

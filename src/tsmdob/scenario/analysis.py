@@ -61,14 +61,39 @@ def scenario_certificates(s: Scenario, margin: float | None = None) -> dict:
 
 
 def analyze_scenario(s: Scenario | None = None, *, limit_cycle: bool = True) -> AnalysisResult:
-    """The linear verdicts for the scenario's plant, nominal and margin, or its
-    ``[uncertainty]`` box when it has one (without a scenario: the paper's presets), and,
-    with ``limit_cycle``, the predicted limit cycle of its DOB controller (or its first
-    closed-loop controller) at the operating point
-    (``[analysis] operating_point_N``, else the reference's value at the end of the run)
-    and the dynamic coupling's linear stability. For each of the scenario's controllers
-    with a loop to certify, ``certificates`` holds its certificate over the whole box on
-    each design model (:func:`scenario_certificates`)."""
+    """The linear verdicts of :func:`~tsmdob.robust.analyze` for a scenario, with its nonlinear side.
+
+    Parameters
+    ----------
+    s : Scenario, optional
+        The scenario: its plant, design nominal and ``uncertainty_margin``, or its
+        ``[uncertainty]`` box when it has one. Default: the paper's presets
+        (:func:`paper_scenario`).
+    limit_cycle : bool, default True
+        Also predict the limit cycle of the scenario's DOB controller (or its first
+        closed-loop controller) at the operating point (``[analysis] operating_point_N``,
+        else the reference's value at the end of the run, N), and check the dynamic
+        coupling's linear stability. This simulates and is the slow part.
+
+    Returns
+    -------
+    AnalysisResult
+        As :func:`~tsmdob.robust.analyze`, with ``nonlinear``: ``certificates`` (for each of
+        the scenario's controllers with a loop to certify, its certificate over the whole box
+        on each design model, :func:`scenario_certificates`) and, with ``limit_cycle``,
+        ``limit_cycle``, ``limit_cycle_methods`` and ``dynamic_coupling_linear``.
+
+    Raises
+    ------
+    SimulationError
+        If a run of the limit-cycle prediction diverges.
+
+    Examples
+    --------
+    >>> res = analyze_scenario(limit_cycle=False)
+    >>> res["theorem1_applies"]
+    True
+    """
     res = analyze() if s is None else analyze(s.params, s.design, s.uncertainty_margin,
                                               physical=s.physical_uncertainty())
     s_eff = s or paper_scenario()

@@ -113,12 +113,61 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
           seed: int = 0, scheduler=None, resume: bool = False, method: str | None = None,
           margin: float | None = None, step_s: float | None = None, chunk_size: int | None = None,
           stop_after_chunks: int | None = None, echo=print):
-    """Run (or resume) a sweep; returns the pandas DataFrame of all rows, by sample id.
+    """Run (or resume) a Monte Carlo sweep of the scenario's controllers over an uncertainty set.
 
-    ``config``: a scenario file (with an optional ``[sweep]`` table of ``margin``,
-    ``method``, ``step_s``, ``chunk_size``), a :class:`Scenario`, or None for the paper's
-    scenario and uncertainty set (real and nominal presets widened by 10 %). The
-    scenario's controllers are compared (default PI and PI+DOB).
+    Plants are drawn from the box of physical parameters spanned by the real and nominal
+    plants and widened by ``margin``; each is simulated under each of the scenario's
+    controllers (default PI and PI+DOB) with :func:`~tsmdob.sim.batch.simulate_batch`. Each
+    chunk is stored in ``out_dir`` as it finishes, so an interrupted sweep can be resumed.
+
+    Parameters
+    ----------
+    config : str or path-like or Scenario, optional
+        A scenario file (with an optional ``[sweep]`` table of ``margin``, ``method``,
+        ``step_s``, ``chunk_size``), a :class:`Scenario`, or None for the paper's scenario
+        and uncertainty set (real and nominal presets widened by 10 %).
+    samples : int, default 200
+        Number of plants drawn.
+    out_dir : str or path-like, default "tsmdob-sweep"
+        The sweep folder: ``sweep.json`` and one Parquet file per chunk.
+    workers : int, optional
+        Worker processes (1: serial, in this process). Default: the number of CPUs.
+    seed : int, default 0
+        Seed of the draw; a sample's plant depends only on the seed and its id.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address or client to run the chunks on instead of local processes.
+    resume : bool, default False
+        Finish a sweep already in ``out_dir`` (its settings must match).
+    method : {"uniform", "lhs"}, optional
+        Sampling method: independent uniform draws or a Latin hypercube. Default: the
+        ``[sweep]`` table's, else ``"uniform"``.
+    margin : float, optional
+        Relative widening of the box on each side (default 0.1).
+    step_s : float, optional
+        The engine's step, s (default 2e-6).
+    chunk_size : int, optional
+        Samples per stored chunk (default 4).
+    stop_after_chunks : int, optional
+        Stop after this many chunks (for tests and partial runs).
+    echo : callable, default print
+        Where progress messages go.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per sample, by sample id: ``sample_id``, ``chunk``, ``seed``, the drawn
+        ``param_*`` values (SI units) and, for each controller ``key``, ``key_status``
+        (``"ok"`` or ``"diverged"``), ``key_message`` and the metrics ``key_rms_error_N``,
+        ``key_max_error_N``, ``key_rms_deviation_from_nominal_N``, ``key_rms_voltage_V``,
+        ``key_peak_current_A``, ``key_limit_cycle_amplitude_N``, ``key_limit_cycle_frequency_Hz``.
+
+    Raises
+    ------
+    ValueError
+        If a setting is invalid, the scenario runs ``open_loop`` or has ``[sampling]``, or
+        ``out_dir`` already holds a sweep (without ``resume``, or with other settings).
+    ConfigError
+        If the scenario file is invalid.
     """
     scn, opts, _ = scenario_and_options(config)
     spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size)
