@@ -70,7 +70,30 @@ def preset_names() -> list[str]:
 
 
 def load_preset(name: str) -> TSMParams:
-    """The named preset (see ``tsmdob presets``)."""
+    """The named parameter preset.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`preset_names` (see ``tsmdob presets``): ``"lee2025-real"`` (Tables 2-4,
+        'Real Value' column) or ``"lee2025-nominal"`` (the 'Nominal Value' column).
+
+    Returns
+    -------
+    TSMParams
+        A new parameter set, SI units throughout.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a preset's name.
+
+    Examples
+    --------
+    >>> p = load_preset("lee2025-real")
+    >>> p.tendon.segments
+    20
+    """
     if not isinstance(name, str):
         raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {name!r}")
     try:

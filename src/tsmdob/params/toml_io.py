@@ -205,14 +205,61 @@ def read_toml(path) -> dict:
 
 
 def load_config(path) -> TSMParams:
-    """Read parameters written by :func:`save_config` or ``tsmdob config show``."""
+    """Read parameters written by :func:`save_config` or ``tsmdob config show``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The TOML file: one table per parameter group (``[motor]``, ``[tendon]``, ``[route]``,
+        ...), SI units.
+
+    Returns
+    -------
+    TSMParams
+        The validated parameters, named after the file's stem.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read, is not valid TOML, misses a section, or holds an unknown
+        key or an invalid value; the message names the file and the key. (A ``ValueError``.)
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from tsmdob.params import load_preset
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "plant.toml"
+    >>> _ = save_config(load_preset("lee2025-real"), path)
+    >>> load_config(path).name
+    'plant'
+    """
     path = Path(path)
     return params_from_dict(read_toml(path), source=str(path), name=path.stem)
 
 
 def save_config(params: TSMParams, path) -> Path:
-    """Write ``params`` as TOML; written to a temporary file first, so a failure
-    leaves nothing half-written."""
+    """Write ``params`` as a TOML file that :func:`load_config` reads back.
+
+    The text is written to a temporary file first and then renamed, so a failure leaves
+    nothing half-written.
+
+    Parameters
+    ----------
+    params : TSMParams
+        The parameters to write.
+    path : str or path-like
+        The file to write (replaced if it exists).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    OSError
+        If the folder does not exist or is not writable.
+    """
     path = Path(path)
     text = dumps_toml(params_to_dict(params),
                       header=f"tsmdob parameters: {params.name}\nSI units; see field names")
