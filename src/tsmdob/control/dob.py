@@ -101,12 +101,42 @@ def pi_controller_ss(kp: float, ki: float) -> ControllerSS:
 
 
 def dob_controller(C_tf, Pn, Q, reference_gain: float = 0.0) -> ControllerSS:
-    """PI (or any proper C) with the DOB of Figure 2, eqs. (11)-(13).
+    """The outer controller C with the DOB of Figure 2, eqs. (11)-(13), in state-space form.
 
-    ``C_tf`` and ``Pn`` are ``control.TransferFunction`` objects or (num, den) pairs;
-    ``Q`` is a :class:`QFilter` (or a transfer function / pair). ``reference_gain`` adds
-    a static feedforward of the reference to the outer controller's output,
-    u_c = C e + reference_gain r (0: Figure 2)."""
+    With u_c = C e + ``reference_gain`` r, the plant input is u = u_c - d_hat and
+    d_hat = Q P_n^-1 y - Q u.
+
+    Parameters
+    ----------
+    C_tf : control.TransferFunction or tuple
+        The outer controller C(s) (e.g. the PI of (18)), V/N; or a (num, den) pair.
+    Pn : control.TransferFunction or tuple
+        The nominal model P_n(s) of (9), N/V; or a (num, den) pair.
+    Q : QFilter or control.TransferFunction or tuple
+        The Q-filter of (13); its relative degree must be at least P_n's, so Q P_n^-1 is proper.
+    reference_gain : float, default 0.0
+        A static feedforward of the reference added to the outer controller's output, V/N
+        (0: Figure 2).
+
+    Returns
+    -------
+    ControllerSS
+        Inputs (r, y) in N, outputs (u, d_hat) in V, ``kind`` ``"pi_dob"``.
+
+    Raises
+    ------
+    ValueError
+        If Q is not strictly proper.
+
+    Examples
+    --------
+    >>> from tsmdob.control import QFilter, first_order_plant, pi_controller
+    >>> from tsmdob.params import load_preset
+    >>> Pn = first_order_plant(load_preset("lee2025-nominal"))
+    >>> ss = dob_controller(pi_controller(0.1, 1000.0), Pn, QFilter.first_order(1e-3))
+    >>> ss.nstates
+    3
+    """
     NQ, DQ = Q.polynomials() if isinstance(Q, QFilter) else tf_coefficients(Q)
     Nn, Dn = tf_coefficients(Pn)
     Ac, Bc, Cc, Dc = ss_matrices(C_tf)
@@ -138,14 +168,32 @@ def dob_controller(C_tf, Pn, Q, reference_gain: float = 0.0) -> ControllerSS:
 
 
 def dob_equivalent(C_tf, Pn, Q):
-    """The PI+DOB of Figure 2 as a two-degree-of-freedom controller u = K_r r - K_y y
-    (python-control transfer functions): from u = C e - d_hat, d_hat = Q P_n^-1 y - Q u,
+    """The DOB loop of Figure 2 as a two-degree-of-freedom controller u = K_r r - K_y y.
+
+    From u = C e - d_hat and d_hat = Q P_n^-1 y - Q u::
 
         K_r = C / (1 - Q),    K_y = (C + Q P_n^-1) / (1 - Q).
 
     With C = k_P + k_I/s and Q = 1/(tau s + 1), K_y = (k_P + alpha_1/(beta_0n tau))
     + (k_I + k_P/tau + alpha_0/(beta_0n tau))/s + (k_I/tau)/s^2: the outer integrator in
-    series with 1/(1 - Q) makes the loop type 2."""
+    series with 1/(1 - Q) makes the loop type 2.
+
+    Parameters
+    ----------
+    C_tf : control.TransferFunction or tuple
+        The outer controller C(s), V/N; or a (num, den) pair.
+    Pn : control.TransferFunction or tuple
+        The nominal model P_n(s) of (9), N/V; or a (num, den) pair.
+    Q : QFilter or control.TransferFunction or tuple
+        The Q-filter of (13).
+
+    Returns
+    -------
+    K_r : control.TransferFunction
+        From the reference r (N) to u (V).
+    K_y : control.TransferFunction
+        From the measurement y (N) to -u (V).
+    """
     import control
 
     NQ, DQ = Q.polynomials() if isinstance(Q, QFilter) else tf_coefficients(Q)

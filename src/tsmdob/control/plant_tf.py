@@ -42,9 +42,27 @@ def first_order_coefficients(params: TSMParams) -> FirstOrderCoefficients:
 def first_order_plant(params: TSMParams):
     """P(s) = beta_0/(alpha_1 s + alpha_0) from voltage v_m (V) to F_ext (N), eq. (8)/(17).
 
-    With the nominal preset this is P_n(s) of eq. (9). The coefficients are
-    available by name from :func:`first_order_coefficients` (and as
-    ``params.beta0``, ``params.alpha1``, ``params.alpha0``).
+    With the nominal preset this is P_n(s) of eq. (9).
+
+    Parameters
+    ----------
+    params : TSMParams
+        The plant: beta_0 = eta n_g rho_r K_t exp(-lambda)/(rho_l h) (N/A), alpha_1 = L_a (H),
+        alpha_0 = R_a (ohm). The coefficients are available by name from
+        :func:`first_order_coefficients` (and as ``params.beta0``, ``params.alpha1``,
+        ``params.alpha0``).
+
+    Returns
+    -------
+    control.TransferFunction
+        P(s) in N/V, input ``v_m``, output ``F_ext``.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> Pn = first_order_plant(load_preset("lee2025-nominal"))
+    >>> Pn.poles().real.round(1)
+    array([-15000.])
     """
     import control
 

@@ -11,7 +11,26 @@ from ..params import validate as v
 
 
 def pi_controller(kp: float, ki: float):
-    """C(s) = k_P + k_I / s, eq. (18), as a ``control.TransferFunction``."""
+    """C(s) = k_P + k_I/s, eq. (18), as a python-control transfer function.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain k_P, V/N (Table 4: 0.1).
+    ki : float
+        Integral gain k_I, V/(N s) (Table 4: 1000).
+
+    Returns
+    -------
+    control.TransferFunction
+        C(s) in V/N, input ``e``, output ``u_c``.
+
+    Examples
+    --------
+    >>> C = pi_controller(0.1, 1000.0)
+    >>> C.num[0][0].tolist(), C.den[0][0].tolist()
+    ([0.1, 1000.0], [1.0, 0.0])
+    """
     import control
 
     return control.tf([kp, ki], [1.0, 0.0], inputs="e", outputs="u_c", name="C")
@@ -19,10 +38,34 @@ def pi_controller(kp: float, ki: float):
 
 @dataclass(frozen=True)
 class QFilter:
-    """Q(s; tau) = (c_{m} (tau s)^m + ... + c_0) / ((tau s)^nq + a_{nq-1} (tau s)^{nq-1} + ... + a_0),
-    eq. (13); ``numerator`` = (c_m, ..., c_0) and ``denominator`` = (1, a_{nq-1}, ..., a_0),
-    highest power first. The relative degree is nu_q = nq - m; a_0 = c_0 != 0 gives unity
-    DC gain.
+    """A Q-filter of the form (13), normalised in tau s.
+
+    Q(s; tau) = (c_m (tau s)^m + ... + c_0) / ((tau s)^nq + a_{nq-1} (tau s)^{nq-1} + ... + a_0).
+    The relative degree is nu_q = nq - m; a_0 = c_0 != 0 gives unity DC gain. Build the
+    usual filters with :meth:`first_order` (Q of (20)) and :meth:`binomial`.
+
+    Parameters
+    ----------
+    numerator : tuple of float
+        (c_m, ..., c_0), highest power first.
+    denominator : tuple of float
+        (1, a_{nq-1}, ..., a_0), highest power first (monic).
+    tau_s : float
+        The time constant tau, s (Table 4: 1e-3).
+
+    Raises
+    ------
+    ValueError
+        If the denominator is not monic, Q is not strictly proper, c_0 != a_0 or c_0 = 0, or
+        tau_s is not positive.
+
+    Examples
+    --------
+    >>> Q = QFilter.first_order(1e-3)  # Q(s) = 1/(tau s + 1), eq. (20)
+    >>> Q.order, Q.relative_degree
+    (1, 1)
+    >>> Q.polynomials()[1].tolist()
+    [0.001, 1.0]
     """
 
     numerator: tuple[float, ...]
@@ -49,13 +92,55 @@ class QFilter:
 
     @classmethod
     def first_order(cls, tau_s: float, a0: float = 1.0) -> QFilter:
-        """Q(s) = a0 / (tau s + a0); eq. (20) is a0 = 1."""
+        """Q(s) = a0/(tau s + a0); eq. (20) is ``a0 = 1``.
+
+        Parameters
+        ----------
+        tau_s : float
+            The time constant tau, s.
+        a0 : float, default 1.0
+            a_0 = c_0 of (13); any a_0 > 0 satisfies (19) for the first-order plant.
+
+        Returns
+        -------
+        QFilter
+            The first-order filter, relative degree 1.
+        """
         return cls((a0,), (1.0, a0), tau_s)
 
     @classmethod
     def binomial(cls, order: int, relative_degree: int, tau_s: float) -> QFilter:
-        """Denominator (tau s + 1)^order, numerator its binomial terms up to
-        (tau s)^(order - relative_degree): the common choice in DOB practice."""
+        """The binomial Q-filter, the common choice in DOB practice.
+
+        The denominator is (tau s + 1)^order; the numerator is its binomial terms up to
+        (tau s)^(order - relative_degree), so c_0 = a_0 = 1.
+
+        Parameters
+        ----------
+        order : int
+            n_q >= 1, the denominator's degree.
+        relative_degree : int
+            nu_q, 1 <= nu_q <= n_q; it must be at least the plant's relative degree nu, eq. (13).
+        tau_s : float
+            The time constant tau, s.
+
+        Returns
+        -------
+        QFilter
+            The filter of (13).
+
+        Raises
+        ------
+        ValueError
+            If ``order`` or ``relative_degree`` is not a whole number >= 1, or
+            ``relative_degree > order``.
+
+        Examples
+        --------
+        >>> Q = QFilter.binomial(3, 2, 1e-3)
+        >>> Q.numerator, Q.denominator
+        ((3.0, 1.0), (1.0, 3.0, 3.0, 1.0))
+        """
         order = v.whole("qfilter.order", order, 1)
         rel = v.whole("qfilter.relative_degree", relative_degree, 1)
         if rel > order:
