@@ -27,13 +27,54 @@ __all__ = [
 
 
 def friction_exponent(mu, length, radius, direction=1):
-    """lambda = mu sgn(xi_dot) l / r, eq. (A13)."""
+    """lambda = mu sgn(xi_dot) l / r, eq. (A13).
+
+    Parameters
+    ----------
+    mu : float or array_like
+        Coulomb friction coefficient mu between tendon and sheath (Table 2: 0.15).
+    length : float or array_like
+        Wrapped length l, m.
+    radius : float or array_like
+        Radius of curvature r, m.
+    direction : float or array_like, default 1
+        sgn(xi_dot): +1 pulling, -1 loosening.
+
+    Returns
+    -------
+    numpy.ndarray
+        lambda, dimensionless (a 0-d array for scalar inputs).
+
+    Examples
+    --------
+    >>> import math
+    >>> round(float(friction_exponent(0.15, 0.2, 0.4 / math.pi)), 4)  # Table 2, real plant
+    0.2356
+    """
     return np.asarray(mu, float) * np.sign(direction) * np.asarray(length, float) / np.asarray(
         radius, float)
 
 
 def output_tension(T_in, lam):
-    """T_out = T_in exp(-lambda), eq. (A16) (above the backlash)."""
+    """T_out = T_in exp(-lambda), eq. (A16) (above the backlash).
+
+    Parameters
+    ----------
+    T_in : float or array_like
+        Proximal tension T_in, N.
+    lam : float or array_like
+        Friction exponent lambda of (A13); negative while loosening.
+
+    Returns
+    -------
+    numpy.ndarray
+        T_out, N.
+
+    Examples
+    --------
+    >>> round(float(output_tension(10.0, 0.36)), 3)
+    6.977
+    """
     return np.asarray(T_in, float) * np.exp(-np.asarray(lam, float))
 
 
@@ -110,9 +151,31 @@ def _profile(x, T_in, mu, radius, T0, direction):
 def tension_profile(x, T_in, mu, radius, T0=0.0, direction=1):
     """Tension T(x) along the tendon, eqs. (A6), (A8), (A9).
 
-    T(x) = T_in exp(-mu phi(x)), phi(x) = integral_0^x sgn(xi_dot)/r ds (A7), for
-    x < l_1, and T0 for x >= l_1, where l_1 = min{x >= 0 : T(x) = T0} (infinity if
-    there is none), as (A9) defines it.
+    T(x) = T_in exp(-mu phi(x)), phi(x) = integral_0^x sgn(xi_dot)/r ds (A7), for x < l_1,
+    and T0 for x >= l_1, where l_1 = min{x >= 0 : T(x) = T0} (infinity if there is none),
+    as (A9) defines it.
+
+    Parameters
+    ----------
+    x : float or array_like
+        Arc length from the motor end, m.
+    T_in : float or array_like
+        Proximal tension T_in, N.
+    mu : float or array_like
+        Coulomb friction coefficient mu.
+    radius : float or SheathRoute or sequence of (length_m, radius_m)
+        The sheath's radius of curvature r, m (``inf``: straight), or a route of arcs from the
+        motor end, (A7)-(A8).
+    T0 : float or array_like, default 0.0
+        Pretension T_0, N.
+    direction : float or array_like, default 1
+        sgn(xi_dot): +1 pulling (the tendon slides toward the motor), -1 loosening; one sign
+        or, for a route, one per arc.
+
+    Returns
+    -------
+    numpy.ndarray
+        T(x), N.
     """
     return _profile(x, T_in, mu, radius, T0, direction)[0]
 
@@ -120,16 +183,61 @@ def tension_profile(x, T_in, mu, radius, T0=0.0, direction=1):
 def elongation(x, T_in, mu, radius, E, A, T0=0.0, direction=1):
     """Tendon elongation delta(x), eqs. (A10)-(A12).
 
-    delta(x) = (1/(E A)) integral_0^min(x, l_1) (T(s) - T0) ds; for a single arc,
-    with c = mu sgn(xi_dot)/r, delta(x) = [(T_in/c)(1 - exp(-c x)) - T0 x]/(E A)
-    for x < l_1 and delta(l_1) beyond.
+    delta(x) = (1/(E A)) integral_0^min(x, l_1) (T(s) - T0) ds; for a single arc, with
+    c = mu sgn(xi_dot)/r, delta(x) = [(T_in/c)(1 - exp(-c x)) - T0 x]/(E A) for x < l_1 and
+    delta(l_1) beyond.
+
+    Parameters
+    ----------
+    x : float or array_like
+        Arc length from the motor end, m.
+    T_in : float or array_like
+        Proximal tension T_in, N.
+    mu : float or array_like
+        Coulomb friction coefficient mu.
+    radius : float or SheathRoute or sequence of (length_m, radius_m)
+        The sheath's radius of curvature r, m (``inf``: straight), or a route of arcs from the
+        motor end, (A7)-(A8).
+    E : float
+        Young's modulus E, Pa (Table 2: 200e9).
+    A : float
+        Cross-section area A, m^2 (Table 2: 1e-6).
+    T0 : float or array_like, default 0.0
+        Pretension T_0, N.
+    direction : float or array_like, default 1
+        sgn(xi_dot): +1 pulling (the tendon slides toward the motor), -1 loosening; one sign
+        or, for a route, one per arc.
+
+    Returns
+    -------
+    numpy.ndarray
+        delta(x), m.
     """
     EA = np.asarray(E, float) * np.asarray(A, float)
     return _profile(x, T_in, mu, radius, T0, direction)[1] / EA
 
 
 def backlash_threshold(T0, length, E, A, lam):
-    """xi_B = (T0 l/(E A)) (exp(lambda) - lambda - 1)/lambda, eq. (A15); 0 at lambda = 0."""
+    """xi_B = (T0 l/(E A)) (exp(lambda) - lambda - 1)/lambda, eq. (A15); 0 at lambda = 0.
+
+    Parameters
+    ----------
+    T0 : float or array_like
+        Pretension T_0, N.
+    length : float or array_like
+        Tendon length l, m.
+    E : float or array_like
+        Young's modulus E, Pa.
+    A : float or array_like
+        Cross-section area A, m^2.
+    lam : float or array_like
+        Friction exponent lambda of (A13).
+
+    Returns
+    -------
+    numpy.ndarray
+        The backlash xi_B, m: the proximal displacement before the distal end moves (A14).
+    """
     lam = np.asarray(lam, float)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = (np.expm1(lam) - lam) / lam
@@ -141,7 +249,29 @@ def backlash_threshold(T0, length, E, A, lam):
 
 
 def effective_stiffness(length, E, A, lam):
-    """k_e = (E A / l) lambda / (exp(lambda) - 1), eq. (A20); E A / l at lambda = 0."""
+    """k_e = (E A / l) lambda / (exp(lambda) - 1), eq. (A20); E A / l at lambda = 0.
+
+    Parameters
+    ----------
+    length : float or array_like
+        Tendon length l, m.
+    E : float or array_like
+        Young's modulus E, Pa.
+    A : float or array_like
+        Cross-section area A, m^2.
+    lam : float or array_like
+        Friction exponent lambda of (A13).
+
+    Returns
+    -------
+    numpy.ndarray
+        k_e, N/m, in T_out - T_0 = k_e (delta(l) - xi_B) of (A19).
+
+    Examples
+    --------
+    >>> float(effective_stiffness(0.2, 200e9, 1e-6, 0.0))
+    1000000.0
+    """
     lam = np.asarray(lam, float)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = lam / np.expm1(lam)
@@ -155,11 +285,34 @@ def hysteresis_loop(T_in_path, lam, T_out0=None):
     While pulling T_out = T_in exp(-lambda); while loosening T_out = T_in exp(+lambda);
     after each reversal T_out stays flat until T_in reaches the other branch. This is
     T_out[k] = clip(T_out[k-1], T_in[k] e^-lambda, T_in[k] e^+lambda), with lambda >= 0.
-    ``T_out0`` defaults to the pulling branch at the first point.
 
     For a cycle 0 -> T -> 0 of the input the loop area is T^2 e^(-2 lambda) sinh(lambda):
     it grows with lambda at a fixed *output* peak, but at a fixed *input* amplitude it is
     largest at tanh(lambda) = 1/2 (lambda = 0.549) and shrinks beyond.
+
+    Parameters
+    ----------
+    T_in_path : array_like
+        The proximal tension T_in at successive points of the path, N (1-D, non-empty).
+    lam : float
+        Friction exponent lambda >= 0, the branches' half-width.
+    T_out0 : float, optional
+        T_out at the first point, N. Default: the pulling branch, T_in[0] exp(-lambda).
+
+    Returns
+    -------
+    numpy.ndarray
+        T_out along the path, N.
+
+    Raises
+    ------
+    ValueError
+        If ``T_in_path`` is not a non-empty 1-D sequence, or ``lam`` < 0.
+
+    Examples
+    --------
+    >>> hysteresis_loop([0.0, 10.0, 5.0], 0.0).tolist()
+    [0.0, 10.0, 5.0]
     """
     path = np.asarray(T_in_path, float)
     if path.ndim != 1 or path.size == 0:
@@ -177,8 +330,26 @@ def hysteresis_loop(T_in_path, lam, T_out0=None):
 
 
 def required_motor_torque(T_out, lam, rho_l, eta, n_g):
-    """Rotor torque tau_m = rho_l exp(lambda) T_out / (eta n_g) that holds T_out at
-    stall (Section 2.1)."""
+    """Rotor torque tau_m = rho_l exp(lambda) T_out / (eta n_g) that holds T_out at stall (Section 2.1).
+
+    Parameters
+    ----------
+    T_out : float or array_like
+        Distal tension T_out, N.
+    lam : float or array_like
+        Friction exponent lambda of (A13).
+    rho_l : float or array_like
+        Motor pulley radius rho_l, m.
+    eta : float or array_like
+        Gear efficiency eta.
+    n_g : float or array_like
+        Gear ratio n_g.
+
+    Returns
+    -------
+    numpy.ndarray
+        tau_m, N m (at the rotor).
+    """
     return np.asarray(rho_l) * np.exp(np.asarray(lam)) * np.asarray(T_out) / (
         np.asarray(eta) * np.asarray(n_g))
 
@@ -199,8 +370,35 @@ def stall_check(params: TSMParams, *, T_out_N: float | None = None,
                 force_N: float | None = None) -> StallCheck:
     """Stall condition of Section 2.1: tau_cont >= K_t i_a = rho_l e^lambda T_out/(eta n_g).
 
-    Give either the distal tension ``T_out_N`` or the contact force ``force_N``
+    Give exactly one of the distal tension ``T_out_N`` or the contact force ``force_N``
     (F_ext = rho_r T_out / h).
+
+    Parameters
+    ----------
+    params : TSMParams
+        The plant (motor, link and friction).
+    T_out_N : float, optional
+        Distal tension T_out, N.
+    force_N : float, optional
+        Contact force F_ext, N.
+
+    Returns
+    -------
+    StallCheck
+        T_out (N), F_ext (N), the required torque (N m) and current (A), the motor's
+        continuous torque (N m) and ``ok``.
+
+    Raises
+    ------
+    ValueError
+        If neither or both of ``T_out_N`` and ``force_N`` are given.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> chk = stall_check(load_preset("lee2025-real"), force_N=5.0)
+    >>> round(chk.T_out_N, 6)
+    25.0
     """
     if (T_out_N is None) == (force_N is None):
         raise ValueError("stall_check needs exactly one of T_out_N and force_N")
