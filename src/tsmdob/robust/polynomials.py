@@ -58,8 +58,31 @@ def _balance(polys):
 
 
 def is_hurwitz(coeffs) -> bool:
-    """True if every root of the polynomial has a negative real part (Routh-Hurwitz,
-    exact rational arithmetic). A constant is Hurwitz when it is non-zero."""
+    """True if every root of the polynomial has a negative real part.
+
+    Decided by the Routh-Hurwitz test in exact rational arithmetic. A constant is Hurwitz
+    when it is non-zero.
+
+    Parameters
+    ----------
+    coeffs : array_like
+        The coefficients, highest power first (leading zeros are dropped).
+
+    Returns
+    -------
+    bool
+        Whether the polynomial is Hurwitz.
+
+    Raises
+    ------
+    ValueError
+        If ``coeffs`` is empty, not 1-D, or not finite.
+
+    Examples
+    --------
+    >>> is_hurwitz([1.0, 3.0, 2.0]), is_hurwitz([1.0, -1.0])
+    (True, False)
+    """
     a = _trim(_coeffs(coeffs))
     if a[0] < 0:
         a = -a
@@ -82,7 +105,23 @@ def is_hurwitz(coeffs) -> bool:
 
 
 def hurwitz_matrix(coeffs) -> np.ndarray:
-    """The n x n Hurwitz matrix of a_0 s^n + ... + a_n: H[i, j] = a_{2j - i + 1}."""
+    """The n x n Hurwitz matrix of a_0 s^n + ... + a_n: H[i, j] = a_{2j - i + 1}.
+
+    Parameters
+    ----------
+    coeffs : array_like
+        (a_0, ..., a_n), highest power first.
+
+    Returns
+    -------
+    numpy.ndarray
+        H, shape (n, n).
+
+    Examples
+    --------
+    >>> hurwitz_matrix([1.0, 2.0, 3.0]).tolist()
+    [[2.0, 0.0], [1.0, 3.0]]
+    """
     a = _coeffs(coeffs)
     n = a.size - 1
     H = np.zeros((n, n))
@@ -132,9 +171,26 @@ def _crossings(Ha, Hb, lo, hi):
 
 
 def segment_is_hurwitz(p_a, p_b) -> SegmentVerdict:
-    """Is every (1 - t) p_a + t p_b, t in [0, 1], Hurwitz? Decided by Bialas' test:
-    both ends Hurwitz, the degree constant, and no real eigenvalue mu <= 0 of
-    H(p_a)^-1 H(p_b)."""
+    """Is every (1 - t) p_a + t p_b, t in [0, 1], Hurwitz?
+
+    Decided by Bialas' test: both ends Hurwitz, the degree constant, and no real eigenvalue
+    mu <= 0 of H(p_a)^-1 H(p_b).
+
+    Parameters
+    ----------
+    p_a, p_b : array_like
+        The segment's end polynomials, highest power first.
+
+    Returns
+    -------
+    SegmentVerdict
+        ``ok``, the imaginary-axis ``crossings`` and, if refuted, an unstable member.
+
+    Examples
+    --------
+    >>> segment_is_hurwitz([1.0, 1.0], [1.0, 3.0]).ok
+    True
+    """
     a, b = _coeffs(p_a, "p_a"), _coeffs(p_b, "p_b")
     n = max(a.size, b.size)
     a, b = _pad(a, n), _pad(b, n)
@@ -167,10 +223,35 @@ def segment_is_hurwitz(p_a, p_b) -> SegmentVerdict:
 
 
 def stability_interval(p0, p1) -> tuple[float, float]:
-    """(q_min, q_max): the largest interval around q = 0 on which p0 + q p1 stays
-    Hurwitz (p0 must be Hurwitz). Ends are where the guardian map
-    det H(p0 + q p1) (a_n Delta_{n-1}) or the leading coefficient vanishes, each
-    confirmed by the exact test on both sides; an unbounded end is exactly inf or -inf."""
+    """The largest interval (q_min, q_max) around q = 0 on which p0 + q p1 stays Hurwitz.
+
+    The ends are where the guardian map det H(p0 + q p1) (a_n Delta_{n-1}) or the leading
+    coefficient vanishes, each confirmed by the exact test on both sides.
+
+    Parameters
+    ----------
+    p0 : array_like
+        A Hurwitz polynomial, highest power first.
+    p1 : array_like
+        The direction, of degree at most that of ``p0``.
+
+    Returns
+    -------
+    q_min : float
+        The interval's lower end.
+    q_max : float
+        The interval's upper end; an unbounded end is exactly ``-inf`` or ``inf``.
+
+    Raises
+    ------
+    ValueError
+        If ``p0`` is not Hurwitz or ``p1`` has a higher degree.
+
+    Examples
+    --------
+    >>> [float(q) for q in stability_interval([1.0, 1.0], [0.0, 1.0])]  # s + 1 + q
+    [-1.0, inf]
+    """
     a, b = _coeffs(p0, "p0"), _coeffs(p1, "p1")
     if not is_hurwitz(a):
         raise ValueError(f"p0 must be Hurwitz, got {list(a)}")
@@ -205,9 +286,25 @@ def stability_interval(p0, p1) -> tuple[float, float]:
 
 
 def kharitonov_polynomials(lower, upper) -> list[np.ndarray]:
-    """Kharitonov's four polynomials of the interval polynomial with coefficient bounds
-    ``lower`` <= ``upper`` (highest power first). The leading interval must not
-    contain 0."""
+    """Kharitonov's four polynomials of an interval polynomial.
+
+    Parameters
+    ----------
+    lower, upper : array_like
+        The coefficient bounds, lower <= upper, highest power first. The leading interval
+        must not contain 0.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        The four Kharitonov polynomials, highest power first.
+
+    Raises
+    ------
+    ValueError
+        If the bounds differ in length, an interval is empty, or the leading interval
+        contains 0.
+    """
     lo, hi = _coeffs(lower, "lower"), _coeffs(upper, "upper")
     if lo.shape != hi.shape:
         raise ValueError(f"lower and upper must have the same length, got {lo.size} and {hi.size}")
@@ -231,8 +328,28 @@ def kharitonov_polynomials(lower, upper) -> list[np.ndarray]:
 
 
 def interval_is_hurwitz(lower, upper) -> bool:
-    """Kharitonov: every polynomial with coefficients in the box is Hurwitz iff the
-    four Kharitonov polynomials are."""
+    """Kharitonov's theorem: is every polynomial with coefficients in the box Hurwitz?
+
+    Parameters
+    ----------
+    lower, upper : array_like
+        The coefficient bounds, highest power first (see :func:`kharitonov_polynomials`).
+
+    Returns
+    -------
+    bool
+        True iff the four Kharitonov polynomials are Hurwitz.
+
+    Raises
+    ------
+    ValueError
+        As :func:`kharitonov_polynomials`.
+
+    Examples
+    --------
+    >>> interval_is_hurwitz([1.0, 2.0, 1.0], [1.0, 3.0, 2.0])
+    True
+    """
     return all(is_hurwitz(k) for k in kharitonov_polynomials(lower, upper))
 
 
@@ -252,8 +369,30 @@ class FamilyVerdict:
 
 def polytope_is_hurwitz(p0, directions, lower, upper) -> FamilyVerdict:
     """Is p0 + sum_i q_i p_i Hurwitz for every q in the box lower <= q <= upper?
+
     Decided by the Edge Theorem: each of the m 2^(m-1) edges of the box by the exact
-    segment test (checking the vertices alone is not enough)."""
+    segment test (checking the vertices alone is not enough).
+
+    Parameters
+    ----------
+    p0 : array_like
+        The base polynomial, highest power first.
+    directions : sequence of array_like
+        The m polynomials p_i, highest power first.
+    lower, upper : array_like
+        The m bounds of q.
+
+    Returns
+    -------
+    FamilyVerdict
+        ``ok``, ``edges_tested`` and, for a refuted family, ``counterexample_q`` and the
+        unstable member ``counterexample``.
+
+    Raises
+    ------
+    ValueError
+        If the bounds do not match the directions, or an interval is empty.
+    """
     p0 = _coeffs(p0, "p0")
     dirs = [_coeffs(d, f"directions[{j}]") for j, d in enumerate(directions)]
     lo, hi = np.atleast_1d(np.asarray(lower, float)), np.atleast_1d(np.asarray(upper, float))

@@ -28,7 +28,22 @@ __all__ = ["Theorem1Report", "check_theorem1", "RobustVerdict", "robustly_stable
 
 
 def qfilter_admissible(Q: QFilter, nu: int) -> tuple[bool, str]:
-    """(13) needs nu_q >= nu (so that P_n^-1 Q is proper)."""
+    """Is the Q-filter admissible for a plant of relative degree nu? Eq. (13) needs nu_q >= nu.
+
+    Parameters
+    ----------
+    Q : QFilter
+        The Q-filter of (13).
+    nu : int
+        The plant's relative degree nu of (10).
+
+    Returns
+    -------
+    ok : bool
+        True if nu_q >= nu, so that P_n^-1 Q is proper.
+    message : str
+        Why not (empty if ``ok``).
+    """
     if Q.relative_degree < nu:
         return False, (f"Q's relative degree {Q.relative_degree} is below the plant's {nu}: "
                        "P_n^-1 Q is improper, the DOB cannot be built")
@@ -155,7 +170,30 @@ class RobustVerdict:
 
 
 def robustly_stable(unc: CoefficientUncertainty, Pn, C, Q: QFilter, tau_s: float) -> RobustVerdict:
-    """delta(s; tau) = N X + D Y Hurwitz for all (N, D) in the coefficient box (Edge Theorem)."""
+    """Is delta(s; tau) of (15) Hurwitz for every plant of the coefficient box?
+
+    delta = N X + D Y is affine in the plant's coefficients, so the Edge Theorem decides it
+    exactly (:func:`~tsmdob.robust.polynomials.polytope_is_hurwitz`).
+
+    Parameters
+    ----------
+    unc : CoefficientUncertainty
+        The box of plants P = N/D of Assumption 1, eq. (10).
+    Pn : control.TransferFunction
+        The nominal model P_n(s), eq. (9).
+    C : control.TransferFunction
+        The outer controller C(s), e.g. the PI of (18).
+    Q : QFilter
+        The Q-filter of (13).
+    tau_s : float
+        The Q-filter's time constant tau, s.
+
+    Returns
+    -------
+    RobustVerdict
+        ``ok`` (also its truth value), the edges tested and, if refuted, a plant of the box
+        and its delta polynomial.
+    """
     Nn, Dn = tf_polys(Pn)
     NC, DC = tf_polys(C)
     NQ, DQ = Q.polynomials(tau_s)
@@ -190,8 +228,37 @@ class TauStar:
 
 def tau_star(unc, Pn, C, Q: QFilter, *, tau_min: float = 1e-7, tau_max: float = 1.0,
              grid: int = 57, rtol: float = 1e-3) -> TauStar:
-    """The largest tau up to which the loop is robustly stable, by a log-spaced scan
-    from ``tau_min`` for the first failure, then bisection on the exact test."""
+    """tau*, the largest tau up to which the loop is robustly stable (Theorem 1).
+
+    A log-spaced scan from ``tau_min`` finds the first failure of :func:`robustly_stable`;
+    bisection on the exact test then narrows the bracket to ``rtol``.
+
+    Parameters
+    ----------
+    unc : CoefficientUncertainty
+        The box of plants of Assumption 1, eq. (10).
+    Pn : control.TransferFunction
+        The nominal model P_n(s), eq. (9).
+    C : control.TransferFunction
+        The outer controller C(s).
+    Q : QFilter
+        The Q-filter of (13); its own tau is not used.
+    tau_min : float, default 1e-7
+        Smallest tau of the scan, s.
+    tau_max : float, default 1.0
+        Largest tau of the scan, s.
+    grid : int, default 57
+        Points of the log-spaced scan.
+    rtol : float, default 1e-3
+        Relative width of the final bracket.
+
+    Returns
+    -------
+    TauStar
+        ``tau_star_s`` (s) with its bracket; ``bounded`` is False (and ``tau_star_s`` is
+        ``tau_max``) when no failure was found up to ``tau_max``, and ``tau_star_s`` is 0 when
+        the loop fails already at ``tau_min``.
+    """
     taus = np.geomspace(tau_min, tau_max, grid)
     last_ok = None
     first_bad = None
@@ -219,13 +286,42 @@ def tau_star(unc, Pn, C, Q: QFilter, *, tau_min: float = 1e-7, tau_max: float = 
 
 def design_q_filter(relative_degree: int, gain_ratio_range: tuple[float, float], *,
                     tau_s: float = 1.0, margin: float = 2.0) -> QFilter:
-    """A Q-filter (13) of order = relative degree nu_q, N_Q = a_0, for which
-    p_f(s) = D_Q(s) + (g - 1) a_0 = s^n + a_{n-1} s^{n-1} + ... + a_1 s + g a_0 is
-    Hurwitz for every gain ratio g in the given range (root-locus rule of Shim & Jo).
+    """A Q-filter (13) of order = relative degree nu_q, N_Q = a_0, that makes p_f of (16b) Hurwitz.
 
-    D_Q starts from the binomial (s + 1)^n; the locus of s (s^{n-1} + ... + a_1) + K
-    stays stable for 0 < K < K_max, and a_0 is set to K_max / (margin g_max) (a_0 = 1
-    for n <= 2, where any K > 0 is stable)."""
+    p_f(s) = D_Q(s) + (g - 1) a_0 = s^n + a_{n-1} s^{n-1} + ... + a_1 s + g a_0 must be
+    Hurwitz for every gain ratio g = lim P/P_n in the given range (the root-locus rule of
+    Shim and Jo). D_Q starts from the binomial (s + 1)^n; the locus of
+    s (s^{n-1} + ... + a_1) + K stays stable for 0 < K < K_max, and a_0 is set to
+    K_max / (margin g_max) (a_0 = 1 for n <= 2, where any K > 0 is stable).
+
+    Parameters
+    ----------
+    relative_degree : int
+        nu_q >= 1, at least the plant's relative degree nu.
+    gain_ratio_range : tuple of float
+        (lower, upper) of the high-frequency gain ratio, 0 < lower <= upper
+        (e.g. from :meth:`CoefficientUncertainty.gain_ratio_bounds`).
+    tau_s : float, default 1.0
+        The filter's time constant tau, s.
+    margin : float, default 2.0
+        Factor by which a_0 g_max stays below K_max.
+
+    Returns
+    -------
+    QFilter
+        The filter, numerator (a_0,).
+
+    Raises
+    ------
+    ValueError
+        If the gain-ratio range is not positive (a sign change of the high-frequency gain
+        cannot be handled by any Q) or ``relative_degree`` < 1.
+
+    Examples
+    --------
+    >>> design_q_filter(1, (0.5, 2.0), tau_s=1e-3).denominator
+    (1.0, 1.0)
+    """
     from .polynomials import stability_interval
 
     g_lo, g_hi = (float(x) for x in gain_ratio_range)
