@@ -61,7 +61,15 @@ def dob_blocks(polys, q, sample_time_s: float, method: str) -> dict:
 
 @dataclass(frozen=True)
 class OpenLoop:
-    """u(t) = r(t): the reference is read as the motor voltage in V."""
+    """u(t) = r(t): the reference is read as the motor voltage in V.
+
+    No parameters and no states; registered as ``"open_loop"``.
+
+    Examples
+    --------
+    >>> OpenLoop().state_space().nstates
+    0
+    """
 
     kind = "open_loop"
 
@@ -72,7 +80,28 @@ class OpenLoop:
 
 @dataclass(frozen=True)
 class PI:
-    """C(s) = k_P + k_I/s, eq. (18)."""
+    """The PI controller C(s) = k_P + k_I/s of eq. (18) on the force error e = r - y.
+
+    Parameters
+    ----------
+    kp_V_per_N : float
+        Proportional gain k_P >= 0, V/N (Table 4: 0.1).
+    ki_V_per_Ns : float
+        Integral gain k_I >= 0, V/(N s) (Table 4: 1000).
+
+    Raises
+    ------
+    ValueError
+        If a gain is negative or not a finite number.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> PI.from_params(load_preset("lee2025-nominal"))
+    PI(kp_V_per_N=0.1, ki_V_per_Ns=1000.0)
+    >>> PI(0.1, 1000.0).state_space().nstates
+    1
+    """
 
     kp_V_per_N: float
     ki_V_per_Ns: float
@@ -143,8 +172,37 @@ def dob_nominal_polys(nominal: TSMParams, nominal_model: str) -> tuple[tuple, tu
 
 @dataclass(frozen=True)
 class PIDOB:
-    """PI with the disturbance observer of Figure 2, built on the nominal
-    parameters' first-order model P_n (9) and the Q-filter ``q`` (default (20))."""
+    """PI (18) with the disturbance observer of Figure 2 on the nominal model P_n.
+
+    The plant input is u = u_c - d_hat with u_c = C e and d_hat = Q P_n^-1 y - Q u.
+
+    Parameters
+    ----------
+    pi : PI
+        The outer controller C(s) of eq. (18).
+    nominal : TSMParams
+        The nominal parameters of P_n (eq. (9)).
+    q : QFilter, optional
+        The Q-filter of (13). Default: Q of (20), 1/(tau s + 1), with the nominal's
+        ``controller.q_time_constant_s``.
+    nominal_model : {"first_order", "compliance_aware", "dynamic"}, default "first_order"
+        The P_n the DOB inverts: eq. (9) (the paper), the first-order model with the
+        stretch's back-EMF (alpha_1 + L_s, :func:`tsmdob.control.compliance_aware_plant`), or
+        the dynamic coupling's cubic model.
+
+    Raises
+    ------
+    ValueError
+        If ``pi`` is not a PI, ``nominal`` not a TSMParams, ``nominal_model`` unknown, or
+        ``q``'s relative degree below P_n's.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> ctrl = PIDOB.from_params(load_preset("lee2025-nominal"))  # Table 4, Q of (20)
+    >>> ctrl.q.tau_s, ctrl.state_space().nstates
+    (0.001, 3)
+    """
 
     pi: PI
     nominal: TSMParams
@@ -194,16 +252,44 @@ class PIDOB:
 
 @dataclass(frozen=True)
 class PDOB:
-    """A proportional outer controller with the DOB of Figure 2 and a static reference
-    feedforward: u_c = k_P e + r / P_n(0), the plant input u = u_c - d_hat.
+    """A proportional outer controller with the DOB of Figure 2 and a static reference feedforward.
+
+    u_c = k_P e + r / P_n(0), and the plant input u = u_c - d_hat.
 
     The DOB with a unity-DC Q makes the loop's low-frequency behaviour that of P_n for
     any plant of the set (1/(1 - Q) is an integrator), so at DC y = P_n(0) u_c and
     y = r exactly: the DOB supplies the integral action, and the loop stays type 1
     instead of PI+DOB's type 2 (K_y = (k_P + Q P_n^-1)/(1 - Q) has one pole at 0). This
     is the "do not double the integral action" structure of the DOB literature (e.g.
-    Shim and Jo's analysis; Ohnishi's original DOB is a P-type inner loop). Gains: k_P
-    and tau of the design's ``[controller]``."""
+    Shim and Jo's analysis; Ohnishi's original DOB is a P-type inner loop).
+
+    Parameters
+    ----------
+    kp_V_per_N : float
+        Proportional gain k_P >= 0, V/N (:meth:`from_params`: Table 4's k_P).
+    nominal : TSMParams
+        The nominal parameters of P_n (eq. (9)).
+    q : QFilter, optional
+        The Q-filter of (13). Default: Q of (20) with the nominal's tau.
+    nominal_model : {"first_order", "compliance_aware", "dynamic"}, default "first_order"
+        The P_n the DOB inverts, as for :class:`PIDOB`.
+    reference_feedforward : bool, default True
+        Add the static reference feedforward r / P_n(0) (off where another feedforward, e.g.
+        the capstan's, supplies the voltage the reference needs).
+
+    Raises
+    ------
+    ValueError
+        If k_P is negative, ``nominal`` not a TSMParams, ``nominal_model`` unknown, or
+        ``q``'s relative degree below P_n's.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> ctrl = PDOB.from_params(load_preset("lee2025-nominal"))
+    >>> ctrl.kind, ctrl.state_space().nstates
+    ('p_dob', 2)
+    """
 
     kp_V_per_N: float
     nominal: TSMParams

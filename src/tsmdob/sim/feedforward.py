@@ -33,12 +33,37 @@ __all__ = ["CapstanFeedforward", "HysteresisInverse", "branch_state"]
 
 @dataclass(frozen=True)
 class CapstanFeedforward:
-    """Capstan feedforward on the nominal plant, alone (``feedback=None``) or added to a
-    feedback controller of the contract (e.g. :class:`~tsmdob.sim.PI`).
+    """Capstan feedforward on the nominal plant, alone or added to a feedback controller.
 
-    ``reversal_rate_N_per_s`` is r'_s of the smooth sign tanh(r'/r'_s): the rate of the
-    reference below which the feedforward moves between the pulling and the loosening
-    capstan."""
+    The voltage u_ff = R_n i + L_n di/dt with i = T_in / k_t and
+    T_in = (h / rho_r) r exp(lambda_n tanh(r'/r'_s)), from (A16) and the stall motor (7),
+    all with the nominal parameters.
+
+    Parameters
+    ----------
+    nominal : TSMParams
+        The nominal parameters (lambda_n, the link and the motor).
+    feedback : object, optional
+        A feedback controller of the contract (with ``state_space()``, e.g.
+        :class:`~tsmdob.sim.PI`); None: the feedforward alone.
+    reversal_rate_N_per_s : float, default 1.0
+        r'_s of the smooth sign tanh(r'/r'_s), N/s: the rate of the reference below which the
+        feedforward moves between the pulling and the loosening capstan.
+
+    Raises
+    ------
+    ValueError
+        If ``nominal`` is not a TSMParams, ``feedback`` has no ``state_space()``, or the
+        reversal rate is not positive.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> from tsmdob.sim import PI
+    >>> nom = load_preset("lee2025-nominal")
+    >>> CapstanFeedforward(nom, feedback=PI.from_params(nom)).kind
+    'pi_capstan_ff'
+    """
 
     nominal: TSMParams
     feedback: object = None
@@ -137,15 +162,31 @@ def branch_state(r, width_N: float, s0: float = 0.0) -> np.ndarray:
 
 @dataclass(frozen=True)
 class HysteresisInverse(CapstanFeedforward):
-    """Inverse hysteresis compensation (after Do, Tjahjowidodo, Lau and Phee, 2014-2015):
-    the TSM's force hysteresis from T_in to T_out, modelled as the capstan's backlash-like
-    loop with branch slopes e^-lambda (pulling) and e^+lambda (loosening) of (A16),
+    """Inverse hysteresis compensation with memory (after Do, Tjahjowidodo, Lau and Phee, 2014-2015).
+
+    The TSM's force hysteresis from T_in to T_out is modelled as the capstan's backlash-like
+    loop with branch slopes e^-lambda (pulling) and e^+lambda (loosening) of (A16), and
     inverted as a feedforward with memory: T_in = (h / rho_r) r exp(lambda_n s), where the
     branch state s (:func:`branch_state`) crosses the band over ``transition_N`` of
-    reference change after a reversal and keeps its branch while the reference holds
-    (the capstan feedforward's tanh(r'/r'_s) falls back to the middle of the band at
-    every hold). lambda_n from the nominal parameters or from identification; alone
-    (``feedback=None``) or with a feedback controller (PI)."""
+    reference change after a reversal and keeps its branch while the reference holds (the
+    capstan feedforward's tanh(r'/r'_s) falls back to the middle of the band at every hold).
+
+    Parameters
+    ----------
+    nominal : TSMParams
+        The nominal parameters; lambda_n from them (or from identification).
+    feedback : object, optional
+        A feedback controller of the contract (e.g. PI); None: the feedforward alone.
+    reversal_rate_N_per_s : float, default 1.0
+        As for :class:`CapstanFeedforward`.
+    transition_N : float, default 0.05
+        The reference change, N, over which s moves from one branch to the other.
+
+    Raises
+    ------
+    ValueError
+        As :class:`CapstanFeedforward`, or if ``transition_N`` is not positive.
+    """
 
     transition_N: float = 0.05
 
