@@ -61,7 +61,36 @@ def _block_code(tag: str, blk, inp: str, real: str) -> tuple[str, str, str]:
 def render_c(ctrl: DiscreteController, *, real: str = "double", name: str = "tsmdob",
              example_plant: tuple[float, float] | None = None, reference: float = 5.0,
              steps: int = 50) -> dict[str, str]:
-    """The three files as strings: header, source and an example main."""
+    """The C99 files of a sampled-data controller, as strings: header, source and an example main.
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+        The discrete controller (:meth:`DiscreteController.build`): PI, or PI+DOB with the
+        blocks ``C``, ``F1`` = Q P_n^-1 and ``F2`` = Q, its sample time, voltage limit and
+        anti-windup.
+    real : {"double", "float"}, default "double"
+        The C type of ``tsmdob_real``.
+    name : str, default "tsmdob"
+        The prefix of the generated identifiers.
+    example_plant : tuple of float, optional
+        (a, b) of the example's discrete first-order plant y+ = a y + b u (y in N, u in V);
+        None: the example runs against y = 0.
+    reference : float, default 5.0
+        The example's constant reference, N.
+    steps : int, default 50
+        The example's number of samples.
+
+    Returns
+    -------
+    dict of str to str
+        File name -> text for ``tsmdob_controller.h``, ``tsmdob_controller.c`` and ``main.c``.
+
+    Raises
+    ------
+    ValueError
+        If ``real`` is neither ``"double"`` nor ``"float"``.
+    """
     if real not in ("double", "float"):
         raise ValueError(f"real must be 'double' or 'float', got {real!r}")
     dob = "F1" in ctrl.blocks
@@ -199,7 +228,42 @@ int main(void)
 
 
 def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal=None) -> list[Path]:
-    """Write the three files to ``out_dir`` (written to temporary names first)."""
+    """Write the C99 files of :func:`render_c` to ``out_dir``.
+
+    Each file is written under a temporary name first and then renamed.
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+        The discrete controller to export.
+    out_dir : str or path-like
+        The folder (created if needed).
+    real : {"double", "float"}, default "double"
+        The C type of ``tsmdob_real``.
+    nominal : TSMParams, optional
+        If given, the example main runs against the nominal first-order plant (17),
+        discretised exactly at the controller's sample time.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Raises
+    ------
+    ValueError
+        If ``real`` is neither ``"double"`` nor ``"float"``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from tsmdob.params import load_preset
+    >>> from tsmdob.sim.sampled import DiscreteController, SampledSettings
+    >>> nom = load_preset("lee2025-nominal")
+    >>> ctrl = DiscreteController.build("pi_dob", SampledSettings(), nom, nom)
+    >>> len(export_c(ctrl, tempfile.mkdtemp(), nominal=nom))
+    3
+    """
     plant = None
     if nominal is not None:
         a0, a1, b0 = nominal.alpha0, nominal.alpha1, nominal.beta0
