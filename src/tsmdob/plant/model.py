@@ -360,7 +360,7 @@ class SegmentPlant(PlantModel):
 
     def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
         """f(t, y) for solve_ivp: the continuous plant with a continuous controller
-        x_c' = A x_c + B [r, y], u = C[0] x_c + D[0] [r, y]."""
+        ``x_c' = A x_c + B [r, y]``, ``u = C[0] x_c + D[0] [r, y]``."""
         pr = self.par_vector
         g = {name: pr[SEG[name]] for name in self.param_names()}
         lay = self.layout(ctrl_A.shape[0])

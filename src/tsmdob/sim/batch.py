@@ -34,7 +34,7 @@ def force_metrics(time, reference, force, voltage, current, y_nominal=None, tail
 
 @dataclass
 class BatchResult:
-    """status[b] (0 ok; see kernels.STATUS_MESSAGES), messages, metrics[name][b],
+    """``status[b]`` (0 ok; see kernels.STATUS_MESSAGES), messages, ``metrics[name][b]``,
     ``channels`` (time, reference, force, voltage, current as runs x recorded samples; NaN
     rows for runs that diverged) and ``results`` (one SimulationResult each) when full
     results were asked for."""
