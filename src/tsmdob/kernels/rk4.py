@@ -17,7 +17,7 @@ from .friction import friction_rate
 @njit(cache=True, error_model="numpy")
 def rhs(plant, phi, A, B, C, D, y, r, out):
     """dy/dt for y = [q, v, z, i_a, theta, omega, xc] at reference value r; the
-    controller x' = A x + B [r, y], u = C[0] x + D[0] [r, y]."""
+    controller `x' = A x + B [r, y]`, `u = C[0] x + D[0] [r, y]`."""
     f = phi.shape[0]
     rhs_into(plant, phi, A, B, C, D, y, r, out, np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f),
              np.empty(f), np.empty(f))
