@@ -26,3 +26,20 @@ def test_the_site_builds_without_warnings(tmp_path):
     # the gallery ran: its figures are in the site
     assert list((out / "generated" / "gallery").rglob("*.png"))
     shutil.rmtree(out)
+
+
+def test_every_public_function_class_and_method_has_a_docstring():
+    import ast
+
+    missing = []
+    for f in sorted((ROOT / "src" / "tsmdob").rglob("*.py")):
+        def visit(node, prefix, f=f):
+            for n in ast.iter_child_nodes(node):
+                if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef) and not n.name.startswith("_"):
+                    if ast.get_docstring(n) is None:
+                        missing.append(f"{f.relative_to(ROOT)}:{n.lineno} {prefix}{n.name}")
+                    if isinstance(n, ast.ClassDef):
+                        visit(n, f"{prefix}{n.name}.")
+
+        visit(ast.parse(f.read_text()), "")
+    assert not missing, "public names without a docstring:\n" + "\n".join(missing)

@@ -20,12 +20,14 @@ def _params_from(args) -> P.TSMParams:
 
 
 def cmd_presets(args) -> int:
+    """``tsmdob presets``: print each built-in parameter set with its description."""
     for name, (desc, _) in P.PRESETS.items():
         print(f"{name:<18s} {desc}")
     return 0
 
 
 def cmd_models(args) -> int:
+    """``tsmdob models``: print the registered plant models (``simulation.coupling``)."""
     from .plant import PLANT_MODELS
 
     for name, cls in PLANT_MODELS.items():
@@ -35,6 +37,7 @@ def cmd_models(args) -> int:
 
 
 def cmd_controllers(args) -> int:
+    """``tsmdob controllers``: print the registered controllers (``simulation.controller``)."""
     from .sim.controllers import CONTROLLERS
 
     for name, entry in CONTROLLERS.items():
@@ -43,12 +46,14 @@ def cmd_controllers(args) -> int:
 
 
 def cmd_config_show(args) -> int:
+    """``tsmdob config show NAME``: print a preset as a complete parameter TOML file."""
     p = P.load_preset(args.name)
     sys.stdout.write(P.dumps_toml(P.params_to_dict(p), header=f"tsmdob parameters: {p.name}"))
     return 0
 
 
 def cmd_model(args) -> int:
+    """``tsmdob model``: the closed-form quantities of a parameter set, as text or JSON."""
     p = _params_from(args)
     s = model_summary(p)
     print(json.dumps(s, indent=2) if args.json else format_summary(p, s))
@@ -56,6 +61,7 @@ def cmd_model(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
+    """``tsmdob reproduce``: the paper's Figure 4 into ``--out``."""
     from .scenario import reproduce
 
     reproduce(Path(args.out))
@@ -63,6 +69,7 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_simulate(args) -> int:
+    """``tsmdob simulate FILE``: run a scenario file and write its outputs into ``--out``."""
     from .scenario import simulate_config
 
     simulate_config(Path(args.config), Path(args.out))
@@ -70,6 +77,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_analyze(args) -> int:
+    """``tsmdob analyze``: Theorem 1's verdicts, certificates and the limit-cycle prediction, or a map."""
     from .robust.analyze import analysis_plots, format_analysis
     from .scenario import analyze_scenario
 
@@ -95,6 +103,7 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_export_c(args) -> int:
+    """``tsmdob export-c FILE``: the scenario's sampled-data controller as C99 into ``--out``."""
     from .scenario import export_controller_c
 
     export_controller_c(Path(args.config), Path(args.out), real="float" if args.float else "double")
@@ -102,6 +111,7 @@ def cmd_export_c(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    """``tsmdob sweep``: a Monte Carlo sweep (or ``replay DIR SAMPLE_ID``), with its summary and plots."""
     from . import sweep as sw
 
     rest = args.rest
@@ -128,6 +138,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    """``tsmdob compare``: the controllers on the same plants in three tests; table and figures."""
     import matplotlib.pyplot as plt
 
     from .plots.compare import compare_cdf_figure, compare_trace_figure
@@ -160,6 +171,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_design(args) -> int:
+    """``tsmdob design``: tune a structure over the uncertainty set; tuned scenario and report."""
     import matplotlib.pyplot as plt
 
     from .design import design, design_figures, format_design
@@ -197,6 +209,7 @@ def _write_text(path: Path, text: str) -> None:
 
 
 def cmd_identify(args) -> int:
+    """``tsmdob identify``: fit the model to rig logs, or write an experiment plan (``--plan``)."""
     from . import identify as ident
 
     base = _params_from(args)
@@ -290,6 +303,7 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescription
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``argparse`` parser of every command, with help text and defaults."""
     from . import __version__
 
     ap = argparse.ArgumentParser(prog="tsmdob", description=DESCRIPTION, formatter_class=_Formatter)
@@ -433,6 +447,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The console script: parse ``argv``, run the command, and turn expected errors into one line on
+    stderr (exit 2; 130 on Ctrl-C). Returns the exit code."""
     args = build_parser().parse_args(argv)
     from .sim.result import SimulationError
 

@@ -114,6 +114,7 @@ class DesignResult:
     wall_time_s: float
 
     def to_dict(self) -> dict:
+        """The JSON form written to ``report.json`` (the history as a count)."""
         return {"structure": self.structure, "values": self.values, "certificate": self.certificate.to_dict(),
                 "score": self.score, "confirmation": self.confirmation, "settings": self.settings,
                 "evaluations": len(self.history), "wall_time_s": self.wall_time_s}
