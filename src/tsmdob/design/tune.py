@@ -316,7 +316,7 @@ def constraint_checks(res: DesignResult) -> list[str]:
                              ("tracking.peak_current_A.worst", st["current_limit_A"], "peak current [A]")):
         val = peak_voltage(c) if key is None else c[key]
         out.append(f"{what} {val:.4g} {'<=' if val <= limit else '>'} {limit:.4g}: "
-                   + ("held" if val <= limit else f"MISSED by {100 * (val / limit - 1):.0f} %"))
+                   + ("held" if val <= limit else f"MISSED by {100 * (val / limit - 1):.2g} %"))
     if c["diverged"]:
         out.append(f"{c['diverged']} runs diverged")
     return out
