@@ -209,3 +209,17 @@ def test_the_dynamic_coupling_example_is_a_valid_design_scenario():
     s, _, tables = scenario_and_options(path, {"design": DESIGN_DEFAULTS, "compare": COMPARE_DEFAULTS})
     assert s.coupling == "dynamic" and s.nominal_model == "dynamic" and s.q_relative_degree == 3
     assert tables["design"]["model"] == "dynamic"
+
+
+@pytest.mark.parametrize("name", ["pi", "pi_dob", "p_dob", "dyn"])
+def test_the_shipped_designs_reload_with_their_certificate(name):
+    # docs/designs/*: the README's tuned designs, as tsmdob design wrote them
+    import re
+    from pathlib import Path
+
+    folder = Path(__file__).parents[1] / "docs" / "designs" / name
+    s = load_scenario(folder / "tuned.toml")
+    model = re.search(r"certificate \((\w+) model", (folder / "report.md").read_text()).group(1)
+    structure = s.controller_names[0]
+    assert structure in STRUCTURES
+    assert certify_scenario(s, structure, model, s.uncertainty_margin).ok
