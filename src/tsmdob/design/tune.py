@@ -6,22 +6,23 @@ The search (common random numbers: the same plants for every candidate):
 1. each candidate (gains, and tau where the structure has a DOB, on a log scale) is
    first certified on the chosen design model over the whole coefficient box
    (:func:`tsmdob.robust.certify.certify`: the Edge Theorem without a DOB, Theorem 1 and
-   the exact test of delta(s; tau) with one); an uncertified candidate scores
-   :data:`UNCERTIFIED`;
+   the exact test of delta(s; tau) with one); otherwise it scores :data:`UNCERTIFIED`;
 2. a certified candidate runs the tracking test (the scenario's reference) and the hold
    test of :mod:`tsmdob.sweep.compare` (a hold and an input-disturbance step) on every
    drawn plant, on the fast path (the reduced plant at 10 us when the scenario's
    coupling is ``stall``, else the scenario's own plant); a candidate that beats the
    best score so far is scored again on the full plant and keeps that score (the reduced
    plant has no chain dynamics and misses the hunting of high-gain designs, so only
-   full-plant scores can win); its score is the median
+   full-plant scores can win), and must then run the tracking test on ``screen_samples``
+   more plants of the set (full plant) without diverging (the first-order certificate
+   does not see the chain's modes, which high gains destabilise); its score is the median
    (``objective = "rms"``) or the worst (``"worst"``) rms tracking error, plus
    :data:`PENALTY_PER_N` per newton of limit-cycle amplitude above the threshold and the
    same per unit of relative excess over the voltage limit (in any of the three tests,
    sensor noise included: a fast DOB on a high-order P_n amplifies it) and the current
    limit; tau is searched no lower than 4 engine steps;
-3. scipy's ``differential_evolution`` (seeded; global) then Nelder-Mead (local) minimise
-   the score;
+3. scipy's ``differential_evolution`` (seeded; global; the scenario's own gains are one
+   of its first members) then Nelder-Mead (local) minimise the score;
 4. the best design and the scenario's own Table 4 PI are confirmed on the scenario's full
    plant in all three tests of ``tsmdob compare``.
 """
@@ -79,7 +80,7 @@ STRUCTURES = {
 #: The ``[design]`` table's keys and defaults.
 DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
                    "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
-                   "design_step_s": 1e-5, "confirm_step_s": 1e-5}
+                   "design_step_s": 1e-5, "confirm_step_s": 1e-5, "screen_samples": 32}
 
 
 def candidate_scenario(scn, structure: str, values: dict):
@@ -170,7 +171,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
             d[key] = val
     v.choice("design.objective", d["objective"], ("rms", "worst"))
     v.choice("design.model", d["model"], DESIGN_MODELS)
-    for key in ("maxiter", "popsize", "local_maxfev"):
+    for key in ("maxiter", "popsize", "local_maxfev", "screen_samples"):
         d[key] = v.whole(f"design.{key}", d[key], 1)
     for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "confirm_step_s"):
         d[key] = v.positive(f"design.{key}", d[key], allow_inf=key.endswith("limit_V") or key.endswith("limit_A"))
@@ -185,6 +186,17 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     spec = sweep_spec(base, opts, samples, seed, margin=margin)
     settings = compare_settings(tables["compare"], scn)
     plants = [sample_plant(scn.params, vals) for _, vals, _ in draw_samples(spec, range(spec["samples"]))]
+    # the divergence screen: more draws from the same set, on which every new best must
+    # run the tracking test on the full plant without diverging (the first-order
+    # certificate does not see the chain's modes, which high gains can destabilise)
+    screen_spec = {**spec, "seed": spec["seed"] + 1, "samples": d["screen_samples"]}
+    screen = [scn.params, *(sample_plant(scn.params, vals) for _, vals, _ in
+                            draw_samples(screen_spec, range(d["screen_samples"])))]
+
+    def screen_diverged(cand) -> int:
+        ev = evaluate_controller(cand, cand.controllers()[structure], screen, settings, step_s=d["design_step_s"],
+                                 coupling=scn.coupling, noise_seed=nseed, tests=("tracking",))
+        return int(np.sum(ev["tracking"][0] != 0))
     fast = _fast_coupling(scn)
     echo(f"design: {structure} on {len(plants)} plants of the uncertainty set (margin {spec['margin']}), "
          f"objective {d['objective']} rms error, certificate on the {d['model']} model; search on the "
@@ -225,6 +237,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         cand = candidate_scenario(scn, structure, vals)
         cert = certify_scenario(cand, structure, d["model"], spec["margin"])
         J, summ, path = UNCERTIFIED, {}, None
+        screened = None
         if cert.ok:
             J, summ = scored(cand, fast, d["design_step_s"])
             path = fast
@@ -233,10 +246,15 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                 # plant misses the chain's dynamics, which matter at high gains
                 J, summ = scored(cand, scn.coupling, d["design_step_s"])
                 path = scn.coupling
-            if path == scn.coupling:
-                best_checked[0] = min(best_checked[0], J)
+            if path == scn.coupling and J < best_checked[0]:
+                screened = screen_diverged(cand)
+                if screened:
+                    J = UNCERTIFIED
+                else:
+                    best_checked[0] = J
         cache[key] = J
-        history.append({"values": vals, "certified": cert.ok, "score": J, "scored_on": path, **summ})
+        history.append({"values": vals, "certified": cert.ok, "screen_diverged": screened, "score": J,
+                        "scored_on": path, **summ})
         return J
 
     def report_progress(xk, convergence=None):
@@ -245,9 +263,12 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
             progress.write(f"  {len(history)} evaluations, best score {best:.5g}\n")
             progress.flush()
 
+    # the scenario's own gains start the search, so the design is never worse than them
+    x0 = np.clip(np.log10([max(getattr(scn.params.controller, n), 10.0 ** lo[k]) for k, n in enumerate(names)]),
+                 lo, hi)
     de = differential_evolution(score, list(zip(lo, hi, strict=True)), seed=seed, maxiter=d["maxiter"],
                                 popsize=d["popsize"], polish=False, init="latinhypercube", tol=1e-3,
-                                callback=report_progress)
+                                callback=report_progress, x0=x0)
     loc = minimize(score, de.x, method="Nelder-Mead",
                    options={"maxfev": d["local_maxfev"], "xatol": 1e-3, "fatol": 1e-6})
     x_best = loc.x if loc.fun <= de.fun else de.x
@@ -272,7 +293,8 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     res = DesignResult(structure, vals, tuned, cert, float(J_best), confirmation, history,
                        {**d, "samples": spec["samples"], "seed": seed, "margin": spec["margin"],
                         "fast_coupling": fast, "confirm_coupling": scn.coupling, "compare": settings,
-                        "baseline_controller": scn.params.controller},
+                        "baseline_controller": scn.params.controller, "screen_plants": len(screen),
+                        "screen_diverged": screen_diverged(tuned)},
                        time.perf_counter() - t_start)
     if out_dir is not None:
         write_design(res, out_dir)
@@ -302,6 +324,9 @@ def format_design(res: DesignResult) -> str:
     ratio = c["tuned"]["tracking.rms_error_N.worst"] / c["table4_pi"]["tracking.rms_error_N.worst"]
     lines += ["", f"worst-case rms tracking error, tuned / Table 4 PI: {ratio:.3f}"]
     lines += [f"confirmed on the full plant: {msg}" for msg in constraint_checks(res)]
+    st = res.settings
+    lines.append(f"divergence screen (tracking on {st['screen_plants']} more plants, full plant): "
+                 f"{st['screen_diverged']} diverged")
     return "\n".join(lines)
 
 
