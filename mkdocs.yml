@@ -57,7 +57,12 @@ markdown_extensions:
   - toc:
       permalink: true
   - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: [docs]
+      check_paths: true
 exclude_docs: |
   make_*.py
   examples/
   gallery_src/
+  designs/
+  controllers_table.md
