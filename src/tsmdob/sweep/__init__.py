@@ -6,7 +6,8 @@ PI+DOB), results kept chunk by chunk.
 * :mod:`.executors`: serial, process pool or Dask, all through ``concurrent.futures``;
 * :mod:`.store`: the Parquet chunk store and the settings file;
 * :mod:`.runner`: one chunk's simulations, and :func:`sweep` itself;
-* :mod:`.summary`: the summary table; :mod:`.replay`: one sample again, with plots.
+* :mod:`.summary`: the summary table; :mod:`.replay`: one sample again, with plots;
+* :mod:`.compare`: ``tsmdob compare``, the controllers in three tests on the same plants.
 
 Sample i's parameters come from the i-th child of ``numpy.random.SeedSequence(seed)
 .spawn(n)`` (uniform), or from row i of one Latin hypercube drawn from the root seed
@@ -19,6 +20,7 @@ directly; ``--resume`` skips chunks whose file exists, so a crash or Ctrl-C lose
 most the chunks in flight and never duplicates a row.
 """
 
+from .compare import compare, compare_summary, format_compare
 from .replay import replay
 from .runner import METRICS, SWEEP_DEFAULTS, sweep
 from .store import load_sweep
@@ -33,4 +35,5 @@ def sweep_plots(df, out_dir=None):
     return plots(df, out_dir)
 
 
-__all__ = ["sweep", "load_sweep", "summarize", "replay", "sweep_plots", "SWEEP_DEFAULTS", "METRICS"]
+__all__ = ["sweep", "load_sweep", "summarize", "replay", "sweep_plots", "SWEEP_DEFAULTS", "METRICS", "compare",
+           "compare_summary", "format_compare"]
