@@ -23,6 +23,7 @@ from tsmdob.sim.controllers import controller_label
 from tsmdob.sweep.compare import compare_settings, evaluate_controller, noise_seed
 from tsmdob.sweep.runner import SWEEP_DEFAULTS, sweep_spec
 from tsmdob.sweep.sampling import draw_samples, sample_plant
+from tsmdob.sweep.summary import finite_stats
 
 HERE = Path(__file__).parent
 STEP_S = 1e-5  # the full plant at 10 us: 0.5 % of a 2 us run's rms error (measured, README)
@@ -40,12 +41,6 @@ def rows_for(label, scn, name, plants, settings, nseed, step_s):
     return out
 
 
-def stat(a):
-    a = np.asarray(a, float)
-    a = a[np.isfinite(a)]
-    return (np.median(a), np.percentile(a, 95), np.max(a)) if a.size else (np.nan,) * 3
-
-
 COLS = (("tracking.rms_error_N", "rms error [N]"), ("tracking.max_error_N", "max error [N]"),
         ("disturbance.limit_cycle_amplitude_N", "limit cycle at the hold [N]"),
         ("disturbance.peak_deviation_N", "peak deviation after d [N]"), ("noise.voltage_noise_V", "voltage noise [V]"))
@@ -55,7 +50,7 @@ def table(rows, samples, title):
     lines = [f"**{title}** ({samples} plants; median / p95 / worst)", "",
              "| controller | " + " | ".join(h for _, h in COLS) + " | diverged |", "|---" * (len(COLS) + 2) + "|"]
     for r in rows:
-        cells = [" / ".join(f"{x:.3g}" for x in stat(r[k])) for k, _ in COLS]
+        cells = [" / ".join(f"{x:.3g}" for x in finite_stats(r[k])) for k, _ in COLS]
         lines.append(f"| {r['label']} | " + " | ".join(cells) + f" | {r['diverged']} |")
     return "\n".join(lines)
 

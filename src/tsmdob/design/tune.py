@@ -44,6 +44,7 @@ from ..robust.certify import DESIGN_MODELS, Certificate
 from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed
 from ..sweep.runner import scenario_and_options, sweep_spec
 from ..sweep.sampling import draw_samples, sample_plant
+from ..sweep.summary import finite_stats
 
 __all__ = ["Structure", "STRUCTURES", "DESIGN_DEFAULTS", "design", "DesignResult", "candidate_scenario",
            "certify_scenario", "UNCERTIFIED", "PENALTY_PER_N",
@@ -121,14 +122,13 @@ class DesignResult:
                 "evaluations": len(self.history), "wall_time_s": self.wall_time_s}
 
 
-def _summary(ev: dict, limits: dict) -> dict:
+def _summary(ev: dict) -> dict:
     """Median and worst of the tests' metrics over the plants (NaN-free), and diverged runs."""
     out = {"diverged": int(sum(int(np.sum(ev[t][0] != 0)) for t in ev))}
     for test, (_, _, m) in ev.items():
         for k, a in m.items():
-            a = a[np.isfinite(a)]
-            out[f"{test}.{k}.median"] = float(np.median(a)) if a.size else math.nan
-            out[f"{test}.{k}.worst"] = float(np.max(a)) if a.size else math.nan
+            median, _, worst = finite_stats(a)
+            out[f"{test}.{k}.median"], out[f"{test}.{k}.worst"] = median, worst
     return out
 
 
@@ -218,7 +218,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     def scored(cand, coupling, step):
         ev = evaluate_controller(cand, cand.controllers()[structure], plants, settings, step_s=step,
                                  coupling=coupling, noise_seed=nseed)
-        summ = _summary(ev, {})
+        summ = _summary(ev)
         if summ["diverged"]:
             return UNCERTIFIED, summ
         J = summ["tracking.rms_error_N." + ("median" if d["objective"] == "rms" else "worst")]
@@ -289,7 +289,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     for label, sc, name in (("table4_pi", pi_base, "pi"), ("tuned", tuned, structure)):
         ev = evaluate_controller(sc, sc.controllers()[name], plants, settings, step_s=d["confirm_step_s"],
                                  noise_seed=nseed)
-        confirmation[label] = _summary(ev, {})
+        confirmation[label] = _summary(ev)
     res = DesignResult(structure, vals, tuned, cert, float(J_best), confirmation, history,
                        {**d, "samples": spec["samples"], "seed": seed, "margin": spec["margin"],
                         "fast_coupling": fast, "confirm_coupling": scn.coupling, "compare": settings,
@@ -356,27 +356,17 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
     (full plant, the confirmation step), for the tracking and disturbance tests; saved as
     ``design_<test>.png`` in ``out_dir`` when given."""
     from ..plots.compare import compare_trace_figure
-    from ..sim import simulate
     from ..sim.controllers import controller_label
-    from ..sim.result import SimulationError
-    from ..sweep.compare import inputs_for
+    from ..sweep.compare import trace_runs
 
     s = res.scenario
-    pi_base = dataclasses.replace(s, params=s.params.replace(controller=res.settings["baseline_controller"]),
-                                  controller=("pi",))
+    pi_base = candidate_scenario(s, "pi", dataclasses.asdict(res.settings["baseline_controller"]))
+    runs = {"Table 4 PI": (pi_base, pi_base.controllers()["pi"]),
+            f"tuned {controller_label(res.structure)}": (s, s.controllers()[res.structure])}
     figs = {}
-    for test in ("tracking", "disturbance"):
-        runs = {}
-        for label, sc, name in (("Table 4 PI", pi_base, "pi"),
-                                (f"tuned {controller_label(res.structure)}", s, res.structure)):
-            ref, T, dist = inputs_for(sc, res.settings["compare"], test)
-            try:
-                runs[label] = simulate(sc.params, sc.controllers()[name], ref, T, coupling=sc.coupling,
-                                       step_s=res.settings["confirm_step_s"], output_dt_s=sc.output_dt_s,
-                                       disturbance=dist)
-            except SimulationError as exc:
-                runs[label] = exc
-        figs[test] = compare_trace_figure(runs, test)
+    for test, results in trace_runs(runs, res.settings["compare"], step_s=res.settings["confirm_step_s"],
+                                    tests=("tracking", "disturbance")).items():
+        figs[test] = compare_trace_figure(results, test)
         if out_dir is not None:
             figs[test].savefig(Path(out_dir) / f"design_{test}.png", dpi=110)
     return figs

@@ -39,12 +39,10 @@ def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
     parts = _loop_parts(ctrl)
     if parts is None:
         return None
-    from ..robust.uncertainty import PhysicalUncertainty
 
     margin = s.uncertainty_margin if margin is None else margin
     nominal = s.nominal or s.params
-    phys = s.physical_uncertainty() or PhysicalUncertainty.around(s.params, nominal, margin=margin)
-    unc = coefficient_box(phys, model, motor_extras(s.params, nominal, margin=margin))
+    unc = coefficient_box(s.uncertainty_set(margin), model, motor_extras(s.params, nominal, margin=margin))
     C, Q, Pn = parts
     return certify(C, unc, Pn if Pn is not None else design_plant(s.design, model), Q, model=model)
 

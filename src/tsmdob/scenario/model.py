@@ -139,6 +139,18 @@ class Scenario:
 
         return PhysicalUncertainty(self.params, dict(self.uncertainty))
 
+    def uncertainty_set(self, margin: float | None = None):
+        """The scenario's uncertainty set: its ``[uncertainty]`` box as given, or else the
+        box spanned by the plant and the nominal, widened by ``margin`` (default
+        :attr:`uncertainty_margin`)."""
+        given = self.physical_uncertainty()
+        if given is not None:
+            return given
+        from ..robust.uncertainty import PhysicalUncertainty
+
+        margin = self.uncertainty_margin if margin is None else margin
+        return PhysicalUncertainty.around(self.params, self.nominal or self.params, margin=margin)
+
     @property
     def controller_names(self) -> tuple:
         """The registered controllers this scenario runs, in order."""

@@ -36,10 +36,11 @@ from ..sim.metrics import limit_cycle
 from ..sim.references import Ramp
 from .runner import run_spec, scenario_and_options, sweep_spec
 from .sampling import draw_samples, sample_plant
+from .summary import finite_stats
 
 __all__ = ["compare", "COMPARE_DEFAULTS", "TESTS", "TEST_METRICS", "SUMMARY_METRICS", "compare_summary",
            "format_compare", "default_controllers", "inputs_for", "metrics_for", "compare_traces",
-           "evaluate_controller", "compare_settings", "noise_seed"]
+           "evaluate_controller", "compare_settings", "noise_seed", "compared_scenario", "trace_runs"]
 
 #: The ``[compare]`` table's keys and defaults (``hold_N = nan``: the scenario's operating point).
 COMPARE_DEFAULTS = {"hold_N": float("nan"), "ramp_s": 0.02, "hold_duration_s": 0.8, "disturbance_time_s": 0.5,
@@ -123,24 +124,22 @@ def inputs_for(scn, settings: dict, test: str, seed: int = 0):
 
 def metrics_for(test: str, time, reference, force, voltage, current, settings: dict) -> dict:
     """The metrics of :data:`TEST_METRICS` for one run's recorded channels."""
-    t = np.asarray(time, float)
+    t, u = np.asarray(time, float), np.asarray(voltage, float)
     e = np.asarray(force, float) - np.asarray(reference, float)
+    out = {"peak_voltage_V": float(np.max(np.abs(u)))}
     if test == "tracking":
-        return {"rms_error_N": float(np.sqrt(np.mean(e**2))), "max_error_N": float(np.max(np.abs(e))),
-                "rms_voltage_V": float(np.sqrt(np.mean(np.square(voltage)))),
-                "peak_voltage_V": float(np.max(np.abs(voltage))),
-                "peak_current_A": float(np.max(np.abs(current)))}
-    td = settings["disturbance_time_s"]
-    if test == "disturbance":
+        out.update(rms_error_N=float(np.sqrt(np.mean(e**2))), max_error_N=float(np.max(np.abs(e))),
+                   rms_voltage_V=float(np.sqrt(np.mean(u**2))), peak_current_A=float(np.max(np.abs(current))))
+    elif test == "disturbance":
+        td = settings["disturbance_time_s"]
         before = (t >= 0.5 * td) & (t < td)
         amp, freq = limit_cycle(t[before], e[before], 1.0)
-        return {"limit_cycle_amplitude_N": float(amp), "limit_cycle_frequency_Hz": float(freq),
-                "peak_deviation_N": float(np.max(np.abs(e[t >= td]))),
-                "peak_voltage_V": float(np.max(np.abs(voltage)))}
-    late = t >= 0.5 * settings["noise_duration_s"]
-    return {"voltage_noise_V": float(np.std(np.asarray(voltage, float)[late])),
-            "noise_rms_error_N": float(np.sqrt(np.mean(e[late] ** 2))),
-            "peak_voltage_V": float(np.max(np.abs(voltage)))}
+        out.update(limit_cycle_amplitude_N=float(amp), limit_cycle_frequency_Hz=float(freq),
+                   peak_deviation_N=float(np.max(np.abs(e[t >= td]))))
+    else:
+        late = t >= 0.5 * settings["noise_duration_s"]
+        out.update(voltage_noise_V=float(np.std(u[late])), noise_rms_error_N=float(np.sqrt(np.mean(e[late] ** 2))))
+    return out
 
 
 def noise_seed(spec) -> int:
@@ -189,6 +188,20 @@ def run_compare_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     return rows
 
 
+def compared_scenario(config=None, controllers=None):
+    """(scenario with the compared controllers, its [sweep] options, its validated test
+    settings) of a comparison; ``controllers`` default to :func:`default_controllers`."""
+    scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS})
+    names = tuple(controllers) if controllers else default_controllers()
+    for name in names:
+        v.choice("compare.controllers", name, tuple(CONTROLLERS))
+    if "open_loop" in names:
+        raise ValueError("compare runs closed-loop tests; 'open_loop' reads the reference as volts and cannot "
+                         "take part")
+    scn = scn.replace_controller(names)
+    return scn, opts, compare_settings(tables["compare"], scn)
+
+
 def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdob-compare",
             workers: int | None = None, seed: int = 0, scheduler=None, resume: bool = False,
             method: str | None = None, margin: float | None = None, step_s: float | None = None,
@@ -202,15 +215,7 @@ def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdo
     (columns sample_id, test, controller, status, message, the sample's parameters and the
     test's metrics); the chunks are in ``out_dir`` and a killed run resumes with
     ``resume=True``."""
-    scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS})
-    names = tuple(controllers) if controllers else default_controllers()
-    for name in names:
-        v.choice("compare.controllers", name, tuple(CONTROLLERS))
-    if "open_loop" in names:
-        raise ValueError("compare runs closed-loop tests; 'open_loop' reads the reference as volts and cannot "
-                         "take part")
-    scn = scn.replace_controller(names)
-    settings = compare_settings(tables["compare"], scn)
+    scn, opts, settings = compared_scenario(config, controllers)
     spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size)
     spec = {"kind": "compare", **spec, "compare": settings}
     return run_spec(spec, out_dir, run_compare_chunk, resume=resume, workers=workers, scheduler=scheduler,
@@ -228,11 +233,9 @@ def compare_summary(df):
         sub = df[df["controller"] == name]
         row = {("diverged runs", ""): int((sub["status"] != "ok").sum())}
         for test, metric, head in SUMMARY_METRICS:
-            x = sub.loc[sub["test"] == test, metric].to_numpy(float)
-            x = x[np.isfinite(x)]
-            stats = (np.median(x), np.percentile(x, 95), np.max(x)) if x.size else (np.nan,) * 3
+            stats = finite_stats(sub.loc[sub["test"] == test, metric])
             for stat, val in zip(("median", "p95", "worst"), stats, strict=True):
-                row[(head, stat)] = float(val)
+                row[(head, stat)] = val
         out[name] = row
     table = pd.DataFrame.from_dict(out, orient="index")
     table.columns = pd.MultiIndex.from_tuples(table.columns)
@@ -251,27 +254,30 @@ def format_compare(table, samples: int | None = None) -> str:
     return "\n".join(lines)
 
 
+def trace_runs(runs: dict, settings: dict, *, step_s: float, seed: int = 0, tests=TESTS) -> dict:
+    """test -> {label: SimulationResult, or the SimulationError of a run that diverged} for
+    ``runs`` = {label: (scenario, controller object)}, each on its scenario's own plant in
+    the tests of ``settings`` (noise as :func:`compare` with this ``seed``)."""
+    from ..sim import simulate
+    from ..sim.result import SimulationError
+
+    out = {}
+    for test in tests:
+        out[test] = {}
+        for label, (sc, ctrl) in runs.items():
+            ref, T, dist = inputs_for(sc, settings, test, noise_seed({"seed": seed}))
+            try:
+                out[test][label] = simulate(sc.params, ctrl, ref, T, coupling=sc.coupling, step_s=step_s,
+                                            output_dt_s=sc.output_dt_s, disturbance=dist)
+            except SimulationError as exc:  # reported in the figure; the other runs are drawn
+                out[test][label] = exc
+    return out
+
+
 def compare_traces(config=None, controllers=None, *, seed: int = 0, step_s: float | None = None) -> dict:
     """test -> {controller: SimulationResult, or the SimulationError of a run that
     diverged} on the scenario's own plant, for the trace figures (same settings and noise
     as :func:`compare` with this ``seed``)."""
-    from ..sim import simulate
-    from ..sim.result import SimulationError
-
-    scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS})
-    names = tuple(controllers) if controllers else default_controllers()
-    scn = scn.replace_controller(names)
-    settings = compare_settings(tables["compare"], scn)
-    step = step_s or opts["step_s"]
-    out = {}
-    ctrls = scn.controllers()
-    for test in TESTS:
-        ref, T, dist = inputs_for(scn, settings, test, noise_seed({"seed": seed}))
-        out[test] = {}
-        for name, ctrl in ctrls.items():
-            try:
-                out[test][name] = simulate(scn.params, ctrl, ref, T, coupling=scn.coupling, step_s=step,
-                                           output_dt_s=scn.output_dt_s, disturbance=dist)
-            except SimulationError as exc:  # reported in the figure; the other controllers are drawn
-                out[test][name] = exc
-    return out
+    scn, opts, settings = compared_scenario(config, controllers)
+    runs = {name: (scn, ctrl) for name, ctrl in scn.controllers().items()}
+    return trace_runs(runs, settings, step_s=step_s or opts["step_s"], seed=seed)

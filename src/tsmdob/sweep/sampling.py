@@ -13,10 +13,7 @@ __all__ = ["uncertainty_set", "draw_samples", "sample_plant"]
 def uncertainty_set(s: Scenario, margin: float) -> PhysicalUncertainty:
     """The scenario's ``[uncertainty]`` box as given (``margin`` unused), or else the box
     spanned by its plant and nominal values, widened by ``margin``."""
-    given = s.physical_uncertainty()
-    if given is not None:
-        return given
-    return PhysicalUncertainty.around(s.params, s.nominal or s.params, margin=margin)
+    return s.uncertainty_set(margin)
 
 
 def draw_samples(spec: dict, ids) -> list[tuple[int, dict, str]]:

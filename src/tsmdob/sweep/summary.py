@@ -7,7 +7,14 @@ import numpy as np
 from ..sim.controllers import controller_label
 from .runner import METRICS
 
-__all__ = ["summarize", "controllers_in"]
+__all__ = ["summarize", "controllers_in", "finite_stats"]
+
+
+def finite_stats(x) -> tuple[float, float, float]:
+    """(median, 95th percentile, worst = max) of the finite values of ``x``; NaNs if none."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return (float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x))) if x.size else (np.nan,) * 3
 
 
 def controllers_in(df) -> list[str]:
@@ -27,9 +34,7 @@ def summarize(df) -> str:
     for m in METRICS:
         row = f"{m:<30s}"
         for key in keys:
-            x = df[f"{key}_{m}"].to_numpy(float)
-            x = x[np.isfinite(x)]
-            vals = (np.median(x), np.percentile(x, 95), np.max(x)) if x.size else (np.nan,) * 3
+            vals = finite_stats(df[f"{key}_{m}"].to_numpy(float))
             row += "".join(f"{val:>{w}.4g}" for val, w in zip(vals, (14, 9, 9), strict=True))
         lines.append(row)
     first, first_label = keys[0], labels[0]
