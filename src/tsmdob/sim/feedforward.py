@@ -204,7 +204,7 @@ class HysteresisInverse(CapstanFeedforward):
         Python stays cheap at 1 us steps) and interpolated."""
         t, r = np.asarray(t, float), np.asarray(r, float)
         every = max(1, int(round(1e-5 / (t[1] - t[0])))) if t.size > 1 else 1
-        idx = np.r_[np.arange(0, t.size, every), t.size - 1] if (t.size - 1) % every else np.arange(0, t.size, every)
+        idx = np.unique(np.r_[np.arange(0, t.size, every), t.size - 1])  # the last point always
         return np.interp(t, t[idx], branch_state(r[idx], self.transition_N))
 
     def branch_step(self, s_prev, r_prev, r, sample_time_s: float) -> float:
