@@ -45,9 +45,9 @@ from .layout import (  # noqa: E402
 )
 from .registry import DRIVES, HOOKS, SPRINGS, kernel_type, register_variant  # noqa: E402
 from .spring import LINEAR, TENSION_ONLY  # noqa: E402
-from .trapezoid import run_trapezoid  # noqa: E402
+from .trapezoid import run_adaptive, run_trapezoid  # noqa: E402
 
-__all__ = ["run_trapezoid", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
+__all__ = ["run_trapezoid", "run_adaptive", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
            "DynamicPlant", "register_variant", "kernel_type", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "DRIVES", "DAHL",
            "LUGRE", "COULOMB", "FRICTION_LAWS", "LINEAR", "TENSION_ONLY", "SPRINGS", "SEG", "SEGMENT_PARAMS",
            "diag_size", "STEP", "INP", "DIAG", "COL", "NCOL_FIXED", "STATUS_MESSAGES", "record_width"]

@@ -6,7 +6,7 @@ from numba import njit, prange
 from numba.extending import overload
 
 from .play import run_play_chain
-from .trapezoid import run_trapezoid
+from .trapezoid import run_adaptive, run_trapezoid
 
 
 def from_vector(proto, pars):
@@ -36,6 +36,19 @@ def run_batch(proto, pars, phi, M1, M2, Cc, Dc, inputs, states, settings, n_step
     for b in prange(nb):
         st, done = run_trapezoid(from_vector(proto, pars[b]), phi[b], M1[b], M2[b], Cc[b], Dc[b], inputs, states[b],
                                  settings[b], n_steps, record_every, rec[b], record_level, diag[b])
+        status[b] = st
+        steps_done[b] = done
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def run_batch_adaptive(proto, pars, phi, M1, M2, Cc, Dc, inputs, states, settings, n_steps, record_every, rec,
+                       record_level, status, steps_done, diag):
+    """:func:`run_batch` with adaptive steps (:func:`~tsmdob.kernels.trapezoid.run_adaptive`): M1[b], M2[b]
+    hold plant b's controller matrices for each step size."""
+    nb = pars.shape[0]
+    for b in prange(nb):
+        st, done = run_adaptive(from_vector(proto, pars[b]), phi[b], M1[b], M2[b], Cc[b], Dc[b], inputs, states[b],
+                                settings[b], n_steps, record_every, rec[b], record_level, diag[b])
         status[b] = st
         steps_done[b] = done
 

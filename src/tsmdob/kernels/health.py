@@ -18,6 +18,8 @@ def reset_diagnostics(diag):
     diag[DIAG.newton_max] = 0.0
     diag[DIAG.newton_total] = 0.0
     diag[DIAG.failure_time_s] = -1.0
+    diag[DIAG.steps] = 0.0
+    diag[DIAG.steps_rejected] = 0.0
     for j in range(N_DIAG, diag.shape[0]):
         diag[j] = 0.0
 

@@ -29,9 +29,10 @@ SEGMENT_PARAMS = ("m", "b", "k", "sigma", "mu_c", "L", "R", "k_emf", "k_torque",
                   "T0", "mu_s", "v_s", "sigma_1", "sigma_2", "v_reg", "rho_r", "h_c", "J_r", "B_r", "K_env", "D_env")
 SEG = index("SegmentParam", SEGMENT_PARAMS)
 
-#: Engine settings: step h [s], Newton force tolerance [N], Newton iteration cap,
-#: divergence limit on |T_in|, |T_out| [N].
-STEP_SETTINGS = ("h", "force_tol", "max_iter", "tension_limit")
+#: Engine settings: step h [s] (the smallest step of an adaptive run), Newton force tolerance
+#: [N], Newton iteration cap, divergence limit on |T_in|, |T_out| [N], the adaptive step's
+#: local error tolerance [N] and its largest step as a power of two of h (0: fixed step).
+STEP_SETTINGS = ("h", "force_tol", "max_iter", "tension_limit", "error_tol", "max_level")
 STEP = index("StepSetting", STEP_SETTINGS)
 
 #: Exogenous inputs, one row per step: the reference r [N], a voltage added to the
@@ -53,10 +54,12 @@ NCOL_FIXED = len(RECORD_COLUMNS)
 SEGMENT_BLOCKS = (("tension", "friction", "dahl"), ("position", "velocity"))
 
 #: Diagnostics the engine fills: first time a tension < 0 (or -1), minimum tension,
-#: max and total Newton iterations, time of failure (or -1).
+#: max and total Newton iterations (over all attempted steps), time of failure (or -1), steps
+#: accepted and steps rejected (adaptive stepping; an engine without it counts no steps).
 #: After these, one entry per segment spring T_1..T_f: the time it spent slack (a
 #: tension-only spring at zero force) or pushing (a linear spring below zero), s.
-DIAGNOSTICS = ("first_negative_tension_s", "min_tension_N", "newton_max", "newton_total", "failure_time_s")
+DIAGNOSTICS = ("first_negative_tension_s", "min_tension_N", "newton_max", "newton_total", "failure_time_s", "steps",
+               "steps_rejected")
 DIAG = index("Diagnostic", DIAGNOSTICS)
 N_DIAG = len(DIAGNOSTICS)
 

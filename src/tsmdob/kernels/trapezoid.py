@@ -167,13 +167,62 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     state): the fixed columns, then for ``record_level`` >= 1 the tensions, frictions
     and Dahl states, for ``record_level`` >= 2 also q and v.
     Returns (status, steps done); status codes in ``layout.STATUS_MESSAGES``.
+    This is :func:`run_adaptive` with one step size (settings[STEP.max_level] is ignored).
+    """
+    nc = M1.shape[0]
+    fixed = settings.copy()
+    fixed[STEP.max_level] = 0.0
+    return run_adaptive(plant, phi, M1.reshape((1, nc, nc)), M2.reshape((1, nc, 2)), Cc, Dc, inputs, state, fixed,
+                        n_steps, record_every, rec, record_level, diag)
+
+
+@njit(cache=True, error_model="numpy")
+def local_error(plant, v_prev, v, v1, h_prev, h):
+    """Estimated local error of the step, in N: the trapezoidal rule's position error
+    e_j = (h^3 / 12) v_j'' (v'' from the divided difference of v at the last three step
+    ends), taken to the springs' tensions, max over k |e_1|, k |e_{j+1} - e_j|, k |e_f|."""
+    f = v.shape[0]
+    c = plant.k * h * h * h / 12.0 * 2.0 / (h + h_prev)
+    worst = 0.0
+    e_left = 0.0
+    for j in range(f):
+        e = c * ((v1[j] - v[j]) / h - (v[j] - v_prev[j]) / h_prev)
+        d = abs(e - e_left)
+        if d > worst:
+            worst = d
+        e_left = e
+    if abs(e_left) > worst:
+        worst = abs(e_left)
+    return worst
+
+
+@njit(cache=True, error_model="numpy")
+def run_adaptive(plant, phi, M1s, M2s, Cc, Dc, inputs, state, settings, n_steps, record_every, rec, record_level,
+                 diag):
+    """Advance the run over ``n_steps`` base steps of settings[STEP.h] with steps of
+    h 2^l, l = 0 .. settings[STEP.max_level], chosen by the local error estimate
+    (:func:`local_error`, bounded by settings[STEP.error_tol] in N); ``M1s[l]``,
+    ``M2s[l]`` are the controller's trapezoidal matrices for the step h 2^l.
+
+    A step is rejected and retried at half the size when its error estimate exceeds the
+    tolerance, its Newton iteration fails (at l > 0 after 12 iterations), or an input
+    row is not linear across it (its midpoint row differs from the mean of its end rows
+    by more than the tolerance, in the inputs' own units: a step or a jump in r, the
+    voltage or the measured-force input); it is doubled after two steps below 1/16 of
+    the tolerance. ``inputs`` has one row per base step; rows of ``rec`` are written
+    every ``record_every`` base steps, linearly interpolated between the ends of a step
+    that spans them (the reference column is the input's own value). With max_level 0
+    every step is h and nothing is interpolated.
+    Returns (status, base steps done); status codes in ``layout.STATUS_MESSAGES``.
     """
     f = phi.shape[0]
-    nc = M1.shape[0]
+    nc = M1s.shape[1]
     k = plant.k
     L, R = plant.L, plant.R
-    h, ftol, max_iter, t_lim = (settings[STEP.h], settings[STEP.force_tol], int(settings[STEP.max_iter]),
-                                settings[STEP.tension_limit])
+    h0, ftol, max_iter, t_lim = (settings[STEP.h], settings[STEP.force_tol], int(settings[STEP.max_iter]),
+                                 settings[STEP.tension_limit])
+    max_level = min(int(settings[STEP.max_level]), M1s.shape[0] - 1)
+    etol = settings[STEP.error_tol]
     q = state[0:f].copy()
     v = state[f:2 * f].copy()
     z = state[2 * f:3 * f].copy()
@@ -201,6 +250,7 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     dq = np.empty(n)
     dq_old = np.zeros(n)
     v_prev = np.zeros(f)
+    v_back = np.zeros(f)  # v_prev as the predictor needs it for a step of another size
     om_prev = 0.0
     fresh = False
     res = np.empty(n)
@@ -212,12 +262,17 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     work = np.empty(n)
     e_0 = np.zeros(n)
     xpred = np.empty(nc)
-    gu = controller_feedthrough(M1, M2, Cc, Dc)  # from y(n+1) into u(n+1)
-    inv_a = 1.0 / (L / h + 0.5 * R)
-    gi = inv_a * 0.5 * gu  # from y(n+1) into i(n+1)
-    inv_h = 1.0 / h
+    # per level: the feedthrough from y(n+1) into u(n+1) and i(n+1), and 1 / (L/h + R/2)
+    gu_l = np.empty(max_level + 1)
+    inv_a_l = np.empty(max_level + 1)
+    for lv in range(max_level + 1):
+        gu_l[lv] = controller_feedthrough(M1s[lv], M2s[lv], Cc, Dc)
+        inv_a_l[lv] = 1.0 / (L / (h0 * 2.0**lv) + 0.5 * R)
+    adaptive = max_level > 0
+    width = rec.shape[1]
+    rows = np.empty((2, width))  # the record rows at the last two step ends (adaptive runs)
 
-    y = distal_force(plant, q, thr, omr, h)[0]
+    y = distal_force(plant, q, thr, omr, h0)[0]
     ym = y + inputs[0, INP.measurement]  # what the controller sees
     r = inputs[0, INP.reference]
     u, dh = controller_outputs(Cc, Dc, xc, r, ym)
@@ -226,9 +281,15 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
     reset_diagnostics(diag)
     row = 0
     status = 0
-    step = 0
-    for step in range(n_steps + 1):
-        t = step * h
+    idx = 0  # base steps done
+    idx_last = 0  # where the last step began
+    level = 0
+    calm = 0  # steps in a row far below the tolerance
+    h_prev = h0
+    have_prev = False
+    cur = 0
+    while True:
+        t = idx * h0
         T_in = drive_tension(plant, q, i_a, th)
         if fresh:
             # the last Newton residual was evaluated at exactly this state: reuse its forces
@@ -240,82 +301,147 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
             qd, vd = distal_position(plant, thr, omr)
             segment_forces(plant, q, v, z, T_in, phi, G0, T0, F0, kt0, qd, vd)
         status = step_health(diag, t, T_in, T0, i_a, y, u, t_lim)
-        if step % record_every == 0 or status != 0:
-            if row < rec.shape[0]:
-                record_row(rec, row, t, r, y, u, dh, i_a, T_in, 0.0, th, om, drive_proximal(plant, q, th),
-                           -distal_position(plant, thr, omr)[0], T0, F0, z, q, v, record_level)
+        if adaptive:
+            record_row(rows, cur, t, r, y, u, dh, i_a, T_in, 0.0, th, om, drive_proximal(plant, q, th),
+                       -distal_position(plant, thr, omr)[0], T0, F0, z, q, v, record_level)
+            j_rec = (idx_last // record_every + 1) * record_every  # record points the last step spanned
+            while j_rec < idx and row < rec.shape[0]:
+                a = (j_rec - idx_last) / (idx - idx_last)
+                for c in range(width):
+                    rec[row, c] = (1.0 - a) * rows[1 - cur, c] + a * rows[cur, c]
+                rec[row, 0] = j_rec * h0
+                rec[row, 1] = inputs[j_rec, INP.reference]
                 row += 1
+                j_rec += record_every
+        if idx % record_every == 0 or status != 0:
+            if row < rec.shape[0]:
+                if adaptive:
+                    for c in range(width):
+                        rec[row, c] = rows[cur, c]
+                else:
+                    record_row(rec, row, t, r, y, u, dh, i_a, T_in, 0.0, th, om, drive_proximal(plant, q, th),
+                               -distal_position(plant, thr, omr)[0], T0, F0, z, q, v, record_level)
+                row += 1
+        cur = 1 - cur
         if status != 0:
             diag[DIAG.failure_time_s] = t
             break
-        if step == n_steps:
+        if idx >= n_steps:
             break
-        count_slack(diag, T0, kt0, h)
 
-        # ---- quantities at n that the step needs ---------------------------
-        r1 = inputs[step + 1, INP.reference]
-        m1 = inputs[step + 1, INP.measurement]
-        u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, ym, xpred) + inputs[step + 1, INP.voltage] + gu * m1
-        ic, di_x, H0 = drive_begin(plant, v, i_a, om, T_in, inv_a, h, u + u0)
-        H0r = plant.rho_r * T0[f - 1] - plant.h_c * y - plant.B_r * omr  # the joint's torque (3), if any
+        # ---- the step: the largest allowed size, halved until it is accepted -------
+        lv = level
+        while lv > 0 and (idx + (1 << lv) > n_steps):
+            lv -= 1
+        while True:
+            m = 1 << lv
+            if lv > 0:  # an input that is not linear across the step: take a smaller one
+                mid = idx + m // 2
+                jump = False
+                for c in range(inputs.shape[1]):
+                    if abs(inputs[mid, c] - 0.5 * (inputs[idx, c] + inputs[idx + m, c])) > etol:
+                        jump = True
+                if jump:
+                    lv -= 1
+                    diag[DIAG.steps_rejected] += 1
+                    continue
+            h = h0 * m
+            inv_h = 1.0 / h
+            M1 = M1s[lv]
+            M2 = M2s[lv]
+            gu = gu_l[lv]
+            inv_a = inv_a_l[lv]
+            gi = inv_a * 0.5 * gu  # from y(n+1) into i(n+1)
+            # ---- quantities at n that the step needs ---------------------------
+            r1 = inputs[idx + m, INP.reference]
+            m1 = inputs[idx + m, INP.measurement]
+            u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, ym, xpred) + inputs[idx + m, INP.voltage] + gu * m1
+            ic, di_x, H0 = drive_begin(plant, v, i_a, om, T_in, inv_a, h, u + u0)
+            H0r = plant.rho_r * T0[f - 1] - plant.h_c * y - plant.B_r * omr  # the joint's torque (3), if any
 
-        # ---- Newton on the step displacements --------------------------------
-        drive_predict(plant, dq, om, om_prev, h, step == 0)
-        distal_predict(plant, dq, omr, omr_prev, h, step == 0)
-        for j in range(f):
-            dq[off + j] = 0.5 * h * (3.0 * v[j] - v_prev[j]) if step > 0 else h * v[j]
-        it = 0
-        converged = False
-        fresh = False
-        norm_prev = np.inf
-        alpha = 1.0
-        while it < max_iter:
-            it += 1
-            T_in1, dTin_x, dTin_q1, dTin_f, _, di_f, dF_th = step_residual(
-                plant, phi, dq, q, v, z, G0, h, ic, di_x, gi, th, om, H0, thr, omr, H0r, q1, v1, z1, dz1, G1, T1, F1,
-                kt1, res)
-            norm = residual_norm(plant, res)
-            if not math.isfinite(norm):
-                break
-            if norm <= ftol:
-                converged = True
-                fresh = True
-                break
-            if norm > norm_prev and alpha > 1.0 / 1024.0:
-                # no decrease: back-track along the last Newton step
-                alpha *= 0.5
-                for j in range(n):
-                    dq[j] = dq_old[j] + alpha * p_n[j]
-                continue
+            # ---- Newton on the step displacements, from the extrapolated velocities --
+            first = not have_prev
+            if h == h_prev:
+                om_b, omr_b = om_prev, omr_prev
+                for j in range(f):
+                    v_back[j] = v_prev[j]
+            else:  # the previous velocities that make the hooks' 0.5 h (3 v - v_b) extrapolate linearly
+                ratio = h / h_prev
+                om_b = om - (om - om_prev) * ratio
+                omr_b = omr - (omr - omr_prev) * ratio
+                for j in range(f):
+                    v_back[j] = v[j] - (v[j] - v_prev[j]) * ratio
+            drive_predict(plant, dq, om, om_b, h, first)
+            distal_predict(plant, dq, omr, omr_b, h, first)
+            for j in range(f):
+                dq[off + j] = 0.5 * h * (3.0 * v[j] - v_back[j]) if not first else h * v[j]
+            it = 0
+            converged = False
+            fresh = False
+            norm_prev = np.inf
             alpha = 1.0
-            norm_prev = norm
-            for j in range(n):
-                dq_old[j] = dq[j]
-            kappa = step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f,
-                                  dF_th, lo, di, up)
-            for j in range(n):
-                res[j] = -res[j]
-            solve_bordered(lo, di, up, kappa, res, p_n, e_0, w, work)
-            big = 0.0
-            for j in range(n):
-                dq[j] += p_n[j]
-                scale = k * (distal_unknown_weight(plant) if j >= n - nd else drive_unknown_weight(plant, j))
-                if abs(p_n[j]) * scale > big:
-                    big = abs(p_n[j]) * scale
-            if not math.isfinite(big):
+            it_cap = max_iter if lv == 0 else min(max_iter, 12)
+            while it < it_cap:
+                it += 1
+                T_in1, dTin_x, dTin_q1, dTin_f, _, di_f, dF_th = step_residual(
+                    plant, phi, dq, q, v, z, G0, h, ic, di_x, gi, th, om, H0, thr, omr, H0r, q1, v1, z1, dz1, G1, T1,
+                    F1, kt1, res)
+                norm = residual_norm(plant, res)
+                if not math.isfinite(norm):
+                    break
+                if norm <= ftol:
+                    converged = True
+                    fresh = True
+                    break
+                if norm > norm_prev and alpha > 1.0 / 1024.0:
+                    # no decrease: back-track along the last Newton step
+                    alpha *= 0.5
+                    for j in range(n):
+                        dq[j] = dq_old[j] + alpha * p_n[j]
+                    continue
+                alpha = 1.0
+                norm_prev = norm
+                for j in range(n):
+                    dq_old[j] = dq[j]
+                kappa = step_jacobian(plant, phi, h, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x,
+                                      di_f, dF_th, lo, di, up)
+                for j in range(n):
+                    res[j] = -res[j]
+                solve_bordered(lo, di, up, kappa, res, p_n, e_0, w, work)
+                big = 0.0
+                for j in range(n):
+                    dq[j] += p_n[j]
+                    scale = k * (distal_unknown_weight(plant) if j >= n - nd else drive_unknown_weight(plant, j))
+                    if abs(p_n[j]) * scale > big:
+                        big = abs(p_n[j]) * scale
+                if not math.isfinite(big):
+                    break
+                if big <= 1e-3 * ftol:
+                    converged = True  # the update is below what the residual can resolve
+                    break
+            count_iterations(diag, it)
+            if converged and not fresh:  # z1, v1, q1 belong to an earlier iterate: advance to the accepted dq
+                segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1)
+            err = np.inf
+            if converged and adaptive and have_prev:
+                err = local_error(plant, v_prev, v, v1, h_prev, h)
+            if lv == 0 or (converged and err <= etol):  # accepted (at the smallest step, whatever its error)
+                calm = calm + 1 if err <= etol / 16.0 else 0
                 break
-            if big <= 1e-3 * ftol:
-                converged = True  # the update is below what the residual can resolve
-                break
-        count_iterations(diag, it)
+            lv -= 1  # rejected: halve the step
+            calm = 0
+            fresh = False
+            diag[DIAG.steps_rejected] += 1
         if not converged:
             diag[DIAG.failure_time_s] = t
             status = 2
             break
+        level = lv
+        if adaptive and calm >= 2 and level < max_level:
+            level += 1
+            calm = 0
 
         # ---- accept the step --------------------------------------------------
-        if not fresh:  # z1, v1, q1 belong to an earlier iterate: advance to the accepted dq
-            segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1)
         om_prev = om
         for j in range(f):
             v_prev[j] = v[j]
@@ -332,11 +458,17 @@ def run_trapezoid(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, 
         r = r1
         y = y1
         u, dh = controller_outputs(Cc, Dc, xc, r, ym)
-        u += inputs[step + 1, INP.voltage]
+        u += inputs[idx + m, INP.voltage]
+        count_slack(diag, T0, kt0, h)
+        diag[DIAG.steps] += 1
+        h_prev = h
+        have_prev = True
+        idx_last = idx
+        idx += m
     state[0:f] = q
     state[f:2 * f] = v
     state[2 * f:3 * f] = z
     state[3 * f], state[3 * f + 1], state[3 * f + 2] = i_a, th, om
     state[3 * f + DRIVE_STATES:3 * f + DRIVE_STATES + nc] = xc
     distal_store(plant, state, joint_base, thr, omr)
-    return status, step
+    return status, idx

@@ -46,10 +46,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..kernels.batch import run_batch
+from ..kernels.batch import run_batch, run_batch_adaptive
 from ..kernels.layout import SEG, SEGMENT_PARAMS
 from ..kernels.registry import kernel_type as make_kernel_type
-from ..kernels.trapezoid import run_trapezoid
+from ..kernels.trapezoid import run_adaptive, run_trapezoid
 from ..params.groups import TSMParams
 
 __all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
@@ -186,6 +186,10 @@ class PlantModel(ABC):
     #: the engine entry point (the signature of ``kernels.run_trapezoid``) and its batch form
     kernel: ClassVar = staticmethod(run_trapezoid)
     batch_kernel: ClassVar = staticmethod(run_batch)
+    #: the adaptive-step entry point (``kernels.run_adaptive``) and its batch form; None
+    #: for a model without one
+    adaptive_kernel: ClassVar = staticmethod(run_adaptive)
+    adaptive_batch_kernel: ClassVar = staticmethod(run_batch_adaptive)
 
     def __init__(self, params: TSMParams):
         if not isinstance(params, TSMParams):

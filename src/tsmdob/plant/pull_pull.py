@@ -29,6 +29,8 @@ class PullPullPlant(SegmentPlant):
     coupling: ClassVar[str]
     kernel = staticmethod(run_pull_pull)
     batch_kernel = None
+    adaptive_kernel = None
+    adaptive_batch_kernel = None
     channels = {**COMMON_CHANNELS, "tension_in_b": "N", "theta": "rad", "omega": "rad/s"}
 
     def __init__(self, params):

@@ -23,6 +23,8 @@ class ReducedStallPlant(StallSegmentPlant):
     kernel_type = PlayStallPlant
     kernel = staticmethod(run_play_chain)
     batch_kernel = staticmethod(run_batch_play)
+    adaptive_kernel = None
+    adaptive_batch_kernel = None
 
     def __init__(self, params):
         super().__init__(params)

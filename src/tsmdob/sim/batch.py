@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .engine import DEFAULT_STEP_S, check_status, prepare, run, to_result
+from .engine import DEFAULT_ERROR_TOL_N, DEFAULT_STEP_S, check_status, prepare, run, to_result
 from .metrics import DEFAULT_TAIL_FRACTION, limit_cycle
 from .result import SimulationError
 
@@ -51,7 +51,8 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
                    coupling: str = "stall", step_s: float = DEFAULT_STEP_S, output_dt_s: float = 1e-4,
                    nominal=None, full_results: bool = False, y_nominal=None,
                    chunk_size: int = 256, force_tol_N: float = 1e-9, disturbance=None,
-                   tail_fraction: float = DEFAULT_TAIL_FRACTION) -> BatchResult:
+                   tail_fraction: float = DEFAULT_TAIL_FRACTION, adaptive: bool = False,
+                   error_tol_N: float = DEFAULT_ERROR_TOL_N, max_step_s: float | None = None) -> BatchResult:
     """Simulate many plants on one reference, in parallel across cores.
 
     Every plant of ``plants`` runs under ``controller`` (one for all, or one per plant);
@@ -90,6 +91,8 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
         The same d and v for every plant, as for :func:`~tsmdob.sim.simulate`.
     tail_fraction : float, default 0.2
         Share of the run, at its end, that the limit-cycle metrics look at.
+    adaptive, error_tol_N, max_step_s
+        Adaptive stepping, as for :func:`~tsmdob.sim.simulate` (each plant chooses its own steps).
 
     Returns
     -------
@@ -119,7 +122,8 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
     ctrls = controller if isinstance(controller, list | tuple) else [controller] * len(plants)
     if len(ctrls) != len(plants):
         raise ValueError(f"controller list must have one entry per plant ({len(plants)}), got {len(ctrls)}")
-    kw = dict(coupling=coupling, step_s=step_s, output_dt_s=output_dt_s, nominal=nominal, force_tol_N=force_tol_N)
+    kw = dict(coupling=coupling, step_s=step_s, output_dt_s=output_dt_s, nominal=nominal, force_tol_N=force_tol_N,
+              adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
     first = prepare(plants[0], ctrls[0], reference, duration_s, disturbance=disturbance, **kw)
     # one set of input rows for all (the reference is the same)
     preps = [first] + [prepare(p, c, reference, duration_s, inputs=first.inputs, **kw)
@@ -148,15 +152,15 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
         done = np.zeros(nb, dtype=np.int64)
         diag = np.zeros((nb, preps[0].diag_buffer().size))
         kc = [pr.kernel_controller for pr in part]
-        if part[0].model.batch_kernel is None:  # a model without a batch kernel: one plant after another
+        if part[0].batch_kernel is None:  # a model without a batch kernel: one plant after another
             for j, pr in enumerate(part):
                 raw = run(pr, level, rec=rec[j])
                 st[j], diag[j] = raw.status, raw.diag
         else:
-            part[0].model.batch_kernel(
+            part[0].batch_kernel(
                 part[0].kernel_plant, np.array([pr.kernel_plant for pr in part], float),
-                np.stack([pr.phi for pr in part]), np.stack([c.M1 for c in kc]).reshape(nb, nc, nc),
-                np.stack([c.M2 for c in kc]).reshape(nb, nc, 2), np.stack([c.C for c in kc]),
+                np.stack([pr.phi for pr in part]), np.stack([c.M1 for c in kc]).reshape((nb,) + kc[0].M1.shape),
+                np.stack([c.M2 for c in kc]).reshape((nb,) + kc[0].M2.shape), np.stack([c.C for c in kc]),
                 np.stack([c.D for c in kc]), part[0].inputs, np.stack([pr.initial_state() for pr in part]),
                 np.stack([pr.settings for pr in part]), part[0].n_steps, part[0].every, rec, level, st, done, diag)
         for j, pr in enumerate(part):

@@ -42,6 +42,15 @@ MAX_RECORDED_ROWS = 5_000_000
 DISTURBANCE_CHANNELS = {"input_disturbance": "V", "measurement": "N"}
 #: Newton iteration cap per step (the line search needs ~100 on rare steps at h = 100 us).
 DEFAULT_MAX_NEWTON_ITERATIONS = 200
+#: Adaptive stepping: the default local error tolerance per step (N, on every spring's
+#: tension) and the default largest step (s; the step sizes are step_s 2^l up to it).
+DEFAULT_ERROR_TOL_N = 1e-3
+DEFAULT_MAX_STEP_S = 1.28e-4
+
+
+def step_levels(step_s: float, max_step_s: float) -> int:
+    """The largest l with step_s 2^l <= max_step_s (within rounding)."""
+    return max(0, int(np.floor(np.log2(max_step_s / step_s) + 1e-9)))
 
 
 def trapezoid_matrices(ctrl: ControllerSS, h: float):
@@ -109,6 +118,23 @@ class PreparedRun:
     #: disturbance (the pretension's holding voltage, a feedforward): per step or one
     #: value for all, or None
     known_voltage: np.ndarray | None = None
+    #: adaptive stepping: the steps are step_s 2^l, l <= max_level (0: the fixed step)
+    max_level: int = 0
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the run chooses its step (:func:`~tsmdob.kernels.trapezoid.run_adaptive`)."""
+        return self.max_level > 0
+
+    @property
+    def kernel(self):
+        """The engine entry point this run calls."""
+        return self.model.adaptive_kernel if self.adaptive else self.model.kernel
+
+    @property
+    def batch_kernel(self):
+        """The batch entry point for runs like this one (None: one run after another)."""
+        return self.model.adaptive_batch_kernel if self.adaptive else self.model.batch_kernel
 
     @property
     def n_rec(self) -> int:
@@ -156,21 +182,26 @@ class RawRun:
 
 
 def engine_settings(step_s: float, force_tol_N: float, tension_limit_N: float,
-                    max_iter: int = DEFAULT_MAX_NEWTON_ITERATIONS) -> np.ndarray:
-    """The kernel's step settings: step h (s), Newton force tolerance (N), iteration limit, tension limit (N)."""
-    vals = {"h": step_s, "force_tol": force_tol_N, "max_iter": float(max_iter), "tension_limit": tension_limit_N}
+                    max_iter: int = DEFAULT_MAX_NEWTON_ITERATIONS, error_tol_N: float = np.inf,
+                    max_level: int = 0) -> np.ndarray:
+    """The kernel's step settings: step h (s), Newton force tolerance (N), iteration limit, tension limit (N),
+    the adaptive step's error tolerance (N) and largest step level (0: fixed step)."""
+    vals = {"h": step_s, "force_tol": force_tol_N, "max_iter": float(max_iter), "tension_limit": tension_limit_N,
+            "error_tol": error_tol_N, "max_level": float(max_level)}
     return np.array([vals[n] for n in STEP_SETTINGS], float)
 
 
 def prepare(params, controller, reference, duration_s, *, coupling="stall", step_s=DEFAULT_STEP_S,
             output_dt_s=None, nominal=None, force_tol_N=1e-9, tension_limit_N=None,
-            voltage=None, disturbance=None, inputs=None) -> PreparedRun:
+            voltage=None, disturbance=None, inputs=None, adaptive=False, error_tol_N=DEFAULT_ERROR_TOL_N,
+            max_step_s=None) -> PreparedRun:
     """Validate the inputs and build the kernel arrays.
 
     ``params``: a TSMParams (with ``coupling`` naming the plant model) or a PlantModel;
     ``controller``: a registered name or any object of the controller contract;
     ``voltage``: optional array of one voltage per step (n_steps + 1) added at the plant
-    input."""
+    input; ``adaptive``: choose the step between ``step_s`` and ``max_step_s`` (default
+    :data:`DEFAULT_MAX_STEP_S`) by the local error estimate, bounded by ``error_tol_N``."""
     model = plant_model(params, coupling) if isinstance(params, TSMParams | PlantModel) else None
     if model is None:
         raise ValueError(f"params must be a TSMParams, got {type(params).__name__}")
@@ -186,6 +217,19 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     if output_dt_s is not None and out_dt > duration_s:
         raise ValueError(f"output_dt_s must be <= duration_s ({duration_s}), got {out_dt}")
     force_tol_N = v.positive("force_tol_N", force_tol_N)
+    max_level = 0
+    if adaptive:
+        if model.adaptive_kernel is None:
+            raise ValueError(f"adaptive: the plant model {model.name!r} has no adaptive engine (the segment plants "
+                             "'stall' and 'dynamic', with any friction law, tendon and distal end, have one); "
+                             "use adaptive=False")
+        error_tol_N = v.positive("error_tol_N", error_tol_N)
+        max_step_s = DEFAULT_MAX_STEP_S if max_step_s is None else v.positive("max_step_s", max_step_s)
+        if max_step_s < step_s:
+            raise ValueError(f"max_step_s must be >= step_s ({step_s}), got {max_step_s}")
+        max_level = step_levels(step_s, max_step_s)
+    elif max_step_s is not None:
+        raise ValueError(f"max_step_s is for adaptive runs (adaptive=True), got {max_step_s} with adaptive=False")
     if tension_limit_N is None:
         tension_limit_N = 0.05 * model.params.tendon.axial_stiffness_N
     tension_limit_N = v.positive("tension_limit_N", tension_limit_N)
@@ -216,11 +260,17 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
         raise ValueError(f"inputs must have shape {(n_steps + 1, len(INPUTS))}, got {inputs.shape}")
     else:
         known = None
-    M1, M2 = trapezoid_matrices(ctrl, step_s)
+    if adaptive:  # one pair of matrices per step size, stacked
+        mats = [trapezoid_matrices(ctrl, step_s * 2**lv) for lv in range(max_level + 1)]
+        M1, M2 = np.stack([a for a, _ in mats]), np.stack([b for _, b in mats])
+    else:
+        M1, M2 = trapezoid_matrices(ctrl, step_s)
     kctrl = LinearController(np.ascontiguousarray(M1), np.ascontiguousarray(M2), np.ascontiguousarray(ctrl.C),
                              np.ascontiguousarray(ctrl.D))
-    return PreparedRun(model, ctrl, model.kernel_plant(), model.phi, kctrl, inputs,
-                       engine_settings(step_s, force_tol_N, tension_limit_N), n_steps, every, step_s, known)
+    settings = engine_settings(step_s, force_tol_N, tension_limit_N,
+                               error_tol_N=error_tol_N if adaptive else np.inf, max_level=max_level)
+    return PreparedRun(model, ctrl, model.kernel_plant(), model.phi, kctrl, inputs, settings, n_steps, every,
+                       step_s, known, max_level)
 
 
 def sampled_inputs(reference, n_steps: int, step_s: float, voltage=None, disturbance=None) -> np.ndarray:
@@ -249,8 +299,8 @@ def with_steps(prep: PreparedRun, n_steps: int, every: int) -> PreparedRun:
 def warm_up(prep: PreparedRun):
     """Compile (or load from cache) the kernel outside the timed region, so that
     ``meta["wall_time_s"]`` is the simulation alone."""
-    prep.model.kernel(prep.kernel_plant, prep.phi, *prep.kernel_controller, prep.inputs[:2], prep.initial_state(),
-                      prep.settings, 1, 1, prep.record_buffer(0, 3), 0, prep.diag_buffer())
+    prep.kernel(prep.kernel_plant, prep.phi, *prep.kernel_controller, prep.inputs[:2], prep.initial_state(),
+                prep.settings, 1, 1, prep.record_buffer(0, 3), 0, prep.diag_buffer())
 
 
 def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_steps=None, rec=None) -> RawRun:
@@ -261,7 +311,7 @@ def run(prep: PreparedRun, record_level: int = 1, *, state=None, inputs=None, n_
     rec = prep.record_buffer(record_level) if rec is None else rec
     diag = prep.diag_buffer()
     t0 = _time.perf_counter()
-    status, _ = prep.model.kernel(prep.kernel_plant, prep.phi, *prep.kernel_controller,
+    status, _ = prep.kernel(prep.kernel_plant, prep.phi, *prep.kernel_controller,
                                   prep.inputs if inputs is None else inputs, state, prep.settings,
                                   prep.n_steps if n_steps is None else n_steps, prep.every, rec, record_level, diag)
     return RawRun(int(status), rec, diag, state, _time.perf_counter() - t0)
@@ -310,6 +360,7 @@ def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channe
                 ch[name] = rec[:, col:col + f].copy()
             col += f
     all_units = {**prep.model.channels, **DISTURBANCE_CHANNELS, **(units or {})}
+    steps = int(diag[DIAG.steps]) or prep.n_steps  # engines without adaptive stepping count no steps
     ch = {k: val for k, val in ch.items() if k in prep.model.channels}
     if disturbance is not None:
         idx = np.minimum(np.rint(ch["time"] / prep.step_s).astype(int), prep.inputs.shape[0] - 1)
@@ -325,7 +376,8 @@ def to_result(prep: PreparedRun, rec, diag, wall_time_s, record_level, *, channe
                                      else float(diag[DIAG.first_negative_tension_s])),
         "min_tension_N": float(diag[DIAG.min_tension_N]),
         "newton_iterations_max": int(diag[DIAG.newton_max]),
-        "newton_iterations_mean": float(diag[DIAG.newton_total] / max(prep.n_steps, 1)),
+        "newton_iterations_mean": float(diag[DIAG.newton_total] / max(steps, 1)),
+        "steps": steps, "steps_rejected": int(diag[DIAG.steps_rejected]), "adaptive": prep.adaptive,
         # per segment spring T_1..T_f: time spent slack (tension-only) or pushing (linear), s
         "slack_time_s": [float(x) for x in diag[N_DIAG:N_DIAG + f]],
         **(meta or {}),

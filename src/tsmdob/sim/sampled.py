@@ -257,7 +257,7 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     rec = prep.record_buffer(level, n_samples * rows_per_chunk + 2)
     state = prep.initial_state()
     diag_all = prep.diag_buffer()
-    diag_all[:N_DIAG] = (-1.0, np.inf, 0.0, 0.0, -1.0)
+    diag_all[:N_DIAG] = (-1.0, np.inf, 0.0, 0.0, -1.0, 0.0, 0.0)
     rng = np.random.default_rng(settings.noise_seed)
     noise = rng.normal(0.0, settings.noise_std_N, n_samples) if settings.noise_std_N > 0 else np.zeros(n_samples)
     u_hold = prep.model.holding_voltage()

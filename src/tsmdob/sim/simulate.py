@@ -6,7 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..params.groups import TSMParams
-from .engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S, initial_state_for, prepare, simulate_prepared
+from .engine import (
+    DEFAULT_ERROR_TOL_N,
+    DEFAULT_OUTPUT_DT_S,
+    DEFAULT_STEP_S,
+    initial_state_for,
+    prepare,
+    simulate_prepared,
+)
 from .result import SimulationResult
 
 __all__ = ["simulate", "DEFAULT_STEP_S", "DEFAULT_OUTPUT_DT_S"]
@@ -17,7 +24,8 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
              output_dt_s: float | None = None, nominal: TSMParams | None = None,
              record_states: bool = False, error_estimate: bool = False,
              force_tol_N: float = 1e-9, tension_limit_N: float | None = None,
-             disturbance=None, initial_state=None, check_full: bool = False) -> SimulationResult:
+             disturbance=None, initial_state=None, check_full: bool = False, adaptive: bool = False,
+             error_tol_N: float = DEFAULT_ERROR_TOL_N, max_step_s: float | None = None) -> SimulationResult:
     """Simulate the motor-driven TSM of eqs. (1), (21)-(24) in closed loop.
 
     Parameters
@@ -39,7 +47,7 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
         The plant model's name, ``"stall"`` (paper) or ``"dynamic"`` (see
         :mod:`tsmdob.plant.model`; ``tsmdob.plant.PLANT_MODELS`` lists them).
     step_s : float, default 1e-6
-        The engine's fixed step, s.
+        The engine's fixed step, s (with ``adaptive``, the smallest step).
     output_dt_s : float, optional
         Spacing of recorded samples, s, rounded to a whole number of steps. Default: 50 us,
         or the step if larger.
@@ -74,6 +82,18 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
         stands for at the default step and report the difference in ``meta``:
         ``full_check_rms_N``, ``full_check_max_N`` (F_ext, N) and the limit cycles of both
         (``full_check_limit_cycle``: amplitude in N and frequency in Hz, reduced then full).
+    adaptive : bool, default False
+        Choose each step among ``step_s`` 2^l up to ``max_step_s`` by the trapezoidal rule's
+        local error estimate (h^3/12 times the segments' v'', in N on every spring's
+        tension), bounded by ``error_tol_N``: small steps around break-loose, reversal and
+        input jumps, large ones while the chain sticks or slides smoothly
+        (:func:`tsmdob.kernels.run_adaptive`). ``meta`` gives ``steps`` and
+        ``steps_rejected``; recorded samples that fall inside a step are interpolated
+        linearly between its ends. The segment plants ('stall', 'dynamic') have it.
+    error_tol_N : float, default 1e-3
+        The adaptive step's local error tolerance per step, N.
+    max_step_s : float, optional
+        The adaptive step's largest step, s (rounded down to ``step_s`` 2^l). Default 128 us.
 
     Returns
     -------
@@ -101,7 +121,7 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     (201,)
     """
     kw = dict(coupling=coupling, nominal=nominal, force_tol_N=force_tol_N, tension_limit_N=tension_limit_N,
-              disturbance=disturbance)
+              disturbance=disturbance, adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
     prep = prepare(params, controller, reference, duration_s, step_s=step_s, output_dt_s=output_dt_s, **kw)
     state = initial_state_for(prep, initial_state)
     res = simulate_prepared(prep, 2 if record_states else 1, state=state, disturbance=disturbance)
@@ -128,7 +148,8 @@ def _check_against_full(res, prep, params, controller, reference, duration_s, ou
                          f"{prep.model.name!r}")
     base = params if isinstance(params, TSMParams) else params.params
     full = simulate_prepared(prepare(base, controller, reference, duration_s, step_s=DEFAULT_STEP_S,
-                                     output_dt_s=output_dt_s, **{**kw, "coupling": full_name}), 1,
+                                     output_dt_s=output_dt_s,
+                                     **{**kw, "coupling": full_name, "adaptive": False, "max_step_s": None}), 1,
                              disturbance=kw.get("disturbance"))
     diff = res.force - np.interp(res.time, full.time, full.force)
     cycles = [list(map(float, limit_cycle(r.time, r.force - r.reference))) for r in (res, full)]
