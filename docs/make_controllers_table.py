@@ -31,7 +31,8 @@ STEP_S = 1e-5  # the full plant at 10 us: 0.5 % of a 2 us run's rms error (measu
 
 def rows_for(label, scn, name, plants, settings, nseed, step_s):
     t0 = time.perf_counter()
-    ev = evaluate_controller(scn, scn.controllers()[name], plants, settings, step_s=step_s, noise_seed=nseed)
+    ev = evaluate_controller(scn, scn.controllers()[name], plants, settings,
+                             engine={"coupling": scn.coupling, "step_s": step_s}, noise_seed=nseed)
     out = {"label": label, "wall_s": time.perf_counter() - t0}
     out["diverged"] = int(sum(int(np.sum(ev[t][0] != 0)) for t in ev))
     for test, (_, _, m) in ev.items():

@@ -123,7 +123,8 @@ def cmd_sweep(args) -> int:
     if len(rest) > 1:
         raise ValueError(f"tsmdob sweep takes at most one CONFIG.toml, got {rest}")
     df = sw.sweep(rest[0] if rest else None, args.samples, out_dir=args.out, workers=args.workers,
-                  seed=args.seed, scheduler=args.scheduler, resume=args.resume, method=args.method)
+                  seed=args.seed, scheduler=args.scheduler, resume=args.resume, method=args.method,
+                  step_s=args.step, engine=args.engine)
     text = sw.summarize(df)
     print(text)
     (Path(args.out) / "summary.txt").write_text(text + "\n")
@@ -149,7 +150,7 @@ def cmd_compare(args) -> int:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} is a file, not a folder")
     df = compare(args.config, names, args.samples, out_dir=out, workers=args.workers, seed=args.seed,
-                 scheduler=args.scheduler, resume=args.resume, step_s=args.step)
+                 scheduler=args.scheduler, resume=args.resume, step_s=args.step, engine=args.engine)
     table = compare_summary(df)
     text = format_compare(table, df["sample_id"].nunique())
     print(text)
@@ -160,7 +161,8 @@ def cmd_compare(args) -> int:
     plt.close(fig)
     paths = [out / "summary.md", out / "summary.csv", out / "compare_cdf.png"]
     if not args.no_traces:
-        for test, results in compare_traces(args.config, names, seed=args.seed, step_s=args.step).items():
+        for test, results in compare_traces(args.config, names, seed=args.seed, step_s=args.step,
+                                            engine=args.engine).items():
             fig = compare_trace_figure(results, test)
             fig.savefig(out / f"trace_{test}.png", dpi=110)
             plt.close(fig)
@@ -364,6 +366,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--resume", action="store_true", help="finish a sweep in --out, skipping done chunks")
     sp.add_argument("--method", choices=["uniform", "lhs"], default=None,
                     help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
+    sp.add_argument("--step", type=float, default=None,
+                    help="engine step in s, the smallest one for --engine adaptive (default: sweep.step_s, else "
+                    "the path's: adaptive 1e-6, fixed 2e-6, reduced 2e-4)")
+    sp.add_argument("--engine", choices=["adaptive", "fixed", "reduced"], default=None,
+                    help="engine path: the full plant with adaptive steps, the full plant at a fixed step, or the "
+                    "reduced plant (default: the [sweep] table's, else adaptive; the run prints the path and its "
+                    "measured accuracy)")
 
     sp = cmd("compare", "every named controller on the same sampled plants in three tests (tracking, an "
              "input-disturbance step, sensor noise): table, CDFs and traces", cmd_compare)
@@ -374,7 +383,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--samples", type=int, default=200, help="number of plants drawn from the uncertainty set")
     sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
     sp.add_argument("--seed", type=int, default=0, help="root seed of the plants and the noise")
-    sp.add_argument("--step", type=float, default=None, help="engine step in s (default: sweep.step_s, 2e-6)")
+    sp.add_argument("--step", type=float, default=None,
+                    help="engine step in s, the smallest one for --engine adaptive (default: sweep.step_s, else "
+                    "the path's: adaptive 1e-6, fixed 2e-6, reduced 2e-4)")
+    sp.add_argument("--engine", choices=["adaptive", "fixed", "reduced"], default=None,
+                    help="engine path: the full plant with adaptive steps, the full plant at a fixed step, or the "
+                    "reduced plant (default: the [sweep] table's, else adaptive; the run prints the path and its "
+                    "measured accuracy)")
     sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
     sp.add_argument("--out", default="tsmdob-compare", help="output folder (Parquet chunks, summary, figures)")
     sp.add_argument("--resume", action="store_true", help="finish a comparison in --out, skipping done chunks")

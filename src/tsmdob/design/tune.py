@@ -194,8 +194,9 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                             draw_samples(screen_spec, range(d["screen_samples"])))]
 
     def screen_diverged(cand) -> int:
-        ev = evaluate_controller(cand, cand.controllers()[structure], screen, settings, step_s=d["design_step_s"],
-                                 coupling=scn.coupling, noise_seed=nseed, tests=("tracking",))
+        ev = evaluate_controller(cand, cand.controllers()[structure], screen, settings,
+                                 engine={"coupling": scn.coupling, "step_s": d["design_step_s"]}, noise_seed=nseed,
+                                 tests=("tracking",))
         return int(np.sum(ev["tracking"][0] != 0))
     fast = _fast_coupling(scn)
     echo(f"design: {structure} on {len(plants)} plants of the uncertainty set (margin {spec['margin']}), "
@@ -216,8 +217,8 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         return {n: float(10.0 ** xi) for n, xi in zip(names, x, strict=True)}
 
     def scored(cand, coupling, step):
-        ev = evaluate_controller(cand, cand.controllers()[structure], plants, settings, step_s=step,
-                                 coupling=coupling, noise_seed=nseed)
+        ev = evaluate_controller(cand, cand.controllers()[structure], plants, settings,
+                                 engine={"coupling": coupling, "step_s": step}, noise_seed=nseed)
         summ = _summary(ev)
         if summ["diverged"]:
             return UNCERTIFIED, summ
@@ -287,8 +288,8 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     confirmation = {}
     pi_base = candidate_scenario(scn, "pi", {})
     for label, sc, name in (("table4_pi", pi_base, "pi"), ("tuned", tuned, structure)):
-        ev = evaluate_controller(sc, sc.controllers()[name], plants, settings, step_s=d["confirm_step_s"],
-                                 noise_seed=nseed)
+        ev = evaluate_controller(sc, sc.controllers()[name], plants, settings,
+                                 engine={"coupling": sc.coupling, "step_s": d["confirm_step_s"]}, noise_seed=nseed)
         confirmation[label] = _summary(ev)
     res = DesignResult(structure, vals, tuned, cert, float(J_best), confirmation, history,
                        {**d, "samples": spec["samples"], "seed": seed, "margin": spec["margin"],
@@ -364,7 +365,8 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
     runs = {"Table 4 PI": (pi_base, pi_base.controllers()["pi"]),
             f"tuned {controller_label(res.structure)}": (s, s.controllers()[res.structure])}
     figs = {}
-    for test, results in trace_runs(runs, res.settings["compare"], step_s=res.settings["confirm_step_s"],
+    engine = {"engine": "fixed", "step_s": res.settings["confirm_step_s"], "error_tol_N": None, "max_step_s": None}
+    for test, results in trace_runs(runs, res.settings["compare"], engine=engine,
                                     tests=("tracking", "disturbance")).items():
         figs[test] = compare_trace_figure(results, test)
         if out_dir is not None:

@@ -24,7 +24,10 @@ plant-nominal span widened by the margin; ``tsmdob identify --scenario`` writes 
                                # of them, or compare (= ["pi", "pi_dob"])
     coupling = "stall"         # a registered plant model: stall | dynamic
     duration_s = 1.0
-    step_s = 1e-6              # engine step
+    step_s = 1e-6              # engine step (the smallest one if adaptive)
+    adaptive = false           # true: steps chosen by the local error estimate ...
+    error_tol_N = 1e-3         # ... each step's error on every tension below this, N ...
+    max_step_s = 5.12e-4       # ... up to this step, s
     output_dt_s = 5e-5         # recorded sample spacing
     nominal = "lee2025-nominal"  # P_n for the DOB: a preset name, or "self"
     q_order = 1                # Q-filter (13): binomial, (tau s + 1)^q_order ...

@@ -19,7 +19,7 @@ from .model import Scenario
 __all__ = ["scenario_from_dict", "scenario_to_dict", "load_scenario", "SIM_KEYS"]
 
 SIM_KEYS = {"uncertainty_margin", "controller", "coupling", "duration_s", "step_s", "output_dt_s", "nominal", "plant",
-            "q_order", "q_relative_degree", "tail_fraction", "nominal_model"}
+            "q_order", "q_relative_degree", "tail_fraction", "nominal_model", "adaptive", "error_tol_N", "max_step_s"}
 
 
 def _nominal_from(sim: dict, data: dict, source: str):
@@ -139,6 +139,8 @@ def scenario_to_dict(s: Scenario) -> dict:
         "q_order": s.q_order, "q_relative_degree": s.q_relative_degree,
         "uncertainty_margin": s.uncertainty_margin, "tail_fraction": s.tail_fraction,
         "nominal_model": s.nominal_model}}
+    if s.adaptive:
+        out["simulation"].update(adaptive=True, error_tol_N=s.error_tol_N, max_step_s=s.max_step_s)
     if s.nominal is None:
         out["simulation"]["nominal"] = "self"
     out.update(params_to_dict(s.params))

@@ -12,7 +12,7 @@ from ..params.presets import load_preset
 from ..plant.model import PLANT_MODELS
 from ..sim.controllers import CONTROLLERS, NOMINAL_MODELS
 from ..sim.disturbance import Disturbance
-from ..sim.engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
+from ..sim.engine import DEFAULT_ERROR_TOL_N, DEFAULT_MAX_STEP_S, DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from ..sim.references import Reference, paper_demo_reference
 from ..sim.sampled import SampledSettings
 
@@ -42,7 +42,14 @@ class Scenario:
     duration_s : float
         Simulated time, s.
     step_s : float
-        The engine's fixed step, s.
+        The engine's fixed step, s (with ``adaptive``, the smallest step).
+    adaptive : bool
+        Choose the step between ``step_s`` and ``max_step_s`` by the local error estimate,
+        bounded by ``error_tol_N`` (:func:`tsmdob.sim.simulate`).
+    error_tol_N : float
+        The adaptive step's local error tolerance per step, N.
+    max_step_s : float
+        The adaptive step's largest step, s.
     output_dt_s : float
         Spacing of recorded samples, s.
     nominal : TSMParams or None
@@ -74,6 +81,9 @@ class Scenario:
     duration_s: float = 1.0
     step_s: float = DEFAULT_STEP_S
     output_dt_s: float = DEFAULT_OUTPUT_DT_S
+    adaptive: bool = False
+    error_tol_N: float = DEFAULT_ERROR_TOL_N
+    max_step_s: float = DEFAULT_MAX_STEP_S
     nominal: TSMParams | None = None  # None: the plant's own first-order model
     q_order: int = 1
     q_relative_degree: int = 1
@@ -108,6 +118,12 @@ class Scenario:
         if self.step_s > self.duration_s:
             raise ValueError(f"simulation.step_s must be <= duration_s ({self.duration_s}), "
                              f"got {self.step_s}")
+        object.__setattr__(self, "adaptive", v.flag("simulation.adaptive", self.adaptive))
+        object.__setattr__(self, "error_tol_N", v.positive("simulation.error_tol_N", self.error_tol_N))
+        object.__setattr__(self, "max_step_s", v.positive("simulation.max_step_s", self.max_step_s))
+        if self.adaptive and self.max_step_s < self.step_s:
+            raise ValueError(f"simulation.max_step_s must be >= simulation.step_s ({self.step_s}), "
+                             f"got {self.max_step_s}")
         tf = v.positive("simulation.tail_fraction", self.tail_fraction)
         if tf > 1.0:
             raise ValueError(f"simulation.tail_fraction must be <= 1, got {tf}")
@@ -167,6 +183,12 @@ class Scenario:
     def replace_controller(self, controller) -> Scenario:
         """A copy of the scenario running ``controller`` (a name, ``"compare"`` or a tuple of names)."""
         return dataclasses.replace(self, controller=controller)
+
+    def step_options(self) -> dict:
+        """The adaptive-step keyword arguments of :func:`~tsmdob.sim.simulate` for this scenario (none if fixed)."""
+        if not self.adaptive:
+            return {}
+        return {"adaptive": True, "error_tol_N": self.error_tol_N, "max_step_s": self.max_step_s}
 
     def qfilter(self) -> QFilter:
         """The Q-filter (13) of order ``q_order`` and relative degree ``q_relative_degree`` with the plant's tau, s."""

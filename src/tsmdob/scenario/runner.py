@@ -22,7 +22,7 @@ __all__ = ["run_controllers", "write_outputs", "run_scenario", "reproduce", "sim
 def _run_one(s: Scenario, ctrl):
     if s.sampling is None:
         return simulate(s.params, ctrl, s.reference, s.duration_s, coupling=s.coupling, step_s=s.step_s,
-                        output_dt_s=s.output_dt_s, disturbance=s.disturbance)
+                        output_dt_s=s.output_dt_s, disturbance=s.disturbance, **s.step_options())
     return simulate_sampled(s.params, ctrl, s.reference, s.duration_s, settings=s.sampling, coupling=s.coupling,
                             step_s=min(s.step_s, s.sampling.sample_time_s), output_dt_s=s.output_dt_s,
                             disturbance=s.disturbance)

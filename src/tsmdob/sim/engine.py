@@ -45,7 +45,7 @@ DEFAULT_MAX_NEWTON_ITERATIONS = 200
 #: Adaptive stepping: the default local error tolerance per step (N, on every spring's
 #: tension) and the default largest step (s; the step sizes are step_s 2^l up to it).
 DEFAULT_ERROR_TOL_N = 1e-3
-DEFAULT_MAX_STEP_S = 1.28e-4
+DEFAULT_MAX_STEP_S = 5.12e-4
 
 
 def step_levels(step_s: float, max_step_s: float) -> int:

@@ -93,7 +93,7 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     error_tol_N : float, default 1e-3
         The adaptive step's local error tolerance per step, N.
     max_step_s : float, optional
-        The adaptive step's largest step, s (rounded down to ``step_s`` 2^l). Default 128 us.
+        The adaptive step's largest step, s (rounded down to ``step_s`` 2^l). Default 512 us.
 
     Returns
     -------

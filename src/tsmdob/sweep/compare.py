@@ -21,6 +21,14 @@ Every controller sees the same plants (sample i's draw) and the same noise seque
 (seeded by the comparison's seed), so their differences are the controllers'. The
 rows are tidy (one per sample, test and controller) and stored chunk by chunk like a
 sweep's, so a comparison scales out on Dask and resumes with ``--resume``.
+
+The engine path (:mod:`tsmdob.sim.paths`) defaults to the full plant at a fixed 2 us
+step (:data:`COMPARE_ENGINE`), not the sweep's adaptive steps: the noise test's rms
+error comes out about 25 % low at 10 us and the adaptive tolerance that suits tracking
+leaves millinewton chain ringing that the limit-cycle metric would read as hunting.
+The disturbance test's peak deviation and limit cycles below ~10 mN depend on the
+chain's exact stick state and change by up to 3x between 0.5 and 2 us steps on the same
+plant (measured): read them as distributions over the plants, not as converged values.
 """
 
 from __future__ import annotations
@@ -33,8 +41,9 @@ import numpy as np
 from ..params import validate as v
 from ..sim.controllers import CONTROLLERS, controller_label
 from ..sim.metrics import limit_cycle
+from ..sim.paths import engine_kwargs
 from ..sim.references import Ramp
-from .runner import run_spec, scenario_and_options, sweep_spec
+from .runner import run_spec, scenario_and_options, spec_engine, sweep_spec
 from .sampling import draw_samples, sample_plant
 from .summary import finite_stats
 
@@ -42,6 +51,8 @@ __all__ = ["compare", "COMPARE_DEFAULTS", "TESTS", "TEST_METRICS", "SUMMARY_METR
            "format_compare", "default_controllers", "inputs_for", "metrics_for", "compare_traces",
            "evaluate_controller", "compare_settings", "noise_seed", "compared_scenario", "trace_runs"]
 
+#: The engine path a comparison takes unless the ``[sweep]`` table or ``--engine`` says otherwise.
+COMPARE_ENGINE = "fixed"
 #: The ``[compare]`` table's keys and defaults (``hold_N = nan``: the scenario's operating point).
 COMPARE_DEFAULTS = {"hold_N": float("nan"), "ramp_s": 0.02, "hold_duration_s": 0.8, "disturbance_time_s": 0.5,
                     "disturbance_V": 0.5, "noise_duration_s": 0.3, "noise_std_N": 0.02, "noise_rate_Hz": 10_000.0}
@@ -147,17 +158,18 @@ def noise_seed(spec) -> int:
     return int(np.random.SeedSequence([spec["seed"], 7]).generate_state(1)[0])
 
 
-def evaluate_controller(scn, ctrl, plants, settings: dict, *, step_s: float, coupling: str | None = None,
-                        noise_seed: int = 0, tests=TESTS) -> dict:
+def evaluate_controller(scn, ctrl, plants, settings: dict, *, engine: dict, noise_seed: int = 0, tests=TESTS) -> dict:
     """test -> (status array, messages, {metric: array over plants}) of one controller
-    object on ``plants`` in each of ``tests`` (the scenario's reference and settings)."""
+    object on ``plants`` in each of ``tests`` (the scenario's reference and settings), run
+    with ``engine``: simulate_batch's coupling and step arguments
+    (:func:`~tsmdob.sim.paths.engine_kwargs`)."""
     from ..sim.batch import simulate_batch
 
     out = {}
     for test in tests:
         ref, T, dist = inputs_for(scn, settings, test, noise_seed)
-        b = simulate_batch(plants, ctrl, ref, T, coupling=coupling or scn.coupling, step_s=step_s,
-                           output_dt_s=scn.output_dt_s, disturbance=dist, chunk_size=len(plants))
+        b = simulate_batch(plants, ctrl, ref, T, **engine, output_dt_s=scn.output_dt_s, disturbance=dist,
+                           chunk_size=len(plants))
         m = {k: np.full(len(plants), np.nan) for k in TEST_METRICS[test]}
         c = b.channels
         for j in np.flatnonzero(b.status == 0):
@@ -178,7 +190,8 @@ def run_compare_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     plants = [sample_plant(s.params, vals) for _, vals, _ in drawn]
     rows = []
     for name, ctrl in s.controllers().items():
-        ev = evaluate_controller(s, ctrl, plants, spec["compare"], step_s=spec["step_s"], noise_seed=noise_seed(spec))
+        ev = evaluate_controller(s, ctrl, plants, spec["compare"], engine=spec_engine(spec, s.coupling),
+                                 noise_seed=noise_seed(spec))
         for test in TESTS:
             status, messages, m = ev[test]
             for j, (i, vals, seed_text) in enumerate(drawn):
@@ -205,7 +218,8 @@ def compared_scenario(config=None, controllers=None):
 def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdob-compare",
             workers: int | None = None, seed: int = 0, scheduler=None, resume: bool = False,
             method: str | None = None, margin: float | None = None, step_s: float | None = None,
-            chunk_size: int | None = None, stop_after_chunks: int | None = None, echo=print):
+            chunk_size: int | None = None, stop_after_chunks: int | None = None, echo=print,
+            engine: str | None = None):
     """Compare ``controllers`` (registered names; default :func:`default_controllers`) on
     ``samples`` plants of the scenario's uncertainty set in the three :data:`TESTS`.
 
@@ -216,7 +230,8 @@ def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdo
     test's metrics); the chunks are in ``out_dir`` and a killed run resumes with
     ``resume=True``."""
     scn, opts, settings = compared_scenario(config, controllers)
-    spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size)
+    spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size,
+                      engine=engine, default_engine=COMPARE_ENGINE)
     spec = {"kind": "compare", **spec, "compare": settings}
     return run_spec(spec, out_dir, run_compare_chunk, resume=resume, workers=workers, scheduler=scheduler,
                     stop_after_chunks=stop_after_chunks, echo=echo)
@@ -254,10 +269,11 @@ def format_compare(table, samples: int | None = None) -> str:
     return "\n".join(lines)
 
 
-def trace_runs(runs: dict, settings: dict, *, step_s: float, seed: int = 0, tests=TESTS) -> dict:
+def trace_runs(runs: dict, settings: dict, *, engine: dict, seed: int = 0, tests=TESTS) -> dict:
     """test -> {label: SimulationResult, or the SimulationError of a run that diverged} for
     ``runs`` = {label: (scenario, controller object)}, each on its scenario's own plant in
-    the tests of ``settings`` (noise as :func:`compare` with this ``seed``)."""
+    the tests of ``settings`` (noise as :func:`compare` with this ``seed``), run with the
+    resolved engine path ``engine`` (:func:`~tsmdob.sim.paths.resolve_engine`)."""
     from ..sim import simulate
     from ..sim.result import SimulationError
 
@@ -267,17 +283,19 @@ def trace_runs(runs: dict, settings: dict, *, step_s: float, seed: int = 0, test
         for label, (sc, ctrl) in runs.items():
             ref, T, dist = inputs_for(sc, settings, test, noise_seed({"seed": seed}))
             try:
-                out[test][label] = simulate(sc.params, ctrl, ref, T, coupling=sc.coupling, step_s=step_s,
+                out[test][label] = simulate(sc.params, ctrl, ref, T, **engine_kwargs(engine, sc.coupling),
                                             output_dt_s=sc.output_dt_s, disturbance=dist)
             except SimulationError as exc:  # reported in the figure; the other runs are drawn
                 out[test][label] = exc
     return out
 
 
-def compare_traces(config=None, controllers=None, *, seed: int = 0, step_s: float | None = None) -> dict:
+def compare_traces(config=None, controllers=None, *, seed: int = 0, step_s: float | None = None,
+                   engine: str | None = None) -> dict:
     """test -> {controller: SimulationResult, or the SimulationError of a run that
-    diverged} on the scenario's own plant, for the trace figures (same settings and noise
-    as :func:`compare` with this ``seed``)."""
+    diverged} on the scenario's own plant, for the trace figures (same settings, engine
+    path and noise as :func:`compare` with this ``seed``)."""
     scn, opts, settings = compared_scenario(config, controllers)
     runs = {name: (scn, ctrl) for name, ctrl in scn.controllers().items()}
-    return trace_runs(runs, settings, step_s=step_s or opts["step_s"], seed=seed)
+    spec = sweep_spec(scn, opts, 1, seed, step_s=step_s, engine=engine, default_engine=COMPARE_ENGINE)
+    return trace_runs(runs, settings, engine=spec, seed=seed)

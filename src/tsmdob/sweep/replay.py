@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..scenario import scenario_from_dict
-from .runner import sweep_controllers
+from .runner import spec_engine, sweep_controllers
 from .sampling import draw_samples, sample_plant
 from .store import load_sweep, read_spec
 
@@ -37,7 +37,7 @@ def replay(out_dir, sample_id: int, echo=print):
     ctrls = s.controllers()
     results, metrics = {}, {}
     for key in sweep_controllers(s):
-        res = simulate(plant, ctrls[key], s.reference, s.duration_s, coupling=s.coupling, step_s=spec["step_s"],
+        res = simulate(plant, ctrls[key], s.reference, s.duration_s, **spec_engine(spec, s.coupling),
                        output_dt_s=s.output_dt_s, disturbance=s.disturbance)
         y_n = nominal_response(s.design, PI.from_params(s.design), res.time, res.reference)
         results[key], metrics[key] = res, run_metrics(res, y_n, s.tail_fraction)

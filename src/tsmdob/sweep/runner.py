@@ -14,14 +14,18 @@ import numpy as np
 
 from ..params import validate as v
 from ..scenario import Scenario, paper_scenario, scenario_from_dict, scenario_to_dict
+from ..sim.paths import describe_engine, engine_kwargs, resolve_engine
 from .executors import SerialExecutor, make_executor
 from .sampling import draw_samples, sample_plant, uncertainty_set
 from .store import chunk_path, has_chunks, load_sweep, read_spec, write_chunk, write_spec
 
-__all__ = ["sweep", "run_chunk", "run_spec", "sweep_spec", "scenario_and_options", "SWEEP_DEFAULTS", "METRICS",
-           "sweep_controllers"]
+__all__ = ["sweep", "run_chunk", "run_spec", "sweep_spec", "spec_engine", "scenario_and_options", "SWEEP_DEFAULTS",
+           "METRICS", "sweep_controllers"]
 
-SWEEP_DEFAULTS = {"margin": 0.1, "method": "uniform", "step_s": 2e-6, "chunk_size": 4}
+#: the [sweep] table's keys and defaults; the engine keys' None means the path's own default
+#: (:mod:`tsmdob.sim.paths`)
+SWEEP_DEFAULTS = {"margin": 0.1, "method": "uniform", "engine": None, "step_s": None, "error_tol_N": None,
+                  "max_step_s": None, "chunk_size": 4}
 METRICS = ("rms_error_N", "max_error_N", "rms_deviation_from_nominal_N", "rms_voltage_V", "peak_current_A",
            "limit_cycle_amplitude_N", "limit_cycle_frequency_Hz")
 
@@ -52,8 +56,8 @@ def run_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     t = np.arange(n_steps // every + 1) * every * spec["step_s"]
     y_n = nominal_response(s.design, PI.from_params(s.design), t, np.asarray(s.reference(t), float))
     for key in sweep_controllers(s):
-        b = simulate_batch(plants, ctrls[key], s.reference, s.duration_s, coupling=s.coupling,
-                           step_s=spec["step_s"], output_dt_s=s.output_dt_s, y_nominal=y_n,
+        b = simulate_batch(plants, ctrls[key], s.reference, s.duration_s, **spec_engine(spec, s.coupling),
+                           output_dt_s=s.output_dt_s, y_nominal=y_n,
                            chunk_size=len(plants), disturbance=s.disturbance, tail_fraction=s.tail_fraction)
         for j, row in enumerate(rows):
             row[f"{key}_status"] = "ok" if b.status[j] == 0 else "diverged"
@@ -112,7 +116,7 @@ def scenario_and_options(config, extra: dict | None = None):
 def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: int | None = None,
           seed: int = 0, scheduler=None, resume: bool = False, method: str | None = None,
           margin: float | None = None, step_s: float | None = None, chunk_size: int | None = None,
-          stop_after_chunks: int | None = None, echo=print):
+          stop_after_chunks: int | None = None, echo=print, engine: str | None = None):
     """Run (or resume) a Monte Carlo sweep of the scenario's controllers over an uncertainty set.
 
     Plants are drawn from the box of physical parameters spanned by the real and nominal
@@ -143,8 +147,13 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
         ``[sweep]`` table's, else ``"uniform"``.
     margin : float, optional
         Relative widening of the box on each side (default 0.1).
+    engine : {"adaptive", "fixed", "reduced"}, optional
+        The engine path (:mod:`tsmdob.sim.paths`): the full plant with adaptive steps
+        (default), the full plant at a fixed step, or the reduced plant. Default: the
+        ``[sweep]`` table's, else ``"adaptive"``. The sweep prints the path and its accuracy.
     step_s : float, optional
-        The engine's step, s (default 2e-6).
+        The engine's step, s (adaptive: the smallest step); default: the path's
+        (:data:`tsmdob.sim.paths.DEFAULT_ENGINE_STEPS`).
     chunk_size : int, optional
         Samples per stored chunk (default 4).
     stop_after_chunks : int, optional
@@ -170,13 +179,15 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
         If the scenario file is invalid.
     """
     scn, opts, _ = scenario_and_options(config)
-    spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size)
+    spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size,
+                      engine=engine)
     sweep_controllers(scn)
     return run_spec(spec, out_dir, run_chunk, resume=resume, workers=workers, scheduler=scheduler,
                     stop_after_chunks=stop_after_chunks, echo=echo)
 
 
-def sweep_spec(scn: Scenario, opts: dict, samples: int, seed: int, **overrides) -> dict:
+def sweep_spec(scn: Scenario, opts: dict, samples: int, seed: int, *, default_engine: str = "adaptive",
+               **overrides) -> dict:
     """The settings of a sweep-like run (validated before any work): the scenario, the
     uncertainty set's margin and sampling method, the seed and sample count, the engine
     step and the chunk size (``overrides`` that are not None replace ``opts``)."""
@@ -185,13 +196,21 @@ def sweep_spec(scn: Scenario, opts: dict, samples: int, seed: int, **overrides) 
     opts = {**opts, **{k: val for k, val in overrides.items() if val is not None}}
     v.choice("sweep.method", opts["method"], ("uniform", "lhs"))
     opts["margin"] = v.nonnegative("sweep.margin", opts["margin"])
-    opts["step_s"] = v.positive("sweep.step_s", opts["step_s"])
     opts["chunk_size"] = v.whole("sweep.chunk_size", opts["chunk_size"], 1)
+    t = np.linspace(0.0, scn.duration_s, 2001)
+    eng = resolve_engine(opts, scn.coupling, float(np.max(np.abs(scn.reference(t)))), default=default_engine)
     if scn.sampling is not None:
         raise ValueError("sweeps run the continuous-time controllers; remove [sampling] from the scenario")
     uncertainty_set(scn, opts["margin"])  # validates before any work
     return {"scenario": scenario_to_dict(scn), "margin": opts["margin"], "method": opts["method"],
-            "seed": seed, "samples": samples, "step_s": opts["step_s"], "chunk_size": opts["chunk_size"]}
+            "seed": seed, "samples": samples, **eng, "chunk_size": opts["chunk_size"]}
+
+
+def spec_engine(spec: dict, coupling: str) -> dict:
+    """The simulate/simulate_batch keyword arguments of a spec's engine path (coupling and steps)."""
+    eng = {k: spec.get(k) for k in ("engine", "step_s", "error_tol_N", "max_step_s")}
+    eng["engine"] = eng["engine"] or "fixed"  # a sweep stored before engine paths ran at a fixed step
+    return engine_kwargs(eng, coupling)
 
 
 def run_spec(spec: dict, out_dir, chunk_fn, *, resume: bool = False, workers: int | None = None, scheduler=None,
@@ -209,6 +228,8 @@ def run_spec(spec: dict, out_dir, chunk_fn, *, resume: bool = False, workers: in
             diffs = "; ".join(f"{k}: {a!r} there, {b!r} now" for k, a, b in _differences(old, new)[:5])
             raise ValueError(f"out_dir {str(out_dir)!r} holds a sweep with other settings; cannot resume it ({diffs})")
     write_spec(out_dir, spec)
+    if "engine" in spec:
+        echo(describe_engine(spec, scenario_from_dict(spec["scenario"]).coupling))
 
     cs, samples = spec["chunk_size"], spec["samples"]
     chunks = [(c, list(range(c * cs, min(samples, (c + 1) * cs)))) for c in range(math.ceil(samples / cs))]
