@@ -90,7 +90,8 @@ def test_tuned_scenario_reloads_and_reproduces_its_report(tuned):
     spec = sweep_spec(s, {"margin": st["margin"], "method": "uniform", "chunk_size": 4}, st["samples"], st["seed"])
     plants = [sample_plant(s.params, vals) for _, vals, _ in draw_samples(spec, range(st["samples"]))]
     ev = evaluate_controller(s, s.controllers()["p_dob"], plants, st["compare"],
-                             engine={"coupling": s.coupling, "step_s": st["confirm_step_s"]}, noise_seed=noise_seed(spec))
+                             engine={"coupling": s.coupling, "step_s": st["confirm_step_s"]},
+                             noise_seed=noise_seed(spec))
     got = ev["tracking"][2]["rms_error_N"]
     assert report["confirmation"]["tuned"]["tracking.rms_error_N.worst"] == pytest.approx(got.max(), rel=1e-12)
     assert report["certificate"]["ok"] and certify_scenario(s, "p_dob", "first_order", st["margin"]).ok
