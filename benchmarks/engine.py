@@ -1,7 +1,7 @@
 """Engine benchmark: tsmdob's trapezoidal engine against scipy's stiff solvers and an
 explicit RK4 kernel, on the reproduce scenario (f = 20, PI+DOB, paper_demo_reference).
 
-    python benchmarks/engine.py            # full table (a few minutes)
+    python benchmarks/engine.py            # full table (about 15 minutes)
     python benchmarks/engine.py --quick    # shorter windows, for a smoke run
 
 Single runs use one core in this process. The reduced plant (``coupling="stall_reduced"``)
@@ -79,27 +79,36 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
     peak = float(np.max(np.abs(ref.force)))
     ref_amp, ref_freq = oscillation(ref.time, ref.force, ref.reference)
     if metric == "limit cycle":
-        print(f"peak force {peak:.3f} N; limit cycle {ref_amp:.4f} N at {ref_freq:.1f} Hz; error = "
-              "limit-cycle amplitude error (pointwise phase drift is not an error here)")
+        print(f"peak force {peak:.3f} N; limit cycle {ref_amp:.4f} N at {ref_freq:.2f} Hz; errors = the limit "
+              "cycle's amplitude and frequency errors in % of their own values (pointwise phase drift is not an "
+              "error here; rms % beside)")
     else:
-        print(f"peak force {peak:.3f} N; error = max |F_ext - reference| over the whole run")
+        print(f"peak force {peak:.3f} N; errors = rms and max |F_ext - reference| over the whole run, in % of the "
+              "peak force")
     rows = []
 
     def err_of(t, F):
-        rms = float(np.sqrt(np.mean((F - np.interp(t, ref.time, ref.force)) ** 2)))
+        """(error 1 %, error 2 %, rms %): PI+DOB amplitude and frequency; PI rms and max."""
+        d = F - np.interp(t, ref.time, ref.force)
+        rms = 100 * float(np.sqrt(np.mean(d**2))) / peak
         if metric == "limit cycle":
             a, fq = oscillation(t, F, REF(t))
-            return abs(a - ref_amp), rms, fq
-        return errors(t, F, ref.time, ref.force, peak, window=T), rms, None
+            return 100 * abs(a - ref_amp) / ref_amp, 100 * abs(fq - ref_freq) / ref_freq, rms
+        return rms, 100 * float(np.max(np.abs(d))) / peak, rms
 
-    for h in (1e-6, 2e-6, 5e-6, 2e-5, 5e-5, 1e-4):
-        res = simulate(REAL, ctrl_obj, REF, T, step_s=h, output_dt_s=DT_OUT)
-        name = f"tsmdob trapezoid h={h * 1e6:g}us" + (" (default)" if h == 1e-6 else "")
-        rows.append((name, res.meta["wall_time_s"] / T, *err_of(res.time, res.force)))
-    for h in (2e-5, 1e-4):  # the reduced plant: massless segments, pure-play friction
-        simulate(REAL, ctrl_obj, REF, 1e-3, coupling="stall_reduced", step_s=h)  # compile
-        res = simulate(REAL, ctrl_obj, REF, T, coupling="stall_reduced", step_s=h, output_dt_s=max(h, DT_OUT))
-        rows.append((f"reduced plant h={h * 1e6:g}us", res.meta["wall_time_s"] / T, *err_of(res.time, res.force)))
+    def timed(kw, name, T_run=T):
+        simulate(REAL, ctrl_obj, REF, 2e-3, **kw)  # compile
+        res = simulate(REAL, ctrl_obj, REF, T_run, output_dt_s=DT_OUT, **kw)
+        steps = res.meta["steps"]
+        rows.append((name, res.meta["wall_time_s"] / T_run, *err_of(res.time, res.force),
+                     f"{steps / T_run:.3g}/s, {res.meta['newton_iterations_mean']:.2f} it"))
+
+    for h in (1e-6, 2e-6, 5e-6, 1e-5, 2e-5, 1e-4, 2.5e-4, 5e-4):
+        timed(dict(step_s=h), f"tsmdob fixed h={h * 1e6:g}us" + (" (default)" if h == 1e-6 else ""))
+    for tol in (1e-3, 3e-3, 1e-2, 3e-2):
+        timed(dict(adaptive=True, error_tol_N=tol), f"tsmdob adaptive tol={tol:g} N (1-512 us)")
+    for h in (1e-4, 2e-4, 2.5e-4, 5e-4):  # the reduced plant: massless segments, pure-play friction
+        timed(dict(coupling="stall_reduced", step_s=h), f"reduced plant h={h * 1e6:g}us")
     model = plant_model(REAL)
     ctrl = as_state_space(ctrl_obj, REAL)
     for h in (2e-6, 1e-6, 7e-7, 5e-7, 4e-7, 3e-7, 2e-7, 1e-7, 5e-8):
@@ -110,7 +119,7 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
             wall = time.perf_counter() - t0
         except RuntimeError:
             continue
-        rows.append((f"RK4 numba h={h * 1e9:g}ns (largest stable)", wall / T, *err_of(t_rk, F_rk)))
+        rows.append((f"RK4 numba h={h * 1e9:g}ns (largest stable)", wall / T, *err_of(t_rk, F_rk), ""))
         break
     for method in ("BDF", "Radau"):
         t0 = time.perf_counter()
@@ -118,30 +127,58 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
                           output_dt_s=DT_OUT)
         wall = time.perf_counter() - t0
         e = errors(iv.time, iv.force, ref.time, ref.force, peak, window=ivp_window)
-        rms = float(np.sqrt(np.mean((iv.force - np.interp(iv.time, ref.time, ref.force)) ** 2)))
-        rows.append((f"solve_ivp {method} rtol=1e-6 ({ivp_window * 1e3:g} ms; pointwise)", wall / ivp_window, e,
-                     rms, None))
+        rows.append((f"solve_ivp {method} rtol=1e-6 ({ivp_window * 1e3:g} ms window)", wall / ivp_window,
+                     float("nan"), float("nan"), 0.0, f"max err {100 * e / peak:.3f} % on the window"))
     peers = {r[0]: r[1] for r in rows}
-    widths = (48, 12, 9, 9, 8, 9, 9, 10, 10, 11)
-    head = ["engine", "wall/sim s", "RT factor", "err [N]", "err %", "rms err %", "freq Hz", "x vs RK4",
-            "x vs BDF", "x vs Radau"]
+    widths = (42, 12, 10, 9, 9, 8, 9, 9, 10, 22)
+    e1, e2 = ("amp err %", "freq err %") if metric == "limit cycle" else ("rms err %", "max err %")
+    head = ["engine", "wall/sim s", "RT factor", e1, e2, "x vs RK4", "x vs BDF", "x vs Radau", "x fixed 1us",
+            "steps, Newton"]
     print(fmt_row(head, widths))
     print("-" * (sum(widths) + 2 * len(widths)))
     rk = next((v for k, v in peers.items() if k.startswith("RK4")), None)
     bdf = next(v for k, v in peers.items() if "BDF" in k)
     rad = next(v for k, v in peers.items() if "Radau" in k)
-    for name, w, e, rms, fq in rows:
-        cols = [name, f"{w * 1e3:.1f} ms", f"{1 / w:.2f}", f"{e:.4f}", f"{100 * e / peak:.2f}",
-                f"{100 * rms / peak:.2f}", "-" if fq is None else f"{fq:.1f}",
-                "-" if rk is None else f"{rk / w:.2f}", f"{bdf / w:.0f}",
-                f"{rad / w:.0f}"]
+    base = next(v for k, v in peers.items() if "(default)" in k)
+    for name, w, a, b, _, note in rows:
+        cols = [name, f"{w * 1e3:.2f} ms", f"{1 / w:.3g}", "-" if a != a else f"{a:.2f}", "-" if b != b else f"{b:.2f}",
+                "-" if rk is None else f"{rk / w:.2f}", f"{bdf / w:.0f}", f"{rad / w:.0f}", f"{base / w:.1f}", note]
         print(fmt_row(cols, widths))
+
+
+def batch_rows(n, quick):
+    """1000-plant-style batches on 2 cores: the paths that meet the 1 % targets, and the
+    fixed 2 us full plant (the sweeps' earlier default) as the peer, on ``n`` plants (the
+    peer on n/10)."""
+    plants = PhysicalUncertainty.around(REAL, NOM, margin=0.1).sample_params(np.random.default_rng(0), n)
+    Tb = 0.2 if quick else 1.0
+    print(f"\nbatches: {n} plants of the +-10 % box x {Tb:g} s on {os.cpu_count()} cores (simulate_batch, prange); "
+          "s per 1000 plants x 1 s")
+    runs = [("PI", PI.from_params(NOM), dict(step_s=5e-4), "full plant fixed 500 us", n),
+            ("PI+DOB", CTRL, dict(adaptive=True, error_tol_N=1e-2), "full plant adaptive tol 1e-2 N", n),
+            ("PI", PI.from_params(NOM), dict(coupling="stall_reduced", step_s=2e-4), "reduced plant 200 us", n),
+            ("PI+DOB", CTRL, dict(coupling="stall_reduced", step_s=2e-4), "reduced plant 200 us", n),
+            ("PI", PI.from_params(NOM), dict(step_s=2e-6), "full plant fixed 2 us (peer)", max(2, n // 10)),
+            ("PI+DOB", CTRL, dict(step_s=2e-6), "full plant fixed 2 us (peer)", max(2, n // 10))]
+    per = {}
+    for label, ctrl, kw, path, m in runs:
+        simulate_batch(plants[:2], ctrl, REF, 2e-3, **kw)  # compile
+        b = simulate_batch(plants[:m], ctrl, REF, Tb, **kw)
+        per1000 = b.wall_time_s / m * 1000 / Tb
+        per[(label, path)] = per1000
+        print(f"  {label:7s} {path:34s}: {b.wall_time_s:7.2f} s for {m} -> {per1000:7.1f} s per 1000 plants x 1 s "
+              f"({int(np.sum(b.status != 0))} diverged)")
+    full = per[("PI", "full plant fixed 500 us")] + per[("PI+DOB", "full plant adaptive tol 1e-2 N")]
+    red = per[("PI", "reduced plant 200 us")] + per[("PI+DOB", "reduced plant 200 us")]
+    peer = per[("PI", "full plant fixed 2 us (peer)")] + per[("PI+DOB", "full plant fixed 2 us (peer)")]
+    print(f"  1000 plants x 1 s x {{PI, PI+DOB}}: full plant {full:.1f} s (target 30 s), reduced {red:.2f} s "
+          f"(target 3 s); {peer / full:.1f}x and {peer / red:.0f}x faster than the fixed 2 us peer ({peer:.0f} s)")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--batch-plants", type=int, default=200)
+    ap.add_argument("--batch-plants", type=int, default=1000)
     args = ap.parse_args(argv)
     T = 0.4 if args.quick else 1.0
     ivp_window = 0.001 if args.quick else 0.02
@@ -152,32 +189,29 @@ def main(argv=None):
     for label, ctrl, metric in (("PI+DOB", CTRL, "limit cycle"), ("PI", PI.from_params(NOM), "pointwise")):
         scenario_table(label, ctrl, metric, T, ivp_window)
 
-    print("\nscaling with the number of segments (default step, the same tendon meshed finer):")
-    for f in (10, 20, 50, 100, 200):
-        import dataclasses
+    print("\nscaling with the number of segments (the same tendon meshed finer; PI+DOB; fixed: 0.1 s, adaptive: "
+          "0.4 s, into the limit cycle):")
+    import dataclasses
 
-        t = REAL.tendon
-        p = REAL.replace(tendon=dataclasses.replace(t, segments=f))
-        Tf = 0.1 if f <= 50 else 0.05
-        res = simulate(p, PIDOB.from_params(NOM), REF, Tf, output_dt_s=1e-4)
-        w = res.meta["wall_time_s"] / Tf
-        print(f"  f = {f:4d}: {w:7.3f} s per simulated second, {w / f * 1e3:6.2f} ms per segment, "
-              f"Newton iterations {res.meta['newton_iterations_mean']:.2f}")
+    for f in (10, 20, 50, 100, 200):
+        p = REAL.replace(tendon=dataclasses.replace(REAL.tendon, segments=f))
+        line = f"  f = {f:4d}:"
+        for name, kw in (("fixed 1 us", {}), ("adaptive 1e-2 N", dict(adaptive=True, error_tol_N=1e-2))):
+            # the adaptive run long enough to reach the limit cycle (t > 0.3 s)
+            Tf = 0.4 if kw else (0.1 if f <= 50 else 0.05)
+            simulate(p, PIDOB.from_params(NOM), REF, 2e-3, **kw)
+            res = simulate(p, PIDOB.from_params(NOM), REF, Tf, output_dt_s=1e-4, **kw)
+            w = res.meta["wall_time_s"] / Tf
+            line += (f"  {name}: {w:7.3f} s per simulated s ({w / f * 1e3:6.2f} ms per segment, "
+                     f"{res.meta['steps'] / Tf:.3g} steps/s)")
+        print(line)
 
     cold, warm = fresh_process_times()
     print(f"\nfresh process, empty cache: import {cold[0]:.2f} s, first simulate (JIT compile) {cold[1]:.2f} s")
     print(f"fresh process, warm cache:  import {warm[0]:.2f} s, first simulate {warm[1]:.2f} s "
           f"(start-up added {warm[0] + warm[1]:.2f} s)")
 
-    n = args.batch_plants
-    plants = PhysicalUncertainty.around(REAL, NOM, margin=0.1).sample_params(np.random.default_rng(0), n)
-    simulate_batch(plants[:2], CTRL, REF, 1e-3)  # compile
-    for h in (1e-6, 2e-5):
-        Tb = 1.0 if h > 1e-6 or not args.quick else 0.1
-        b = simulate_batch(plants, CTRL, REF, Tb, step_s=h)
-        per1000 = b.wall_time_s / n * 1000 / Tb
-        print(f"batch: {n} plants x {Tb:g} s at h = {h * 1e6:g} us on {os.cpu_count()} cores: {b.wall_time_s:.1f} s "
-              f"-> {per1000:.0f} s per 1000 plants x 1 s ({int(np.sum(b.status != 0))} diverged)")
+    batch_rows(args.batch_plants, args.quick)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,9 @@ from tsmdob.sweep.sampling import draw_samples, sample_plant
 from tsmdob.sweep.summary import finite_stats
 
 HERE = Path(__file__).parent
-STEP_S = 1e-5  # the full plant at 10 us: 0.5 % of a 2 us run's rms error (measured, README)
+#: the full plant at 10 us (the published table): 0.5 % of a 2 us run's rms error for Table 4's
+#: controllers, but optimistic for the tuned P+DOB (README, "A correction"); --step 1e-6 to redo
+STEP_S = 1e-5
 
 
 def rows_for(label, scn, name, plants, settings, nseed, step_s):
@@ -57,7 +59,7 @@ def table(rows, samples, title):
 
 
 def plants_of(scn, samples):
-    spec = sweep_spec(scn, dict(SWEEP_DEFAULTS), samples, 0)
+    spec = sweep_spec(scn, dict(SWEEP_DEFAULTS), samples, 0, engine="fixed")
     return [sample_plant(scn.params, v) for _, v, _ in draw_samples(spec, range(samples))], noise_seed(spec)
 
 
@@ -66,7 +68,9 @@ def main():
     ap.add_argument("designs")
     ap.add_argument("--samples", type=int, default=200)
     ap.add_argument("--dynamic-samples", type=int, default=50)
+    ap.add_argument("--step", type=float, default=STEP_S, help="the full plant's fixed step, s")
     args = ap.parse_args()
+    step = args.step
     d = Path(args.designs)
     base = paper_scenario()
     settings = compare_settings({}, base)
@@ -74,14 +78,14 @@ def main():
     rows = []
     for name in ("pi", "pi_dob", "p_dob", "pi_capstan_ff", "pi_hysteresis_ff"):
         rows.append(rows_for(("Table 4 " if name in ("pi", "pi_dob") else "") + controller_label(name),
-                             base.replace_controller((name,)), name, plants, settings, nseed, STEP_S))
+                             base.replace_controller((name,)), name, plants, settings, nseed, step))
     for folder in ("pi", "pi_dob", "p_dob"):
         f = d / folder / "tuned.toml"
         if f.exists():
             s = load_scenario(f)
             rows.append(rows_for(f"tuned {controller_label(s.controller_names[0])}", s, s.controller_names[0],
-                                 plants, settings, nseed, STEP_S))
-    text = [table(rows, args.samples, "Stall coupling (the paper's model), full segment plant at 10 us")]
+                                 plants, settings, nseed, step))
+    text = [table(rows, args.samples, f"Stall coupling (the paper's model), full segment plant at {step * 1e6:g} us")]
     f = d / "dyn" / "tuned.toml"
     if f.exists():
         s = load_scenario(f)

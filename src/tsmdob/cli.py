@@ -368,7 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
     sp.add_argument("--step", type=float, default=None,
                     help="engine step in s, the smallest one for --engine adaptive (default: sweep.step_s, else "
-                    "the path's: adaptive 1e-6, fixed 2e-6, reduced 2e-4)")
+                    "the path's: adaptive 1e-6, fixed 1e-6, reduced 2e-4)")
     sp.add_argument("--engine", choices=["adaptive", "fixed", "reduced"], default=None,
                     help="engine path: the full plant with adaptive steps, the full plant at a fixed step, or the "
                     "reduced plant (default: the [sweep] table's, else adaptive; the run prints the path and its "
@@ -385,7 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=int, default=0, help="root seed of the plants and the noise")
     sp.add_argument("--step", type=float, default=None,
                     help="engine step in s, the smallest one for --engine adaptive (default: sweep.step_s, else "
-                    "the path's: adaptive 1e-6, fixed 2e-6, reduced 2e-4)")
+                    "the path's: adaptive 1e-6, fixed 1e-6, reduced 2e-4)")
     sp.add_argument("--engine", choices=["adaptive", "fixed", "reduced"], default=None,
                     help="engine path: the full plant with adaptive steps, the full plant at a fixed step, or the "
                     "reduced plant (default: the [sweep] table's, else adaptive; the run prints the path and its "

@@ -24,7 +24,13 @@ The search (common random numbers: the same plants for every candidate):
 3. scipy's ``differential_evolution`` (seeded; global; the scenario's own gains are one
    of its first members) then Nelder-Mead (local) minimise the score;
 4. the best design and the scenario's own Table 4 PI are confirmed on the scenario's full
-   plant in all three tests of ``tsmdob compare``.
+   plant in all three tests of ``tsmdob compare``, at ``confirm_step_s`` (1 us).
+
+The full-plant re-scores of step 2 run at ``design_step_s`` (10 us) for speed. That step
+under-reads the hunting of high-gain designs: on 8 plants of the default set the tuned
+P+DOB of ``docs/designs/p_dob`` hunts at 7-76 mN at 0.5 us but 5-8 mN at 10 us, and its rms
+tracking error is about twice the 10 us value (README, "Controllers that work"); the
+confirmation at 1 us is what the report states.
 """
 
 from __future__ import annotations
@@ -81,7 +87,7 @@ STRUCTURES = {
 #: The ``[design]`` table's keys and defaults.
 DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
                    "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
-                   "design_step_s": 1e-5, "confirm_step_s": 1e-5, "screen_samples": 32}
+                   "design_step_s": 1e-5, "confirm_step_s": 1e-6, "screen_samples": 32}
 
 
 def candidate_scenario(scn, structure: str, values: dict):

@@ -32,17 +32,19 @@ __all__ = ["ENGINES", "DEFAULT_ENGINE_STEPS", "DEFAULT_RTOL", "DEFAULT_MAX_STEP_
 #: the paths, fastest last
 ENGINES = ("adaptive", "fixed", "reduced")
 #: each path's default step_s, s (adaptive: the smallest step)
-DEFAULT_ENGINE_STEPS = {"adaptive": 1e-6, "fixed": 2e-6, "reduced": 2e-4}
+DEFAULT_ENGINE_STEPS = {"adaptive": 1e-6, "fixed": 1e-6, "reduced": 2e-4}
 #: the adaptive path's default local error tolerance, relative to the largest |r(t)|
 DEFAULT_RTOL = 1e-3
 #: what each path's default was measured to give (benchmarks/engine.py, reproduce
 #: scenario, f = 20, against tsmdob at 0.125 us; README "Speed")
 ENGINE_ACCURACY = {
-    "adaptive": "PI rms error within 0.4 % of the peak force, PI+DOB limit-cycle amplitude and frequency "
-                "within 1 %",
-    "fixed": "at 2 us: pointwise within 0.4 % of the peak force, limit-cycle amplitude within 0.5 %",
-    "reduced": "at 200 us: PI rms error within 0.1 % of the peak force; PI+DOB limit-cycle amplitude about 5 % "
-               "low, frequency within 1.5 %",
+    "adaptive": "PI rms error 0.33 % of the peak force (pointwise 5.5 %: stick-slip timing, as at any step above "
+                "2 us), PI+DOB limit-cycle amplitude within 0.9 % and frequency within 1.6 %, 4-26x faster than "
+                "the fixed 1 us step",
+    "fixed": "at 1 us: PI rms error 0.01 % and pointwise 0.13 % of the peak force, PI+DOB limit-cycle amplitude "
+             "within 0.2 %",
+    "reduced": "at 200 us: PI rms error 0.08 % of the peak force; PI+DOB limit-cycle amplitude 5.4 % and "
+               "frequency 1.1 % off",
 }
 
 

@@ -22,13 +22,14 @@ Every controller sees the same plants (sample i's draw) and the same noise seque
 rows are tidy (one per sample, test and controller) and stored chunk by chunk like a
 sweep's, so a comparison scales out on Dask and resumes with ``--resume``.
 
-The engine path (:mod:`tsmdob.sim.paths`) defaults to the full plant at a fixed 2 us
-step (:data:`COMPARE_ENGINE`), not the sweep's adaptive steps: the noise test's rms
-error comes out about 25 % low at 10 us and the adaptive tolerance that suits tracking
-leaves millinewton chain ringing that the limit-cycle metric would read as hunting.
-The disturbance test's peak deviation and limit cycles below ~10 mN depend on the
-chain's exact stick state and change by up to 3x between 0.5 and 2 us steps on the same
-plant (measured): read them as distributions over the plants, not as converged values.
+The engine path (:mod:`tsmdob.sim.paths`) defaults to the full plant at a fixed 1 us
+step (:data:`COMPARE_ENGINE`), not the sweep's adaptive steps. Measured on 8 plants of
+the default set (README, "Controllers that work"): at 10 us the tuned P+DOB's rms
+tracking error comes out about half and its hold limit cycle a tenth of the 0.5 us
+values, and the noise test's rms error 25 % low; at 1 us they are within about 7 %, 3 %
+(noise) of 0.5 us. The disturbance test's peak deviation and limit cycles below ~10 mN
+depend on the chain's exact stick state and change by up to 3x between 0.5 and 2 us on
+the same plant: read them as distributions over the plants, not as converged values.
 """
 
 from __future__ import annotations
