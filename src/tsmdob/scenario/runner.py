@@ -96,6 +96,10 @@ def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
     nominal = s.design.name if s.nominal is not None else f"the plant itself ({s.params.name}; simulation.nominal = " \
         '"self")'
     echo(f"P_n and the gains designed on: {nominal}")
+    for name, res in results.items():
+        if res.meta.get("adaptive"):
+            echo(f"{name}: adaptive steps {res.meta['step_s'] * 1e6:g} us to {s.max_step_s * 1e6:g} us, local error <= "
+                 f"{s.error_tol_N:g} N: {res.meta['steps']} steps ({res.meta['steps_rejected']} rejected)")
     if results:
         echo(f"wrote {', '.join(sorted(p.name for p in out_dir.iterdir()))} to {out_dir}")
     failed = {k: m for k, m in metrics.items() if m["status"] != "ok"}

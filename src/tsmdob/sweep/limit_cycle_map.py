@@ -83,6 +83,8 @@ def limit_cycle_map(scenario: Scenario | None, p1: str, p2: str, values1, values
             raise ValueError(f"map values of {name} must hold at least 2 points, got {list(vals)}")
     op = s.operating_point_N if s.operating_point_N is not None else float(s.reference(s.duration_s))
     spec = {"scenario": scenario_to_dict(s), "p1": p1, "p2": p2, "operating_point_N": op}
+    echo("engine: the full plant at a fixed 5 us (limit-cycle amplitude within about 1 % of a converged run on the "
+         "reproduce scenario, README 'Speed') beside the reduced plant's orbit at each grid point")
     ex, own = make_executor(workers if workers is not None else (os.cpu_count() or 1), scheduler)
     try:
         futs = [ex.submit(_point, spec, i, j, float(x), float(y))
