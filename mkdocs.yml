@@ -16,6 +16,7 @@ nav:
       - Why the DOB hunts: tutorials/limit_cycles.md
       - Compare and design controllers: tutorials/controllers.md
       - Sweeps on a Dask cluster: tutorials/sweeps.md
+      - Fast runs and engine paths: tutorials/speed.md
       - Sampled-data control and C export: tutorials/hardware.md
       - Identification from rig logs: tutorials/identification.md
   - Gallery: generated/gallery
