@@ -39,7 +39,7 @@ DEFAULT_RTOL = 1e-3
 #: scenario, f = 20, against tsmdob at 0.125 us; README "Speed")
 ENGINE_ACCURACY = {
     "adaptive": "PI rms error 0.33 % of the peak force (pointwise 5.5 %: stick-slip timing, as at any step above "
-                "2 us), PI+DOB limit-cycle amplitude within 0.9 % and frequency within 1.6 %, 4-26x faster than "
+                "2 us), PI+DOB limit-cycle amplitude within 0.9 % and frequency within 1.6 %, 5-26x faster than "
                 "the fixed 1 us step",
     "fixed": "at 1 us: PI rms error 0.01 % and pointwise 0.13 % of the peak force, PI+DOB limit-cycle amplitude "
              "within 0.2 %",
