@@ -63,18 +63,37 @@ def test_dob_certificate_needs_q_of_the_plants_relative_degree():
     assert not cert.ok and not cert.conditions["q_admissible"]
 
 
+#: the paper's scenario with the design's full-plant steps at 10 us: these tests check what a
+#: design does and reports, not the accuracy of its engine (README, "A correction")
+QUICK_DESIGN = """[simulation]
+plant = "lee2025-real"
+nominal = "lee2025-nominal"
+
+[design]
+full_step_s = 1e-5
+confirm_step_s = 1e-5
+"""
+
+
 @pytest.fixture(scope="module")
-def tuned(tmp_path_factory):
+def quick_config(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cfg") / "quick.toml"
+    path.write_text(QUICK_DESIGN)
+    return path
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory, quick_config):
     out = tmp_path_factory.mktemp("design") / "p_dob"
-    res = design(None, "p_dob", samples=2, seed=3, maxiter=1, popsize=2, local_maxfev=3, out_dir=out,
-                 echo=lambda *a: None, progress=None)
+    res = design(quick_config, "p_dob", samples=2, seed=3, maxiter=1, popsize=2, local_maxfev=3, out_dir=out,
+                 screen_samples=4, echo=lambda *a: None, progress=None)
     return out, res
 
 
-def test_design_is_reproducible_from_its_seed(tuned):
+def test_design_is_reproducible_from_its_seed(tuned, quick_config):
     _, res = tuned
-    again = design(None, "p_dob", samples=2, seed=3, maxiter=1, popsize=2, local_maxfev=3, echo=lambda *a: None,
-                   progress=None)
+    again = design(quick_config, "p_dob", samples=2, seed=3, maxiter=1, popsize=2, local_maxfev=3, screen_samples=4,
+                   echo=lambda *a: None, progress=None)
     assert again.values == res.values
     assert [h["score"] for h in again.history] == [h["score"] for h in res.history]
 
@@ -133,7 +152,7 @@ def test_every_structure_is_certified_at_table4_gains():
 def test_cli_design_writes_its_outputs(tmp_path, capsys):
     out = tmp_path / "d"
     assert main(["design", "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize", "2",
-                 "--out", str(out)]) == 0
+                 "--screen-samples", "2", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "| rms tracking error [N] |" in text
     for name in ("tuned.toml", "report.json", "report.md", "design_tracking.png", "design_disturbance.png"):

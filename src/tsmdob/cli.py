@@ -179,7 +179,8 @@ def cmd_design(args) -> int:
     from .design import design, design_figures, format_design
 
     res = design(args.config, args.structure, objective=args.objective, samples=args.samples, seed=args.seed,
-                 model=args.model, out_dir=args.out, maxiter=args.maxiter, popsize=args.popsize)
+                 model=args.model, out_dir=args.out, maxiter=args.maxiter, popsize=args.popsize,
+                 screen_samples=args.screen_samples)
     print(format_design(res))
     for test, fig in design_figures(res, args.out).items():
         plt.close(fig)
@@ -413,6 +414,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"differential-evolution generations (default {DESIGN_DEFAULTS['maxiter']})")
     sp.add_argument("--popsize", type=int, default=None,
                     help=f"population per parameter (default {DESIGN_DEFAULTS['popsize']})")
+    sp.add_argument("--screen-samples", type=int, default=None,
+                    help="more plants each new best must run on the full plant without diverging (default "
+                    f"{DESIGN_DEFAULTS['screen_samples']})")
     sp.add_argument("--out", default="tsmdob-design", help="output folder (tuned.toml, report, figures)")
 
     sp = cmd("identify", "fit the first-order model (17), the capstan parameters (Appendix A) and their "

@@ -26,11 +26,13 @@ The search (common random numbers: the same plants for every candidate):
 4. the best design and the scenario's own Table 4 PI are confirmed on the scenario's full
    plant in all three tests of ``tsmdob compare``, at ``confirm_step_s`` (1 us).
 
-The full-plant re-scores of step 2 run at ``design_step_s`` (10 us) for speed. That step
-under-reads the hunting of high-gain designs: on 8 plants of the default set the tuned
-P+DOB of ``docs/designs/p_dob`` hunts at 7-76 mN at 0.5 us but 5-8 mN at 10 us, and its rms
-tracking error is about twice the 10 us value (README, "Controllers that work"); the
-confirmation at 1 us is what the report states.
+The search on the reduced plant runs at ``design_step_s`` (10 us); the full-plant
+re-scores and the divergence screen of step 2 run at ``full_step_s`` and the confirmation
+at ``confirm_step_s`` (both 1 us). A 10 us step on the full plant under-reads the hunting
+of high-gain designs: on 8 plants of the default set the tuned P+DOB of
+``docs/designs/p_dob`` (found when the re-scores ran at 10 us) hunts at 7-76 mN at 0.5 us
+but 5-8 mN at 10 us, and its rms tracking error is about twice the 10 us value (README,
+"Controllers that work").
 """
 
 from __future__ import annotations
@@ -87,7 +89,8 @@ STRUCTURES = {
 #: The ``[design]`` table's keys and defaults.
 DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
                    "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
-                   "design_step_s": 1e-5, "confirm_step_s": 1e-6, "screen_samples": 32}
+                   "design_step_s": 1e-5, "full_step_s": 1e-6, "confirm_step_s": 1e-6,
+                   "screen_samples": 32}
 
 
 def candidate_scenario(scn, structure: str, values: dict):
@@ -158,7 +161,7 @@ def _fast_coupling(scn) -> str:
 def design(config=None, structure: str = "p_dob", *, objective: str | None = None, samples: int = 16,
            seed: int = 0, model: str | None = None, out_dir=None, maxiter: int | None = None,
            popsize: int | None = None, local_maxfev: int | None = None, margin: float | None = None,
-           echo=print, progress=sys.stderr) -> DesignResult:
+           screen_samples: int | None = None, echo=print, progress=sys.stderr) -> DesignResult:
     """Tune ``structure`` (a key of :data:`STRUCTURES`) for the scenario ``config`` (a file
     with optional ``[sweep]``, ``[compare]`` and ``[design]`` tables, a Scenario, or None
     for the paper's) over ``samples`` plants of its uncertainty set. With ``out_dir``,
@@ -172,14 +175,15 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     d = dict(DESIGN_DEFAULTS)
     d.update(tables["design"])
     for key, val in (("objective", objective), ("model", model), ("maxiter", maxiter), ("popsize", popsize),
-                     ("local_maxfev", local_maxfev)):
+                     ("local_maxfev", local_maxfev), ("screen_samples", screen_samples)):
         if val is not None:
             d[key] = val
     v.choice("design.objective", d["objective"], ("rms", "worst"))
     v.choice("design.model", d["model"], DESIGN_MODELS)
     for key in ("maxiter", "popsize", "local_maxfev", "screen_samples"):
         d[key] = v.whole(f"design.{key}", d[key], 1)
-    for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "confirm_step_s"):
+    for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "full_step_s",
+                "confirm_step_s"):
         d[key] = v.positive(f"design.{key}", d[key], allow_inf=key.endswith("limit_V") or key.endswith("limit_A"))
     if out_dir is not None:
         out_dir = Path(out_dir)
@@ -201,14 +205,14 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
 
     def screen_diverged(cand) -> int:
         ev = evaluate_controller(cand, cand.controllers()[structure], screen, settings,
-                                 engine={"coupling": scn.coupling, "step_s": d["design_step_s"]}, noise_seed=nseed,
+                                 engine={"coupling": scn.coupling, "step_s": d["full_step_s"]}, noise_seed=nseed,
                                  tests=("tracking",))
         return int(np.sum(ev["tracking"][0] != 0))
     fast = _fast_coupling(scn)
     echo(f"design: {structure} on {len(plants)} plants of the uncertainty set (margin {spec['margin']}), "
          f"objective {d['objective']} rms error, certificate on the {d['model']} model; search on the "
-         f"{fast} plant at {d['design_step_s']:g} s, confirmation on the {scn.coupling} plant at "
-         f"{d['confirm_step_s']:g} s")
+         f"{fast} plant at {d['design_step_s']:g} s, re-scores of new bests and the divergence screen on the "
+         f"{scn.coupling} plant at {d['full_step_s']:g} s, confirmation on it at {d['confirm_step_s']:g} s")
     names = list(st.bounds)
     bounds = dict(st.bounds)
     if _TAU in bounds:  # the engine must resolve the Q-filter: tau >= 4 steps of the search and the confirmation
@@ -251,7 +255,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
             if fast != scn.coupling and J < best_checked[0]:
                 # a new best on the fast path is scored again on the full plant: the reduced
                 # plant misses the chain's dynamics, which matter at high gains
-                J, summ = scored(cand, scn.coupling, d["design_step_s"])
+                J, summ = scored(cand, scn.coupling, d["full_step_s"])
                 path = scn.coupling
             if path == scn.coupling and J < best_checked[0]:
                 screened = screen_diverged(cand)
