@@ -149,10 +149,10 @@ def test_every_structure_is_certified_at_table4_gains():
         assert certify_scenario(cand, name, "first_order", 0.1).ok, name
 
 
-def test_cli_design_writes_its_outputs(tmp_path, capsys):
+def test_cli_design_writes_its_outputs(tmp_path, capsys, quick_config):
     out = tmp_path / "d"
-    assert main(["design", "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize", "2",
-                 "--screen-samples", "2", "--out", str(out)]) == 0
+    assert main(["design", str(quick_config), "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize",
+                 "2", "--screen-samples", "2", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "| rms tracking error [N] |" in text
     for name in ("tuned.toml", "report.json", "report.md", "design_tracking.png", "design_disturbance.png"):
