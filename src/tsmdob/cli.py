@@ -305,6 +305,20 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescription
         return super()._get_help_string(action)
 
 
+def add_engine_arguments(sp, default_engine: str):
+    """``--step`` and ``--engine`` of a many-plant command whose path defaults to ``default_engine``."""
+    from .sim.paths import DEFAULT_ENGINE_STEPS, ENGINES
+
+    steps = ", ".join(f"{name} {DEFAULT_ENGINE_STEPS[name]:g}" for name in ENGINES)
+    sp.add_argument("--step", type=float, default=None,
+                    help=f"engine step in s, the smallest one for --engine adaptive (default: sweep.step_s, else "
+                    f"the path's: {steps})")
+    sp.add_argument("--engine", choices=list(ENGINES), default=None,
+                    help="engine path: the full plant with adaptive steps, the full plant at a fixed step, or the "
+                    f"reduced plant (default: the [sweep] table's, else {default_engine}; the run prints the path "
+                    "and its measured accuracy)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``argparse`` parser of every command, with help text and defaults."""
     from . import __version__
@@ -367,13 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--resume", action="store_true", help="finish a sweep in --out, skipping done chunks")
     sp.add_argument("--method", choices=["uniform", "lhs"], default=None,
                     help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
-    sp.add_argument("--step", type=float, default=None,
-                    help="engine step in s, the smallest one for --engine adaptive (default: sweep.step_s, else "
-                    "the path's: adaptive 1e-6, fixed 1e-6, reduced 2e-4)")
-    sp.add_argument("--engine", choices=["adaptive", "fixed", "reduced"], default=None,
-                    help="engine path: the full plant with adaptive steps, the full plant at a fixed step, or the "
-                    "reduced plant (default: the [sweep] table's, else adaptive; the run prints the path and its "
-                    "measured accuracy)")
+    add_engine_arguments(sp, "adaptive")
 
     sp = cmd("compare", "every named controller on the same sampled plants in three tests (tracking, an "
              "input-disturbance step, sensor noise): table, CDFs and traces", cmd_compare)
@@ -384,13 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--samples", type=int, default=200, help="number of plants drawn from the uncertainty set")
     sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
     sp.add_argument("--seed", type=int, default=0, help="root seed of the plants and the noise")
-    sp.add_argument("--step", type=float, default=None,
-                    help="engine step in s, the smallest one for --engine adaptive (default: sweep.step_s, else "
-                    "the path's: adaptive 1e-6, fixed 1e-6, reduced 2e-4)")
-    sp.add_argument("--engine", choices=["adaptive", "fixed", "reduced"], default=None,
-                    help="engine path: the full plant with adaptive steps, the full plant at a fixed step, or the "
-                    "reduced plant (default: the [sweep] table's, else adaptive; the run prints the path and its "
-                    "measured accuracy)")
+    from .sweep.compare import COMPARE_ENGINE
+
+    add_engine_arguments(sp, COMPARE_ENGINE)
     sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
     sp.add_argument("--out", default="tsmdob-compare", help="output folder (Parquet chunks, summary, figures)")
     sp.add_argument("--resume", action="store_true", help="finish a comparison in --out, skipping done chunks")

@@ -21,15 +21,13 @@ travels in a sweep's JSON spec; :func:`resolve_engine` validates and completes i
 
 from __future__ import annotations
 
-import math
-
 from ..params import validate as v
 from .engine import DEFAULT_MAX_STEP_S
 
 __all__ = ["ENGINES", "DEFAULT_ENGINE_STEPS", "DEFAULT_RTOL", "DEFAULT_MAX_STEP_S", "ENGINE_ACCURACY",
            "resolve_engine", "engine_kwargs", "describe_engine", "reduced_coupling"]
 
-#: the paths, fastest last
+#: the paths (the full plant with adaptive or fixed steps, the reduced plant)
 ENGINES = ("adaptive", "fixed", "reduced")
 #: each path's default step_s, s (adaptive: the smallest step)
 DEFAULT_ENGINE_STEPS = {"adaptive": 1e-6, "fixed": 1e-6, "reduced": 2e-4}
@@ -115,5 +113,4 @@ def describe_engine(engine: dict, coupling: str) -> str:
 
 
 def _us(seconds: float) -> str:
-    us = seconds * 1e6
-    return f"{us:.3g} us" if math.isfinite(us) else str(seconds)
+    return f"{seconds * 1e6:.3g} us"
