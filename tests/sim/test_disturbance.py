@@ -119,10 +119,10 @@ def test_limit_cycle_metric_on_closed_forms():
     t = np.arange(0, 1.0, 1e-5)
     e = 0.7 * np.sin(2 * np.pi * 263.0 * t) + 2.0  # a cycle on an offset
     amp, freq = limit_cycle(t, e, 0.2)
-    assert amp == pytest.approx(0.7, rel=1e-3) and freq == pytest.approx(263.0, abs=5.0)  # 5 Hz bins
+    assert amp == pytest.approx(0.7, rel=1e-3) and freq == pytest.approx(263.0, rel=1e-4)  # sub-bin (5 Hz bins)
     square = np.sign(np.sin(2 * np.pi * 40.0 * t))
     amp, freq = limit_cycle(t, square, 0.5)
-    assert amp == pytest.approx(1.0, rel=1e-3) and freq == pytest.approx(40.0, abs=2.0)
+    assert amp == pytest.approx(1.0, rel=1e-3) and freq == pytest.approx(40.0, rel=1e-4)
     amps, _ = limit_cycle(t, np.stack([e, 2 * e]), 0.2)
     np.testing.assert_allclose(amps, [0.7, 1.4], rtol=1e-3)
     assert limit_cycle(t, Sine(amplitude=0.0, frequency_Hz=1.0)(t), 0.2)[0] == 0.0

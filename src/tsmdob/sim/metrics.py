@@ -25,11 +25,15 @@ DEFAULT_TAIL_FRACTION = 0.2
 
 def limit_cycle(time, error, tail_fraction: float = DEFAULT_TAIL_FRACTION):
     """Amplitude [N] and dominant frequency [Hz] of a sustained oscillation of ``error``
-    (F_ext - r, or any signal) over the last ``tail_fraction`` of the run: the tail's
-    mean is removed, the amplitude is half its peak-to-peak, the frequency the peak of
-    its Hann-windowed spectrum (DC excluded). ``error`` may be 2-D (runs x time);
-    ``time`` is the shared, uniform grid. With fewer than 8 samples in the tail the
-    frequency is NaN. (A least-squares trend is not removed: over N periods of a
+    (F_ext - r, or any signal) over the last ``tail_fraction`` of the run.
+
+    The tail's mean is removed and the amplitude is half its peak-to-peak. The frequency
+    is the peak of the tail's Hann-windowed spectrum (DC excluded), placed between bins:
+    for a tone at bin k + delta the Hann window gives |X[k+1]| / |X[k]| = (1 + delta) /
+    (2 - delta) exactly (Grandke's interpolation), so the estimate is not limited to the
+    1 / T_tail grid of the bins (:func:`spectral_peak_Hz`). ``error`` may be 2-D
+    (runs x time); ``time`` is the shared, uniform grid. With fewer than 8 samples in the
+    tail the frequency is NaN. (A least-squares trend is not removed: over N periods of a
     square-wave cycle it would inflate the amplitude by about 3/N.)"""
     time = np.asarray(time, float)
     e = np.asarray(error, float)
@@ -42,10 +46,31 @@ def limit_cycle(time, error, tail_fraction: float = DEFAULT_TAIL_FRACTION):
     amplitude = 0.5 * (tail.max(axis=-1) - tail.min(axis=-1))
     if tail.shape[-1] < 8:
         return amplitude, np.full(np.shape(amplitude), np.nan)
-    spec = np.abs(np.fft.rfft(tail * np.hanning(tail.shape[-1]), axis=-1))
-    freqs = np.fft.rfftfreq(tail.shape[-1], t[1] - t[0])
-    frequency = freqs[1 + np.argmax(spec[..., 1:], axis=-1)]
-    return amplitude, frequency
+    return amplitude, spectral_peak_Hz(tail, t[1] - t[0])
+
+
+def spectral_peak_Hz(signal, dt_s: float):
+    """Frequency [Hz] of the largest peak (DC excluded) of ``signal``'s Hann-windowed
+    spectrum, interpolated between bins along the last axis.
+
+    With the peak bin k and its larger neighbour k +/- 1, alpha = |X[k+/-1]| / |X[k]|
+    and the offset is delta = +/-(2 alpha - 1) / (alpha + 1), which is exact for a pure
+    tone whose window images do not overlap (Grandke 1983, IEEE Trans. Instrum. Meas.
+    32(2), 350-355). A signal of zero variance gives 0 Hz offset from bin 1 (its spectrum
+    has no peak)."""
+    x = np.asarray(signal, float)
+    n = x.shape[-1]
+    spec = np.abs(np.fft.rfft(x * np.hanning(n), axis=-1))
+    k = 1 + np.argmax(spec[..., 1:], axis=-1)
+    last = spec.shape[-1] - 1
+    take = lambda j: np.take_along_axis(spec, np.asarray(j)[..., None], axis=-1)[..., 0]  # noqa: E731
+    peak, below, above = take(k), take(k - 1), take(np.minimum(k + 1, last))
+    above = np.where(k == last, 0.0, above)
+    side = np.where(above >= below, 1.0, -1.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        alpha = np.where(side > 0, above, below) / peak
+        delta = np.where(peak > 0, side * (2.0 * alpha - 1.0) / (alpha + 1.0), 0.0)
+    return (k + np.clip(delta, -0.5, 0.5)) / (n * dt_s)
 
 
 def _rms(x):
