@@ -3,6 +3,8 @@ explicit RK4 kernel, on the reproduce scenario (f = 20, PI+DOB, paper_demo_refer
 
     python benchmarks/engine.py            # full table (about 15 minutes)
     python benchmarks/engine.py --quick    # shorter windows, for a smoke run
+    python benchmarks/engine.py --accuracy-only  # PI+DOB's error columns alone
+                                                 # (no peers, no timing: valid on a busy machine)
 
 Single runs use one core in this process. The reduced plant (``coupling="stall_reduced"``)
 is measured against the same full-plant reference. Accuracy is measured against a converged
@@ -71,7 +73,7 @@ def fresh_process_times():
     return out  # [[import, first run cold], [import, first run warm]]
 
 
-def scenario_table(label, ctrl_obj, metric, T, ivp_window):
+def scenario_table(label, ctrl_obj, metric, T, ivp_window, accuracy_only=False):
     t0 = time.perf_counter()
     ref = simulate(REAL, ctrl_obj, REF, T, step_s=1.25e-7, output_dt_s=DT_OUT)
     print(f"\n== {label} on the reproduce scenario, {T} s; reference: tsmdob at 0.125 us "
@@ -109,6 +111,12 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
         timed(dict(adaptive=True, error_tol_N=tol), f"tsmdob adaptive tol={tol:g} N (1-512 us)")
     for h in (1e-4, 2e-4, 2.5e-4, 5e-4):  # the reduced plant: massless segments, pure-play friction
         timed(dict(coupling="stall_reduced", step_s=h), f"reduced plant h={h * 1e6:g}us")
+    e1, e2 = ("amp err %", "freq err %") if metric == "limit cycle" else ("rms err %", "max err %")
+    if accuracy_only:
+        print(fmt_row(["engine", e1, e2, "rms err %"], (42, 10, 10, 10)))
+        for name, _, a, b, rms, _ in rows:
+            print(fmt_row([name, f"{a:.2f}", f"{b:.2f}", f"{rms:.2f}"], (42, 10, 10, 10)))
+        return
     model = plant_model(REAL)
     ctrl = as_state_space(ctrl_obj, REAL)
     for h in (2e-6, 1e-6, 7e-7, 5e-7, 4e-7, 3e-7, 2e-7, 1e-7, 5e-8):
@@ -131,7 +139,6 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window):
                      float("nan"), float("nan"), 0.0, f"max err {100 * e / peak:.3f} % on the window"))
     peers = {r[0]: r[1] for r in rows}
     widths = (42, 12, 10, 9, 9, 8, 9, 9, 10, 22)
-    e1, e2 = ("amp err %", "freq err %") if metric == "limit cycle" else ("rms err %", "max err %")
     head = ["engine", "wall/sim s", "RT factor", e1, e2, "x vs RK4", "x vs BDF", "x vs Radau", "x fixed 1us",
             "steps, Newton"]
     print(fmt_row(head, widths))
@@ -179,6 +186,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--batch-plants", type=int, default=1000)
+    ap.add_argument("--accuracy-only", action="store_true",
+                    help="only the two scenario tables' error columns (no peers, no timing)")
     args = ap.parse_args(argv)
     T = 0.4 if args.quick else 1.0
     ivp_window = 0.001 if args.quick else 0.02
@@ -187,7 +196,11 @@ def main(argv=None):
           f"Python {platform.python_version()}, numpy {np.__version__}")
     simulate(REAL, CTRL, REF, 1e-3)  # compile
     for label, ctrl, metric in (("PI+DOB", CTRL, "limit cycle"), ("PI", PI.from_params(NOM), "pointwise")):
-        scenario_table(label, ctrl, metric, T, ivp_window)
+        if args.accuracy_only and metric != "limit cycle":
+            continue  # PI's errors do not read the limit-cycle estimator
+        scenario_table(label, ctrl, metric, T, ivp_window, args.accuracy_only)
+    if args.accuracy_only:
+        return
 
     print("\nscaling with the number of segments (the same tendon meshed finer; PI+DOB; fixed: 0.1 s, adaptive: "
           "0.4 s, into the limit cycle):")

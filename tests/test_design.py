@@ -72,6 +72,13 @@ nominal = "lee2025-nominal"
 [design]
 full_step_s = 1e-5
 confirm_step_s = 1e-5
+# the gate on 2 + 1 plants from 10 us; a 0.25 N limit-cycle threshold, so that the quick
+# search's designs (which hunt at 10-150 mN) pass and the files they write can be checked
+limit_cycle_N = 0.25
+verify_samples = 2
+verify_step_s = 1e-5
+min_step_s = 2.5e-6
+convergence_plants = 1
 """
 
 
@@ -114,8 +121,12 @@ def test_tuned_scenario_reloads_and_reproduces_its_report(tuned):
     got = ev["tracking"][2]["rms_error_N"]
     assert report["confirmation"]["tuned"]["tracking.rms_error_N.worst"] == pytest.approx(got.max(), rel=1e-12)
     assert report["certificate"]["ok"] and certify_scenario(s, "p_dob", "first_order", st["margin"]).ok
-    # the search only returns what it scored: the best score is the least of its history
-    assert res.score == min(h["score"] for h in res.history)
+    # the design returns what it scored: the best of the history that passed the gate
+    scores = {tuple(h["values"].values()): h["score"] for h in res.history}
+    assert res.verified and res.score == scores[tuple(res.values.values())]
+    assert all(scores[tuple(vals.values())] <= res.score for vals, _ in res.rejected)
+    if not res.rejected:
+        assert res.score == min(scores.values())
 
 
 def test_design_beats_table4_pi_on_its_own_plants(tuned):
@@ -149,9 +160,17 @@ def test_every_structure_is_certified_at_table4_gains():
         assert certify_scenario(cand, name, "first_order", 0.1).ok, name
 
 
-def test_cli_design_writes_its_outputs(tmp_path, capsys, quick_config):
+def test_cli_design_writes_its_outputs(tmp_path, capsys, gate_config, monkeypatch):
+    import tsmdob.design.tune as tune
+
+    # the quick search's best PIs sit near PI's hunting (k_I ~ 4000, where on the paper's
+    # reference the 10 us metrics do not converge by 2.5 us) or settle slowly, so the gate
+    # may rightly refuse them; this test checks what a passing design writes, so the gate is
+    # given Table 4's PI after the search's best
+    table4 = {k: getattr(NOM.controller, k) for k in HUNTING_PI}
+    monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n: [best, table4])
     out = tmp_path / "d"
-    assert main(["design", str(quick_config), "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize",
+    assert main(["design", str(gate_config), "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize",
                  "2", "--screen-samples", "2", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "| rms tracking error [N] |" in text
@@ -242,3 +261,99 @@ def test_the_shipped_designs_reload_with_their_certificate(name):
     structure = s.controller_names[0]
     assert structure in STRUCTURES
     assert certify_scenario(s, structure, model, s.uncertainty_margin).ok
+
+
+#: a short step scenario for the gate's own tests (hold 0.3 s, its limit cycle over 0.1-0.2 s)
+GATE_SCENARIO = """[simulation]
+plant = "lee2025-real"
+nominal = "lee2025-nominal"
+duration_s = 0.2
+
+[reference]
+kind = "step"
+amplitude = 3.0
+
+[compare]
+hold_duration_s = 0.3
+disturbance_time_s = 0.2
+noise_duration_s = 0.1
+
+[design]
+full_step_s = 1e-5
+confirm_step_s = 1e-5
+limit_cycle_N = 0.05
+verify_samples = 2
+verify_step_s = 1e-5
+min_step_s = 2.5e-6
+convergence_plants = 1
+"""
+HUNTING_PI = {"proportional_gain_V_per_N": 0.1, "integral_gain_V_per_Ns": 5000.0}  # README: a 0.8 N cycle
+
+
+@pytest.fixture(scope="module")
+def gate_config(tmp_path_factory):
+    path = tmp_path_factory.mktemp("gate") / "gate.toml"
+    path.write_text(GATE_SCENARIO)
+    return path
+
+
+def test_the_gate_fails_a_hunting_pi_by_plant_and_passes_table4_pi(gate_config):
+    from tsmdob.design.gate import GATE_DEFAULTS, validate_gate, verification_plants, verify
+    from tsmdob.design.tune import DESIGN_DEFAULTS, _summary, candidate_scenario
+    from tsmdob.sweep.compare import COMPARE_DEFAULTS, compare_settings
+    from tsmdob.sweep.runner import scenario_and_options
+
+    scn, opts, tables = scenario_and_options(gate_config, {"compare": COMPARE_DEFAULTS, "design": DESIGN_DEFAULTS})
+    settings = compare_settings(tables["compare"], scn)
+    spec = sweep_spec(scn, opts, 2, 0)
+    plants, values = verification_plants(scn, spec, 2)
+    # drawn apart from the search set (seed 0) and the divergence screen (seed 1)
+    assert values[1] not in [vals for seed in (0, 1) for _, vals, _ in draw_samples({**spec, "seed": seed}, range(2))]
+    gate = validate_gate({**GATE_DEFAULTS, **tables["design"]})
+    limits = {"limit_cycle_N": 0.05, "voltage_limit_V": 24.0, "current_limit_A": float("inf")}
+    bad = verify(candidate_scenario(scn, "pi", HUNTING_PI), "pi", plants, values, settings, limits, gate, 0, _summary)
+    assert not bad.passed
+    assert {f["plant"] for f in bad.failures} == {0, 1, 2}
+    assert all(f["test"] == "disturbance" and "hold limit cycle" in f["what"] for f in bad.failures)
+    assert "plant 1: disturbance: hold limit cycle" in bad.message()
+    good = verify(candidate_scenario(scn, "pi", {}), "pi", plants, values, settings, limits, gate, 0, _summary)
+    assert good.passed and not good.failures
+    assert good.summary["disturbance.limit_cycle_amplitude_N.worst"] <= 0.05
+    # the step was checked by a halving: the recorded comparison says converged at good.step_s
+    assert good.convergence[-1]["converged"] and good.convergence[-1]["step_s"] == good.step_s
+    with pytest.raises(ValueError, match="design.min_step_s must be at most design.verify_step_s"):
+        validate_gate({**GATE_DEFAULTS, "min_step_s": 1e-5, "verify_step_s": 1e-6})
+    with pytest.raises(ValueError, match="design.verify_samples"):
+        validate_gate({**GATE_DEFAULTS, "verify_samples": 0})
+
+
+def test_design_writes_the_next_best_when_the_best_fails_the_gate(gate_config, tmp_path, monkeypatch):
+    import tsmdob.design.tune as tune
+
+    table4 = {k: getattr(NOM.controller, k) for k in HUNTING_PI}
+    # the search's ranking is replaced (the gate's verdicts are real): the hunting PI first
+    monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n: [HUNTING_PI, table4])
+    out = tmp_path / "d"
+    res = design(gate_config, "pi", samples=1, seed=0, maxiter=1, popsize=2, local_maxfev=2, screen_samples=1,
+                 out_dir=out, echo=lambda *a: None, progress=None)
+    assert res.verified and res.values == table4
+    assert [vals for vals, _ in res.rejected] == [HUNTING_PI]
+    s = load_scenario(out / "tuned.toml")
+    assert s.params.controller.integral_gain_V_per_Ns == pytest.approx(table4["integral_gain_V_per_Ns"], rel=1e-12)
+    report = (out / "report.md").read_text()
+    assert "PASSED" in report and "rejected by the gate before it" in report
+    assert json.loads((out / "report.json").read_text())["verified"] is True
+
+
+def test_cli_design_writes_no_tuned_design_when_none_passes(gate_config, tmp_path, capsys):
+    cfg = tmp_path / "strict.toml"
+    cfg.write_text(GATE_SCENARIO + "voltage_limit_V = 0.5\n")  # a 3 N step needs more than 0.5 V
+    out = tmp_path / "d"
+    assert main(["design", str(cfg), "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize", "2",
+                 "--screen-samples", "1", "--out", str(out), "--keep-failing"]) == 1
+    captured = capsys.readouterr()
+    assert "no candidate passed the verification gate" in captured.err
+    assert "FAILED" in captured.out and "plant 0: disturbance: peak voltage" in captured.out
+    assert not (out / "tuned.toml").exists()
+    assert "FAILED the verification gate" in (out / "unverified.toml").read_text().splitlines()[0]
+    assert json.loads((out / "report.json").read_text())["verified"] is False

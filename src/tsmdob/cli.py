@@ -180,13 +180,20 @@ def cmd_design(args) -> int:
 
     res = design(args.config, args.structure, objective=args.objective, samples=args.samples, seed=args.seed,
                  model=args.model, out_dir=args.out, maxiter=args.maxiter, popsize=args.popsize,
-                 screen_samples=args.screen_samples)
+                 screen_samples=args.screen_samples, verify_samples=args.verify_samples,
+                 verify_step_s=args.verify_step, keep_failing=args.keep_failing)
     print(format_design(res))
     for test, fig in design_figures(res, args.out).items():
         plt.close(fig)
         print(f"wrote {Path(args.out) / f'design_{test}.png'}")
-    for name in ("tuned.toml", "report.json", "report.md"):
-        print(f"wrote {Path(args.out) / name}")
+    for name in ("tuned.toml", "unverified.toml", "report.json", "report.md"):
+        if (Path(args.out) / name).exists():
+            print(f"wrote {Path(args.out) / name}")
+    if not res.verified:
+        print("design: no candidate passed the verification gate; no tuned.toml was written"
+              + (" (the best is kept as unverified.toml, for study only)" if args.keep_failing else
+                 " (--keep-failing keeps the best for study)"), file=sys.stderr)
+        return 1
     return 0
 
 
@@ -421,6 +428,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--screen-samples", type=int, default=None,
                     help="more plants each new best must run on the full plant without diverging (default "
                     f"{DESIGN_DEFAULTS['screen_samples']})")
+    sp.add_argument("--verify-samples", type=int, default=None,
+                    help="plants of the verification gate, drawn apart from the search set (default "
+                    f"{DESIGN_DEFAULTS['verify_samples']})")
+    sp.add_argument("--verify-step", type=float, default=None,
+                    help="the gate's first full-plant step in s, halved until the design's metrics converge "
+                    f"(default {DESIGN_DEFAULTS['verify_step_s']:g})")
+    sp.add_argument("--keep-failing", action="store_true",
+                    help="when no design passes the gate, write the best as unverified.toml, for study "
+                    "(the command still exits 1)")
     sp.add_argument("--out", default="tsmdob-design", help="output folder (tuned.toml, report, figures)")
 
     sp = cmd("identify", "fit the first-order model (17), the capstan parameters (Appendix A) and their "

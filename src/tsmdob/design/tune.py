@@ -53,6 +53,7 @@ from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_control
 from ..sweep.runner import scenario_and_options, sweep_spec
 from ..sweep.sampling import draw_samples, sample_plant
 from ..sweep.summary import finite_stats
+from .gate import GATE_DEFAULTS, Verification, validate_gate, verification_plants, verify
 
 __all__ = ["Structure", "STRUCTURES", "DESIGN_DEFAULTS", "design", "DesignResult", "candidate_scenario",
            "certify_scenario", "UNCERTIFIED", "PENALTY_PER_N",
@@ -90,7 +91,7 @@ STRUCTURES = {
 DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
                    "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
                    "design_step_s": 1e-5, "full_step_s": 1e-6, "confirm_step_s": 1e-6,
-                   "screen_samples": 32}
+                   "screen_samples": 32, **GATE_DEFAULTS}
 
 
 def candidate_scenario(scn, structure: str, values: dict):
@@ -123,12 +124,22 @@ class DesignResult:
     history: list
     settings: dict
     wall_time_s: float
+    verification: Verification | None = None
+    rejected: list = dataclasses.field(default_factory=list)
+
+    @property
+    def verified(self) -> bool:
+        """True when the design passed the verification gate (:mod:`tsmdob.design.gate`)."""
+        return self.verification is not None and self.verification.passed
 
     def to_dict(self) -> dict:
         """The JSON form written to ``report.json`` (the history as a count)."""
         return {"structure": self.structure, "values": self.values, "certificate": self.certificate.to_dict(),
                 "score": self.score, "confirmation": self.confirmation, "settings": self.settings,
-                "evaluations": len(self.history), "wall_time_s": self.wall_time_s}
+                "evaluations": len(self.history), "wall_time_s": self.wall_time_s,
+                "verified": self.verified,
+                "verification": None if self.verification is None else self.verification.to_dict(),
+                "rejected": [{"values": vals, "verification": ver.to_dict()} for vals, ver in self.rejected]}
 
 
 def _summary(ev: dict) -> dict:
@@ -161,12 +172,21 @@ def _fast_coupling(scn) -> str:
 def design(config=None, structure: str = "p_dob", *, objective: str | None = None, samples: int = 16,
            seed: int = 0, model: str | None = None, out_dir=None, maxiter: int | None = None,
            popsize: int | None = None, local_maxfev: int | None = None, margin: float | None = None,
-           screen_samples: int | None = None, echo=print, progress=sys.stderr) -> DesignResult:
+           screen_samples: int | None = None, verify_samples: int | None = None,
+           verify_step_s: float | None = None, keep_failing: bool = False, echo=print,
+           progress=sys.stderr) -> DesignResult:
     """Tune ``structure`` (a key of :data:`STRUCTURES`) for the scenario ``config`` (a file
     with optional ``[sweep]``, ``[compare]`` and ``[design]`` tables, a Scenario, or None
     for the paper's) over ``samples`` plants of its uncertainty set. With ``out_dir``,
     writes ``tuned.toml`` (a scenario that ``tsmdob simulate`` runs), ``report.json``,
-    ``report.md`` and figures. Same seed, same design."""
+    ``report.md`` and figures. Same seed, same design.
+
+    The best search candidates (up to ``gate_candidates``, best score first) go through the
+    verification gate (:mod:`tsmdob.design.gate`: ``verify_samples`` plants drawn apart from
+    the search, all three tests on the full plant at a converged step); the first that
+    passes is the result. When none passes, the result's ``verified`` is False and no
+    ``tuned.toml`` is written (with ``keep_failing``, the best is written as
+    ``unverified.toml``, labelled as failing)."""
     from scipy.optimize import differential_evolution, minimize
 
     t_start = time.perf_counter()
@@ -175,9 +195,11 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     d = dict(DESIGN_DEFAULTS)
     d.update(tables["design"])
     for key, val in (("objective", objective), ("model", model), ("maxiter", maxiter), ("popsize", popsize),
-                     ("local_maxfev", local_maxfev), ("screen_samples", screen_samples)):
+                     ("local_maxfev", local_maxfev), ("screen_samples", screen_samples),
+                     ("verify_samples", verify_samples), ("verify_step_s", verify_step_s)):
         if val is not None:
             d[key] = val
+    d = validate_gate(d)
     v.choice("design.objective", d["objective"], ("rms", "worst"))
     v.choice("design.model", d["model"], DESIGN_MODELS)
     for key in ("maxiter", "popsize", "local_maxfev", "screen_samples"):
@@ -189,8 +211,9 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         out_dir = Path(out_dir)
         if out_dir.exists() and not out_dir.is_dir():
             raise ValueError(f"out_dir {str(out_dir)!r} is a file, not a folder")
-        if (out_dir / "tuned.toml").exists():
-            raise ValueError(f"out_dir {str(out_dir)!r} already holds a design (tuned.toml); choose another folder")
+        for held in ("tuned.toml", "unverified.toml"):
+            if (out_dir / held).exists():
+                raise ValueError(f"out_dir {str(out_dir)!r} already holds a design ({held}); choose another folder")
     st = STRUCTURES[structure]
     base = candidate_scenario(scn, structure, {})
     spec = sweep_spec(base, opts, samples, seed, margin=margin)
@@ -289,11 +312,27 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     if J_best >= UNCERTIFIED:
         raise ValueError(f"design: no certified, non-diverging {structure} design was found within the bounds "
                          f"{st.bounds} on the {d['model']} model; widen the search or choose another structure")
-    vals = values_at(x_best)
+    echo(f"search: best score {J_best:.5g} after {len(history)} evaluations")
+    limits = {k: d[k] for k in ("limit_cycle_N", "voltage_limit_V", "current_limit_A")}
+    vplants, vvalues = verification_plants(scn, spec, d["verify_samples"])
+    rejected, verification = [], None
+    for vals in gate_candidates(values_at(x_best), history, d["gate_candidates"]):
+        echo(f"gate: verifying {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())} on {len(vplants)} "
+             f"plants (full {scn.coupling} plant, step from {d['verify_step_s']:g} s, converged by halving)")
+        ver = verify(candidate_scenario(scn, structure, vals), structure, vplants, vvalues, settings, limits, d,
+                     nseed, _summary)
+        echo(ver.message())
+        if ver.passed:
+            verification = ver
+            break
+        rejected.append((vals, ver))
+    if verification is None:  # none passed: the best candidate, reported as failing
+        vals, verification = rejected[0]
+        rejected = rejected[1:]
     tuned = candidate_scenario(scn, structure, vals)
     cert = certify_scenario(tuned, structure, d["model"], spec["margin"])
-    echo(f"best: {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())}; certificate: {cert.message}; "
-         f"score {J_best:.5g} after {len(history)} evaluations")
+    echo(f"{'best' if verification.passed else 'best (FAILED verification)'}: "
+         f"{', '.join(f'{k} = {val:.5g}' for k, val in vals.items())}; certificate: {cert.message}")
     # confirmation on the full plant: Table 4's PI (the scenario's gains) and the tuned design
     confirmation = {}
     pi_base = candidate_scenario(scn, "pi", {})
@@ -301,15 +340,30 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         ev = evaluate_controller(sc, sc.controllers()[name], plants, settings,
                                  engine={"coupling": sc.coupling, "step_s": d["confirm_step_s"]}, noise_seed=nseed)
         confirmation[label] = _summary(ev)
-    res = DesignResult(structure, vals, tuned, cert, float(J_best), confirmation, history,
+    J_chosen = next((h["score"] for h in history if h["values"] == vals), None)
+    if J_chosen is None:  # a candidate the search did not score itself
+        J_chosen = score(np.log10([vals[n] for n in names]))
+    res = DesignResult(structure, vals, tuned, cert, J_chosen, confirmation, history,
                        {**d, "samples": spec["samples"], "seed": seed, "margin": spec["margin"],
                         "fast_coupling": fast, "confirm_coupling": scn.coupling, "compare": settings,
                         "baseline_controller": scn.params.controller, "screen_plants": len(screen),
-                        "screen_diverged": screen_diverged(tuned)},
-                       time.perf_counter() - t_start)
+                        "screen_diverged": screen_diverged(tuned), "keep_failing": bool(keep_failing)},
+                       time.perf_counter() - t_start, verification, rejected)
     if out_dir is not None:
         write_design(res, out_dir)
     return res
+
+
+def gate_candidates(best: dict, history: list, n: int) -> list[dict]:
+    """The ``n`` designs the gate tries: the search's result, then the other certified,
+    non-diverging candidates of ``history`` by score (each set of values once)."""
+    out, seen = [best], {tuple(np.round(list(best.values()), 9))}
+    for h in sorted((h for h in history if h["score"] < UNCERTIFIED), key=lambda h: h["score"]):
+        key = tuple(np.round(list(h["values"].values()), 9))
+        if key not in seen and len(out) < n:
+            seen.add(key)
+            out.append(h["values"])
+    return out
 
 
 REPORT_ROWS = (("tracking.rms_error_N", "rms tracking error [N]"), ("tracking.max_error_N", "max error [N]"),
@@ -321,8 +375,14 @@ REPORT_ROWS = (("tracking.rms_error_N", "rms tracking error [N]"), ("tracking.ma
 def format_design(res: DesignResult) -> str:
     """The report as Markdown: the tuned values, the certificate and the confirmation table."""
     c = res.confirmation
+    verdict = [] if res.verification is None else ["", res.verification.message(), ""]
+    if res.verification is not None and not res.verified:
+        verdict.insert(1, "**This design FAILED the verification gate: do not put it on a rig.**")
+    verdict += [f"rejected by the gate before it: {', '.join(f'{k} = {x:.5g}' for k, x in vals.items())} "
+                f"({ver.short()})" for vals, ver in res.rejected]
     lines = [f"# tsmdob design: {res.structure}", "",
              "tuned: " + ", ".join(f"{k} = {val:.5g}" for k, val in res.values.items()),
+             *verdict,
              f"certificate ({res.certificate.model} model, whole box): {res.certificate.message}",
              f"{res.settings['samples']} plants, seed {res.settings['seed']}; search on the "
              f"{res.settings['fast_coupling']} plant, confirmation on the {res.settings['confirm_coupling']} plant "
@@ -385,7 +445,10 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
 
 
 def write_design(res: DesignResult, out_dir) -> list[Path]:
-    """tuned.toml, report.json and report.md in ``out_dir`` (each written whole, then renamed)."""
+    """report.json, report.md and, for a design that passed the verification gate,
+    tuned.toml in ``out_dir`` (each written whole, then renamed); a failing design is
+    written only when its settings say ``keep_failing``, as ``unverified.toml`` with a
+    header that says it failed."""
     import os
 
     from ..params.toml_io import dumps_toml
@@ -393,10 +456,16 @@ def write_design(res: DesignResult, out_dir) -> list[Path]:
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    texts = {"tuned.toml": dumps_toml(scenario_to_dict(res.scenario),
-                                      header=f"tsmdob design: tuned {res.structure} ({res.certificate.message})"),
-             "report.json": json.dumps(res.to_dict(), indent=1, default=_jsonable),
+    texts = {"report.json": json.dumps(res.to_dict(), indent=1, default=_jsonable),
              "report.md": format_design(res) + "\n"}
+    if res.verified or res.verification is None:
+        texts["tuned.toml"] = dumps_toml(scenario_to_dict(res.scenario),
+                                         header=f"tsmdob design: tuned {res.structure} ({res.certificate.message})")
+    elif res.settings.get("keep_failing"):
+        texts["unverified.toml"] = dumps_toml(
+            scenario_to_dict(res.scenario),
+            header=f"tsmdob design: {res.structure} that FAILED the verification gate ({res.verification.short()}; "
+                   "see report.md); kept for study with --keep-failing, not for a rig")
     paths = []
     for name, text in texts.items():
         tmp = out_dir / f".{name}.tmp"
