@@ -36,7 +36,7 @@ def test_the_dob_cycle_is_predicted(tau):
     assert all(p.predicted for p in (full, red, df))
     # full orbit at 5 us against the 1 us simulation: the engine's step accuracy
     assert full.amplitude_N == pytest.approx(amp, rel=0.02) and full.frequency_Hz == pytest.approx(freq, rel=0.02)
-    # measured when written (README table): reduced -7 %/-4 % and -11 %/-7 %; DF -33 %/-15 % and -34 %/-23 %
+    # measured for tau = 3 ms (README table, sub-bin frequency): reduced -12 %/-5 %, DF -34 %/-23 %
     assert red.amplitude_N == pytest.approx(amp, rel=0.15) and red.frequency_Hz == pytest.approx(freq, rel=0.1)
     assert df.amplitude_N == pytest.approx(amp, rel=0.4) and df.frequency_Hz == pytest.approx(freq, rel=0.3)
 

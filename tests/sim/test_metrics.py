@@ -39,6 +39,10 @@ def test_spectral_peak_on_runs_and_on_the_last_bin():
     t = np.arange(0.0, 0.2, 1e-4)
     rows = np.stack([np.sin(2 * np.pi * f * t) for f in (101.3, 257.9, 612.4)])
     np.testing.assert_allclose(spectral_peak_Hz(rows, 1e-4), [101.3, 257.9, 612.4], rtol=1e-4)
+    # one period of a tone in the tail (PI's tracking error of the 5 Hz reference over a
+    # 0.2 s tail): bin 1, not pulled toward DC
+    one = np.sin(2 * np.pi * 5.0 * np.arange(0.0, 0.2, 1e-4))
+    assert spectral_peak_Hz(one, 1e-4) == pytest.approx(5.0, rel=1e-3)
     nyquist = np.cos(np.pi * np.arange(64))  # all power in the last bin: no neighbour above
     assert spectral_peak_Hz(nyquist, 1.0) == pytest.approx(0.5, abs=1.0 / 64)
 

@@ -56,8 +56,9 @@ def spectral_peak_Hz(signal, dt_s: float):
     With the peak bin k and its larger neighbour k +/- 1, alpha = |X[k+/-1]| / |X[k]|
     and the offset is delta = +/-(2 alpha - 1) / (alpha + 1), which is exact for a pure
     tone whose window images do not overlap (Grandke 1983, IEEE Trans. Instrum. Meas.
-    32(2), 350-355). A signal of zero variance gives 0 Hz offset from bin 1 (its spectrum
-    has no peak)."""
+    32(2), 350-355); with fewer than about 3 periods in the signal the images overlap and
+    the estimate is a few % off. A peak in bin 1 is not moved toward DC (bin 0 holds the
+    window's leakage of the mean, not the tone). A signal of zero variance gives bin 1."""
     x = np.asarray(signal, float)
     n = x.shape[-1]
     spec = np.abs(np.fft.rfft(x * np.hanning(n), axis=-1))
@@ -66,11 +67,14 @@ def spectral_peak_Hz(signal, dt_s: float):
     take = lambda j: np.take_along_axis(spec, np.asarray(j)[..., None], axis=-1)[..., 0]  # noqa: E731
     peak, below, above = take(k), take(k - 1), take(np.minimum(k + 1, last))
     above = np.where(k == last, 0.0, above)
+    below = np.where(k == 1, 0.0, below)  # bin 0 holds the window's DC leakage, not the tone's
     side = np.where(above >= below, 1.0, -1.0)
     with np.errstate(invalid="ignore", divide="ignore"):
         alpha = np.where(side > 0, above, below) / peak
-        delta = np.where(peak > 0, side * (2.0 * alpha - 1.0) / (alpha + 1.0), 0.0)
-    return (k + np.clip(delta, -0.5, 0.5)) / (n * dt_s)
+        # a tone gives alpha in [1/2, 1], delta in [0, 1/2] toward the larger neighbour; a
+        # ratio outside that is no tone's, and the peak stays on its bin
+        delta = np.where(peak > 0, side * np.clip((2.0 * alpha - 1.0) / (alpha + 1.0), 0.0, 0.5), 0.0)
+    return (k + delta) / (n * dt_s)
 
 
 def _rms(x):
