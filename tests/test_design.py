@@ -321,6 +321,18 @@ def test_the_gate_fails_a_hunting_pi_by_plant_and_passes_table4_pi(gate_config):
     assert good.summary["disturbance.limit_cycle_amplitude_N.worst"] <= 0.05
     # the step was checked by a halving: the recorded comparison says converged at good.step_s
     assert good.convergence[-1]["converged"] and good.convergence[-1]["step_s"] == good.step_s
+    # a design that destabilises the chain is refused before any simulation
+    from tsmdob.design.gate import screen_plants
+
+    chain_plants = screen_plants(scn, scn.uncertainty_set(spec["margin"]), plants)
+    assert chain_plants[1] == "the 1024 vertices of the box"
+    diverging = {"proportional_gain_V_per_N": 2.94, "q_time_constant_s": 0.70e-3}  # README: 9 of 200 diverged
+    chained = verify(candidate_scenario(scn, "p_dob", diverging), "p_dob", plants, values, settings, limits, gate, 0,
+                     _summary, chain_plants)
+    assert not chained.passed and not chained.convergence and "chain screen (frictionless chain" in chained.reason
+    assert "not simulated" in chained.message()
+    with pytest.raises(ValueError, match="design.chain_screen"):
+        validate_gate({**GATE_DEFAULTS, "chain_screen": "rigid"})
     with pytest.raises(ValueError, match="design.min_step_s must be at most design.verify_step_s"):
         validate_gate({**GATE_DEFAULTS, "min_step_s": 1e-5, "verify_step_s": 1e-6})
     with pytest.raises(ValueError, match="design.verify_samples"):

@@ -5,6 +5,11 @@ converged for that design.
 
 The gate, for each candidate (best search score first):
 
+0. **the chain screen** (:mod:`tsmdob.sim.chain_stability`): the linear chain (frictionless,
+   or sticking at the hold) in closed loop with the design, on every vertex of the
+   physical box (the verification plants where the box has more than
+   :data:`MAX_VERTICES`), must have no mode growing faster than ``chain_growth_limit_per_s``;
+   a design that fails it is not simulated;
 1. **the step**: the tracking and disturbance tests run on the first
    ``convergence_plants`` plants of the verification set at ``verify_step_s`` and at half
    of it. The step is converged for the design when no run's status differs, every rms
@@ -30,14 +35,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..params import validate as v
+from ..sim.chain_stability import CHAIN_MODELS, GROWTH_LIMIT_PER_S, box_vertices, chain_screen
 from ..sweep.compare import TESTS, evaluate_controller
 from ..sweep.sampling import draw_samples, sample_plant
 
-__all__ = ["GATE_DEFAULTS", "Verification", "verification_plants", "converged_step", "verify", "validate_gate"]
+__all__ = ["GATE_DEFAULTS", "MAX_VERTICES", "Verification", "verification_plants", "screen_plants", "converged_step",
+           "verify", "validate_gate"]
 
 #: The gate's ``[design]`` keys and defaults.
 GATE_DEFAULTS = {"verify_samples": 200, "verify_step_s": 1e-6, "min_step_s": 1.25e-7, "convergence_plants": 4,
-                 "convergence_rtol": 0.05, "gate_candidates": 3}
+                 "convergence_rtol": 0.05, "gate_candidates": 3, "chain_screen": "frictionless",
+                 "chain_growth_limit_per_s": GROWTH_LIMIT_PER_S}
+#: Boxes with more vertices than this are chain-screened on the verification plants instead.
+MAX_VERTICES = 4096
 
 
 def validate_gate(d: dict) -> dict:
@@ -47,6 +57,9 @@ def validate_gate(d: dict) -> dict:
         out[key] = v.whole(f"design.{key}", d[key], 1)
     for key in ("verify_step_s", "min_step_s", "convergence_rtol"):
         out[key] = v.positive(f"design.{key}", d[key])
+    v.choice("design.chain_screen", d["chain_screen"], (*CHAIN_MODELS, "none"))
+    out["chain_growth_limit_per_s"] = v.positive("design.chain_growth_limit_per_s", d["chain_growth_limit_per_s"],
+                                                 allow_inf=True)
     if out["min_step_s"] > out["verify_step_s"]:
         raise ValueError(f"design.min_step_s must be at most design.verify_step_s ({out['verify_step_s']:g} s), "
                          f"got {out['min_step_s']:g}")
@@ -67,11 +80,13 @@ class Verification:
     failures: list = field(default_factory=list)
     summary: dict = field(default_factory=dict)
     reason: str = ""
+    chain: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The JSON form (in ``report.json``)."""
         return {"passed": self.passed, "step_s": self.step_s, "plants": self.plants, "reason": self.reason,
-                "convergence": self.convergence, "failures": self.failures, "summary": self.summary}
+                "chain": self.chain, "convergence": self.convergence, "failures": self.failures,
+                "summary": self.summary}
 
     def short(self) -> str:
         """The failure count and the reason, in a few words."""
@@ -79,8 +94,8 @@ class Verification:
 
     def message(self, limit: int = 8) -> str:
         """One paragraph: passed, or what failed on which plants (the first ``limit``)."""
-        head = (f"verification on {self.plants} plants (full plant, converged step {self.step_s:g} s): "
-                + ("PASSED" if self.passed else "FAILED"))
+        step = f"converged step {self.step_s:g} s" if math.isfinite(self.step_s) else "not simulated"
+        head = f"verification on {self.plants} plants (full plant, {step}): " + ("PASSED" if self.passed else "FAILED")
         if self.passed:
             return head
         lines = [head + (f" ({self.reason})" if self.reason else "")]
@@ -98,6 +113,23 @@ def verification_plants(scn, spec: dict, samples: int) -> tuple[list, list]:
     drawn = draw_samples(vspec, range(samples))
     return ([scn.params, *(sample_plant(scn.params, vals) for _, vals, _ in drawn)],
             [{}, *(vals for _, vals, _ in drawn)])
+
+
+def screen_plants(scn, unc, plants: list) -> tuple[list, str]:
+    """(plants, what they are) of the chain screen: the vertices of the physical box
+    ``unc`` around the scenario's plant, or ``plants`` when it has more than
+    :data:`MAX_VERTICES`."""
+    if 2 ** len(unc.intervals) <= MAX_VERTICES:
+        return box_vertices(scn.params, unc), f"the {2 ** len(unc.intervals)} vertices of the box"
+    return plants, f"the {len(plants)} verification plants (the box has 2^{len(unc.intervals)} vertices)"
+
+
+def _chain_verdict(scn, structure, gate, settings, chain_plants) -> dict:
+    plants, what = chain_plants
+    out = chain_screen(plants, scn.controllers()[structure], chain=gate["chain_screen"], coupling=scn.coupling,
+                       operating_point_N=settings["hold_N"], nominal=scn.nominal,
+                       growth_limit_per_s=gate["chain_growth_limit_per_s"])
+    return {**out, "screened": what}
 
 
 def _evaluate(scn, structure, plants, settings, step_s, nseed, tests):
@@ -158,15 +190,25 @@ def _failures(ev: dict, values: list, limits: dict) -> list[dict]:
 
 
 def verify(scn, structure: str, plants: list, values: list, settings: dict, limits: dict, gate: dict,
-           nseed: int, summarize) -> Verification:
+           nseed: int, summarize, chain_plants: tuple | None = None) -> Verification:
     """The gate's verdict on the scenario ``scn`` with its controller ``structure`` (see
     the module's docstring); ``limits`` holds ``limit_cycle_N``, ``voltage_limit_V`` and
-    ``current_limit_A``; ``summarize`` turns an evaluation into the report's summary."""
+    ``current_limit_A``; ``summarize`` turns an evaluation into the report's summary;
+    ``chain_plants`` is (plants, description) of the chain screen (:func:`screen_plants`),
+    skipped when None or when ``gate["chain_screen"]`` is ``"none"``."""
+    chain = {}
+    if chain_plants is not None and gate["chain_screen"] != "none":
+        chain = _chain_verdict(scn, structure, gate, settings, chain_plants)
+        if not chain["ok"]:
+            return Verification(False, math.nan, len(plants), reason=(
+                f"chain screen ({chain['chain']} chain on {chain['screened']}): a {chain['worst_frequency_Hz']:.4g} Hz "
+                f"mode grows at {chain['worst_growth_per_s']:.4g} /s > {chain['growth_limit_per_s']:g} /s on "
+                f"{len(chain['over_limit'])} of {chain['plants']}"), chain=chain)
     n_conv = min(gate["convergence_plants"], len(plants))
     step, record = converged_step(scn, structure, plants[:n_conv], settings, limits, gate, nseed)
     if not math.isfinite(step):
         return Verification(False, gate["min_step_s"], len(plants), record,
-                            reason=f"its metrics do not converge down to a {gate['min_step_s']:g} s step")
+                            reason=f"its metrics do not converge down to a {gate['min_step_s']:g} s step", chain=chain)
     ev = _evaluate(scn, structure, plants, settings, step, nseed, TESTS)
     failures = _failures(ev, values, limits)
-    return Verification(not failures, step, len(plants), record, failures, summarize(ev))
+    return Verification(not failures, step, len(plants), record, failures, summarize(ev), chain=chain)

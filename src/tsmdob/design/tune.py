@@ -7,6 +7,9 @@ The search (common random numbers: the same plants for every candidate):
    first certified on the chosen design model over the whole coefficient box
    (:func:`tsmdob.robust.certify.certify`: the Edge Theorem without a DOB, Theorem 1 and
    the exact test of delta(s; tau) with one); otherwise it scores :data:`UNCERTIFIED`;
+   so does a certified candidate whose linear chain (:mod:`tsmdob.sim.chain_stability`,
+   ``chain_screen``: frictionless by default) has a mode growing faster than
+   ``chain_growth_limit_per_s`` on the search plants: the first-order model has no chain;
 2. a certified candidate runs the tracking test (the scenario's reference) and the hold
    test of :mod:`tsmdob.sweep.compare` (a hold and an input-disturbance step) on every
    drawn plant, on the fast path (the reduced plant at 10 us when the scenario's
@@ -24,7 +27,10 @@ The search (common random numbers: the same plants for every candidate):
 3. scipy's ``differential_evolution`` (seeded; global; the scenario's own gains are one
    of its first members) then Nelder-Mead (local) minimise the score;
 4. the best design and the scenario's own Table 4 PI are confirmed on the scenario's full
-   plant in all three tests of ``tsmdob compare``, at ``confirm_step_s`` (1 us).
+   plant in all three tests of ``tsmdob compare``, at ``confirm_step_s`` (1 us);
+5. the best candidates go through the verification gate (:mod:`tsmdob.design.gate`: the
+   chain screen on the box's vertices, then all three tests on plants drawn apart from
+   the search at a converged step); only a design that passes is written.
 
 The search on the reduced plant runs at ``design_step_s`` (10 us); the full-plant
 re-scores and the divergence screen of step 2 run at ``full_step_s`` and the confirmation
@@ -49,11 +55,12 @@ import numpy as np
 
 from ..params import validate as v
 from ..robust.certify import DESIGN_MODELS, Certificate
+from ..sim.chain_stability import chain_screen
 from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed
 from ..sweep.runner import scenario_and_options, sweep_spec
 from ..sweep.sampling import draw_samples, sample_plant
 from ..sweep.summary import finite_stats
-from .gate import GATE_DEFAULTS, Verification, validate_gate, verification_plants, verify
+from .gate import GATE_DEFAULTS, Verification, screen_plants, validate_gate, verification_plants, verify
 
 __all__ = ["Structure", "STRUCTURES", "DESIGN_DEFAULTS", "design", "DesignResult", "candidate_scenario",
            "certify_scenario", "UNCERTIFIED", "PENALTY_PER_N",
@@ -245,6 +252,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     hi = np.log10([bounds[n][1] for n in names])
     history, cache = [], {}
     nseed = noise_seed(spec)
+    chain_plants = [scn.params, *plants]
 
     def values_at(x):
         return {n: float(10.0 ** xi) for n, xi in zip(names, x, strict=True)}
@@ -271,8 +279,14 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         cand = candidate_scenario(scn, structure, vals)
         cert = certify_scenario(cand, structure, d["model"], spec["margin"])
         J, summ, path = UNCERTIFIED, {}, None
-        screened = None
-        if cert.ok:
+        screened, chain = None, None
+        if cert.ok and d["chain_screen"] != "none":
+            # the linear chain on the search plants: a gain that destabilises the tendon's
+            # modes is rejected before any simulation (tsmdob.sim.chain_stability)
+            chain = chain_screen(chain_plants, cand.controllers()[structure], chain=d["chain_screen"],
+                                 coupling=scn.coupling, operating_point_N=settings["hold_N"], nominal=cand.nominal,
+                                 growth_limit_per_s=d["chain_growth_limit_per_s"])
+        if cert.ok and (chain is None or chain["ok"]):
             J, summ = scored(cand, fast, d["design_step_s"])
             path = fast
             if fast != scn.coupling and J < best_checked[0]:
@@ -288,7 +302,8 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                     best_checked[0] = J
         cache[key] = J
         history.append({"values": vals, "certified": cert.ok, "screen_diverged": screened, "score": J,
-                        "scored_on": path, **summ})
+                        "scored_on": path, "chain_growth_per_s": None if chain is None else chain["worst_growth_per_s"],
+                        **summ})
         return J
 
     def report_progress(xk, convergence=None):
@@ -315,12 +330,13 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     echo(f"search: best score {J_best:.5g} after {len(history)} evaluations")
     limits = {k: d[k] for k in ("limit_cycle_N", "voltage_limit_V", "current_limit_A")}
     vplants, vvalues = verification_plants(scn, spec, d["verify_samples"])
+    vchain = screen_plants(scn, scn.uncertainty_set(spec["margin"]), vplants)
     rejected, verification = [], None
     for vals in gate_candidates(values_at(x_best), history, d["gate_candidates"]):
         echo(f"gate: verifying {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())} on {len(vplants)} "
              f"plants (full {scn.coupling} plant, step from {d['verify_step_s']:g} s, converged by halving)")
         ver = verify(candidate_scenario(scn, structure, vals), structure, vplants, vvalues, settings, limits, d,
-                     nseed, _summary)
+                     nseed, _summary, vchain)
         echo(ver.message())
         if ver.passed:
             verification = ver

@@ -419,7 +419,7 @@ class SegmentPlant(PlantModel):
         A = np.array(P.A)
         A[f:2 * f, :f] -= np.diag(g["sigma"] * self.phi * float(tension_N)) / g["m"]
         return control.ss(A, P.B, P.C, P.D, inputs=["v_m"], outputs=["F_ext"],
-                          name=f"segment plant [{self.name}, sticking at {tension_N:g} N]")
+                          name=f"segment plant [{self.name}, sticking at {1e3 * float(tension_N):.0f} mN]")
 
     def linear_frictionless(self):
         """The segment plant without friction (mu_c = 0, so z drops out) as a

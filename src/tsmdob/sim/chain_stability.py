@@ -1,0 +1,106 @@
+"""A linear screen that sees the tendon's modes: the segment chain in closed loop with a
+controller, without friction or with every segment held by Dahl's pre-sliding springs.
+
+The first-order and dynamic design models of :mod:`tsmdob.robust.certify` have no chain,
+so a certificate on them cannot see a gain that destabilises the tendon's modes (README,
+"Controllers that work": a certified P+DOB with k_P = 2.94 V/N diverged on 9 of 200
+plants). Here the plant is the segment plant's linearisation
+(:meth:`~tsmdob.plant.model.SegmentPlant.linear_frictionless` or
+:meth:`~tsmdob.plant.model.SegmentPlant.linear_sticking`) and the loop is closed with the
+controller's y -> u block (u = K_y y, positive feedback as the controller's state space
+defines it):
+
+    A_cl = [[A_p + B_p D_k C_p, B_p C_k], [B_k C_p, A_k]]   (D_p = 0)
+
+whose eigenvalues' largest real part is the loop's fastest **growth rate** [1/s].
+
+Measured on the 1024 vertices of the paper's 10 % box, stall coupling, frictionless chain
+(``docs`` and README): every design that runs (Table 4's PI, PI+DOB and P+DOB, the tuned
+PI) leaves some chain mode at 77-97 kHz growing at up to 87 /s (a damping ratio of about
+-2e-4, which the sheath's friction outweighs: none of them diverged in 600 full-plant
+runs); the two P+DOBs that diverged (k_P = 2.94 V/N and the tuned 2.31 V/N) push the
+11 kHz mode to 11 000-14 000 /s on every vertex. A strict stability test would reject the
+working designs; :data:`GROWTH_LIMIT_PER_S` (1000 /s) lies a factor of about 11 from both.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from ..plant.model import plant_model
+from .controllers import as_state_space
+
+__all__ = ["GROWTH_LIMIT_PER_S", "CHAIN_MODELS", "closed_loop_matrix", "chain_growth_rate", "box_vertices",
+           "chain_screen"]
+
+#: The growth rate [1/s] above which the chain screen rejects a design (see the module).
+GROWTH_LIMIT_PER_S = 1000.0
+#: The linear chains the screen can use.
+CHAIN_MODELS = ("frictionless", "sticking")
+
+
+def closed_loop_matrix(P, K) -> np.ndarray:
+    """A_cl of the SISO plant ``P`` (a ``control.StateSpace`` with D = 0) under u = K y for
+    the SISO controller block ``K`` (a ``control.StateSpace``)."""
+    Ap, Bp, Cp, Dp = (np.asarray(m, float) for m in (P.A, P.B, P.C, P.D))
+    Ak, Bk, Ck, Dk = (np.asarray(m, float) for m in (K.A, K.B, K.C, K.D))
+    if np.any(Dp != 0.0):
+        raise ValueError("closed_loop_matrix needs a strictly proper plant (D = 0)")
+    top = np.hstack([Ap + Bp @ Dk @ Cp, Bp @ Ck])
+    bottom = np.hstack([Bk @ Cp, Ak])
+    return np.vstack([top, bottom])
+
+
+def chain_growth_rate(params, controller, *, chain: str = "frictionless", coupling: str = "stall",
+                      operating_point_N: float = 5.0, nominal=None) -> tuple[float, float]:
+    """(growth rate [1/s], frequency [Hz]) of the fastest-growing closed-loop mode of the
+    linear ``chain`` (``"frictionless"``, or ``"sticking"`` at the tension of the
+    operating point ``operating_point_N`` of F_ext) under ``controller`` (an object or a
+    registered name)."""
+    K = as_state_space(controller, params, nominal).ss()[0, 1]
+    return _growth(_linear_chain(params, chain, coupling, operating_point_N), K)
+
+
+def _linear_chain(params, chain, coupling, operating_point_N):
+    if chain not in CHAIN_MODELS:
+        raise ValueError(f"chain must be one of {', '.join(CHAIN_MODELS)}, got {chain!r}")
+    model = plant_model(params, coupling)
+    if chain == "frictionless":
+        return model.linear_frictionless()
+    return model.linear_sticking(operating_point_N / model.params.link.force_per_tension)
+
+
+def _growth(P, K) -> tuple[float, float]:
+    poles = np.linalg.eigvals(closed_loop_matrix(P, K))
+    z = poles[np.argmax(poles.real)]
+    return float(z.real), float(abs(z.imag) / (2.0 * np.pi))
+
+
+def box_vertices(base, unc) -> list:
+    """The plants at the 2^n vertices of the physical box ``unc``
+    (:class:`~tsmdob.robust.uncertainty.PhysicalUncertainty`) around ``base``."""
+    from ..robust.uncertainty import with_physical_values
+
+    n = len(unc.intervals)
+    return [with_physical_values(base, unc.values_at(np.array(u, float)))
+            for u in itertools.product((0.0, 1.0), repeat=n)]
+
+
+def chain_screen(plants, controller, *, chain: str = "frictionless", coupling: str = "stall",
+                 operating_point_N: float = 5.0, nominal=None,
+                 growth_limit_per_s: float = GROWTH_LIMIT_PER_S) -> dict:
+    """The chain screen on ``plants``: ``ok`` when no plant's loop has a mode growing
+    faster than ``growth_limit_per_s``; the worst growth rate, its frequency and the
+    indices of the plants over the limit."""
+    # a controller object's y -> u block does not depend on the plant: built once
+    K = None if isinstance(controller, str) else as_state_space(controller).ss()[0, 1]
+    rates = [_growth(_linear_chain(p, chain, coupling, operating_point_N),
+                     as_state_space(controller, p, nominal).ss()[0, 1] if K is None else K) for p in plants]
+    growth = np.array([r[0] for r in rates])
+    worst = int(np.argmax(growth))
+    over = [int(i) for i in np.flatnonzero(growth > growth_limit_per_s)]
+    return {"ok": not over, "chain": chain, "plants": len(plants), "growth_limit_per_s": float(growth_limit_per_s),
+            "worst_growth_per_s": float(growth[worst]), "worst_frequency_Hz": float(rates[worst][1]),
+            "worst_plant": worst, "over_limit": over}
