@@ -14,13 +14,17 @@ defines it):
 
 whose eigenvalues' largest real part is the loop's fastest **growth rate** [1/s].
 
-Measured on the 1024 vertices of the paper's 10 % box, stall coupling, frictionless chain
-(``docs`` and README): every design that runs (Table 4's PI, PI+DOB and P+DOB, the tuned
-PI) leaves some chain mode at 77-97 kHz growing at up to 87 /s (a damping ratio of about
--2e-4, which the sheath's friction outweighs: none of them diverged in 600 full-plant
-runs); the two P+DOBs that diverged (k_P = 2.94 V/N and the tuned 2.31 V/N) push the
-11 kHz mode to 11 000-14 000 /s on every vertex. A strict stability test would reject the
-working designs; :data:`GROWTH_LIMIT_PER_S` (1000 /s) lies a factor of about 11 from both.
+Measured on the 1024 vertices of the paper's 10 % box, frictionless chain (README,
+"Controllers that work"): every design that runs (Table 4's PI, PI+DOB and P+DOB, the
+tuned PI and PI+DOB of ``docs/designs``; the dynamic-coupling P+DOB there) leaves some
+chain mode at 24-97 kHz growing at up to 87-220 /s (a damping ratio of about -2e-4,
+which the sheath's friction outweighs: none of them diverged in the 600 full-plant runs
+of the comparison table); the two P+DOBs that diverged (k_P = 2.94 V/N, and the tuned
+2.31 V/N of ``docs/designs/p_dob``) push the 11 kHz mode to 11 000-14 000 /s on every
+vertex. A strict stability test would reject the working designs;
+:data:`GROWTH_LIMIT_PER_S` (1000 /s) lies a factor of 4.5 above the worst working design
+and 11 below the best diverging one. This is a screen on the vertices, not a proof over
+the box: the growth rate is not shown to be largest at a vertex.
 """
 
 from __future__ import annotations
