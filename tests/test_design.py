@@ -171,10 +171,12 @@ def test_cli_design_writes_its_outputs(tmp_path, capsys, gate_config, monkeypatc
     monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n: [best, table4])
     out = tmp_path / "d"
     assert main(["design", str(gate_config), "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize",
-                 "2", "--screen-samples", "2", "--out", str(out)]) == 0
+                 "2", "--screen-samples", "2", "--out", str(out), "--pareto", "--weights", "tracking=1,noise=0.01"]) == 0
     text = capsys.readouterr().out
-    assert "| rms tracking error [N] |" in text
-    for name in ("tuned.toml", "report.json", "report.md", "design_tracking.png", "design_disturbance.png"):
+    assert "| rms tracking error [N] |" in text and "Pareto front of the search" in text
+    assert json.loads((out / "report.json").read_text())["settings"]["weight_noise"] == 0.01
+    for name in ("tuned.toml", "report.json", "report.md", "design_tracking.png", "design_disturbance.png",
+                 "pareto.csv", "pareto.png"):
         assert (out / name).stat().st_size > 0
 
 

@@ -181,12 +181,13 @@ def cmd_design(args) -> int:
     res = design(args.config, args.structure, objective=args.objective, samples=args.samples, seed=args.seed,
                  model=args.model, out_dir=args.out, maxiter=args.maxiter, popsize=args.popsize,
                  screen_samples=args.screen_samples, verify_samples=args.verify_samples,
-                 verify_step_s=args.verify_step, keep_failing=args.keep_failing)
+                 verify_step_s=args.verify_step, keep_failing=args.keep_failing, weights=args.weights,
+                 pareto=True if args.pareto else None)
     print(format_design(res))
     for test, fig in design_figures(res, args.out).items():
         plt.close(fig)
-        print(f"wrote {Path(args.out) / f'design_{test}.png'}")
-    for name in ("tuned.toml", "unverified.toml", "report.json", "report.md"):
+        print(f"wrote {Path(args.out) / ('pareto.png' if test == 'pareto' else f'design_{test}.png')}")
+    for name in ("tuned.toml", "unverified.toml", "report.json", "report.md", "pareto.csv"):
         if (Path(args.out) / name).exists():
             print(f"wrote {Path(args.out) / name}")
     if not res.verified:
@@ -434,6 +435,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--verify-step", type=float, default=None,
                     help="the gate's first full-plant step in s, halved until the design's metrics converge "
                     f"(default {DESIGN_DEFAULTS['verify_step_s']:g})")
+    sp.add_argument("--weights", default=None, metavar="OBJ=W,...",
+                    help="weights of the score: tracking (1/N), disturbance (1/N), noise (1/V), limit_cycle "
+                    "(1/N), e.g. tracking=1,disturbance=0.5 (default: the [design] weight_* keys, tracking=1)")
+    sp.add_argument("--pareto", action="store_true",
+                    help="also verify the search's Pareto front in tracking, disturbance and noise; writes "
+                    "pareto.csv and pareto.png")
     sp.add_argument("--keep-failing", action="store_true",
                     help="when no design passes the gate, write the best as unverified.toml, for study "
                     "(the command still exits 1)")

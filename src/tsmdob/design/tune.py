@@ -61,6 +61,7 @@ from ..sweep.runner import scenario_and_options, sweep_spec
 from ..sweep.sampling import draw_samples, sample_plant
 from ..sweep.summary import finite_stats
 from .gate import GATE_DEFAULTS, Verification, screen_plants, validate_gate, verification_plants, verify
+from .objectives import OBJECTIVES, WEIGHT_DEFAULTS, objective_values, pareto_front, parse_weights, weighted
 
 __all__ = ["Structure", "STRUCTURES", "DESIGN_DEFAULTS", "design", "DesignResult", "candidate_scenario",
            "certify_scenario", "UNCERTIFIED", "PENALTY_PER_N",
@@ -98,7 +99,7 @@ STRUCTURES = {
 DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
                    "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
                    "design_step_s": 1e-5, "full_step_s": 1e-6, "confirm_step_s": 1e-6,
-                   "screen_samples": 32, **GATE_DEFAULTS}
+                   "screen_samples": 32, **GATE_DEFAULTS, **WEIGHT_DEFAULTS, "pareto": False, "pareto_max": 6}
 
 
 def candidate_scenario(scn, structure: str, values: dict):
@@ -133,6 +134,7 @@ class DesignResult:
     wall_time_s: float
     verification: Verification | None = None
     rejected: list = dataclasses.field(default_factory=list)
+    pareto: list = dataclasses.field(default_factory=list)
 
     @property
     def verified(self) -> bool:
@@ -146,7 +148,8 @@ class DesignResult:
                 "evaluations": len(self.history), "wall_time_s": self.wall_time_s,
                 "verified": self.verified,
                 "verification": None if self.verification is None else self.verification.to_dict(),
-                "rejected": [{"values": vals, "verification": ver.to_dict()} for vals, ver in self.rejected]}
+                "rejected": [{"values": vals, "verification": ver.to_dict()} for vals, ver in self.rejected],
+                "pareto": self.pareto}
 
 
 def _summary(ev: dict) -> dict:
@@ -180,7 +183,8 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
            seed: int = 0, model: str | None = None, out_dir=None, maxiter: int | None = None,
            popsize: int | None = None, local_maxfev: int | None = None, margin: float | None = None,
            screen_samples: int | None = None, verify_samples: int | None = None,
-           verify_step_s: float | None = None, keep_failing: bool = False, echo=print,
+           verify_step_s: float | None = None, keep_failing: bool = False, weights: str | None = None,
+           pareto: bool | None = None, echo=print,
            progress=sys.stderr) -> DesignResult:
     """Tune ``structure`` (a key of :data:`STRUCTURES`) for the scenario ``config`` (a file
     with optional ``[sweep]``, ``[compare]`` and ``[design]`` tables, a Scenario, or None
@@ -193,7 +197,13 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     the search, all three tests on the full plant at a converged step); the first that
     passes is the result. When none passes, the result's ``verified`` is False and no
     ``tuned.toml`` is written (with ``keep_failing``, the best is written as
-    ``unverified.toml``, labelled as failing)."""
+    ``unverified.toml``, labelled as failing).
+
+    The score weighs the tests' metrics (:mod:`tsmdob.design.objectives`: ``weights`` as
+    ``"tracking=1,disturbance=0.5"`` over the table's ``weight_*`` keys; tracking alone by
+    default). With ``pareto`` the designs the search scored on the full plant that no other
+    beats in tracking, disturbance and noise at once (at most ``pareto_max``, best tracking
+    first) also go through the gate, and ``pareto.csv`` and ``pareto.png`` are written."""
     from scipy.optimize import differential_evolution, minimize
 
     t_start = time.perf_counter()
@@ -203,10 +213,14 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     d.update(tables["design"])
     for key, val in (("objective", objective), ("model", model), ("maxiter", maxiter), ("popsize", popsize),
                      ("local_maxfev", local_maxfev), ("screen_samples", screen_samples),
-                     ("verify_samples", verify_samples), ("verify_step_s", verify_step_s)):
+                     ("verify_samples", verify_samples), ("verify_step_s", verify_step_s), ("pareto", pareto)):
         if val is not None:
             d[key] = val
     d = validate_gate(d)
+    w = parse_weights(weights, d)
+    d.update({f"weight_{k}": x for k, x in w.items()})
+    d["pareto"] = v.flag("design.pareto", d["pareto"])
+    d["pareto_max"] = v.whole("design.pareto_max", d["pareto_max"], 1)
     v.choice("design.objective", d["objective"], ("rms", "worst"))
     v.choice("design.model", d["model"], DESIGN_MODELS)
     for key in ("maxiter", "popsize", "local_maxfev", "screen_samples"):
@@ -263,7 +277,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         summ = _summary(ev)
         if summ["diverged"]:
             return UNCERTIFIED, summ
-        J = summ["tracking.rms_error_N." + ("median" if d["objective"] == "rms" else "worst")]
+        J = weighted(objective_values(summ, "median" if d["objective"] == "rms" else "worst"), w)
         J += PENALTY_PER_N * max(0.0, summ["disturbance.limit_cycle_amplitude_N.worst"] - d["limit_cycle_N"])
         J += PENALTY_PER_N * max(0.0, peak_voltage(summ) / d["voltage_limit_V"] - 1.0)
         J += PENALTY_PER_N * max(0.0, summ["tracking.peak_current_A.worst"] / d["current_limit_A"] - 1.0)
@@ -356,6 +370,16 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         ev = evaluate_controller(sc, sc.controllers()[name], plants, settings,
                                  engine={"coupling": sc.coupling, "step_s": d["confirm_step_s"]}, noise_seed=nseed)
         confirmation[label] = _summary(ev)
+    front = pareto_designs(history, scn.coupling, "median" if d["objective"] == "rms" else "worst", d["pareto_max"])
+    if d["pareto"]:
+        for member in front:
+            ver = verify(candidate_scenario(scn, structure, member["values"]), structure, vplants, vvalues, settings,
+                         limits, d, nseed, _summary, vchain)
+            member.update(verified=ver.passed, verification=ver.short() if not ver.passed else "passed",
+                          **{f"verified_{k}": (x if ver.passed else math.nan) for k, x in
+                             (objective_values(ver.summary, "median" if d["objective"] == "rms" else "worst").items()
+                              if ver.summary else {})})
+            echo(f"pareto: {', '.join(f'{k} = {x:.5g}' for k, x in member['values'].items())}: {ver.message(3)}")
     J_chosen = next((h["score"] for h in history if h["values"] == vals), None)
     if J_chosen is None:  # a candidate the search did not score itself
         J_chosen = score(np.log10([vals[n] for n in names]))
@@ -364,10 +388,31 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                         "fast_coupling": fast, "confirm_coupling": scn.coupling, "compare": settings,
                         "baseline_controller": scn.params.controller, "screen_plants": len(screen),
                         "screen_diverged": screen_diverged(tuned), "keep_failing": bool(keep_failing)},
-                       time.perf_counter() - t_start, verification, rejected)
+                       time.perf_counter() - t_start, verification, rejected, front if d["pareto"] else [])
     if out_dir is not None:
         write_design(res, out_dir)
     return res
+
+
+def pareto_designs(history: list, coupling: str, statistic: str, n: int) -> list[dict]:
+    """The non-dominated designs of ``history`` in (tracking, disturbance, noise)
+    (:func:`~tsmdob.design.objectives.pareto_front`), among those scored on the full
+    ``coupling`` plant (all scored ones if fewer than two were), at most ``n``, best
+    tracking first: dicts of values, the objectives and the path they were scored on."""
+    scored = [h for h in history if h["score"] < UNCERTIFIED and "tracking.rms_error_N.worst" in h]
+    full = [h for h in scored if h["scored_on"] == coupling]
+    pool = full if len(full) >= 2 else scored
+    keys = ("tracking", "disturbance", "noise")
+    objs = [objective_values(h, statistic) for h in pool]
+    idx = pareto_front([[o[k] for k in keys] for o in objs]) if pool else []
+    members, seen = [], set()
+    for i in sorted(idx, key=lambda i: objs[i]["tracking"]):
+        key = tuple(np.round(list(pool[i]["values"].values()), 9))
+        if key not in seen:
+            seen.add(key)
+            members.append({"values": pool[i]["values"], "scored_on": pool[i]["scored_on"],
+                            **{k: objs[i][k] for k in OBJECTIVES}})
+    return members[:n]
 
 
 def gate_candidates(best: dict, history: list, n: int) -> list[dict]:
@@ -414,6 +459,15 @@ def format_design(res: DesignResult) -> str:
     st = res.settings
     lines.append(f"divergence screen (tracking on {st['screen_plants']} more plants, full plant): "
                  f"{st['screen_diverged']} diverged")
+    if res.pareto:
+        names = list(res.values)
+        lines += ["", "Pareto front of the search (scored on the search plants; each verified by the gate):", "",
+                  "| " + " | ".join(names) + " | tracking [N] | disturbance [N] | noise [V] | gate |",
+                  "|---" * (len(names) + 4) + "|"]
+        for m in res.pareto:
+            lines.append("| " + " | ".join(f"{m['values'][n]:.4g}" for n in names)
+                         + f" | {m['tracking']:.4g} | {m['disturbance']:.4g} | {m['noise']:.4g} | "
+                         + f"{m.get('verification', 'not verified')} |")
     return "\n".join(lines)
 
 
@@ -441,7 +495,8 @@ def _jsonable(x):
 def design_figures(res: DesignResult, out_dir=None) -> dict:
     """test -> figure of Table 4's PI against the tuned design on the scenario's own plant
     (full plant, the confirmation step), for the tracking and disturbance tests; saved as
-    ``design_<test>.png`` in ``out_dir`` when given."""
+    ``design_<test>.png`` in ``out_dir`` when given; with a Pareto front, also
+    ``"pareto"`` (``pareto.png``)."""
     from ..plots.compare import compare_trace_figure
     from ..sim.controllers import controller_label
     from ..sweep.compare import trace_runs
@@ -457,6 +512,12 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
         figs[test] = compare_trace_figure(results, test)
         if out_dir is not None:
             figs[test].savefig(Path(out_dir) / f"design_{test}.png", dpi=110)
+    if res.pareto:
+        from ..plots.pareto import pareto_figure
+
+        figs["pareto"] = pareto_figure(res.pareto)
+        if out_dir is not None:
+            figs["pareto"].savefig(Path(out_dir) / "pareto.png", dpi=110)
     return figs
 
 
@@ -474,6 +535,12 @@ def write_design(res: DesignResult, out_dir) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     texts = {"report.json": json.dumps(res.to_dict(), indent=1, default=_jsonable),
              "report.md": format_design(res) + "\n"}
+    if res.pareto:
+        names = list(res.values)
+        cols = [*names, "scored_on", *OBJECTIVES, "verified", "verification"]
+        rows = [",".join(cols)] + [",".join(str(m["values"][c]) if c in names else str(m.get(c, "")) for c in cols)
+                                   for m in res.pareto]
+        texts["pareto.csv"] = "\n".join(rows) + "\n"
     if res.verified or res.verification is None:
         texts["tuned.toml"] = dumps_toml(scenario_to_dict(res.scenario),
                                          header=f"tsmdob design: tuned {res.structure} ({res.certificate.message})")
