@@ -171,7 +171,8 @@ def test_cli_design_writes_its_outputs(tmp_path, capsys, gate_config, monkeypatc
     monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n: [best, table4])
     out = tmp_path / "d"
     assert main(["design", str(gate_config), "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize",
-                 "2", "--screen-samples", "2", "--out", str(out), "--pareto", "--weights", "tracking=1,noise=0.01"]) == 0
+                 "2", "--screen-samples", "2", "--out", str(out), "--pareto",
+                 "--weights", "tracking=1,noise=0.01"]) == 0
     text = capsys.readouterr().out
     assert "| rms tracking error [N] |" in text and "Pareto front of the search" in text
     assert json.loads((out / "report.json").read_text())["settings"]["weight_noise"] == 0.01
