@@ -38,7 +38,7 @@ def cmd_models(args) -> int:
 
 def cmd_controllers(args) -> int:
     """``tsmdob controllers``: print the registered controllers (``simulation.controller``)."""
-    from .sim.controllers import CONTROLLERS
+    from .control.registry import CONTROLLERS
 
     for name, entry in CONTROLLERS.items():
         print(f"{name:<18s} {entry.label}: {entry.description}")

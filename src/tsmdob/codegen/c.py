@@ -1,4 +1,4 @@
-"""C99 export of :class:`~tsmdob.sim.sampled.DiscreteController`.
+"""C99 export of :class:`~tsmdob.control.discrete.DiscreteController`.
 
 The generated ``tsmdob_controller.c`` does exactly what ``DiscreteController.step``
 does, in the same order: the outer controller on e = r - y, the DOB's Q P_n^-1 on y
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim.sampled import DiscreteController
+from ..control.discrete import DiscreteController
 
 HEADER = "tsmdob_controller.h"
 SOURCE = "tsmdob_controller.c"
@@ -258,7 +258,7 @@ def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal
     --------
     >>> import tempfile
     >>> from tsmdob.params import load_preset
-    >>> from tsmdob.sim.sampled import DiscreteController, SampledSettings
+    >>> from tsmdob.control.discrete import DiscreteController, SampledSettings
     >>> nom = load_preset("lee2025-nominal")
     >>> ctrl = DiscreteController.build("pi_dob", SampledSettings(), nom, nom)
     >>> len(export_c(ctrl, tempfile.mkdtemp(), nominal=nom))

@@ -32,7 +32,7 @@ class ControllerSS:
         return self.A.shape[0]
 
     def state_space(self) -> ControllerSS:
-        """The controller contract (:mod:`tsmdob.sim.controllers`): a ControllerSS is its own
+        """The controller contract (:mod:`tsmdob.control.controllers`): a ControllerSS is its own
         state-space form."""
         return self
 

@@ -366,8 +366,8 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
     """test -> figure of Table 4's PI against the tuned design on the scenario's own plant
     (full plant, the confirmation step), for the tracking and disturbance tests; saved as
     ``design_<test>.png`` in ``out_dir`` when given."""
+    from ..control.registry import controller_label
     from ..plots.compare import compare_trace_figure
-    from ..sim.controllers import controller_label
     from ..sweep.compare import trace_runs
 
     s = res.scenario

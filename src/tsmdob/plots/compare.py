@@ -21,7 +21,7 @@ def compare_cdf_figure(df, metrics=None):
     """One panel per (test, metric, heading) of ``metrics`` (default
     :data:`tsmdob.sweep.compare.SUMMARY_METRICS`): the fraction of plants at or below each
     value, a line per controller. Returns the figure."""
-    from ..sim.controllers import controller_label
+    from ..control.registry import controller_label
     from ..sweep.compare import SUMMARY_METRICS
 
     plt = _plt()
@@ -48,7 +48,7 @@ def compare_trace_figure(results: dict, test: str, ax=None):
     for each controller's run in one test
     (``results``: controller -> SimulationResult or the error of a run that diverged).
     With ``ax`` (two axes), draws there. Returns the figure."""
-    from ..sim.controllers import controller_label
+    from ..control.registry import controller_label
 
     plt = _plt()
     if ax is None:

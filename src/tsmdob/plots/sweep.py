@@ -20,7 +20,7 @@ def sweep_plots(df, out_dir=None):
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from ..sim.controllers import controller_label
+    from ..control.registry import controller_label
 
     keys = [c[:-len("_status")] for c in df.columns if c.endswith("_status")]
     fig, ax = plt.subplots(figsize=(6, 4))

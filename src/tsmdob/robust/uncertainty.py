@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
+from ..control.plant_tf import dynamic_model_polys  # re-exported: the model lives with the plant's transfer functions
 from ..params import validate as v
 from ..params.groups import TSMParams
 
@@ -343,21 +344,3 @@ def with_physical_values(base: TSMParams, values: dict) -> TSMParams:
 def first_order_uncertainty(*params: TSMParams, margin: float = 0.1) -> CoefficientUncertainty:
     """Coefficient box of (17) for the physical box around the given parameter sets."""
     return PhysicalUncertainty.around(*params, margin=margin).coefficients()
-
-
-def dynamic_model_polys(p: TSMParams) -> tuple[np.ndarray, np.ndarray]:
-    """(N, D) of the dynamic-coupling model, relative degree 3: the motor shaft (2)
-    drives the tendon as one spring of stiffness K = k/(f + 1) (the f + 1 springs of
-    the chain in series, friction ignored), T_out = e^-lambda T_in, F = (rho_r/h) T_out:
-
-        F/v = e^-lambda (rho_r/h) K rho_l eta n_g K_t /
-              [(L s + R)(J s^2 + B s + rho_l^2 K) + eta n_g^2 K_t K_e s]
-    """
-    m, t, ln = p.motor, p.tendon, p.link
-    K = t.segment_stiffness_N_per_m / (t.segments + 1)
-    kt = m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A
-    num = np.array([math.exp(-p.friction_exponent) * ln.force_per_tension * K * ln.motor_pulley_radius_m * kt])
-    mech = np.array([m.inertia_kg_m2, m.damping_Nms_per_rad, ln.motor_pulley_radius_m**2 * K])
-    den = np.polymul([m.inductance_H, m.resistance_ohm], mech)
-    den = den + np.array([0.0, 0.0, kt * m.gear_ratio * m.back_emf_constant_Vs_per_rad, 0.0])
-    return num, den

@@ -15,8 +15,8 @@ def _loop_parts(ctrl):
     """(C, Q or None, P_n or None) of a controller the certificate knows, else None."""
     import control
 
-    from ..sim.controllers import PDOB, PI, PIDOB
-    from ..sim.feedforward import CapstanFeedforward
+    from ..control.controllers import PDOB, PI, PIDOB
+    from ..control.feedforward import CapstanFeedforward
 
     if isinstance(ctrl, CapstanFeedforward):  # the feedforward does not change the loop
         ctrl = ctrl.feedback

@@ -8,12 +8,12 @@ import copy
 import dataclasses
 from pathlib import Path
 
+from ..control.discrete import SampledSettings
 from ..params import validate as v
 from ..params.presets import load_preset
 from ..params.toml_io import PARAM_SECTIONS, ConfigError, params_from_dict, params_to_dict, read_toml
 from ..sim.disturbance import disturbance_from_dict
 from ..sim.references import paper_demo_reference, reference_from_dict
-from ..sim.sampled import SampledSettings
 from .model import Scenario
 
 __all__ = ["scenario_from_dict", "scenario_to_dict", "load_scenario", "SIM_KEYS"]

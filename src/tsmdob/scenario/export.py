@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..sim.sampled import DiscreteController, SampledSettings
+from ..control.discrete import DiscreteController, SampledSettings
 from .config import load_scenario
 
 __all__ = ["export_controller_c"]

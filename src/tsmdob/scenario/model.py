@@ -6,15 +6,16 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from ..control import QFilter
+from ..control.controllers import NOMINAL_MODELS
+from ..control.discrete import SampledSettings
+from ..control.registry import CONTROLLERS
 from ..params import validate as v
 from ..params.groups import TSMParams
 from ..params.presets import load_preset
 from ..plant.model import PLANT_MODELS
-from ..sim.controllers import CONTROLLERS, NOMINAL_MODELS
 from ..sim.disturbance import Disturbance
 from ..sim.engine import DEFAULT_ERROR_TOL_N, DEFAULT_MAX_STEP_S, DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from ..sim.references import Reference, paper_demo_reference
-from ..sim.sampled import SampledSettings
 
 __all__ = ["Scenario", "paper_scenario", "COMPARE"]
 

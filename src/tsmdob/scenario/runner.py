@@ -7,7 +7,7 @@ import os
 import time
 from pathlib import Path
 
-from ..sim.controllers import PI
+from ..control.controllers import PI
 from ..sim.metrics import nominal_response, run_metrics
 from ..sim.result import SimulationError
 from ..sim.sampled import simulate_sampled

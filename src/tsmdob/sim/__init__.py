@@ -1,11 +1,11 @@
-"""Simulation: references, controllers (the controller contract and its registry),
-``simulate()``, batches, sampled-data control, reference runs and results.
+"""Simulation: references, ``simulate()``, batches, sampled-data control, reference runs
+and results. The controllers and their registry live in the control layer
+(:mod:`tsmdob.control`) and are re-exported here.
 
 Drivers go through :mod:`tsmdob.sim.engine` (``prepare``, ``run``, ``check_status``,
 ``to_result``)."""
 
-from .batch import BatchResult, simulate_batch
-from .controllers import (
+from ..control import (
     CONTROLLERS,
     PDOB,
     PI,
@@ -15,6 +15,7 @@ from .controllers import (
     controller_from_name,
     register_controller,
 )
+from .batch import BatchResult, simulate_batch
 from .disturbance import Disturbance, disturbance_from_dict
 from .engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from .references import (

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.dob import ControllerSS
+from ..control.registry import as_state_space, resolve_controller
 from ..kernels import COL, DIAG, INP, STATUS_MESSAGES, LinearController, diag_size, record_width
 from ..kernels.layout import INPUTS, N_DIAG, NCOL_FIXED, SEGMENT_BLOCKS, STEP_SETTINGS
 from ..params import validate as v
 from ..params.groups import TSMParams
 from ..plant.model import PlantModel, plant_model
-from .controllers import as_state_space, resolve_controller
 from .disturbance import Disturbance
 from .references import Reference, Step, paper_demo_reference
 from .result import SimulationError, SimulationResult

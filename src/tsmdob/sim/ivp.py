@@ -10,10 +10,10 @@ import time as _time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..control.registry import as_state_space
 from ..kernels.layout import SEG
 from ..params.groups import TSMParams
 from ..plant.model import plant_model
-from .controllers import as_state_space
 from .engine import as_reference
 from .result import SimulationError, SimulationResult
 

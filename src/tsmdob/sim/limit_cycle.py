@@ -32,9 +32,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..control.registry import as_state_space
 from ..kernels.play import play_profile
 from ..plant.model import plant_model
-from .controllers import as_state_space
 from .metrics import limit_cycle
 from .references import Step
 from .simulate import simulate

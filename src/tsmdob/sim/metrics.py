@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.controllers import PI
 from ..params.groups import TSMParams
-from .controllers import PI
 
 
 def nominal_response(nominal: TSMParams, pi: PI, time, reference) -> np.ndarray:

@@ -1,37 +1,23 @@
-"""Sampled-data control: the PI or PI+DOB controller discretised at T_s, a measurement
-path with delay, seeded Gaussian noise and ADC quantisation, voltage saturation with
-anti-windup, driving the continuous plant through a zero-order hold.
+"""Sampled-data control: a discrete controller (:mod:`tsmdob.control.discrete`) with a
+measurement path with delay, seeded Gaussian noise and ADC quantisation, voltage
+saturation with anti-windup, driving the continuous plant through a zero-order hold.
 
-Discretisation is per block, with python-control's ``sample_system``: the outer
-controller C(s), Q P_n^-1 (input y) and Q (input u). ``method`` is ``"zoh"``,
-``"tustin"`` or ``"backward_euler"``. For Tustin and backward Euler this equals
-discretising the whole controller (both are substitutions for s); for ZOH it is the
-per-block hold equivalent.
-
-Anti-windup (applied only while the voltage saturates):
-
-* the DOB's Q filter is fed with the *applied*, saturated voltage, so that
-  d_hat = Q P_n^-1 y - Q u_applied keeps estimating what the plant really saw and
-  does not wind up;
-* the PI state is held (conditional integration) on a sample where the output is
-  saturated and the error would drive it further into saturation.
-
-With Tustin, Q has a direct feedthrough D_2; the loop u = u_c - d_hat(u) is then
-solved exactly: u_lin = (u_c - a + C_2 x_2)/(1 - D_2) and u = clip(u_lin).
+:class:`SampledSettings`, :class:`DiscreteController`, :data:`METHODS` and
+:func:`sampled_controller` live in :mod:`tsmdob.control.discrete` and are re-exported
+here.
 """
 
 from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.discrete import METHODS, DiscreteController, SampledSettings, sampled_controller
 from ..control.dob import zero_controller
 from ..kernels.layout import DIAG, INP, INPUTS, N_DIAG
 from ..params import validate as v
-from .controllers import DISCRETISATION_METHODS, controller_from_name
 from .engine import (
     DEFAULT_OUTPUT_DT_S,
     DEFAULT_STEP_S,
@@ -46,125 +32,12 @@ from .engine import (
 
 __all__ = ["SampledSettings", "DiscreteController", "METHODS", "sampled_controller", "simulate_sampled"]
 
-METHODS = DISCRETISATION_METHODS
-
-
-@dataclass(frozen=True)
-class SampledSettings:
-    """How the controller meets the hardware. Defaults: 10 kHz, ZOH, no delay, no noise,
-    no quantisation, no voltage limit."""
-
-    sample_time_s: float = 1e-4
-    method: str = "zoh"
-    delay_samples: int = 0
-    noise_std_N: float = 0.0
-    noise_seed: int = 0
-    adc_resolution_N: float = 0.0  # 0: no quantisation
-    v_max_V: float = math.inf
-    anti_windup: bool = True
-
-    def __post_init__(self):
-        object.__setattr__(self, "sample_time_s", v.positive("sampling.sample_time_s", self.sample_time_s))
-        v.choice("sampling.method", self.method, tuple(METHODS))
-        object.__setattr__(self, "delay_samples", v.whole("sampling.delay_samples", self.delay_samples, 0))
-        object.__setattr__(self, "noise_std_N", v.nonnegative("sampling.noise_std_N", self.noise_std_N))
-        object.__setattr__(self, "noise_seed", v.whole("sampling.noise_seed", self.noise_seed, 0))
-        object.__setattr__(self, "adc_resolution_N", v.nonnegative("sampling.adc_resolution_N",
-                                                                   self.adc_resolution_N))
-        vm = v.positive("sampling.v_max_V", self.v_max_V, allow_inf=True)
-        object.__setattr__(self, "v_max_V", vm)
-        if not isinstance(self.anti_windup, bool):
-            raise ValueError(f"sampling.anti_windup must be true or false, got {self.anti_windup!r}")
-
-
-@dataclass
-class DiscreteController:
-    """u[k] = controller(r[k], y[k]); state kept on the object, :meth:`reset` clears it.
-
-    Blocks (each x+ = A x + B w, out = C x + D w): ``C`` the outer controller on e = r - y;
-    ``F1`` = Q P_n^-1 on y; ``F2`` = Q on the applied u (absent without DOB).
-    """
-
-    blocks: dict
-    sample_time_s: float
-    v_max_V: float
-    anti_windup: bool
-    kind: str
-    state: dict = field(default_factory=dict)
-
-    @classmethod
-    def build(cls, controller, settings: SampledSettings, params=None, nominal=None) -> DiscreteController:
-        """From any controller of the contract that gives ``discrete_blocks`` (PI, PIDOB)."""
-        if isinstance(controller, str):
-            controller = controller_from_name(controller, params, nominal)
-        blocks_of = getattr(controller, "discrete_blocks", None)
-        if blocks_of is None:
-            raise ValueError(f"sampled-data control needs a controller with discrete blocks (pi, pi_dob) or a "
-                             f"sampled_controller(settings) method, got {controller!r}")
-        blocks = blocks_of(settings.sample_time_s, settings.method)
-        if "C" not in blocks or ("F1" in blocks) != ("F2" in blocks) or set(blocks) - {"C", "R", "F1", "F2"}:
-            raise ValueError(f"discrete_blocks must give 'C', optionally 'R' (a gain on r), and either both or none "
-                             f"of 'F1', 'F2', got {sorted(blocks)}")
-        if "R" in blocks and blocks["R"][0].shape[0] != 0:
-            raise ValueError("discrete block 'R' must be a static gain (no states)")
-        out = cls(blocks, settings.sample_time_s, settings.v_max_V, settings.anti_windup, controller.kind)
-        out.reset()
-        return out
-
-    def reset(self):
-        """Set every block's state to zero."""
-        self.state = {k: np.zeros(b[0].shape[0]) for k, b in self.blocks.items()}
-
-    def step(self, r: float, y: float, u_extra: float = 0.0) -> tuple[float, float]:
-        """One sample: returns (applied voltage, d_hat). ``u_extra`` (V) is added to the
-        commanded voltage before the DOB and the saturation, so a DOB sees a feedforward
-        as part of the voltage it applies (and does not estimate it as a disturbance)."""
-        st = self.state
-        Ac, Bc, Cc, Dc = self.blocks["C"]
-        e = r - y
-        uc = float((Cc @ st["C"])[0] + Dc[0, 0] * e) + u_extra
-        if "R" in self.blocks:  # a static feedforward of the reference
-            uc += float(self.blocks["R"][3][0, 0]) * r
-        if "F1" in self.blocks:
-            A1, B1, C1, D1 = self.blocks["F1"]
-            A2, B2, C2, D2 = self.blocks["F2"]
-            a = float((C1 @ st["F1"])[0] + D1[0, 0] * y)
-            c2x = float((C2 @ st["F2"])[0])
-            u_lin = (uc - a + c2x) / (1.0 - D2[0, 0])
-        else:
-            u_lin = uc
-        u = min(max(u_lin, -self.v_max_V), self.v_max_V)
-        saturated = u != u_lin
-        if "F1" in self.blocks:
-            fed = u if (self.anti_windup or not saturated) else u_lin  # Q sees the applied voltage
-            d_hat = a - c2x - D2[0, 0] * fed
-            st["F1"] = A1 @ st["F1"] + B1[:, 0] * y
-            st["F2"] = A2 @ st["F2"] + B2[:, 0] * fed
-        else:
-            d_hat = 0.0
-        hold = self.anti_windup and saturated and np.sign(e) == np.sign(u_lin - u)
-        if not hold:
-            st["C"] = Ac @ st["C"] + Bc[:, 0] * e
-        return u, d_hat
-
 
 def _divisor_at_most(n: int, m: int) -> int:
     m = max(1, min(n, m))
     while n % m:
         m -= 1
     return m
-
-
-def sampled_controller(controller, settings: SampledSettings, params=None, nominal=None):
-    """The object the sampled-data loop calls once per sample (``step(r, y) -> (u, d_hat)``,
-    ``reset()``, ``kind``): the controller's own ``sampled_controller(settings)`` if it has
-    one (a controller that is not linear), else a :class:`DiscreteController` of its blocks."""
-    if isinstance(controller, str):
-        controller = controller_from_name(controller, params, nominal)
-    own = getattr(controller, "sampled_controller", None)
-    if own is not None:
-        return own(settings)
-    return DiscreteController.build(controller, settings)
 
 
 def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: float = 1.0, *,

@@ -39,8 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.registry import CONTROLLERS, controller_label
 from ..params import validate as v
-from ..sim.controllers import CONTROLLERS, controller_label
 from ..sim.metrics import limit_cycle
 from ..sim.paths import engine_kwargs
 from ..sim.references import Ramp

@@ -18,8 +18,8 @@ def replay(out_dir, sample_id: int, echo=print):
     recorded row)."""
     import matplotlib.pyplot as plt
 
+    from ..control.controllers import PI
     from ..plots import results_figure
-    from ..sim.controllers import PI
     from ..sim.metrics import nominal_response, run_metrics
     from ..sim.simulate import simulate
 

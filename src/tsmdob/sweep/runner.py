@@ -40,8 +40,8 @@ def sweep_controllers(s: Scenario) -> tuple:
 
 def run_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     """Simulate the samples of one chunk under each controller; one row per sample."""
+    from ..control.controllers import PI
     from ..sim.batch import simulate_batch
-    from ..sim.controllers import PI
     from ..sim.metrics import nominal_response
 
     s = scenario_from_dict(spec["scenario"])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sim.controllers import controller_label
+from ..control.registry import controller_label
 from .runner import METRICS
 
 __all__ = ["summarize", "controllers_in", "finite_stats"]
