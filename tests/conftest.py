@@ -5,7 +5,10 @@ so a CI run is reproducible and a failure can be re-run as it was; set
 
 import os
 
-from hypothesis import settings
+# the tests draw into files: Agg, chosen here because the library never selects a backend
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from hypothesis import settings  # noqa: E402
 
 settings.register_profile("reproducible", derandomize=True)
 settings.register_profile("explore", derandomize=False)

@@ -17,7 +17,8 @@ import tsmdob
 from tsmdob.control import ControllerSS
 from tsmdob.control.dob import pi_controller_ss
 from tsmdob.plant import PLANT_MODELS, plant_model
-from tsmdob.robust.analyze import AnalysisResult, analysis_plots, analyze
+from tsmdob.plots import analysis_plots
+from tsmdob.robust.analyze import AnalysisResult, analyze
 from tsmdob.scenario import load_scenario, paper_scenario, scenario_from_dict, scenario_to_dict
 from tsmdob.sim import CONTROLLERS, PI, Step, register_controller, simulate
 from tsmdob.sim.sampled import SampledSettings, simulate_sampled

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -78,7 +79,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_analyze(args) -> int:
     """``tsmdob analyze``: Theorem 1's verdicts, certificates and the limit-cycle prediction, or a map."""
-    from .robust.analyze import analysis_plots, format_analysis
+    from .robust.analyze import format_analysis
     from .scenario import analyze_scenario
 
     s = None
@@ -97,6 +98,8 @@ def cmd_analyze(args) -> int:
     res = analyze_scenario(s, limit_cycle=not args.linear_only)
     print(json.dumps(res.to_dict(), indent=2) if args.json else format_analysis(res))
     if args.plots:
+        from .plots import analysis_plots
+
         for path in analysis_plots(res, args.plots):
             print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
     return 0
@@ -143,7 +146,7 @@ def cmd_compare(args) -> int:
     import matplotlib.pyplot as plt
 
     from .plots.compare import compare_cdf_figure, compare_trace_figure
-    from .sweep.compare import compare, compare_summary, compare_traces, format_compare
+    from .sweep.compare import SUMMARY_METRICS, compare, compare_summary, compare_traces, format_compare
 
     names = args.controllers.split(",") if args.controllers else None
     out = Path(args.out)
@@ -156,7 +159,7 @@ def cmd_compare(args) -> int:
     print(text)
     (out / "summary.md").write_text(text + "\n")
     table.to_csv(out / "summary.csv")
-    fig = compare_cdf_figure(df)
+    fig = compare_cdf_figure(df, SUMMARY_METRICS)
     fig.savefig(out / "compare_cdf.png", dpi=110)
     plt.close(fig)
     paths = [out / "summary.md", out / "summary.csv", out / "compare_cdf.png"]
@@ -265,9 +268,6 @@ def cmd_identify(args) -> int:
         if path is not None:
             print(f"wrote {path}", file=where)
     if args.plots:
-        import matplotlib
-
-        matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
         from .plots.identify import identification_figure
@@ -473,6 +473,9 @@ def main(argv: list[str] | None = None) -> int:
     """The console script: parse ``argv``, run the command, and turn expected errors into one line on
     stderr (exit 2; 130 on Ctrl-C). Returns the exit code."""
     args = build_parser().parse_args(argv)
+    # the commands only write image files: draw with Agg unless the user chose a backend
+    # (before matplotlib is imported; the library itself never selects one)
+    os.environ.setdefault("MPLBACKEND", "Agg")
     from .sim.result import SimulationError
 
     try:

@@ -74,6 +74,8 @@ def test_csv_columns_pandas_and_npz(run, tmp_path):
 def test_plot_returns_figure(run):
     import matplotlib.figure
 
+    import tsmdob.plots  # noqa: F401  (SimulationResult.plot draws with tsmdob.plots)
+
     fig = run.plot()
     assert isinstance(fig, matplotlib.figure.Figure)
     lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
@@ -169,3 +171,16 @@ def test_reference_dict_round_trip_and_csv(tmp_path):
 def test_bad_references(build, match):
     with pytest.raises(ValueError, match=match):
         build()
+
+
+def test_plot_without_the_output_layer_says_what_to_import():
+    # the simulation layer does not import tsmdob.plots; result.plot() names what to do
+    import subprocess
+    import sys
+
+    code = ("import sys, tsmdob; from tsmdob.sim import SimulationResult\n"
+            "r = SimulationResult({'time': [0.0, 1.0]}, {'time': 's'}, {})\n"
+            "try:\n    r.plot()\nexcept RuntimeError as e:\n    print(e)\n"
+            "print('tsmdob.plots' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "import tsmdob.plots" in out and out.strip().endswith("False")

@@ -8,24 +8,14 @@ import numpy as np
 __all__ = ["compare_cdf_figure", "compare_trace_figure"]
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
+def compare_cdf_figure(df, metrics):
+    """One panel per (test, metric, heading) of ``metrics`` (the comparison's are
+    :data:`tsmdob.sweep.compare.SUMMARY_METRICS`, which ``tsmdob compare`` passes): the
+    fraction of plants at or below each value, a line per controller. Returns the figure."""
     import matplotlib.pyplot as plt
 
-    return plt
-
-
-def compare_cdf_figure(df, metrics=None):
-    """One panel per (test, metric, heading) of ``metrics`` (default
-    :data:`tsmdob.sweep.compare.SUMMARY_METRICS`): the fraction of plants at or below each
-    value, a line per controller. Returns the figure."""
     from ..control.registry import controller_label
-    from ..sweep.compare import SUMMARY_METRICS
 
-    plt = _plt()
-    metrics = metrics or SUMMARY_METRICS
     fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.2), squeeze=False)
     for ax, (test, metric, head) in zip(axes[0], metrics, strict=True):
         for name in dict.fromkeys(df["controller"]):
@@ -48,9 +38,10 @@ def compare_trace_figure(results: dict, test: str, ax=None):
     for each controller's run in one test
     (``results``: controller -> SimulationResult or the error of a run that diverged).
     With ``ax`` (two axes), draws there. Returns the figure."""
+    import matplotlib.pyplot as plt
+
     from ..control.registry import controller_label
 
-    plt = _plt()
     if ax is None:
         fig, ax = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     else:

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg", force=False)
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 #: Which T_i and F_d,i the tension and friction panels show (1-based; f = 20).
 REPRESENTATIVE_SEGMENTS = (1, 7, 14, 20)

@@ -10,9 +10,6 @@ __all__ = ["limit_cycle_map_figure"]
 def limit_cycle_map_figure(df, p1, p2, values1, values2, operating_point_N, fig=None):
     """Simulated amplitude (colour) over the two parameters, the reduced orbit's 10 mN
     boundary (dashed) and its amplitude contours (thin)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     from ..sim.limit_cycle import NO_CYCLE_BELOW_N

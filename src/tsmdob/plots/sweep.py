@@ -15,9 +15,6 @@ def sweep_plots(df, out_dir=None):
     """The two figures (CDF; error against each parameter), returned as matplotlib
     figures; with ``out_dir`` also saved there as ``cdf_rms_error.png`` and
     ``error_vs_parameters.png``. Returns (cdf figure, parameter figure, paths)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     from ..control.registry import controller_label

@@ -1,11 +1,11 @@
 """``tsmdob analyze``: Theorem 1 for the paper's design, decided over an uncertainty
 set that holds both presets, for the stall (first-order) and the dynamic-coupling
-(relative degree 3) models of the plant."""
+(relative degree 3) models of the plant. It computes and returns data;
+:func:`tsmdob.plots.analysis_plots` draws the figures."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import control
 import numpy as np
@@ -78,7 +78,8 @@ class AnalysisResult:
     ``verdicts`` is the JSON form (:meth:`to_dict`): for the paper's first-order model,
     each condition of Theorem 1 as a boolean with its numbers beside it, the
     uncertainty set, and the same under ``"dynamic_coupling"``. The other fields are
-    what :func:`analysis_plots` draws from: the plants, the design (C, Q, P_n) and the
+    what :func:`analysis_curves` computes the figures' curves from
+    (:func:`tsmdob.plots.analysis_plots` draws them): the plants, the design (C, Q, P_n) and the
     coefficient box."""
 
     verdicts: dict
@@ -296,48 +297,39 @@ def _limit_cycle_lines(res) -> list[str]:
     return out
 
 
-def analysis_plots(result: AnalysisResult, out_dir, samples=30, seed=0):
-    """Bode plots of S_DOB and T_DOB over plants drawn from the result's coefficient box,
-    and the root locus of delta(s; tau) against tau, as PNG files in out_dir."""
-    import matplotlib
+@dataclass(frozen=True)
+class AnalysisCurves:
+    """The curves the analysis figures show (:func:`analysis_curves`; drawn by
+    :func:`tsmdob.plots.analysis_plots`).
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    ``w`` (rad/s) and, per plant sampled from the coefficient box, ``S_dB`` and ``T_dB``
+    (samples x len(w), 20 log10 |S_DOB| and |T_DOB|); ``taus`` (s) and, for the real and the
+    nominal plant, ``roots[name]`` (the roots of delta(s; tau), len(taus) x degree, complex)."""
 
+    w: np.ndarray
+    S_dB: np.ndarray
+    T_dB: np.ndarray
+    taus: np.ndarray
+    roots: dict
+    tau_s: float
+    samples: int
+
+
+def analysis_curves(result: AnalysisResult, samples=30, seed=0) -> AnalysisCurves:
+    """S_DOB and T_DOB over ``samples`` plants drawn (with ``seed``) from the result's
+    coefficient box, and the roots of delta(s; tau) for tau from 1e-5 to 0.1 s for the real
+    and the nominal plant."""
     C, Q, Pn, unc = result.C, result.Q, result.Pn, result.coefficients
     rng = np.random.default_rng(seed)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     w = np.logspace(0, 6, 400)
-    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    S, T = [], []
     for coeffs in unc.sample(rng, samples):
         loop = DOBLoop(unc.plant(coeffs), Pn, C, Q)
-        for ax, G in zip(axes, (loop.S_DOB, loop.T_DOB), strict=True):
-            mag = np.abs(G(1j * w))
-            ax.semilogx(w, 20 * np.log10(mag), lw=0.6, color="C0", alpha=0.6)
-    axes[0].set_ylabel("|S_DOB| [dB]")
-    axes[1].set_ylabel("|T_DOB| [dB]")
-    axes[1].set_xlabel("frequency [rad/s]")
-    for ax in axes:
-        ax.grid(True, which="both", lw=0.3)
-    fig.suptitle(f"S_DOB and T_DOB over {samples} plants of the set, tau = {Q.tau_s} s")
-    fig.tight_layout()
-    fig.savefig(out_dir / "bode_dob.png", dpi=110)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(6, 5))
+        S.append(20 * np.log10(np.abs(loop.S_DOB(1j * w))))
+        T.append(20 * np.log10(np.abs(loop.T_DOB(1j * w))))
     taus = np.geomspace(1e-5, 1e-1, 120)
+    roots = {}
     for P, label in ((first_order_plant(result.real), "real"), (Pn, "nominal")):
         loop = DOBLoop(P, Pn, C, Q)
-        pts = np.array([np.roots(loop.delta(t)) for t in taus])
-        ax.plot(pts.real.ravel(), pts.imag.ravel(), ".", ms=2, label=f"{label} plant")
-    ax.axvline(0, color="k", lw=0.5)
-    ax.set_xscale("symlog", linthresh=10)
-    ax.set_xlabel("Re s [rad/s]")
-    ax.set_ylabel("Im s [rad/s]")
-    ax.set_title("roots of delta(s; tau), tau from 1e-5 to 0.1 s")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out_dir / "root_locus_tau.png", dpi=110)
-    plt.close(fig)
-    return [out_dir / "bode_dob.png", out_dir / "root_locus_tau.png"]
+        roots[label] = np.array([np.roots(loop.delta(t)) for t in taus])
+    return AnalysisCurves(w, np.array(S), np.array(T), taus, roots, Q.tau_s, samples)

@@ -11,7 +11,19 @@ from types import MappingProxyType
 
 import numpy as np
 
-__all__ = ["SimulationResult", "SimulationError"]
+__all__ = ["SimulationResult", "SimulationError", "set_result_plotter"]
+
+#: What :meth:`SimulationResult.plot` draws with: set by :mod:`tsmdob.plots` when it is
+#: imported (to its ``plot_tracking``), so that this layer does not import the output layer.
+RESULT_PLOTTER = {"plot": None}
+
+
+def set_result_plotter(plot) -> None:
+    """Make ``plot(result, ax=None, **kw) -> Figure`` what :meth:`SimulationResult.plot`
+    calls (:mod:`tsmdob.plots` installs ``plot_tracking`` when imported)."""
+    if not callable(plot):
+        raise ValueError(f"the result plotter must be callable, got {plot!r}")
+    RESULT_PLOTTER["plot"] = plot
 
 
 class SimulationError(RuntimeError):
@@ -147,7 +159,10 @@ class SimulationResult:
         return cls(channels, units, meta, final)
 
     def plot(self, ax=None, **kw):
-        """r and F_ext against time (see :mod:`tsmdob.plots` for the Figure-4 layout)."""
-        from ..plots import plot_tracking
-
-        return plot_tracking(self, ax=ax, **kw)
+        """r and F_ext against time, drawn by :func:`tsmdob.plots.plot_tracking` (import
+        :mod:`tsmdob.plots` first; see there for the Figure-4 layout)."""
+        plot = RESULT_PLOTTER["plot"]
+        if plot is None:
+            raise RuntimeError("SimulationResult.plot draws with tsmdob.plots, which is not imported: "
+                               "`import tsmdob.plots` first, or call tsmdob.plots.plot_tracking(result)")
+        return plot(self, ax=ax, **kw)
