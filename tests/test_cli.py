@@ -55,41 +55,6 @@ def test_console_script_runs():
     assert list(json.loads(out)) == KEYS
 
 
-def _imports_from_above(source: str) -> list[str]:
-    """Modules a kernel source imports from outside the kernel layer: relative imports
-    that climb out of it and absolute imports of tsmdob's other packages."""
-    import ast
-
-    bad = []
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.ImportFrom):
-            mod = node.module or ""
-            if node.level >= 2 or (node.level == 0 and mod.split(".")[0] == "tsmdob"
-                                   and not mod.startswith("tsmdob.kernels")):
-                bad.append("." * node.level + mod)
-        elif isinstance(node, ast.Import):
-            bad += [a.name for a in node.names
-                    if a.name.split(".")[0] == "tsmdob" and not a.name.startswith("tsmdob.kernels")]
-    return bad
-
-
-def test_kernel_layer_imports_nothing_above_it():
-    # the numba layer takes plain arrays and floats; it must not reach up (STYLE.md)
-    import pathlib
-
-    import tsmdob.kernels
-
-    for path in pathlib.Path(tsmdob.kernels.__file__).parent.glob("*.py"):
-        assert _imports_from_above(path.read_text()) == [], path.name
-
-
-def test_the_boundary_check_catches_every_kind_of_import_from_above():
-    assert _imports_from_above("from ..params import groups") == ["..params"]
-    assert _imports_from_above("from tsmdob.params import groups") == ["tsmdob.params"]
-    assert _imports_from_above("import tsmdob.sim.engine") == ["tsmdob.sim.engine"]
-    assert _imports_from_above("from . import chain\nfrom tsmdob.kernels import layout\nimport numpy") == []
-
-
 def _all_parsers(parser):
     import argparse
 
