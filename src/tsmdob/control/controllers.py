@@ -34,7 +34,7 @@ from .dob import ControllerSS, dob_controller, dob_equivalent, open_loop_control
 from .feedforward import CapstanFeedforward, HysteresisInverse
 from .plant_tf import compliance_aware_coefficients, dynamic_model_polys, first_order_coefficients
 from .qfilter import QFilter, pi_controller
-from .registry import register_controller
+from .registry import check_options, register_controller
 
 __all__ = ["OpenLoop", "PI", "PIDOB", "PDOB", "NOMINAL_MODELS"]
 
@@ -96,8 +96,10 @@ class PI:
 
     @classmethod
     def from_params(cls, p: TSMParams, q: QFilter | None = None, **options) -> PI:
-        """Gains of ``p.controller`` (``q`` and options are accepted and unused, as for every
-        factory)."""
+        """Gains of ``p.controller`` (``q`` is accepted and unused, as for every factory). PI
+        takes no options: any raises ``ValueError`` naming it (the gains come from
+        ``p.controller``; ``PI(kp, ki)`` sets them directly)."""
+        check_options("pi", options, ())
         if not isinstance(p, TSMParams):
             raise ValueError(f"params must be a TSMParams, got {p!r}")
         return cls(p.controller.proportional_gain_V_per_N, p.controller.integral_gain_V_per_Ns)
@@ -196,8 +198,11 @@ class PIDOB:
         check_dob_fields(self)
 
     @classmethod
-    def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order") -> PIDOB:
-        """Table 4 style: gains and tau from ``nominal.controller``, P_n from ``nominal``."""
+    def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order",
+                    **options) -> PIDOB:
+        """Table 4 style: gains and tau from ``nominal.controller``, P_n from ``nominal``. Its
+        one option is ``nominal_model``; any other raises ``ValueError`` naming it."""
+        check_options("pi_dob", options, ("nominal_model",))
         if not isinstance(nominal, TSMParams):
             raise ValueError(f"nominal must be a TSMParams (e.g. tsmdob.load_preset('lee2025-nominal')), "
                              f"got {nominal!r}")
@@ -281,8 +286,11 @@ class PDOB:
         check_dob_fields(self)
 
     @classmethod
-    def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order") -> PDOB:
-        """k_P and tau from ``nominal.controller`` (Table 4's k_P), P_n from ``nominal``."""
+    def from_params(cls, nominal: TSMParams, q: QFilter | None = None, nominal_model: str = "first_order",
+                    **options) -> PDOB:
+        """k_P and tau from ``nominal.controller`` (Table 4's k_P), P_n from ``nominal``. Its
+        one option is ``nominal_model``; any other raises ``ValueError`` naming it."""
+        check_options("p_dob", options, ("nominal_model",))
         if not isinstance(nominal, TSMParams):
             raise ValueError(f"nominal must be a TSMParams, got {nominal!r}")
         return cls(nominal.controller.proportional_gain_V_per_N, nominal, q, nominal_model)
@@ -328,25 +336,25 @@ class PDOB:
                 **dob_blocks(self.nominal_polys(), self.q, sample_time_s, method)}
 
 
-register_controller("open_loop", lambda design, q=None, **options: OpenLoop(), label="open loop",
+register_controller("open_loop", lambda design, q=None: OpenLoop(), label="open loop",
                     description="u = r, the reference read as volts")
 register_controller("pi", PI.from_params, label="PI", description="PI of eq. (18), gains of [controller]")
 register_controller("pi_dob", PIDOB.from_params, label="PI+DOB",
                     description="PI with the DOB of Figure 2 on P_n of the nominal plant")
 register_controller("p_dob", PDOB.from_params, label="P+DOB",
                     description="proportional control, the DOB and the feedforward r/P_n(0): type 1, no hunting")
-register_controller("capstan_ff", lambda design, q=None, **options: CapstanFeedforward(design),
+register_controller("capstan_ff", lambda design, q=None: CapstanFeedforward(design),
                     label="capstan FF", description="capstan feedforward through the nominal motor, open loop")
 register_controller("pi_capstan_ff",
-                    lambda design, q=None, **options: CapstanFeedforward(design, PI.from_params(design)),
+                    lambda design, q=None: CapstanFeedforward(design, PI.from_params(design)),
                     label="PI+capstan FF", description="PI of eq. (18) plus the capstan feedforward")
 register_controller("pi_dob_capstan_ff",
-                    lambda design, q=None, **options: CapstanFeedforward(
-                        design, PIDOB.from_params(design, q, **options)),
+                    lambda design, q=None, nominal_model="first_order": CapstanFeedforward(
+                        design, PIDOB.from_params(design, q, nominal_model)),
                     label="PI+DOB+capstan FF",
                     description="PI+DOB with the capstan feedforward inside the DOB (sampled-data loop only)")
-register_controller("hysteresis_ff", lambda design, q=None, **options: HysteresisInverse(design),
+register_controller("hysteresis_ff", lambda design, q=None: HysteresisInverse(design),
                     label="inverse hysteresis", description="the capstan hysteresis inverted with memory, open loop")
 register_controller("pi_hysteresis_ff",
-                    lambda design, q=None, **options: HysteresisInverse(design, PI.from_params(design)),
+                    lambda design, q=None: HysteresisInverse(design, PI.from_params(design)),
                     label="PI+inverse hysteresis", description="PI of eq. (18) plus the inverse hysteresis")

@@ -197,10 +197,15 @@ class Scenario:
                                 self.params.controller.q_time_constant_s)
 
     def controllers(self) -> dict:
-        """name -> controller object, built through the registry on :attr:`design`."""
+        """name -> controller object, built through the registry on :attr:`design`
+        (``nominal_model`` goes to the controllers that take it, the DOB loops)."""
         q = self.qfilter()
         opts = {} if self.nominal_model == "first_order" else {"nominal_model": self.nominal_model}
-        return {name: CONTROLLERS[name].factory(self.design, q, **opts) for name in self.controller_names}
+        out = {}
+        for name in self.controller_names:
+            entry = CONTROLLERS[name]
+            out[name] = entry.factory(self.design, q, **{k: x for k, x in opts.items() if k in entry.options})
+        return out
 
 
 def paper_scenario() -> Scenario:
