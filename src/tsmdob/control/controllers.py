@@ -29,6 +29,7 @@ import numpy as np
 
 from ..params import validate as v
 from ..params.groups import TSMParams
+from .contract import Capabilities, LoopParts
 from .discrete import discretise, dob_blocks
 from .dob import ControllerSS, dob_controller, dob_equivalent, open_loop_controller, pi_controller_ss
 from .feedforward import CapstanFeedforward, HysteresisInverse
@@ -37,6 +38,8 @@ from .qfilter import QFilter, pi_controller
 from .registry import check_options, register_controller
 
 __all__ = ["OpenLoop", "PI", "PIDOB", "PDOB", "NOMINAL_MODELS"]
+
+_KP, _KI, _TAU = "proportional_gain_V_per_N", "integral_gain_V_per_Ns", "q_time_constant_s"
 
 #: The nominal models a DOB can invert: the first-order (9), the compliance-aware first
 #: order, and the dynamic coupling's relative-degree-3 model (needs a Q of relative degree >= 3).
@@ -54,10 +57,16 @@ class OpenLoop:
     """
 
     kind = "open_loop"
+    #: the continuous engine only: no loop, nothing to tune or export
+    capabilities = Capabilities()
 
     def state_space(self) -> ControllerSS:
         """The static pass-through controller u = r (r read as volts)."""
         return open_loop_controller()
+
+    def loop(self) -> None:
+        """None: open loop has no feedback loop to certify."""
+        return None
 
 
 @dataclass(frozen=True)
@@ -88,6 +97,8 @@ class PI:
     kp_V_per_N: float
     ki_V_per_Ns: float
     kind = "pi"
+    #: continuous and discrete, exportable; design tunes k_P and k_I
+    capabilities = Capabilities(discrete=True, exportable=True, tunable=(_KP, _KI))
 
     def __post_init__(self):
         object.__setattr__(self, "kp_V_per_N", v.nonnegative("controller.kp_V_per_N", self.kp_V_per_N))
@@ -107,6 +118,10 @@ class PI:
     def tf(self):
         """C(s) = k_P + k_I/s of eq. (18) as a python-control transfer function (V/N)."""
         return pi_controller(self.kp_V_per_N, self.ki_V_per_Ns)
+
+    def loop(self) -> LoopParts:
+        """The loop of the certificate: C(s) of eq. (18), no DOB."""
+        return LoopParts(self.tf())
 
     def state_space(self) -> ControllerSS:
         """The controller contract's state-space form of eq. (18): inputs (r, y), outputs (u, d_hat = 0)."""
@@ -191,6 +206,8 @@ class PIDOB:
     #: stretch's back-EMF included: :func:`tsmdob.control.compliance_aware_plant`)
     nominal_model: str = "first_order"
     kind = "pi_dob"
+    #: continuous and discrete, a DOB loop, exportable; design tunes k_P, k_I and tau
+    capabilities = Capabilities(discrete=True, dob=True, exportable=True, tunable=(_KP, _KI, _TAU))
 
     def __post_init__(self):
         if not isinstance(self.pi, PI):
@@ -215,6 +232,12 @@ class PIDOB:
     def nominal_polys(self):
         """(N_n, D_n) of the P_n this DOB inverts."""
         return dob_nominal_polys(self.nominal, self.nominal_model)
+
+    def loop(self) -> LoopParts:
+        """The loop of the certificate: C(s) of eq. (18), Q and P_n."""
+        import control
+
+        return LoopParts(self.pi.tf(), self.q, control.tf(*self.nominal_polys()))
 
     def state_space(self) -> ControllerSS:
         """The state-space form of Figure 2: PI of (18), P_n and Q, inputs (r, y), outputs (u, d_hat)."""
@@ -280,6 +303,8 @@ class PDOB:
     #: capstan's, supplies the voltage the reference needs)
     reference_feedforward: bool = True
     kind = "p_dob"
+    #: continuous and discrete, a DOB loop, exportable; design tunes k_P and tau
+    capabilities = Capabilities(discrete=True, dob=True, exportable=True, tunable=(_KP, _TAU))
 
     def __post_init__(self):
         object.__setattr__(self, "kp_V_per_N", v.nonnegative("controller.kp_V_per_N", self.kp_V_per_N))
@@ -302,6 +327,13 @@ class PDOB:
     def nominal_polys(self):
         """(N_n, D_n) of the P_n this DOB inverts."""
         return dob_nominal_polys(self.nominal, self.nominal_model)
+
+    def loop(self) -> LoopParts:
+        """The loop of the certificate: C(s) = k_P, Q and P_n (the reference feedforward
+        is outside the loop)."""
+        import control
+
+        return LoopParts(control.tf([self.kp_V_per_N], [1.0]), self.q, control.tf(*self.nominal_polys()))
 
     @property
     def reference_gain_V_per_N(self) -> float:

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..params import validate as v
+from .contract import capabilities_of
 from .dob import ss_matrices
 from .registry import controller_from_name
 
@@ -106,11 +107,10 @@ class DiscreteController:
         """From any controller of the contract that gives ``discrete_blocks`` (PI, PIDOB)."""
         if isinstance(controller, str):
             controller = controller_from_name(controller, params, nominal)
-        blocks_of = getattr(controller, "discrete_blocks", None)
-        if blocks_of is None:
+        if not capabilities_of(controller).discrete:
             raise ValueError(f"sampled-data control needs a controller with discrete blocks (pi, pi_dob) or a "
                              f"sampled_controller(settings) method, got {controller!r}")
-        blocks = blocks_of(settings.sample_time_s, settings.method)
+        blocks = controller.discrete_blocks(settings.sample_time_s, settings.method)
         if "C" not in blocks or ("F1" in blocks) != ("F2" in blocks) or set(blocks) - {"C", "R", "F1", "F2"}:
             raise ValueError(f"discrete_blocks must give 'C', optionally 'R' (a gain on r), and either both or none "
                              f"of 'F1', 'F2', got {sorted(blocks)}")
@@ -163,7 +163,6 @@ def sampled_controller(controller, settings: SampledSettings, params=None, nomin
     one (a controller that is not linear), else a :class:`DiscreteController` of its blocks."""
     if isinstance(controller, str):
         controller = controller_from_name(controller, params, nominal)
-    own = getattr(controller, "sampled_controller", None)
-    if own is not None:
-        return own(settings)
+    if capabilities_of(controller).sampled:
+        return controller.sampled_controller(settings)
     return DiscreteController.build(controller, settings)

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..params import validate as v
 from ..params.groups import TSMParams
+from .contract import Capabilities, LoopParts, capabilities_of, loop_of
 from .discrete import DiscreteController
 from .dob import ControllerSS, zero_controller
 
@@ -89,7 +90,20 @@ class CapstanFeedforward:
         must see the feedforward as part of its applied voltage (the sampled-data loop
         does that; the engine adds the feedforward at the plant input, where a DOB would
         estimate it as a disturbance and cancel it)."""
-        return self.feedback is None or not hasattr(self.feedback, "nominal_polys")
+        return self.feedback is None or not capabilities_of(self.feedback).dob
+
+    @property
+    def capabilities(self) -> Capabilities:
+        """Its own sampled controller and the feedforward voltage; the continuous engine
+        without a DOB; the feedback's DOB and tunable gains; not exportable (no finite-state
+        linear form)."""
+        fb = Capabilities(continuous=False) if self.feedback is None else capabilities_of(self.feedback)
+        return Capabilities(continuous=self.continuous, sampled=True, feedforward=True, dob=fb.dob,
+                            tunable=fb.tunable)
+
+    def loop(self) -> LoopParts | None:
+        """The feedback's loop (the feedforward does not change it), None without feedback."""
+        return None if self.feedback is None else loop_of(self.feedback)
 
     def state_space(self) -> ControllerSS:
         """The feedback part (u = 0 without one); the feedforward enters as a voltage."""

@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control.contract import capabilities_of
 from ..params import validate as v
 from ..robust.certify import DESIGN_MODELS, Certificate
 from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed
@@ -214,6 +215,10 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
          f"{fast} plant at {d['design_step_s']:g} s, re-scores of new bests and the divergence screen on the "
          f"{scn.coupling} plant at {d['full_step_s']:g} s, confirmation on it at {d['confirm_step_s']:g} s")
     names = list(st.bounds)
+    tunable = capabilities_of(base.controllers()[structure]).tunable  # the controller says what may be tuned
+    if set(names) - set(tunable):
+        raise ValueError(f"design.structure {structure!r} would tune {sorted(set(names) - set(tunable))}, which "
+                         f"its controller does not declare tunable (its tunable parameters: {', '.join(tunable)})")
     bounds = dict(st.bounds)
     if _TAU in bounds:  # the engine must resolve the Q-filter: tau >= 4 steps of the search and the confirmation
         t_min = 4.0 * max(d["design_step_s"], d["confirm_step_s"])

@@ -3,30 +3,13 @@ and, beside them, what the nonlinear loop does (:mod:`tsmdob.sim.limit_cycle`)."
 
 from __future__ import annotations
 
+from ..control.contract import loop_of
 from ..robust.analyze import AnalysisResult, analyze
 from ..robust.certify import DESIGN_MODELS, Certificate, certify, coefficient_box, design_plant, motor_extras
 from ..sim.limit_cycle import linear_stability, predict_limit_cycle
 from .model import Scenario, paper_scenario
 
 __all__ = ["analyze_scenario", "controller_certificate", "scenario_certificates"]
-
-
-def _loop_parts(ctrl):
-    """(C, Q or None, P_n or None) of a controller the certificate knows, else None."""
-    import control
-
-    from ..control.controllers import PDOB, PI, PIDOB
-    from ..control.feedforward import CapstanFeedforward
-
-    if isinstance(ctrl, CapstanFeedforward):  # the feedforward does not change the loop
-        ctrl = ctrl.feedback
-    if isinstance(ctrl, PI):
-        return ctrl.tf(), None, None
-    if isinstance(ctrl, PIDOB):
-        return ctrl.pi.tf(), ctrl.q, control.tf(*ctrl.nominal_polys())
-    if isinstance(ctrl, PDOB):
-        return control.tf([ctrl.kp_V_per_N], [1.0]), ctrl.q, control.tf(*ctrl.nominal_polys())
-    return None
 
 
 def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
@@ -36,7 +19,7 @@ def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
     widened by ``margin``, default the scenario's) on the design ``model``; None for a
     controller without a loop to certify (open loop, a feedforward alone, a controller of
     unknown structure)."""
-    parts = _loop_parts(ctrl)
+    parts = loop_of(ctrl)  # the controller says which loop it closes (None: nothing to certify)
     if parts is None:
         return None
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..control.contract import capabilities_of
 from ..control.discrete import DiscreteController, SampledSettings
 from .config import load_scenario
 
@@ -16,7 +17,7 @@ def export_controller_c(path, out_dir, *, real="double", echo=print):
 
     s = load_scenario(path)
     ctrls = s.controllers()
-    exportable = [c for c in ctrls.values() if hasattr(c, "discrete_blocks")]
+    exportable = [c for c in ctrls.values() if capabilities_of(c).exportable]
     if not exportable:
         raise ValueError(f"export-c needs a controller with discrete blocks (pi, pi_dob), got "
                          f"simulation.controller = {s.controller!r}")

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.contract import capabilities_of
 from ..control.dob import ControllerSS
 from ..control.registry import as_state_space, resolve_controller
 from ..kernels import COL, DIAG, INP, STATUS_MESSAGES, LinearController, diag_size, record_width
@@ -249,9 +250,8 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     if inputs is None:
         inputs = sampled_inputs(ref, n_steps, step_s, voltage, disturbance)
         known = None
-        feedforward = getattr(controller, "feedforward_voltage", None)
-        if feedforward is not None:  # a voltage the controller computes from the reference alone
-            known = feedforward(np.arange(n_steps + 1) * step_s, inputs[:, INP.reference])
+        if capabilities_of(controller).feedforward:  # a voltage the controller computes from the reference alone
+            known = controller.feedforward_voltage(np.arange(n_steps + 1) * step_s, inputs[:, INP.reference])
         if model.holding_voltage() != 0.0:
             known = model.holding_voltage() + (0.0 if known is None else known)
         if known is not None:

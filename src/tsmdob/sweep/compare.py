@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.contract import capabilities_of
 from ..control.registry import CONTROLLERS, controller_label
 from ..params import validate as v
 from ..sim.metrics import limit_cycle
@@ -77,7 +78,7 @@ def default_controllers() -> tuple:
 
     p = load_preset("lee2025-nominal")
     return tuple(name for name in CONTROLLERS
-                 if name != "open_loop" and getattr(CONTROLLERS[name].factory(p), "continuous", True))
+                 if name != "open_loop" and capabilities_of(CONTROLLERS[name].factory(p)).continuous)
 
 
 def compare_settings(table: dict, scn) -> dict:

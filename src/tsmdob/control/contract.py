@@ -1,0 +1,116 @@
+"""The controller contract, written down: :class:`Controller` (a ``typing.Protocol``) and
+the capabilities a controller declares (:class:`Capabilities`), so that the tools that
+simulate, certify, tune and export a controller ask it what it can do instead of
+probing it for methods or checking its class.
+
+A controller has
+
+* ``kind`` (a short name for results and tables) and ``state_space()`` (a
+  :class:`~tsmdob.control.ControllerSS`, the continuous engine's form), and
+* ``capabilities``, a :class:`Capabilities`: whether the continuous engine can run it,
+  whether it gives ``discrete_blocks(T_s, method)`` or its own
+  ``sampled_controller(settings)`` for the sampled loop, whether it adds a
+  ``feedforward_voltage(t, r)``, whether its loop has a DOB (the certificate is then
+  Theorem 1's), whether ``export-c`` can write it as C99, and the ``[controller]``
+  parameters ``tsmdob design`` may tune;
+* ``loop()``: the loop the certificates need (:class:`LoopParts`: the outer controller
+  C(s), and with a DOB its Q and P_n), or None for a controller without a loop to certify
+  (open loop, a feedforward alone).
+
+:func:`capabilities_of` and :func:`loop_of` answer for any controller; an object that
+declares nothing (a controller written before the contract had capabilities, with only
+``kind`` and ``state_space()`` and perhaps ``discrete_blocks``) is read from the methods it
+has, here and nowhere else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+from .dob import ControllerSS
+
+__all__ = ["Capabilities", "LoopParts", "Controller", "capabilities_of", "loop_of"]
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a controller can do.
+
+    Attributes
+    ----------
+    continuous : bool
+        ``state_space()`` runs in the continuous engine (``simulate``, batches, sweeps).
+    discrete : bool
+        It gives ``discrete_blocks(sample_time_s, method)`` (the sampled loop's
+        :class:`~tsmdob.control.discrete.DiscreteController`).
+    sampled : bool
+        It gives its own ``sampled_controller(settings)`` (a controller that is not linear).
+    feedforward : bool
+        It gives ``feedforward_voltage(t, r)``, added at the plant input by the continuous engine.
+    dob : bool
+        Its loop has a disturbance observer (certified by Theorem 1, not the Edge Theorem).
+    exportable : bool
+        ``export-c`` can write it as C99 (linear, with discrete blocks).
+    tunable : tuple of str
+        The :class:`tsmdob.params.Controller` fields ``tsmdob design`` may tune.
+    """
+
+    continuous: bool = True
+    discrete: bool = False
+    sampled: bool = False
+    feedforward: bool = False
+    dob: bool = False
+    exportable: bool = False
+    tunable: tuple[str, ...] = ()
+
+
+class LoopParts(NamedTuple):
+    """The loop a certificate is decided on: the outer controller ``C`` (a python-control
+    transfer function, V/N), and with a DOB its Q-filter ``Q`` and nominal model ``Pn``
+    (None without one)."""
+
+    C: Any
+    Q: Any = None
+    Pn: Any = None
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A controller of the contract (see the module's docstring)."""
+
+    kind: str
+
+    @property
+    def capabilities(self) -> Capabilities:
+        """What the controller can do."""
+        ...
+
+    def state_space(self) -> ControllerSS:
+        """x' = A x + B [r, y], [u, d_hat] = C x + D [r, y]."""
+        ...
+
+    def loop(self) -> LoopParts | None:
+        """The loop the certificates need, or None without one."""
+        ...
+
+
+def capabilities_of(controller) -> Capabilities:
+    """The controller's declared :class:`Capabilities`; for an object that declares none,
+    those its methods show (``state_space``, ``discrete_blocks``, ``sampled_controller``,
+    ``feedforward_voltage``; never a DOB, nothing to tune or export)."""
+    declared = getattr(controller, "capabilities", None)
+    if isinstance(declared, Capabilities):
+        return declared
+    if declared is not None:
+        raise ValueError(f"controller.capabilities must be a tsmdob.control.Capabilities, got {declared!r}")
+    return Capabilities(continuous=hasattr(controller, "state_space"),
+                        discrete=hasattr(controller, "discrete_blocks"),
+                        sampled=hasattr(controller, "sampled_controller"),
+                        feedforward=hasattr(controller, "feedforward_voltage"))
+
+
+def loop_of(controller) -> LoopParts | None:
+    """The controller's :meth:`Controller.loop`, or None for one that declares no loop."""
+    loop = getattr(controller, "loop", None)
+    return None if loop is None else loop()
