@@ -53,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control.contract import capabilities_of
 from ..params import validate as v
 from ..robust.certify import DESIGN_MODELS, Certificate
 from ..sim.chain_stability import chain_screen
@@ -258,6 +259,10 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
          f"{fast} plant at {d['design_step_s']:g} s, re-scores of new bests and the divergence screen on the "
          f"{scn.coupling} plant at {d['full_step_s']:g} s, confirmation on it at {d['confirm_step_s']:g} s")
     names = list(st.bounds)
+    tunable = capabilities_of(base.controllers()[structure]).tunable  # the controller says what may be tuned
+    if set(names) - set(tunable):
+        raise ValueError(f"design.structure {structure!r} would tune {sorted(set(names) - set(tunable))}, which "
+                         f"its controller does not declare tunable (its tunable parameters: {', '.join(tunable)})")
     bounds = dict(st.bounds)
     if _TAU in bounds:  # the engine must resolve the Q-filter: tau >= 4 steps of the search and the confirmation
         t_min = 4.0 * max(d["design_step_s"], d["confirm_step_s"])
@@ -497,8 +502,8 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
     (full plant, the confirmation step), for the tracking and disturbance tests; saved as
     ``design_<test>.png`` in ``out_dir`` when given; with a Pareto front, also
     ``"pareto"`` (``pareto.png``)."""
+    from ..control.registry import controller_label
     from ..plots.compare import compare_trace_figure
-    from ..sim.controllers import controller_label
     from ..sweep.compare import trace_runs
 
     s = res.scenario

@@ -6,15 +6,16 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from ..control import QFilter
+from ..control.controllers import NOMINAL_MODELS
+from ..control.discrete import SampledSettings
+from ..control.registry import CONTROLLERS
 from ..params import validate as v
 from ..params.groups import TSMParams
 from ..params.presets import load_preset
 from ..plant.model import PLANT_MODELS
-from ..sim.controllers import CONTROLLERS, NOMINAL_MODELS
 from ..sim.disturbance import Disturbance
 from ..sim.engine import DEFAULT_ERROR_TOL_N, DEFAULT_MAX_STEP_S, DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
 from ..sim.references import Reference, paper_demo_reference
-from ..sim.sampled import SampledSettings
 
 __all__ = ["Scenario", "paper_scenario", "COMPARE"]
 
@@ -196,10 +197,15 @@ class Scenario:
                                 self.params.controller.q_time_constant_s)
 
     def controllers(self) -> dict:
-        """name -> controller object, built through the registry on :attr:`design`."""
+        """name -> controller object, built through the registry on :attr:`design`
+        (``nominal_model`` goes to the controllers that take it, the DOB loops)."""
         q = self.qfilter()
         opts = {} if self.nominal_model == "first_order" else {"nominal_model": self.nominal_model}
-        return {name: CONTROLLERS[name].factory(self.design, q, **opts) for name in self.controller_names}
+        out = {}
+        for name in self.controller_names:
+            entry = CONTROLLERS[name]
+            out[name] = entry.factory(self.design, q, **{k: x for k, x in opts.items() if k in entry.options})
+        return out
 
 
 def paper_scenario() -> Scenario:

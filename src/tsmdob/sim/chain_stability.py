@@ -33,8 +33,8 @@ import itertools
 
 import numpy as np
 
+from ..control.registry import as_state_space
 from ..plant.model import plant_model
-from .controllers import as_state_space
 
 __all__ = ["GROWTH_LIMIT_PER_S", "CHAIN_MODELS", "closed_loop_matrix", "chain_growth_rate", "box_vertices",
            "chain_screen"]
