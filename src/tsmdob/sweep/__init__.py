@@ -13,10 +13,11 @@ Sample i's parameters come from the i-th child of ``numpy.random.SeedSequence(se
 .spawn(n)`` (uniform), or from row i of one Latin hypercube drawn from the root seed
 (``method="lhs"``), so the same seed gives bit-identical rows under every executor.
 
-Store: one Parquet file per chunk (``chunk-00000.parquet``, ...), written to a
-temporary name and renamed, plus ``sweep.json`` with the settings. Parquet because it
-is columnar and typed, appends by adding files, and pandas and Dask read the folder
-directly; ``--resume`` skips chunks whose file exists, so a crash or Ctrl-C loses at
+Store: one Parquet file per chunk (``data/chunk-00000.parquet``, ...), written to a
+temporary name and renamed, plus ``sweep.json`` with the settings at the top. Parquet
+because it is columnar and typed, appends by adding files, and pandas and Dask read the
+``data/`` subfolder directly (``pandas.read_parquet("tsmdob-sweep/data")``); ``--resume`` skips chunks whose file
+exists, so a crash or Ctrl-C loses at
 most the chunks in flight and never duplicates a row.
 """
 

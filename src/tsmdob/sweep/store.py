@@ -1,5 +1,10 @@
-"""The sweep's folder: ``sweep.json`` (the settings) and one Parquet file per chunk,
-each written under a temporary name and renamed."""
+"""The sweep's folder: ``sweep.json`` (the settings) at the top and one Parquet file per
+chunk in its ``data/`` subfolder, each written under a temporary name and renamed.
+
+The chunks have a folder of their own so that ``pandas.read_parquet("<out>/data")`` and
+``dask.dataframe.read_parquet("<out>/data")`` read them directly: the figures, JSON and
+text at the top are not Parquet files. The temporary name starts with a dot, which
+pyarrow's dataset discovery skips."""
 
 from __future__ import annotations
 
@@ -7,14 +12,24 @@ import json
 import os
 from pathlib import Path
 
-__all__ = ["chunk_path", "write_chunk", "has_chunks", "load_sweep", "write_spec", "read_spec", "SPEC_NAME"]
+__all__ = ["chunk_path", "chunk_files", "write_chunk", "has_chunks", "load_sweep", "write_spec", "read_spec",
+           "SPEC_NAME", "DATA_DIR"]
 
 SPEC_NAME = "sweep.json"
+#: the subfolder of the Parquet chunks (``pandas.read_parquet("<out>/data")``)
+DATA_DIR = "data"
 
 
 def chunk_path(out_dir, chunk: int) -> Path:
     """The path of chunk number ``chunk`` in the sweep folder ``out_dir``."""
-    return Path(out_dir) / f"chunk-{chunk:05d}.parquet"
+    return Path(out_dir) / DATA_DIR / f"chunk-{chunk:05d}.parquet"
+
+
+def chunk_files(out_dir) -> list[Path]:
+    """The stored chunks of the sweep folder ``out_dir``, in chunk order (a folder written
+    before chunks moved to ``data/`` has them at the top, and is read too)."""
+    out_dir = Path(out_dir)
+    return sorted((out_dir / DATA_DIR).glob("chunk-*.parquet")) or sorted(out_dir.glob("chunk-*.parquet"))
 
 
 def write_chunk(out_dir, chunk: int, rows: list[dict]) -> Path:
@@ -22,7 +37,8 @@ def write_chunk(out_dir, chunk: int, rows: list[dict]) -> Path:
     import pandas as pd
 
     path = chunk_path(out_dir, chunk)
-    tmp = Path(out_dir) / f".chunk-{chunk:05d}.parquet.tmp"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".chunk-{chunk:05d}.parquet.tmp"
     pd.DataFrame(rows).to_parquet(tmp, index=False)
     os.replace(tmp, path)
     return path
@@ -30,7 +46,7 @@ def write_chunk(out_dir, chunk: int, rows: list[dict]) -> Path:
 
 def has_chunks(out_dir) -> bool:
     """True if ``out_dir`` exists and holds at least one chunk."""
-    return Path(out_dir).exists() and any(Path(out_dir).glob("chunk-*.parquet"))
+    return bool(chunk_files(out_dir))
 
 
 def write_spec(out_dir, spec: dict):
@@ -51,7 +67,7 @@ def load_sweep(out_dir):
     """All rows of a sweep folder as one pandas DataFrame, by sample id."""
     import pandas as pd
 
-    files = sorted(Path(out_dir).glob("chunk-*.parquet"))
+    files = chunk_files(out_dir)
     if not files:
         raise ValueError(f"no sweep results in {str(out_dir)!r}")
     return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True).sort_values(
