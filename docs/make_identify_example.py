@@ -45,9 +45,10 @@ def main():
     OUT.mkdir(exist_ok=True)
     stairs = plan_excitation("staircase", RIG, duration_s=0.1)
     pull = plan_excitation("pull_release", RIG, duration_s=0.1)
-    paths = [write_log(rig_log(stairs, ["voltage_V", "current_A", "force_N"], 1), OUT / "rig_staircase.csv"),
+    paths = [write_log(rig_log(stairs, ["voltage_V", "current_A", "force_N"], 1), OUT / "rig_staircase.csv",
+                       overwrite=True),
              write_log(rig_log(pull, ["tension_in_N", "force_N", "proximal_displacement_m"], 2),
-                       OUT / "rig_pull_release.csv")]
+                       OUT / "rig_pull_release.csv", overwrite=True)]
     logs = [read_log(p) for p in paths]
     res = identify(logs, BASE)
     fig = identification_figure(res, logs)

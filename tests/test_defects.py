@@ -46,14 +46,16 @@ def test_a_serial_sweep_stores_each_chunk_as_it_is_computed(tmp_path, monkeypatc
 
     with pytest.raises(RuntimeError, match="worker lost"):
         sweep(_sweep_cfg(tmp_path), 3, out_dir=tmp_path / "o", workers=1)
-    assert [p.name for p in sorted((tmp_path / "o" / "data").glob("chunk-*.parquet"))] == ["chunk-00000.parquet"]
+    kept = tmp_path / ".o.partial" / "data"  # kept beside the target for --resume, not in it
+    assert [p.name for p in sorted(kept.glob("chunk-*.parquet"))] == ["chunk-00000.parquet"]
+    assert not (tmp_path / "o").exists()
 
 
 def test_ctrl_c_keeps_finished_chunks_and_exits_130(tmp_path, monkeypatch, capsys):
     _failing_after(monkeypatch, 2, KeyboardInterrupt())
     out = tmp_path / "o"
     assert main(["sweep", str(_sweep_cfg(tmp_path)), "--samples", "4", "--workers", "1", "--out", str(out)]) == 130
-    assert len(list((out / "data").glob("chunk-*.parquet"))) == 2
+    assert len(list((tmp_path / ".o.partial" / "data").glob("chunk-*.parquet"))) == 2
     printed = capsys.readouterr()
     assert "--resume" in printed.out and "Traceback" not in printed.err
 

@@ -132,7 +132,7 @@ def test_bad_design_input_is_named(tmp_path, tuned):
         design(None, "nope")
     with pytest.raises(ValueError, match="design.objective"):
         design(None, "pi", objective="mean")
-    with pytest.raises(ValueError, match="already holds a design"):
+    with pytest.raises(ValueError, match="already holds the outputs of another run .*overwrite"):
         design(None, "pi", out_dir=out)
     cfg = tmp_path / "c.toml"
     cfg.write_text('[simulation]\nplant = "lee2025-real"\n[reference]\nkind = "step"\namplitude = 1.0\n'

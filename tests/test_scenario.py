@@ -18,7 +18,7 @@ def test_reproduce_writes_figure_metrics_and_csvs(tmp_path, capsys):
     out = tmp_path / "rep"
     assert main(["reproduce", "--out", str(out)]) == 0
     names = {p.name for p in out.iterdir()}
-    assert names == {"figure4.png", "metrics.json", "pi.csv", "pi_dob.csv"}
+    assert names == {"figure4.png", "metrics.json", "pi.csv", "pi_dob.csv", ".tsmdob-run.json"}
     m = json.loads((out / "metrics.json").read_text())
     assert set(m) == {"pi", "pi_dob"}
     for key in ("pi", "pi_dob"):
@@ -50,7 +50,7 @@ def test_simulate_config(tmp_path):
     assert s.params == tsmdob.load_preset("lee2025-real")
     out = tmp_path / "out"
     assert main(["simulate", str(path), "--out", str(out)]) == 0
-    assert {p.name for p in out.iterdir()} == {"figure.png", "metrics.json", "pi_dob.csv"}
+    assert {p.name for p in out.iterdir()} == {"figure.png", "metrics.json", "pi_dob.csv", ".tsmdob-run.json"}
 
 
 def test_simulate_config_with_preset_plant(tmp_path):

@@ -50,14 +50,15 @@ def test_serial_process_pool_and_dask_agree(serial, tmp_path):
 def test_interrupted_sweep_resumes_to_the_same_rows(serial, tmp_path):
     out = tmp_path / "r"
     sweep(_scenario(), 6, out_dir=out, workers=1, seed=3, chunk_size=2, stop_after_chunks=1)
-    assert len(load_sweep(out)) == 2
-    with pytest.raises(ValueError, match="already holds a sweep"):
+    # an unfinished sweep is kept beside the target, never in it
+    assert not out.exists() and len(load_sweep(tmp_path / ".r.partial")) == 2
+    with pytest.raises(ValueError, match="unfinished run is kept"):
         sweep(_scenario(), 6, out_dir=out, workers=1, seed=3, chunk_size=2)
     with pytest.raises(ValueError, match="other settings"):
         sweep(_scenario(), 6, out_dir=out, workers=1, seed=4, chunk_size=2, resume=True)
     done = sweep(_scenario(), 6, out_dir=out, workers=1, seed=3, chunk_size=2, resume=True)
     pd.testing.assert_frame_equal(_table(done), _table(serial))
-    assert not list(out.glob(".*tmp"))
+    assert not list(out.glob(".*tmp")) and [p.name for p in tmp_path.iterdir()] == ["r"]
 
 
 def test_diverging_samples_are_recorded_not_fatal(tmp_path):

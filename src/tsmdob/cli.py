@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -64,7 +65,7 @@ def cmd_reproduce(args) -> int:
     """``tsmdob reproduce``: the paper's Figure 4 into ``--out``."""
     from .scenario import reproduce
 
-    reproduce(Path(args.out))
+    reproduce(Path(args.out), overwrite=args.overwrite)
     return 0
 
 
@@ -72,12 +73,13 @@ def cmd_simulate(args) -> int:
     """``tsmdob simulate FILE``: run a scenario file and write its outputs into ``--out``."""
     from .scenario import simulate_config
 
-    simulate_config(Path(args.config), Path(args.out))
+    simulate_config(Path(args.config), Path(args.out), overwrite=args.overwrite)
     return 0
 
 
 def cmd_analyze(args) -> int:
     """``tsmdob analyze``: Theorem 1's verdicts, certificates and the limit-cycle prediction, or a map."""
+    from .outputs import OutputFolder
     from .robust.analyze import analysis_plots, format_analysis
     from .scenario import analyze_scenario
 
@@ -92,13 +94,18 @@ def cmd_analyze(args) -> int:
         base = s.params if s is not None else P.load_preset("lee2025-real")
         values = [np.geomspace(get_parameter(base, n) * args.span[0], get_parameter(base, n) * args.span[1],
                                args.grid) for n in args.map]
-        limit_cycle_map(s, args.map[0], args.map[1], values[0], values[1], out_dir=args.out, workers=args.workers)
+        with OutputFolder(args.out, overwrite=args.overwrite, command="analyze --map") as out:
+            limit_cycle_map(s, args.map[0], args.map[1], values[0], values[1], out_dir=out, workers=args.workers)
         return 0
-    res = analyze_scenario(s, limit_cycle=not args.linear_only)
-    print(json.dumps(res.to_dict(), indent=2) if args.json else format_analysis(res))
-    if args.plots:
-        for path in analysis_plots(res, args.plots):
-            print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
+    plots = OutputFolder(args.plots, option="--plots", overwrite=args.overwrite, command="analyze --plots") \
+        if args.plots else None
+    with plots if plots is not None else contextlib.nullcontext():  # --plots checked before the analysis
+        res = analyze_scenario(s, limit_cycle=not args.linear_only)
+        print(json.dumps(res.to_dict(), indent=2) if args.json else format_analysis(res))
+        if plots is not None:
+            analysis_plots(res, plots)
+    for path in plots.files if plots is not None else ():
+        print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
@@ -106,7 +113,8 @@ def cmd_export_c(args) -> int:
     """``tsmdob export-c FILE``: the scenario's sampled-data controller as C99 into ``--out``."""
     from .scenario import export_controller_c
 
-    export_controller_c(Path(args.config), Path(args.out), real="float" if args.float else "double")
+    export_controller_c(Path(args.config), Path(args.out), real="float" if args.float else "double",
+                        overwrite=args.overwrite)
     return 0
 
 
@@ -122,19 +130,25 @@ def cmd_sweep(args) -> int:
         return 0
     if len(rest) > 1:
         raise ValueError(f"tsmdob sweep takes at most one CONFIG.toml, got {rest}")
-    df = sw.sweep(rest[0] if rest else None, args.samples, out_dir=args.out, workers=args.workers,
-                  seed=args.seed, scheduler=args.scheduler, resume=args.resume, method=args.method,
-                  step_s=args.step, engine=args.engine)
-    text = sw.summarize(df)
-    print(text)
-    (Path(args.out) / "summary.txt").write_text(text + "\n")
-    import matplotlib.pyplot as plt
+    from .outputs import OutputFolder
+    from .sweep.store import DATA_DIR, has_chunks
 
-    cdf, par, paths = sw.sweep_plots(df, args.out)
-    plt.close(cdf)
-    plt.close(par)
-    for p in paths:
-        print(f"wrote {p}")
+    with OutputFolder(args.out, overwrite=args.overwrite, resumable=True, resume=args.resume, keep=has_chunks,
+                      command="sweep") as out:
+        df = sw.sweep(rest[0] if rest else None, args.samples, out_dir=out, workers=args.workers,
+                      seed=args.seed, scheduler=args.scheduler, resume=args.resume, method=args.method,
+                      step_s=args.step, engine=args.engine)
+        text = sw.summarize(df)
+        print(text)
+        (out.path / "summary.txt").write_text(text + "\n")
+        import matplotlib.pyplot as plt
+
+        cdf, par, paths = sw.sweep_plots(df, out.path)
+        plt.close(cdf)
+        plt.close(par)
+    tops = sorted(p.name for p in out.files if p.parent == out.target)
+    chunks = sum(1 for p in out.files if p.parent.name == DATA_DIR)
+    print(f"wrote {', '.join(tops)} and {chunks} Parquet chunks in {DATA_DIR}/ to {out.target}")
     return 0
 
 
@@ -142,33 +156,34 @@ def cmd_compare(args) -> int:
     """``tsmdob compare``: the controllers on the same plants in three tests; table and figures."""
     import matplotlib.pyplot as plt
 
+    from .outputs import OutputFolder
     from .plots.compare import compare_cdf_figure, compare_trace_figure
     from .sweep.compare import compare, compare_summary, compare_traces, format_compare
+    from .sweep.store import DATA_DIR, has_chunks
 
-    names = args.controllers.split(",") if args.controllers else None
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} is a file, not a folder")
-    df = compare(args.config, names, args.samples, out_dir=out, workers=args.workers, seed=args.seed,
-                 scheduler=args.scheduler, resume=args.resume, step_s=args.step, engine=args.engine)
-    table = compare_summary(df)
-    text = format_compare(table, df["sample_id"].nunique())
-    print(text)
-    (out / "summary.md").write_text(text + "\n")
-    table.to_csv(out / "summary.csv")
-    fig = compare_cdf_figure(df)
-    fig.savefig(out / "compare_cdf.png", dpi=110)
-    plt.close(fig)
-    paths = [out / "summary.md", out / "summary.csv", out / "compare_cdf.png"]
-    if not args.no_traces:
-        for test, results in compare_traces(args.config, names, seed=args.seed, step_s=args.step,
-                                            engine=args.engine).items():
-            fig = compare_trace_figure(results, test)
-            fig.savefig(out / f"trace_{test}.png", dpi=110)
-            plt.close(fig)
-            paths.append(out / f"trace_{test}.png")
-    for p in paths:
-        print(f"wrote {p}")
+    names = args.controllers.split(",") if args.controllers is not None else None
+    with OutputFolder(args.out, overwrite=args.overwrite, resumable=True, resume=args.resume, keep=has_chunks,
+                      command="compare") as stage:
+        out = stage.path
+        df = compare(args.config, names, args.samples, out_dir=stage, workers=args.workers, seed=args.seed,
+                     scheduler=args.scheduler, resume=args.resume, step_s=args.step, engine=args.engine)
+        table = compare_summary(df)
+        text = format_compare(table, df["sample_id"].nunique())
+        print(text)
+        (out / "summary.md").write_text(text + "\n")
+        table.to_csv(out / "summary.csv")
+        fig = compare_cdf_figure(df)
+        fig.savefig(out / "compare_cdf.png", dpi=110)
+        plt.close(fig)
+        if not args.no_traces:
+            for test, results in compare_traces(args.config, names, seed=args.seed, step_s=args.step,
+                                                engine=args.engine).items():
+                fig = compare_trace_figure(results, test)
+                fig.savefig(out / f"trace_{test}.png", dpi=110)
+                plt.close(fig)
+    tops = sorted(p.name for p in stage.files if p.parent == stage.target)
+    chunks = sum(1 for p in stage.files if p.parent.name == DATA_DIR)
+    print(f"wrote {', '.join(tops)} and {chunks} Parquet chunks in {DATA_DIR}/ to {stage.target}")
     return 0
 
 
@@ -177,61 +192,51 @@ def cmd_design(args) -> int:
     import matplotlib.pyplot as plt
 
     from .design import design, design_figures, format_design
+    from .outputs import OutputFolder
 
-    res = design(args.config, args.structure, objective=args.objective, samples=args.samples, seed=args.seed,
-                 model=args.model, out_dir=args.out, maxiter=args.maxiter, popsize=args.popsize,
-                 screen_samples=args.screen_samples)
-    print(format_design(res))
-    for test, fig in design_figures(res, args.out).items():
-        plt.close(fig)
-        print(f"wrote {Path(args.out) / f'design_{test}.png'}")
-    for name in ("tuned.toml", "report.json", "report.md"):
-        print(f"wrote {Path(args.out) / name}")
+    with OutputFolder(args.out, overwrite=args.overwrite, command="design") as out:
+        res = design(args.config, args.structure, objective=args.objective, samples=args.samples, seed=args.seed,
+                     model=args.model, out_dir=out, maxiter=args.maxiter, popsize=args.popsize,
+                     screen_samples=args.screen_samples)
+        print(format_design(res))
+        for fig in design_figures(res, out.path).values():
+            plt.close(fig)
+    for path in out.files:
+        print(f"wrote {path}")
     return 0
-
-
-def _check_out(path: str, suffix: str, what: str) -> Path:
-    """An output path checked before any work: the right suffix, an existing folder, not a folder itself."""
-    out = Path(path)
-    if out.suffix != suffix:
-        raise ValueError(f"{what} must end in {suffix}, got {path!r}")
-    if out.is_dir():
-        raise ValueError(f"{what} {path!r} is a directory")
-    if not out.parent.is_dir():
-        raise ValueError(f"{what} {path!r}: the folder {str(out.parent)!r} does not exist")
-    return out
-
-
-def _write_text(path: Path, text: str) -> None:
-    """Write through a temporary file and a rename: never a half-written file."""
-    import os
-
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def cmd_identify(args) -> int:
     """``tsmdob identify``: fit the model to rig logs, or write an experiment plan (``--plan``)."""
     from . import identify as ident
+    from .outputs import OutputFolder, check_file
 
     base = _params_from(args)
     if args.plan:
         if args.logs:
             raise ValueError("--plan writes an excitation; give no logs with it")
-        out = _check_out(args.out or f"plan_{args.plan}.csv", ".csv", "--out")
+        out = check_file(args.out or f"plan_{args.plan}.csv", option="--out", overwrite=args.overwrite,
+                         suffix=".csv")
         plan = ident.plan_excitation(args.plan, base, voltage_limit_V=args.voltage_limit,
                                      current_limit_A=args.current_limit, duration_s=args.duration,
                                      sample_time_s=args.sample_time, seed=args.seed)
-        ident.write_log(plan, out)
+        ident.write_log(plan, out, overwrite=args.overwrite)
         print(f"wrote {out} ({plan.time.size} samples, {plan.duration_s:g} s, peak {plan['voltage_V'].max():.4g} V)")
         return 0
     if not args.logs:
         raise ValueError("tsmdob identify needs at least one LOG.csv (or --plan KIND)")
-    out = _check_out(args.out, ".toml", "--out") if args.out else None
-    scen = _check_out(args.scenario, ".toml", "--scenario") if args.scenario else None
-    if args.plots and Path(args.plots).exists() and not Path(args.plots).is_dir():
-        raise ValueError(f"--plots {args.plots!r} exists and is not a directory")
+    out = check_file(args.out, option="--out", overwrite=args.overwrite, suffix=".toml") if args.out else None
+    scen = check_file(args.scenario, option="--scenario", overwrite=args.overwrite, suffix=".toml") \
+        if args.scenario else None
+    plots = OutputFolder(args.plots, option="--plots", overwrite=args.overwrite, command="identify --plots") \
+        if args.plots else None
+    with plots if plots is not None else contextlib.nullcontext():  # --plots checked before the fit
+        return _identify(args, ident, base, out, scen, plots)
+
+
+def _identify(args, ident, base, out, scen, plots) -> int:
+    from .outputs import write_file
+
     logs = [ident.read_log(p) for p in args.logs]
     res = ident.identify(logs, base, resistance_ohm=args.resistance, confidence=args.confidence,
                          friction=args.friction, model=args.model)
@@ -243,13 +248,15 @@ def cmd_identify(args) -> int:
         box = ident.identified_box(res, params, model=args.model)
         data["uncertainty"] = {k: list(b) for k, b in box.items()}
     if out is not None:
-        _write_text(out, P.dumps_toml(P.params_to_dict(params), header=(
+        write_file(out, P.dumps_toml(P.params_to_dict(params), header=(
             f"tsmdob identify: {', '.join(args.logs)} on the base {base.name}\n"
-            f"fields from the fit: {', '.join(mapped) or 'none'}\nSI units; see field names")))
+            f"fields from the fit: {', '.join(mapped) or 'none'}\nSI units; see field names")),
+            option="--out", overwrite=args.overwrite)
     if scen is not None:
-        _write_text(scen, P.dumps_toml({**P.params_to_dict(params), "uncertainty": data["uncertainty"]}, header=(
+        write_file(scen, P.dumps_toml({**P.params_to_dict(params), "uncertainty": data["uncertainty"]}, header=(
             f"tsmdob identify: the identified plant and the uncertainty box over {len(logs)} log(s)\n"
-            f"[uncertainty] is what tsmdob analyze and tsmdob sweep vary")))
+            f"[uncertainty] is what tsmdob analyze and tsmdob sweep vary")), option="--scenario",
+            overwrite=args.overwrite)
     if args.json:
         print(json.dumps(data, indent=2))
     else:
@@ -272,12 +279,10 @@ def cmd_identify(args) -> int:
 
         from .plots.identify import identification_figure
 
-        d = Path(args.plots)
-        d.mkdir(parents=True, exist_ok=True)
         fig = identification_figure(res, logs)
-        fig.savefig(d / "identify.png", dpi=120)
+        fig.savefig(plots.path / "identify.png", dpi=120)
         plt.close(fig)
-        print(f"wrote {d / 'identify.png'}", file=where)
+        print(f"wrote {plots.target / 'identify.png'}", file=where)
     return 0
 
 
@@ -319,6 +324,13 @@ def add_engine_arguments(sp, default_engine: str):
                     "and its measured accuracy)")
 
 
+def add_overwrite_argument(sp):
+    """``--overwrite``: replace another run's outputs (a folder tsmdob wrote, or an output file)."""
+    sp.add_argument("--overwrite", action="store_true",
+                    help="replace the outputs of another run there (without it a folder or file that holds them is "
+                    "refused; a folder is cleared first, and only if tsmdob wrote it)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``argparse`` parser of every command, with help text and defaults."""
     from . import __version__
@@ -353,6 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = cmd("reproduce", "the paper's Figure 4: PI against PI+DOB on the built-in parameters", cmd_reproduce)
     sp.add_argument("--out", default="tsmdob-reproduce", help="output folder (CSVs, metrics.json, figure4.png)")
+    add_overwrite_argument(sp)
 
     sp = cmd("analyze", "Theorem 1 verdicts over the uncertainty set, tau*, and the predicted limit cycle",
              cmd_analyze)
@@ -368,6 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="map range as factors of the scenario's values")
     sp.add_argument("--out", default="tsmdob-map", help="output folder of --map")
     sp.add_argument("--workers", type=int, default=None, help="processes for --map (default: all cores)")
+    add_overwrite_argument(sp)
 
     sp = cmd("sweep", "Monte Carlo sweep of the scenario's controllers over the uncertainty set; "
              "'tsmdob sweep replay DIR SAMPLE_ID' re-runs one sample", cmd_sweep)
@@ -378,7 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=int, default=0, help="root seed of the draws (same seed, same plants)")
     sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
     sp.add_argument("--out", default="tsmdob-sweep", help="output folder (Parquet chunks, summary, plots)")
-    sp.add_argument("--resume", action="store_true", help="finish a sweep in --out, skipping done chunks")
+    sp.add_argument("--resume", action="store_true",
+                    help="finish the sweep in --out (or the unfinished one kept beside it), skipping done chunks")
+    add_overwrite_argument(sp)
     sp.add_argument("--method", choices=["uniform", "lhs"], default=None,
                     help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
     add_engine_arguments(sp, "adaptive")
@@ -399,6 +415,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default="tsmdob-compare", help="output folder (Parquet chunks, summary, figures)")
     sp.add_argument("--resume", action="store_true", help="finish a comparison in --out, skipping done chunks")
     sp.add_argument("--no-traces", action="store_true", help="skip the trace figures on the scenario's plant")
+    add_overwrite_argument(sp)
 
     from .design.tune import DESIGN_DEFAULTS, STRUCTURES
     from .robust.certify import DESIGN_MODELS
@@ -422,6 +439,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="more plants each new best must run on the full plant without diverging (default "
                     f"{DESIGN_DEFAULTS['screen_samples']})")
     sp.add_argument("--out", default="tsmdob-design", help="output folder (tuned.toml, report, figures)")
+    add_overwrite_argument(sp)
 
     sp = cmd("identify", "fit the first-order model (17), the capstan parameters (Appendix A) and their "
              "uncertainty to rig logs; or, with --plan, write an excitation to run on the rig", cmd_identify)
@@ -457,15 +475,18 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration", type=float, default=None, help="--plan: length in s (default: per kind)")
     sp.add_argument("--sample-time", type=float, default=5e-5, help="--plan: the DAQ's sample time, s")
     sp.add_argument("--seed", type=int, default=0, help="--plan: seed of prbs and staircase")
+    add_overwrite_argument(sp)
 
     sp = cmd("export-c", "write the sampled-data controller as C99", cmd_export_c)
     sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
     sp.add_argument("--out", required=True, help="output folder")
     sp.add_argument("--float", action="store_true", help="single precision (default double)")
+    add_overwrite_argument(sp)
 
     sp = cmd("simulate", "simulate a scenario from a TOML file", cmd_simulate)
     sp.add_argument("config", help=SCENARIO_HELP)
     sp.add_argument("--out", default="tsmdob-simulate", help="output folder")
+    add_overwrite_argument(sp)
     return ap
 
 

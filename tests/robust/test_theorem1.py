@@ -170,5 +170,5 @@ def test_analyze_json(capsys):
 
 def test_analyze_plots(tmp_path, capsys):
     assert main(["analyze", "--plots", str(tmp_path)]) == 0
-    assert {p.name for p in tmp_path.iterdir()} == {"bode_dob.png", "root_locus_tau.png"}
+    assert {p.name for p in tmp_path.iterdir()} == {"bode_dob.png", "root_locus_tau.png", ".tsmdob-run.json"}
     assert "(1a)" in capsys.readouterr().out

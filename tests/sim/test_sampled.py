@@ -209,7 +209,9 @@ def test_export_from_a_printed_preset_uses_documented_defaults(tmp_path, capsys)
     cfg.write_text(capsys.readouterr().out)
     assert main(["export-c", str(cfg), "--out", str(tmp_path / "c")]) == 0
     assert "T_s = 0.0001 s, zoh" in capsys.readouterr().out
-    header = (tmp_path / "c" / "tsmdob_controller.h").read_text()
+    # no [simulation]: the default controllers, PI and PI+DOB, each into its own folder
+    assert (tmp_path / "c" / "pi" / "tsmdob_controller.h").exists()
+    header = (tmp_path / "c" / "pi_dob" / "tsmdob_controller.h").read_text()
     assert "#define TSMDOB_SAMPLE_TIME_S 0.0001" in header and "typedef double tsmdob_real;" in header
 
 

@@ -10,11 +10,11 @@ computed in Python and written with 17 significant digits (``repr``).
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
+from ..outputs import staged
 from ..sim.sampled import DiscreteController
 
 HEADER = "tsmdob_controller.h"
@@ -89,7 +89,7 @@ def render_c(ctrl: DiscreteController, *, real: str = "double", name: str = "tsm
     Raises
     ------
     ValueError
-        If ``real`` is neither ``"double"`` nor ``"float"``.
+        If ``real`` is neither ``"double"`` nor ``"float"``, or ``out_dir`` is refused.
     """
     if real not in ("double", "float"):
         raise ValueError(f"real must be 'double' or 'float', got {real!r}")
@@ -227,22 +227,27 @@ int main(void)
     return {HEADER: header, SOURCE: source, EXAMPLE: example}
 
 
-def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal=None) -> list[Path]:
+def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal=None,
+             overwrite: bool = False) -> list[Path]:
     """Write the C99 files of :func:`render_c` to ``out_dir``.
 
-    Each file is written under a temporary name first and then renamed.
+    The files are written into a temporary folder and moved into place together
+    (:mod:`tsmdob.outputs`).
 
     Parameters
     ----------
     ctrl : DiscreteController
         The discrete controller to export.
-    out_dir : str or path-like
-        The folder (created if needed).
+    out_dir : str or path-like or tsmdob.outputs.OutputFolder
+        The folder (created if needed; refused if it holds another run's outputs, unless
+        ``overwrite``).
     real : {"double", "float"}, default "double"
         The C type of ``tsmdob_real``.
     nominal : TSMParams, optional
         If given, the example main runs against the nominal first-order plant (17),
         discretised exactly at the controller's sample time.
+    overwrite : bool, default False
+        Replace another run's outputs in ``out_dir``.
 
     Returns
     -------
@@ -252,7 +257,7 @@ def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal
     Raises
     ------
     ValueError
-        If ``real`` is neither ``"double"`` nor ``"float"``.
+        If ``real`` is neither ``"double"`` nor ``"float"``, or ``out_dir`` is refused.
 
     Examples
     --------
@@ -270,13 +275,7 @@ def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal
         ad = math.exp(-a0 / a1 * ctrl.sample_time_s)
         plant = (ad, b0 / a0 * (1.0 - ad))
     files = render_c(ctrl, real=real, example_plant=plant)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for fname, text in files.items():
-        tmp = out_dir / (fname + ".tmp")
-        tmp.write_text(text)
-        paths.append((tmp, out_dir / fname))
-    for tmp, final in paths:
-        os.replace(tmp, final)
-    return [p for _, p in paths]
+    with staged(out_dir, option="out_dir", overwrite=overwrite, command="export-c") as out:
+        for fname, text in files.items():
+            (out.path / fname).write_text(text)
+    return out.files

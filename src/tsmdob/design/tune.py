@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..outputs import staged
 from ..params import validate as v
 from ..robust.certify import DESIGN_MODELS, Certificate
 from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed
@@ -161,12 +162,15 @@ def _fast_coupling(scn) -> str:
 def design(config=None, structure: str = "p_dob", *, objective: str | None = None, samples: int = 16,
            seed: int = 0, model: str | None = None, out_dir=None, maxiter: int | None = None,
            popsize: int | None = None, local_maxfev: int | None = None, margin: float | None = None,
-           screen_samples: int | None = None, echo=print, progress=sys.stderr) -> DesignResult:
+           screen_samples: int | None = None, echo=print, progress=sys.stderr,
+           overwrite: bool = False) -> DesignResult:
     """Tune ``structure`` (a key of :data:`STRUCTURES`) for the scenario ``config`` (a file
     with optional ``[sweep]``, ``[compare]`` and ``[design]`` tables, a Scenario, or None
     for the paper's) over ``samples`` plants of its uncertainty set. With ``out_dir``,
-    writes ``tuned.toml`` (a scenario that ``tsmdob simulate`` runs), ``report.json``,
-    ``report.md`` and figures. Same seed, same design."""
+    writes ``tuned.toml`` (a scenario that ``tsmdob simulate`` runs), ``report.json`` and
+    ``report.md`` there once the design is done (a folder holding another run's outputs is
+    refused before any work unless ``overwrite``; :mod:`tsmdob.outputs`). ``out_dir`` may
+    also be an open :class:`tsmdob.outputs.OutputFolder`. Same seed, same design."""
     from scipy.optimize import differential_evolution, minimize
 
     t_start = time.perf_counter()
@@ -185,12 +189,13 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "full_step_s",
                 "confirm_step_s"):
         d[key] = v.positive(f"design.{key}", d[key], allow_inf=key.endswith("limit_V") or key.endswith("limit_A"))
-    if out_dir is not None:
-        out_dir = Path(out_dir)
-        if out_dir.exists() and not out_dir.is_dir():
-            raise ValueError(f"out_dir {str(out_dir)!r} is a file, not a folder")
-        if (out_dir / "tuned.toml").exists():
-            raise ValueError(f"out_dir {str(out_dir)!r} already holds a design (tuned.toml); choose another folder")
+    if out_dir is not None:  # checked before the work, written at its end (tsmdob.outputs)
+        with staged(out_dir, option="out_dir", overwrite=overwrite, command="design") as out:
+            res = design(config, structure, objective=objective, samples=samples, seed=seed, model=model,
+                         maxiter=maxiter, popsize=popsize, local_maxfev=local_maxfev, margin=margin,
+                         screen_samples=screen_samples, echo=echo, progress=progress)
+            write_design(res, out.path)
+        return res
     st = STRUCTURES[structure]
     base = candidate_scenario(scn, structure, {})
     spec = sweep_spec(base, opts, samples, seed, margin=margin)
@@ -307,8 +312,6 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                         "baseline_controller": scn.params.controller, "screen_plants": len(screen),
                         "screen_diverged": screen_diverged(tuned)},
                        time.perf_counter() - t_start)
-    if out_dir is not None:
-        write_design(res, out_dir)
     return res
 
 
@@ -385,9 +388,8 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
 
 
 def write_design(res: DesignResult, out_dir) -> list[Path]:
-    """tuned.toml, report.json and report.md in ``out_dir`` (each written whole, then renamed)."""
-    import os
-
+    """tuned.toml, report.json and report.md in ``out_dir`` (a folder that :func:`design`
+    stages: :mod:`tsmdob.outputs`)."""
     from ..params.toml_io import dumps_toml
     from ..scenario import scenario_to_dict
 
@@ -399,8 +401,6 @@ def write_design(res: DesignResult, out_dir) -> list[Path]:
              "report.md": format_design(res) + "\n"}
     paths = []
     for name, text in texts.items():
-        tmp = out_dir / f".{name}.tmp"
-        tmp.write_text(text)
-        os.replace(tmp, out_dir / name)
+        (out_dir / name).write_text(text)
         paths.append(out_dir / name)
     return paths

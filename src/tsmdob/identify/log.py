@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
+
+from ..outputs import write_file
 
 __all__ = ["LOG_COLUMNS", "MIN_SAMPLES", "RigLog", "LogError", "read_log", "write_log"]
 
@@ -212,15 +213,18 @@ def read_log(path) -> RigLog:
     return RigLog({h: data[:, c] for c, h in enumerate(header)}, source=src)
 
 
-def write_log(log: RigLog | Mapping[str, np.ndarray], path) -> Path:
+def write_log(log: RigLog | Mapping[str, np.ndarray], path, *, overwrite: bool = False) -> Path:
     """Write a log as CSV (the format :func:`read_log` reads); written to a temporary
-    file first, so a failure leaves nothing half-written.
+    file first, so a failure leaves nothing half-written, and never over an existing file
+    unless ``overwrite`` (a rig log is not replaced by mistake).
 
     Parameters
     ----------
     log : RigLog or mapping of column name to 1-D array (checked as a :class:`RigLog`).
     path : str or os.PathLike
         The CSV file to write.
+    overwrite : bool, default False
+        Replace ``path`` if it exists.
 
     Returns
     -------
@@ -231,18 +235,17 @@ def write_log(log: RigLog | Mapping[str, np.ndarray], path) -> Path:
     ------
     LogError
         If ``log`` is not a valid log.
+    ValueError
+        If ``path`` exists and ``overwrite`` is False, or is a folder, or its folder does not exist.
     """
     if not isinstance(log, RigLog):
         log = RigLog(log, source=str(path))
     path = Path(path)
     names = list(log.columns)
     data = np.column_stack([log[c] for c in names])
-    tmp = path.with_name(path.name + ".tmp")
-    try:
+
+    def write(tmp):
         with tmp.open("w") as fh:
             np.savetxt(fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+
+    return write_file(path, write, option="path", overwrite=overwrite)

@@ -5,13 +5,13 @@ set that holds both presets, for the stall (first-order) and the dynamic-couplin
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import control
 import numpy as np
 
 from ..control import QFilter, compliance_aware_plant, first_order_plant, pi_controller
 from ..control.loop import DOBLoop
+from ..outputs import staged
 from ..params.groups import TSMParams
 from ..params.presets import load_preset
 from .certify import coefficient_box, motor_extras
@@ -296,48 +296,49 @@ def _limit_cycle_lines(res) -> list[str]:
     return out
 
 
-def analysis_plots(result: AnalysisResult, out_dir, samples=30, seed=0):
+def analysis_plots(result: AnalysisResult, out_dir, samples=30, seed=0, *, overwrite: bool = False):
     """Bode plots of S_DOB and T_DOB over plants drawn from the result's coefficient box,
-    and the root locus of delta(s; tau) against tau, as PNG files in out_dir."""
+    and the root locus of delta(s; tau) against tau, as PNG files in out_dir (a folder or
+    an open :class:`tsmdob.outputs.OutputFolder`; refused if it holds another run's
+    outputs unless ``overwrite``); returns their paths."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     C, Q, Pn, unc = result.C, result.Q, result.Pn, result.coefficients
-    rng = np.random.default_rng(seed)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    w = np.logspace(0, 6, 400)
-    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for coeffs in unc.sample(rng, samples):
-        loop = DOBLoop(unc.plant(coeffs), Pn, C, Q)
-        for ax, G in zip(axes, (loop.S_DOB, loop.T_DOB), strict=True):
-            mag = np.abs(G(1j * w))
-            ax.semilogx(w, 20 * np.log10(mag), lw=0.6, color="C0", alpha=0.6)
-    axes[0].set_ylabel("|S_DOB| [dB]")
-    axes[1].set_ylabel("|T_DOB| [dB]")
-    axes[1].set_xlabel("frequency [rad/s]")
-    for ax in axes:
-        ax.grid(True, which="both", lw=0.3)
-    fig.suptitle(f"S_DOB and T_DOB over {samples} plants of the set, tau = {Q.tau_s} s")
-    fig.tight_layout()
-    fig.savefig(out_dir / "bode_dob.png", dpi=110)
-    plt.close(fig)
+    with staged(out_dir, option="--plots", overwrite=overwrite, command="analyze --plots") as out:
+        rng = np.random.default_rng(seed)
+        w = np.logspace(0, 6, 400)
+        fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+        for coeffs in unc.sample(rng, samples):
+            loop = DOBLoop(unc.plant(coeffs), Pn, C, Q)
+            for ax, G in zip(axes, (loop.S_DOB, loop.T_DOB), strict=True):
+                mag = np.abs(G(1j * w))
+                ax.semilogx(w, 20 * np.log10(mag), lw=0.6, color="C0", alpha=0.6)
+        axes[0].set_ylabel("|S_DOB| [dB]")
+        axes[1].set_ylabel("|T_DOB| [dB]")
+        axes[1].set_xlabel("frequency [rad/s]")
+        for ax in axes:
+            ax.grid(True, which="both", lw=0.3)
+        fig.suptitle(f"S_DOB and T_DOB over {samples} plants of the set, tau = {Q.tau_s} s")
+        fig.tight_layout()
+        fig.savefig(out.path / "bode_dob.png", dpi=110)
+        plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(6, 5))
-    taus = np.geomspace(1e-5, 1e-1, 120)
-    for P, label in ((first_order_plant(result.real), "real"), (Pn, "nominal")):
-        loop = DOBLoop(P, Pn, C, Q)
-        pts = np.array([np.roots(loop.delta(t)) for t in taus])
-        ax.plot(pts.real.ravel(), pts.imag.ravel(), ".", ms=2, label=f"{label} plant")
-    ax.axvline(0, color="k", lw=0.5)
-    ax.set_xscale("symlog", linthresh=10)
-    ax.set_xlabel("Re s [rad/s]")
-    ax.set_ylabel("Im s [rad/s]")
-    ax.set_title("roots of delta(s; tau), tau from 1e-5 to 0.1 s")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out_dir / "root_locus_tau.png", dpi=110)
-    plt.close(fig)
-    return [out_dir / "bode_dob.png", out_dir / "root_locus_tau.png"]
+        fig, ax = plt.subplots(figsize=(6, 5))
+        taus = np.geomspace(1e-5, 1e-1, 120)
+        for P, label in ((first_order_plant(result.real), "real"), (Pn, "nominal")):
+            loop = DOBLoop(P, Pn, C, Q)
+            pts = np.array([np.roots(loop.delta(t)) for t in taus])
+            ax.plot(pts.real.ravel(), pts.imag.ravel(), ".", ms=2, label=f"{label} plant")
+        ax.axvline(0, color="k", lw=0.5)
+        ax.set_xscale("symlog", linthresh=10)
+        ax.set_xlabel("Re s [rad/s]")
+        ax.set_ylabel("Im s [rad/s]")
+        ax.set_title("roots of delta(s; tau), tau from 1e-5 to 0.1 s")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out.path / "root_locus_tau.png", dpi=110)
+        plt.close(fig)
+    return out.files

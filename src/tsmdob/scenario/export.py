@@ -8,22 +8,34 @@ from .config import load_scenario
 __all__ = ["export_controller_c"]
 
 
-def export_controller_c(path, out_dir, *, real="double", echo=print):
-    """The scenario's PI+DOB (or its first controller with discrete blocks) as C99;
-    sampling settings absent from the file take the defaults of :class:`SampledSettings`
-    (10 kHz, ZOH, no limit)."""
+def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False, echo=print):
+    """Each of the scenario's controllers as C99 (they must all have discrete blocks: pi,
+    pi_dob, p_dob, ...): one controller's files go into ``out_dir`` itself; a scenario
+    naming several (``controller = ["pi", "pi_dob"]``, or ``"compare"``, the default)
+    writes each into its own ``out_dir/<name>/``, since their C symbols are the same.
+    Sampling settings absent from the file take the defaults of :class:`SampledSettings`
+    (10 kHz, ZOH, no limit). ``out_dir`` is checked before any work and written at its end;
+    a folder holding another run's outputs is refused unless ``overwrite``
+    (:mod:`tsmdob.outputs`). Returns the files written."""
     from ..codegen import export_c
+    from ..outputs import staged
 
     s = load_scenario(path)
     ctrls = s.controllers()
-    exportable = [c for c in ctrls.values() if hasattr(c, "discrete_blocks")]
-    if not exportable:
-        raise ValueError(f"export-c needs a controller with discrete blocks (pi, pi_dob), got "
-                         f"simulation.controller = {s.controller!r}")
-    ctrl = ctrls.get("pi_dob", exportable[0])
+    refused = [k for k, c in ctrls.items() if not hasattr(c, "discrete_blocks")]
+    if refused:
+        raise ValueError(f"export-c writes controllers with discrete blocks (pi, pi_dob, p_dob, ...); "
+                         f"simulation.controller = {s.controller!r} includes {', '.join(refused)}, which has none: "
+                         "name only exportable controllers")
     sampling = s.sampling or SampledSettings()
-    dc = DiscreteController.build(ctrl, sampling)
-    paths = export_c(dc, out_dir, real=real, nominal=s.design)
-    echo(f"wrote {', '.join(p.name for p in paths)} to {out_dir} ({dc.kind}, T_s = {sampling.sample_time_s} s, "
-         f"{sampling.method}, {real})")
-    return paths
+    built = {key: DiscreteController.build(ctrl, sampling) for key, ctrl in ctrls.items()}
+    with staged(out_dir, option="--out", overwrite=overwrite, command="export-c") as out:
+        for key, dc in built.items():
+            export_c(dc, out.path / key if len(built) > 1 else out.path, real=real, nominal=s.design,
+                     overwrite=True)
+    for key, dc in built.items():
+        where = out.target / key if len(built) > 1 else out.target
+        names = sorted(p.name for p in out.files if p.parent == where)
+        echo(f"wrote {', '.join(names)} to {where} ({key}: {dc.kind}, T_s = {sampling.sample_time_s:g} s, "
+             f"{sampling.method}, {real})")
+    return out.files

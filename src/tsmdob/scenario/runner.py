@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 
+from ..outputs import staged
 from ..sim.controllers import PI
 from ..sim.metrics import nominal_response, run_metrics
 from ..sim.result import SimulationError
@@ -56,7 +56,8 @@ def run_controllers(s: Scenario) -> tuple[dict, dict]:
 
 def write_outputs(out_dir, results: dict, metrics: dict) -> list[Path]:
     """One CSV per controller, the figure (Figure 4's layout for two controllers, one
-    column each otherwise) and ``metrics.json`` (written last, atomically)."""
+    column each otherwise) and ``metrics.json``, into the folder ``out_dir`` (which
+    :func:`run_scenario` stages: see :mod:`tsmdob.outputs`)."""
     import matplotlib.pyplot as plt
 
     from ..plots import results_figure
@@ -69,29 +70,26 @@ def write_outputs(out_dir, results: dict, metrics: dict) -> list[Path]:
     fig.savefig(out_dir / name, dpi=110)
     plt.close(fig)
     paths.append(out_dir / name)
-    tmp = out_dir / "metrics.json.tmp"
-    tmp.write_text(json.dumps(metrics, indent=2) + "\n")
-    os.replace(tmp, out_dir / "metrics.json")
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     paths.append(out_dir / "metrics.json")
     return paths
 
 
-def check_out_dir(out_dir) -> Path:
-    """``out_dir`` as a Path, refused before any work if it names something other than a folder."""
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ValueError(f"--out {str(out_dir)!r} exists and is not a folder")
-    return out_dir
-
-
-def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
+def run_scenario(s: Scenario, out_dir, *, overwrite: bool = False, echo=print) -> dict:
     """Run every controller of the scenario, write CSVs, metrics.json and the figure;
     return the metrics. If a controller's run diverges, the others' outputs are still
-    written and a ``SimulationError`` then names the one that diverged and when."""
-    out_dir = check_out_dir(out_dir)
-    results, metrics = run_controllers(s)
-    if results:
-        write_outputs(out_dir, results, metrics)
+    written and a ``SimulationError`` then names the one that diverged and when.
+
+    ``out_dir`` is checked before any work and written only at the end
+    (:class:`tsmdob.outputs.OutputFolder`): a folder holding another run's outputs is
+    refused unless ``overwrite``, and a failure or Ctrl-C leaves nothing behind."""
+    with staged(out_dir, overwrite=overwrite, command="simulate") as out:
+        results, metrics = run_controllers(s)
+        if results:
+            write_outputs(out.path, results, metrics)
+        else:
+            out.incomplete = True  # nothing to write: the target is left as it was
+    out_dir = out.target
     echo(format_metrics({k: m for k, m in metrics.items() if m["status"] == "ok"}))
     nominal = s.design.name if s.nominal is not None else f"the plant itself ({s.params.name}; simulation.nominal = " \
         '"self")'
@@ -101,7 +99,7 @@ def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
             echo(f"{name}: adaptive steps {res.meta['step_s'] * 1e6:g} us to {s.max_step_s * 1e6:g} us, local error <= "
                  f"{s.error_tol_N:g} N: {res.meta['steps']} steps ({res.meta['steps_rejected']} rejected)")
     if results:
-        echo(f"wrote {', '.join(sorted(p.name for p in out_dir.iterdir()))} to {out_dir}")
+        echo(f"wrote {', '.join(sorted(p.name for p in out.files))} to {out_dir}")
     failed = {k: m for k, m in metrics.items() if m["status"] != "ok"}
     if failed:
         for key, m in failed.items():
@@ -112,15 +110,15 @@ def run_scenario(s: Scenario, out_dir, *, echo=print) -> dict:
     return metrics
 
 
-def reproduce(out_dir="tsmdob-reproduce", echo=print) -> dict:
+def reproduce(out_dir="tsmdob-reproduce", *, overwrite: bool = False, echo=print) -> dict:
     """Run :func:`paper_scenario` (Figure 4) into ``out_dir`` and return its metrics (see :func:`run_scenario`)."""
     t0 = time.perf_counter()
-    m = run_scenario(paper_scenario(), out_dir, echo=echo)
+    m = run_scenario(paper_scenario(), out_dir, overwrite=overwrite, echo=echo)
     echo(f"total {time.perf_counter() - t0:.1f} s (JIT compile included)")
     return m
 
 
-def simulate_config(path, out_dir, echo=print) -> dict:
+def simulate_config(path, out_dir, *, overwrite: bool = False, echo=print) -> dict:
     """Load the scenario file ``path`` (:func:`load_scenario`), run it into ``out_dir`` and return its metrics."""
     s = load_scenario(path)  # fails before any simulation on a bad file
-    return run_scenario(s, out_dir, echo=echo)
+    return run_scenario(s, out_dir, overwrite=overwrite, echo=echo)

@@ -220,7 +220,7 @@ def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdo
             workers: int | None = None, seed: int = 0, scheduler=None, resume: bool = False,
             method: str | None = None, margin: float | None = None, step_s: float | None = None,
             chunk_size: int | None = None, stop_after_chunks: int | None = None, echo=print,
-            engine: str | None = None):
+            engine: str | None = None, overwrite: bool = False):
     """Compare ``controllers`` (registered names; default :func:`default_controllers`) on
     ``samples`` plants of the scenario's uncertainty set in the three :data:`TESTS`.
 
@@ -228,14 +228,15 @@ def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdo
     with the keys of :data:`COMPARE_DEFAULTS`), a :class:`~tsmdob.scenario.Scenario`, or
     None for the paper's scenario. Returns the tidy DataFrame of every stored row
     (columns sample_id, test, controller, status, message, the sample's parameters and the
-    test's metrics); the chunks are in ``out_dir`` and a killed run resumes with
-    ``resume=True``."""
+    test's metrics); the chunks are in ``out_dir``'s ``data/`` and a killed run resumes with
+    ``resume=True``; ``out_dir`` is written only when the run is finished and refused if it
+    holds another run's outputs unless ``overwrite`` (:func:`tsmdob.sweep.runner.run_spec`)."""
     scn, opts, settings = compared_scenario(config, controllers)
     spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size,
                       engine=engine, default_engine=COMPARE_ENGINE)
     spec = {"kind": "compare", **spec, "compare": settings}
-    return run_spec(spec, out_dir, run_compare_chunk, resume=resume, workers=workers, scheduler=scheduler,
-                    stop_after_chunks=stop_after_chunks, echo=echo)
+    return run_spec(spec, out_dir, run_compare_chunk, resume=resume, overwrite=overwrite, workers=workers,
+                    scheduler=scheduler, stop_after_chunks=stop_after_chunks, echo=echo)
 
 
 def compare_summary(df):

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 from concurrent.futures import as_completed
-from pathlib import Path
 
 import numpy as np
 
+from ..outputs import staged
 from ..params.groups import TSMParams
 from ..scenario import Scenario, paper_scenario, scenario_from_dict, scenario_to_dict
 from .executors import make_executor
@@ -68,10 +68,12 @@ def _point(spec: dict, i: int, j: int, x: float, y: float) -> dict:
 
 
 def limit_cycle_map(scenario: Scenario | None, p1: str, p2: str, values1, values2, *, out_dir="tsmdob-map",
-                    workers: int | None = None, scheduler=None, echo=print):
+                    workers: int | None = None, scheduler=None, echo=print, overwrite: bool = False):
     """Simulate the grid ``values1`` x ``values2`` of parameters ``p1``, ``p2``; write
     ``limit_cycle_map.csv`` and ``limit_cycle_map.png`` to ``out_dir``; return the table
-    (a pandas DataFrame)."""
+    (a pandas DataFrame). ``out_dir`` (a folder or an open
+    :class:`tsmdob.outputs.OutputFolder`) is checked before the work and written at its end;
+    a folder holding another run's outputs is refused unless ``overwrite``."""
     import os
 
     import pandas as pd
@@ -85,25 +87,25 @@ def limit_cycle_map(scenario: Scenario | None, p1: str, p2: str, values1, values
     spec = {"scenario": scenario_to_dict(s), "p1": p1, "p2": p2, "operating_point_N": op}
     echo("engine: the full plant at a fixed 5 us (limit-cycle amplitude within about 1 % of a converged run on the "
          "reproduce scenario, README 'Speed') beside the reduced plant's orbit at each grid point")
-    ex, own = make_executor(workers if workers is not None else (os.cpu_count() or 1), scheduler)
-    try:
-        futs = [ex.submit(_point, spec, i, j, float(x), float(y))
-                for i, x in enumerate(values1) for j, y in enumerate(values2)]
-        rows = [f.result() for f in as_completed(futs)]
-    finally:
-        ex.shutdown(wait=True)
-        if own is not None:
-            own.close()
-    df = pd.DataFrame(rows).sort_values(["i", "j"], ignore_index=True)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    df.drop(columns=["i", "j"]).to_csv(out_dir / "limit_cycle_map.csv", index=False)
-    from ..plots.limit_cycle_map import limit_cycle_map_figure
+    with staged(out_dir, option="out_dir", overwrite=overwrite, command="analyze --map") as out:
+        ex, own = make_executor(workers if workers is not None else (os.cpu_count() or 1), scheduler)
+        try:
+            futs = [ex.submit(_point, spec, i, j, float(x), float(y))
+                    for i, x in enumerate(values1) for j, y in enumerate(values2)]
+            rows = [f.result() for f in as_completed(futs)]
+        finally:
+            ex.shutdown(wait=True)
+            if own is not None:
+                own.close()
+        df = pd.DataFrame(rows).sort_values(["i", "j"], ignore_index=True)
+        out_dir = out.path
+        df.drop(columns=["i", "j"]).to_csv(out_dir / "limit_cycle_map.csv", index=False)
+        from ..plots.limit_cycle_map import limit_cycle_map_figure
 
-    fig = limit_cycle_map_figure(df, p1, p2, np.asarray(values1, float), np.asarray(values2, float), op)
-    fig.savefig(out_dir / "limit_cycle_map.png", dpi=110)
-    import matplotlib.pyplot as plt
+        fig = limit_cycle_map_figure(df, p1, p2, np.asarray(values1, float), np.asarray(values2, float), op)
+        fig.savefig(out_dir / "limit_cycle_map.png", dpi=110)
+        import matplotlib.pyplot as plt
 
-    plt.close(fig)
-    echo(f"wrote limit_cycle_map.csv, limit_cycle_map.png to {out_dir}")
+        plt.close(fig)
+    echo(f"wrote {', '.join(p.name for p in out.files)} to {out.target}")
     return df

@@ -12,6 +12,7 @@ from concurrent.futures import as_completed
 
 import numpy as np
 
+from ..outputs import staged
 from ..params import validate as v
 from ..scenario import Scenario, paper_scenario, scenario_from_dict, scenario_to_dict
 from ..sim.paths import describe_engine, engine_kwargs, resolve_engine
@@ -116,7 +117,7 @@ def scenario_and_options(config, extra: dict | None = None):
 def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: int | None = None,
           seed: int = 0, scheduler=None, resume: bool = False, method: str | None = None,
           margin: float | None = None, step_s: float | None = None, chunk_size: int | None = None,
-          stop_after_chunks: int | None = None, echo=print, engine: str | None = None):
+          stop_after_chunks: int | None = None, echo=print, engine: str | None = None, overwrite: bool = False):
     """Run (or resume) a Monte Carlo sweep of the scenario's controllers over an uncertainty set.
 
     Plants are drawn from the box of physical parameters spanned by the real and nominal
@@ -133,7 +134,11 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
     samples : int, default 200
         Number of plants drawn.
     out_dir : str or path-like, default "tsmdob-sweep"
-        The sweep folder: ``sweep.json`` and one Parquet file per chunk.
+        The sweep folder: ``sweep.json`` and one Parquet file per chunk in ``data/``.
+        Written only when the sweep is finished (until then the chunks are in
+        ``.<name>.partial`` beside it, kept for ``resume``; :mod:`tsmdob.outputs`).
+    overwrite : bool, default False
+        Replace another run's outputs in ``out_dir`` (without it such a folder is refused).
     workers : int, optional
         Worker processes (1: serial, in this process). Default: the number of CPUs.
     seed : int, default 0
@@ -141,7 +146,8 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
     scheduler : str or distributed.Client, optional
         A Dask scheduler address or client to run the chunks on instead of local processes.
     resume : bool, default False
-        Finish a sweep already in ``out_dir`` (its settings must match).
+        Finish a sweep already in ``out_dir``, or the unfinished one kept beside it in
+        ``.<name>.partial`` (its settings must match).
     method : {"uniform", "lhs"}, optional
         Sampling method: independent uniform draws or a Latin hypercube. Default: the
         ``[sweep]`` table's, else ``"uniform"``.
@@ -174,7 +180,8 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
     ------
     ValueError
         If a setting is invalid, the scenario runs ``open_loop`` or has ``[sampling]``, or
-        ``out_dir`` already holds a sweep (without ``resume``, or with other settings).
+        ``out_dir`` already holds outputs (without ``resume`` or ``overwrite``, or a sweep
+        with other settings).
     ConfigError
         If the scenario file is invalid.
     """
@@ -182,8 +189,8 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
     spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size,
                       engine=engine)
     sweep_controllers(scn)
-    return run_spec(spec, out_dir, run_chunk, resume=resume, workers=workers, scheduler=scheduler,
-                    stop_after_chunks=stop_after_chunks, echo=echo)
+    return run_spec(spec, out_dir, run_chunk, resume=resume, overwrite=overwrite, workers=workers,
+                    scheduler=scheduler, stop_after_chunks=stop_after_chunks, echo=echo)
 
 
 def sweep_spec(scn: Scenario, opts: dict, samples: int, seed: int, *, default_engine: str = "adaptive",
@@ -213,55 +220,62 @@ def spec_engine(spec: dict, coupling: str) -> dict:
     return engine_kwargs(eng, coupling)
 
 
-def run_spec(spec: dict, out_dir, chunk_fn, *, resume: bool = False, workers: int | None = None, scheduler=None,
-             stop_after_chunks: int | None = None, echo=print):
+def run_spec(spec: dict, out_dir, chunk_fn, *, resume: bool = False, overwrite: bool = False,
+             workers: int | None = None, scheduler=None, stop_after_chunks: int | None = None, echo=print):
     """Run (or resume) the chunks of ``spec`` (its ``samples`` and ``chunk_size``) with
     ``chunk_fn(spec, chunk, ids) -> rows`` on the chosen executor, storing each chunk as it
     finishes; returns every stored row as one DataFrame. Shared by :func:`sweep` and
-    :func:`tsmdob.sweep.compare.compare`."""
-    if has_chunks(out_dir):
-        if not resume:
-            raise ValueError(f"out_dir {str(out_dir)!r} already holds a sweep; pass resume=True (--resume) "
-                             "to finish it, or choose another folder")
-        old, new = read_spec(out_dir), json.loads(json.dumps(spec))
-        if old != new:
-            diffs = "; ".join(f"{k}: {a!r} there, {b!r} now" for k, a, b in _differences(old, new)[:5])
-            raise ValueError(f"out_dir {str(out_dir)!r} holds a sweep with other settings; cannot resume it ({diffs})")
-    write_spec(out_dir, spec)
-    if "engine" in spec:
-        echo(describe_engine(spec, scenario_from_dict(spec["scenario"]).coupling))
+    :func:`tsmdob.sweep.compare.compare`.
 
-    cs, samples = spec["chunk_size"], spec["samples"]
-    chunks = [(c, list(range(c * cs, min(samples, (c + 1) * cs)))) for c in range(math.ceil(samples / cs))]
-    todo = [(c, ids) for c, ids in chunks if not chunk_path(out_dir, c).exists()]
-    if stop_after_chunks is not None:
-        todo = todo[:stop_after_chunks]
-    ex, own_client = make_executor(workers if workers is not None else (os.cpu_count() or 1), scheduler)
-    t0 = time.perf_counter()
-    done = len(chunks) - len(todo) if stop_after_chunks is None else 0
-    total = len(chunks) if stop_after_chunks is None else len(todo)
-    futs = {}
-    try:
-        if isinstance(ex, SerialExecutor):
-            # one chunk at a time, each stored as soon as it is computed
-            for c, ids in todo:
-                write_chunk(out_dir, c, chunk_fn(spec, c, ids))
-                done += 1
-                _progress(done, total, t0)
-        else:
-            futs = {ex.submit(chunk_fn, spec, c, ids): c for c, ids in todo}
-            for fut in as_completed(futs):
-                write_chunk(out_dir, futs[fut], fut.result())
-                done += 1
-                _progress(done, total, t0)
-    except KeyboardInterrupt:
-        for f in futs:
-            f.cancel()
-        echo(f"\ninterrupted: {done} of {len(chunks)} chunks are kept in {out_dir}; finish with the same command "
-             "and --resume")
-        raise
-    finally:
-        ex.shutdown(wait=True)
-        if own_client is not None:
-            own_client.close()
-    return load_sweep(out_dir)
+    ``out_dir`` is a folder or an open :class:`tsmdob.outputs.OutputFolder` (a command
+    that writes more files into the same run). The chunks are stored in the resumable
+    staging folder ``.<name>.partial`` beside it, which a failure, Ctrl-C or
+    ``stop_after_chunks`` keeps for ``resume``; the finished run is moved to ``out_dir``."""
+    with staged(out_dir, option="out_dir", overwrite=overwrite, resumable=True, resume=resume, keep=has_chunks,
+                command=spec.get("kind", "sweep")) as stage:
+        work = stage.path
+        if resume and has_chunks(work):
+            old, new = read_spec(work), json.loads(json.dumps(spec))
+            if old != new:
+                diffs = "; ".join(f"{k}: {a!r} there, {b!r} now" for k, a, b in _differences(old, new)[:5])
+                raise ValueError(f"out_dir {str(stage.target)!r} holds a sweep with other settings; cannot resume it "
+                                 f"({diffs})")
+        write_spec(work, spec)
+        if "engine" in spec:
+            echo(describe_engine(spec, scenario_from_dict(spec["scenario"]).coupling))
+
+        cs, samples = spec["chunk_size"], spec["samples"]
+        chunks = [(c, list(range(c * cs, min(samples, (c + 1) * cs)))) for c in range(math.ceil(samples / cs))]
+        todo = [(c, ids) for c, ids in chunks if not chunk_path(work, c).exists()]
+        if stop_after_chunks is not None and stop_after_chunks < len(todo):
+            todo = todo[:stop_after_chunks]
+            stage.incomplete = True  # a partial run: kept in the staging folder, for resume
+        ex, own_client = make_executor(workers if workers is not None else (os.cpu_count() or 1), scheduler)
+        t0 = time.perf_counter()
+        done = len(chunks) - len(todo) if stop_after_chunks is None else 0
+        total = len(chunks) if stop_after_chunks is None else len(todo)
+        futs = {}
+        try:
+            if isinstance(ex, SerialExecutor):
+                # one chunk at a time, each stored as soon as it is computed
+                for c, ids in todo:
+                    write_chunk(work, c, chunk_fn(spec, c, ids))
+                    done += 1
+                    _progress(done, total, t0)
+            else:
+                futs = {ex.submit(chunk_fn, spec, c, ids): c for c, ids in todo}
+                for fut in as_completed(futs):
+                    write_chunk(work, futs[fut], fut.result())
+                    done += 1
+                    _progress(done, total, t0)
+        except KeyboardInterrupt:
+            for f in futs:
+                f.cancel()
+            echo(f"\ninterrupted: {done} of {len(chunks)} chunks are kept in {work}; finish with the same command "
+                 "and --resume")
+            raise
+        finally:
+            ex.shutdown(wait=True)
+            if own_client is not None:
+                own_client.close()
+        return load_sweep(work)
