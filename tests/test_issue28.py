@@ -159,3 +159,13 @@ def test_an_out_that_is_a_file_is_refused(tmp_path, capsys, argv):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "is not a folder" in err and "Errno" not in err and f.read_text() == "x"
+
+
+def test_pandas_and_pyarrow_come_with_a_plain_install():
+    """Defect 4: `pip install .` left out pandas/pyarrow and the sweep failed after 20 s."""
+    import tomllib
+
+    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    names = {re.match(r"[A-Za-z0-9_.-]+", d).group(0).lower() for d in deps}
+    assert {"pandas", "pyarrow"} <= names
+    assert "'.[sweep]'" not in (ROOT / "README.md").read_text()
