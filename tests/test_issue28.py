@@ -169,3 +169,106 @@ def test_pandas_and_pyarrow_come_with_a_plain_install():
     names = {re.match(r"[A-Za-z0-9_.-]+", d).group(0).lower() for d in deps}
     assert {"pandas", "pyarrow"} <= names
     assert "'.[sweep]'" not in (ROOT / "README.md").read_text()
+
+
+def test_an_output_spacing_that_is_not_a_multiple_of_the_step_is_refused(tmp_path):
+    """Defect 6: output_dt_s = 3.3e-6 recorded at 3e-6."""
+    from tsmdob.scenario import load_scenario
+    from tsmdob.sim import PI, Step, simulate
+
+    cfg = _cfg(tmp_path, SIM_CFG.format(c='"pi"').replace("duration_s", "output_dt_s = 3.3e-6\nduration_s"))
+    with pytest.raises(ValueError, match=r"simulation.output_dt_s must be a whole multiple of simulation.step_s "
+                                         r"= 1e-06 s.*got 3.3e-06 s"):
+        load_scenario(cfg)
+    real = __import__("tsmdob").load_preset("lee2025-real")
+    with pytest.raises(ValueError, match=r"output_dt_s must be a whole multiple of step_s = 1e-06 s"):
+        simulate(real, PI.from_params(real), Step(1.0), 0.001, output_dt_s=3.3e-6)
+    res = simulate(real, PI.from_params(real), Step(1.0), 0.001, output_dt_s=3e-6)
+    assert res.time[1] == pytest.approx(3e-6)
+
+
+def test_a_negative_uncertainty_margin_is_refused(tmp_path):
+    """Defect 6: a negative simulation.uncertainty_margin was ignored by sweep."""
+    from tsmdob.scenario import load_scenario
+
+    plain = _cfg(tmp_path, SIM_CFG.format(c='"pi"').replace("duration_s", "uncertainty_margin = -0.2\nduration_s"))
+    with pytest.raises(ValueError, match=r"simulation.uncertainty_margin.*-0.2"):
+        load_scenario(plain)
+    cfg = _cfg(tmp_path, SWEEP_CFG.replace("duration_s", "uncertainty_margin = -0.2\nduration_s"), "sw.toml")
+    assert main(["sweep", str(cfg), "--samples", "1", "--workers", "1", "--out", str(tmp_path / "o")]) == 2
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("value", ["", "pi,", ",pi"])
+def test_empty_controller_names_are_refused(tmp_path, capsys, value):
+    """Defect 6: --controllers "" ran all seven."""
+    assert main(["compare", "--controllers", value, "--samples", "1", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert "--controllers" in err and repr(value) in err
+    from tsmdob.sweep.compare import compared_scenario
+
+    with pytest.raises(ValueError, match="compare.controllers"):
+        compared_scenario(None, [])
+    assert _entries(tmp_path) == []
+
+
+MAP = ["analyze", "--map", "q_time_constant_s", "integral_gain_V_per_Ns"]
+
+
+@pytest.mark.parametrize("extra,words", [
+    (["--map", "q_time_constant_s", "q_time_constant_s"], ["--map", "q_time_constant_s", "twice"]),
+    (["--span", "3", "0.3"], ["--span", "3 0.3", "LOW < HIGH"]),
+    (["--span", "0", "2"], ["--span", "0 2"]),
+    (["--grid", "0"], ["--grid", "got 0", ">= 2"]),  # defect 7: an IndexError
+    (["--grid", "1"], ["--grid", "got 1"])])
+def test_bad_map_options_are_refused_by_name(tmp_path, capsys, extra, words):
+    """Defects 6 and 7: --map P P and a reversed --span were accepted; --grid 0 gave an IndexError."""
+    argv = (MAP[:1] + extra if extra[0] == "--map" else MAP + extra) + ["--out", str(tmp_path / "m")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert all(w in err for w in words) and "Traceback" not in err
+    assert _entries(tmp_path) == []
+
+
+def test_the_map_api_refuses_the_same_bad_input():
+    from tsmdob.sweep.limit_cycle_map import limit_cycle_map
+
+    with pytest.raises(ValueError, match="must differ"):
+        limit_cycle_map(None, "q_time_constant_s", "q_time_constant_s", [1e-3, 2e-3], [1e-3, 2e-3])
+    with pytest.raises(ValueError, match="at least 2 points"):
+        limit_cycle_map(None, "q_time_constant_s", "integral_gain_V_per_Ns", [], [1.0, 2.0])
+    with pytest.raises(ValueError, match="increasing"):
+        limit_cycle_map(None, "q_time_constant_s", "integral_gain_V_per_Ns", [2e-3, 1e-3], [1.0, 2.0])
+
+
+@pytest.mark.parametrize("opt", [["--duration", "1"], ["--seed", "3"], ["--sample-time", "1e-4"],
+                                 ["--voltage-limit", "6"], ["--current-limit", "1"]])
+def test_plan_only_options_are_refused_when_identifying_from_logs(tmp_path, capsys, opt):
+    """Defect 6: identify LOG --duration --seed ignored the plan-only options."""
+    log = tmp_path / "log.csv"
+    assert main(["identify", "--plan", "staircase", "--out", str(log)]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(log), *opt]) == 2
+    err = capsys.readouterr().err
+    assert opt[0] in err and "--plan" in err
+
+
+def test_log_only_options_are_refused_with_plan(tmp_path, capsys):
+    assert main(["identify", "--plan", "chirp", "--scenario", str(tmp_path / "s.toml"),
+                 "--out", str(tmp_path / "p.csv")]) == 2
+    assert "--scenario" in capsys.readouterr().err and _entries(tmp_path) == []
+
+
+def test_export_c_exports_every_controller_of_the_scenario(tmp_path, capsys):
+    """Defect 6: a two-controller scenario exported only the first."""
+    cfg = _cfg(tmp_path, SIM_CFG.format(c='["pi", "p_dob"]'))
+    assert main(["export-c", str(cfg), "--out", str(tmp_path / "c")]) == 0
+    printed = capsys.readouterr().out
+    for key in ("pi", "p_dob"):
+        assert (tmp_path / "c" / key / "tsmdob_controller.c").exists() and f"({key}:" in printed
+    one = _cfg(tmp_path, SIM_CFG.format(c='"p_dob"'), "one.toml")
+    assert main(["export-c", str(one), "--out", str(tmp_path / "c1")]) == 0
+    assert (tmp_path / "c1" / "tsmdob_controller.c").exists()
+    bad = _cfg(tmp_path, SIM_CFG.format(c='["pi", "capstan_ff"]'), "bad.toml")
+    assert main(["export-c", str(bad), "--out", str(tmp_path / "c2")]) == 2
+    assert "capstan_ff" in capsys.readouterr().err and not (tmp_path / "c2").exists()

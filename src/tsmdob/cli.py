@@ -91,6 +91,14 @@ def cmd_analyze(args) -> int:
     if args.map:
         from .sweep.limit_cycle_map import get_parameter, limit_cycle_map
 
+        if args.map[0] == args.map[1]:
+            raise ValueError(f"--map needs two different parameters, got {args.map[0]!r} twice")
+        if args.grid < 2:
+            raise ValueError(f"--grid must be a whole number >= 2 (points per map parameter), got {args.grid}")
+        low, high = args.span
+        if not (0 < low < high < float("inf")):
+            raise ValueError(f"--span LOW HIGH must hold 0 < LOW < HIGH (factors of the scenario's values), got "
+                             f"{low:g} {high:g}")
         base = s.params if s is not None else P.load_preset("lee2025-real")
         values = [np.geomspace(get_parameter(base, n) * args.span[0], get_parameter(base, n) * args.span[1],
                                args.grid) for n in args.map]
@@ -162,6 +170,9 @@ def cmd_compare(args) -> int:
     from .sweep.store import DATA_DIR, has_chunks
 
     names = args.controllers.split(",") if args.controllers is not None else None
+    if names is not None and any(not n.strip() for n in names):
+        raise ValueError(f"--controllers must name registered controllers, separated by commas (see tsmdob "
+                         f"controllers), got {args.controllers!r}")
     with OutputFolder(args.out, overwrite=args.overwrite, resumable=True, resume=args.resume, keep=has_chunks,
                       command="compare") as stage:
         out = stage.path
@@ -206,25 +217,43 @@ def cmd_design(args) -> int:
     return 0
 
 
+#: the defaults of identify --plan's options (None on the command line: an option given without --plan is refused)
+PLAN_DEFAULTS = {"voltage_limit": 12.0, "sample_time": 5e-5, "seed": 0}
+
+
 def cmd_identify(args) -> int:
     """``tsmdob identify``: fit the model to rig logs, or write an experiment plan (``--plan``)."""
     from . import identify as ident
     from .outputs import OutputFolder, check_file
 
     base = _params_from(args)
+    plan_only = {"--voltage-limit": args.voltage_limit, "--current-limit": args.current_limit,
+                 "--duration": args.duration, "--sample-time": args.sample_time, "--seed": args.seed}
+    log_only = {"--scenario": args.scenario, "--plots": args.plots, "--resistance": args.resistance,
+                "--friction": args.friction or None, "--json": args.json or None}
     if args.plan:
         if args.logs:
             raise ValueError("--plan writes an excitation; give no logs with it")
+        given = [k for k, val in log_only.items() if val is not None]
+        if given:
+            raise ValueError(f"{given[0]} is for identifying from logs; --plan {args.plan} does not use it")
         out = check_file(args.out or f"plan_{args.plan}.csv", option="--out", overwrite=args.overwrite,
                          suffix=".csv")
-        plan = ident.plan_excitation(args.plan, base, voltage_limit_V=args.voltage_limit,
+        plan = ident.plan_excitation(args.plan, base, voltage_limit_V=PLAN_DEFAULTS["voltage_limit"]
+                                     if args.voltage_limit is None else args.voltage_limit,
                                      current_limit_A=args.current_limit, duration_s=args.duration,
-                                     sample_time_s=args.sample_time, seed=args.seed)
+                                     sample_time_s=PLAN_DEFAULTS["sample_time"] if args.sample_time is None
+                                     else args.sample_time,
+                                     seed=PLAN_DEFAULTS["seed"] if args.seed is None else args.seed)
         ident.write_log(plan, out, overwrite=args.overwrite)
         print(f"wrote {out} ({plan.time.size} samples, {plan.duration_s:g} s, peak {plan['voltage_V'].max():.4g} V)")
         return 0
     if not args.logs:
         raise ValueError("tsmdob identify needs at least one LOG.csv (or --plan KIND)")
+    given = [k for k, val in plan_only.items() if val is not None]
+    if given:
+        raise ValueError(f"{given[0]} is for writing an excitation (--plan KIND); identifying from logs does not use "
+                         f"it, got {given[0]} {plan_only[given[0]]}")
     out = check_file(args.out, option="--out", overwrite=args.overwrite, suffix=".toml") if args.out else None
     scen = check_file(args.scenario, option="--scenario", overwrite=args.overwrite, suffix=".toml") \
         if args.scenario else None
@@ -469,12 +498,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--plots", metavar="DIR", help="write identify.png (measured against fitted) here")
     sp.add_argument("--plan", choices=["chirp", "prbs", "staircase", "pull_release"], default=None,
                     help="write an excitation (time_s, voltage_V) instead of identifying")
-    sp.add_argument("--voltage-limit", type=float, default=12.0, help="--plan: the amplifier's voltage limit, V")
+    sp.add_argument("--voltage-limit", type=float, default=None,
+                    help=f"--plan: the amplifier's voltage limit, V (default {PLAN_DEFAULTS['voltage_limit']:g})")
     sp.add_argument("--current-limit", type=float, default=None,
                     help="--plan: current limit in A (default: the motor's continuous current)")
     sp.add_argument("--duration", type=float, default=None, help="--plan: length in s (default: per kind)")
-    sp.add_argument("--sample-time", type=float, default=5e-5, help="--plan: the DAQ's sample time, s")
-    sp.add_argument("--seed", type=int, default=0, help="--plan: seed of prbs and staircase")
+    sp.add_argument("--sample-time", type=float, default=None,
+                    help=f"--plan: the DAQ's sample time, s (default {PLAN_DEFAULTS['sample_time']:g})")
+    sp.add_argument("--seed", type=int, default=None,
+                    help=f"--plan: seed of prbs and staircase (default {PLAN_DEFAULTS['seed']})")
     add_overwrite_argument(sp)
 
     sp = cmd("export-c", "write the sampled-data controller as C99", cmd_export_c)

@@ -118,6 +118,13 @@ class Scenario:
         if self.step_s > self.duration_s:
             raise ValueError(f"simulation.step_s must be <= duration_s ({self.duration_s}), "
                              f"got {self.step_s}")
+        k = round(self.output_dt_s / self.step_s)
+        if self.output_dt_s > self.step_s and abs(k * self.step_s - self.output_dt_s) > 1e-9 * self.output_dt_s:
+            raise ValueError(f"simulation.output_dt_s must be a whole multiple of simulation.step_s = "
+                             f"{self.step_s:g} s (the run records every k-th step), got {self.output_dt_s:g} s "
+                             f"({self.output_dt_s / self.step_s:.6g} steps); use e.g. {k * self.step_s:g} s")
+        object.__setattr__(self, "uncertainty_margin", v.nonnegative("simulation.uncertainty_margin",
+                                                                  self.uncertainty_margin))
         object.__setattr__(self, "adaptive", v.flag("simulation.adaptive", self.adaptive))
         object.__setattr__(self, "error_tol_N", v.positive("simulation.error_tol_N", self.error_tol_N))
         object.__setattr__(self, "max_step_s", v.positive("simulation.max_step_s", self.max_step_s))

@@ -238,6 +238,10 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     ref = as_reference(reference)
     n_steps = int(round(duration_s / step_s))
     every = max(1, int(round(out_dt / step_s)))
+    if out_dt > step_s and abs(every * step_s - out_dt) > 1e-9 * out_dt:
+        raise ValueError(f"output_dt_s must be a whole multiple of step_s = {step_s:g} s (the run records every "
+                         f"k-th step), got {out_dt:g} s ({out_dt / step_s:.6g} steps); use e.g. "
+                         f"{every * step_s:g} s")
     if n_steps > MAX_STEPS:
         raise ValueError(f"the run would take {n_steps:.3g} steps (duration_s / step_s; at most {MAX_STEPS:.0e}): "
                          "raise step_s or shorten duration_s")

@@ -132,7 +132,8 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     # the coarse run covers the whole number of double steps in the run
     coarse_T = max(1, prep.n_steps // 2) * 2 * step_s
     coarse = simulate_prepared(prepare(params, controller, reference, coarse_T, step_s=2 * step_s,
-                                       output_dt_s=min(prep.every * step_s, coarse_T), **kw), 0, state=state)
+                                       output_dt_s=min(max(1, round(prep.every / 2)) * 2 * step_s, coarse_T), **kw), 0,
+                                       state=state)
     m = res.time <= coarse.time[-1] + 0.5 * step_s
     diff = res.force[m] - np.interp(res.time[m], coarse.time, coarse.force)
     return res.replace(meta={"error_estimate_N": float(np.max(np.abs(diff))),

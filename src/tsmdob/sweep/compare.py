@@ -206,7 +206,13 @@ def compared_scenario(config=None, controllers=None):
     """(scenario with the compared controllers, its [sweep] options, its validated test
     settings) of a comparison; ``controllers`` default to :func:`default_controllers`."""
     scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS})
-    names = tuple(controllers) if controllers else default_controllers()
+    if controllers is None:
+        names = default_controllers()
+    else:
+        names = tuple(controllers.split(",")) if isinstance(controllers, str) else tuple(controllers)
+        if not names or any(not str(n).strip() for n in names):
+            raise ValueError(f"compare.controllers (--controllers) must name registered controllers, separated by "
+                             f"commas (see tsmdob controllers), got {','.join(map(str, names))!r}")
     for name in names:
         v.choice("compare.controllers", name, tuple(CONTROLLERS))
     if "open_loop" in names:

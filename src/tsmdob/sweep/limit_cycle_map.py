@@ -79,10 +79,17 @@ def limit_cycle_map(scenario: Scenario | None, p1: str, p2: str, values1, values
     import pandas as pd
 
     s = scenario or paper_scenario()
+    if p1 == p2:
+        raise ValueError(f"the map's two parameters (--map P1 P2) must differ, got {p1!r} twice")
     for name, vals in ((p1, values1), (p2, values2)):
+        vals = np.asarray(vals, float)
+        if vals.ndim != 1 or vals.size < 2:
+            raise ValueError(f"map values of {name} must hold at least 2 points (--grid >= 2), got "
+                             f"{vals.tolist()}")
+        if not (np.all(np.isfinite(vals)) and np.all(np.diff(vals) > 0)):
+            raise ValueError(f"map values of {name} must be finite and increasing (--span LOW HIGH with "
+                             f"LOW < HIGH), got {vals.tolist()}")
         set_parameter(s.params, name, float(vals[0]))  # validates the name before any work
-        if len(vals) < 2:
-            raise ValueError(f"map values of {name} must hold at least 2 points, got {list(vals)}")
     op = s.operating_point_N if s.operating_point_N is not None else float(s.reference(s.duration_s))
     spec = {"scenario": scenario_to_dict(s), "p1": p1, "p2": p2, "operating_point_N": op}
     echo("engine: the full plant at a fixed 5 us (limit-cycle amplitude within about 1 % of a converged run on the "
