@@ -272,3 +272,29 @@ def test_export_c_exports_every_controller_of_the_scenario(tmp_path, capsys):
     bad = _cfg(tmp_path, SIM_CFG.format(c='["pi", "capstan_ff"]'), "bad.toml")
     assert main(["export-c", str(bad), "--out", str(tmp_path / "c2")]) == 2
     assert "capstan_ff" in capsys.readouterr().err and not (tmp_path / "c2").exists()
+
+
+def test_a_run_too_big_for_memory_is_refused_with_the_estimate(tmp_path, capsys, monkeypatch):
+    """Defect 7: segments = 100000000 ended in a MemoryError after 91 s."""
+    import time
+
+    import tsmdob
+    from tsmdob.params import dumps_toml, params_to_dict
+
+    data = params_to_dict(tsmdob.load_preset("lee2025-real"))
+    data["tendon"]["segments"] = 100_000_000
+    cfg = _cfg(tmp_path, dumps_toml(data) + '[simulation]\ncontroller = "pi"\nduration_s = 0.002\n'
+               '[reference]\nkind = "step"\namplitude = 5.0\n')
+    t0 = time.perf_counter()
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert time.perf_counter() - t0 < 10
+    assert "GB" in err and "100000000 segments (tendon.segments)" in err and "available" in err
+    assert not (tmp_path / "o").exists()
+    import tsmdob.sim.engine as engine
+    from tsmdob.sim import PI, Step, simulate
+
+    monkeypatch.setattr(engine, "available_memory_bytes", lambda: 1e4)  # 10 kB: a plain run is refused too
+    real = tsmdob.load_preset("lee2025-real")
+    with pytest.raises(ValueError, match=r"would need about .* GB \(20 segments"):
+        simulate(real, PI.from_params(real), Step(1.0), 0.01)

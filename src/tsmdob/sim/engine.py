@@ -8,7 +8,9 @@ model, a controller and the inputs into kernel arrays; :func:`run` advances them
 from __future__ import annotations
 
 import dataclasses
+import math
 import numbers
+import os
 import time as _time
 from dataclasses import dataclass
 
@@ -191,6 +193,38 @@ def engine_settings(step_s: float, force_tol_N: float, tension_limit_N: float,
     return np.array([vals[n] for n in STEP_SETTINGS], float)
 
 
+def available_memory_bytes() -> float:
+    """The memory a run may use: Linux's MemAvailable, else the physical memory, else infinity."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return math.inf
+
+
+def run_memory_bytes(segments: int, rows: float) -> float:
+    """A lower estimate of one run's memory, bytes: the recorded rows (record level 1) and
+    some 64 float arrays over the segments (state, matrices, wrap angles)."""
+    return 8.0 * (float(rows) * record_width(int(segments), 1) + 64.0 * segments)
+
+
+def check_memory(model, rows: float) -> None:
+    """Refuse, before allocating anything large, a run whose estimated memory exceeds what is available."""
+    p = model.params
+    segments = sum(t.segments for t in (p.tendon, getattr(p, "tendon_b", None)) if t is not None)
+    need, have = run_memory_bytes(segments, rows), available_memory_bytes()
+    if need > have:
+        raise ValueError(f"the run would need about {need / 1e9:.3g} GB ({segments} segments "
+                         f"(tendon.segments), {rows:.3g} recorded rows), more than the {have / 1e9:.3g} GB "
+                         "available: lower tendon.segments, shorten duration_s or raise output_dt_s")
+
+
 def prepare(params, controller, reference, duration_s, *, coupling="stall", step_s=DEFAULT_STEP_S,
             output_dt_s=None, nominal=None, force_tol_N=1e-9, tension_limit_N=None,
             voltage=None, disturbance=None, inputs=None, adaptive=False, error_tol_N=DEFAULT_ERROR_TOL_N,
@@ -216,6 +250,7 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
     if output_dt_s is not None and out_dt > duration_s:
         raise ValueError(f"output_dt_s must be <= duration_s ({duration_s}), got {out_dt}")
+    check_memory(model, duration_s / max(out_dt, step_s))
     force_tol_N = v.positive("force_tol_N", force_tol_N)
     max_level = 0
     if adaptive:
