@@ -298,3 +298,75 @@ def test_a_run_too_big_for_memory_is_refused_with_the_estimate(tmp_path, capsys,
     real = tsmdob.load_preset("lee2025-real")
     with pytest.raises(ValueError, match=r"would need about .* GB \(20 segments"):
         simulate(real, PI.from_params(real), Step(1.0), 0.01)
+
+
+def test_numpy_numbers_show_as_plain_numbers_in_messages(tmp_path):
+    """Defect 8: np.float64(2.0) appeared in messages."""
+    import numpy as np
+
+    from tsmdob.identify import identify, read_log, write_log
+    from tsmdob.params import validate as v
+
+    with pytest.raises(ValueError, match=r"got 2\.0$"):
+        v.whole("sweep.chunk_size", np.float64(2.0), 1)
+    with pytest.raises(ValueError, match=r"got \[1\.5, 2\.0\]$"):
+        v.whole("x", [np.float64(1.5), 2.0], 1)
+    t = np.arange(200) * 1e-4
+    log = write_log({"time_s": t, "voltage_V": np.full_like(t, 2.0), "current_A": np.full_like(t, 0.1),
+                     "force_N": np.full_like(t, 1.0)}, tmp_path / "flat.csv")
+    import tsmdob
+
+    with pytest.raises(ValueError) as exc:
+        identify([read_log(log)], tsmdob.load_preset("lee2025-real"))
+    assert "np.float64" not in str(exc.value) and "(2.0)" in str(exc.value)
+
+
+@pytest.mark.parametrize("kind,words", [("pi", "Sampled-data PI force"),
+                                        ("pi_dob", "Sampled-data PI + disturbance observer force"),
+                                        ("p_dob", "Sampled-data P + disturbance observer force")])
+def test_the_c_header_names_the_exported_controller(kind, words):
+    """Defect 8: a p_dob export's header said "PI + disturbance observer"; main.c had no legend."""
+    import tsmdob
+    from tsmdob.codegen.c import render_c
+    from tsmdob.sim.sampled import DiscreteController, SampledSettings
+
+    nom = tsmdob.load_preset("lee2025-nominal")
+    files = render_c(DiscreteController.build(kind, SampledSettings(), nom, nom))
+    assert words in files["tsmdob_controller.h"]
+    assert 'printf("# k u_V d_hat_V y_N' in files["main.c"]
+
+
+def test_sweep_summary_columns_never_run_together():
+    """Defect 8: the summary printed 0.00060980.00070160.0007118."""
+    import pandas as pd
+
+    from tsmdob.sweep.runner import METRICS
+    from tsmdob.sweep.summary import summarize
+
+    vals = [0.0006098, 0.0007016, 0.0007118]
+    df = pd.DataFrame({"sample_id": range(3), **{f"{k}_status": ["ok"] * 3 for k in ("pi", "pi_dob")},
+                       **{f"{k}_{m}": [123456.7, 0.0007016, 0.0007118] if m == "rms_voltage_V" else vals
+                          for k in ("pi", "pi_dob") for m in METRICS}})
+    text = summarize(df)
+    for line in text.splitlines():
+        assert not re.search(r"\d\.\d+\d\.\d", line.replace("e-", "e_")), line
+    row = next(line for line in text.splitlines() if line.startswith("rms_error_N")).split()
+    assert row[1:] == ["0.0007016", "0.0007108", "0.0007118"] * 2  # median, p95, worst of both
+
+
+def test_design_report_counts_the_screen_and_skips_infinite_limits():
+    """Defect 8: --screen-samples 1 was 'tracking on 2 more plants'; 'peak current 1.08 <= inf: held'."""
+    from types import SimpleNamespace
+
+    from tsmdob.design.tune import constraint_checks, screen_line
+
+    line = screen_line({"screen_samples": 1, "screen_plants": 2, "screen_diverged": 0})
+    assert "the scenario's plant and 1 more plant," in line
+    c = {"disturbance.limit_cycle_amplitude_N.worst": 0.01, "tracking.peak_current_A.worst": 1.08, "diverged": 0}
+    for test in ("tracking", "disturbance", "noise"):
+        c[f"{test}.peak_voltage_V.worst"] = 5.0
+    res = SimpleNamespace(confirmation={"tuned": c}, settings={"limit_cycle_N": 0.02, "voltage_limit_V": 12.0,
+                                                               "current_limit_A": float("inf")})
+    lines = constraint_checks(res)
+    assert "peak current [A] 1.08: no limit (design.current_limit_A = inf)" in lines
+    assert not any("inf: held" in x for x in lines)

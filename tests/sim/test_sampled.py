@@ -170,7 +170,9 @@ def test_exported_c_matches_python(tmp_path, real, rtol, ctrl, method):
     out = subprocess.run([str(tmp_path / "example")], capture_output=True, text=True, check=True).stdout
     # the example closes the loop on P_n discretised exactly at T_s (ZOH): the same loop in
     # Python, y+ = a y + b u with a = exp(-alpha_0 T_s / alpha_1), b = beta_0 (1 - a)/alpha_0
-    rows = np.array([[float(x) for x in line.split()] for line in out.splitlines()])
+    legend, *lines = out.splitlines()
+    assert legend.startswith("# k u_V d_hat_V y_N")
+    rows = np.array([[float(x) for x in line.split()] for line in lines])
     assert rows.shape == (50, 4)
     a = math.exp(-NOM.alpha0 / NOM.alpha1 * 1e-4)
     b = NOM.beta0 / NOM.alpha0 * (1.0 - a)

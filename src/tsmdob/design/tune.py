@@ -338,10 +338,16 @@ def format_design(res: DesignResult) -> str:
     ratio = c["tuned"]["tracking.rms_error_N.worst"] / c["table4_pi"]["tracking.rms_error_N.worst"]
     lines += ["", f"worst-case rms tracking error, tuned / Table 4 PI: {ratio:.3f}"]
     lines += [f"confirmed on the full plant: {msg}" for msg in constraint_checks(res)]
-    st = res.settings
-    lines.append(f"divergence screen (tracking on {st['screen_plants']} more plants, full plant): "
-                 f"{st['screen_diverged']} diverged")
+    lines.append(screen_line(res.settings))
     return "\n".join(lines)
+
+
+def screen_line(st: dict) -> str:
+    """The report's line on the divergence screen: the scenario's own plant and
+    ``screen_samples`` more draws (``screen_plants`` counts both)."""
+    more = st.get("screen_samples", st["screen_plants"] - 1)
+    return (f"divergence screen (tracking on the scenario's plant and {more} more plant{'s' if more != 1 else ''}, "
+            f"full plant): {st['screen_diverged']} diverged")
 
 
 def constraint_checks(res: DesignResult) -> list[str]:
@@ -350,10 +356,13 @@ def constraint_checks(res: DesignResult) -> list[str]:
     how much."""
     c, st = res.confirmation["tuned"], res.settings
     out = []
-    for key, limit, what in (("disturbance.limit_cycle_amplitude_N.worst", st["limit_cycle_N"], "limit cycle [N]"),
-                             (None, st["voltage_limit_V"], "peak voltage in the three tests [V]"),
-                             ("tracking.peak_current_A.worst", st["current_limit_A"], "peak current [A]")):
-        val = peak_voltage(c) if key is None else c[key]
+    for key, field, what in (("disturbance.limit_cycle_amplitude_N.worst", "limit_cycle_N", "limit cycle [N]"),
+                             (None, "voltage_limit_V", "peak voltage in the three tests [V]"),
+                             ("tracking.peak_current_A.worst", "current_limit_A", "peak current [A]")):
+        val, limit = peak_voltage(c) if key is None else c[key], st[field]
+        if math.isinf(limit):
+            out.append(f"{what} {val:.4g}: no limit (design.{field} = inf)")
+            continue
         out.append(f"{what} {val:.4g} {'<=' if val <= limit else '>'} {limit:.4g}: "
                    + ("held" if val <= limit else f"MISSED by {100 * (val / limit - 1):.2g} %"))
     if c["diverged"]:

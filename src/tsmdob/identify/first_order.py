@@ -148,8 +148,8 @@ def fit_first_order(log: RigLog, resistance_ohm: float, *, input: str = "voltage
     t, u, y = log.time, log[input], log[output]
     src = log.source
     if np.ptp(u) <= 0.0:
-        raise IdentificationError(f"{src}: column {input!r} is constant ({u[0]!r}); the first-order fit needs an "
-                                  f"excitation (tsmdob identify --plan chirp)")
+        raise IdentificationError(f"{src}: column {input!r} is constant ({float(u[0])!r}); the first-order fit "
+                                  f"needs an excitation (tsmdob identify --plan chirp)")
     dt_min = float(np.min(np.diff(t)))
     # variable projection on a grid of tau for a start: for fixed tau the model is linear in K, offset
     best = None
@@ -233,7 +233,7 @@ def fit_static_gain(log: RigLog, *, input: str = "current_A", output: str = "for
     log.require(input, output, purpose=f"the static gain {input} -> {output}")
     u, y, src = log[input], log[output], log.source
     if np.ptp(u) <= 0.0:
-        raise IdentificationError(f"{src}: column {input!r} is constant ({u[0]!r}); the gain needs it to move")
+        raise IdentificationError(f"{src}: column {input!r} is constant ({float(u[0])!r}); the gain needs it to move")
     basis = np.column_stack([u, np.ones_like(u)])
     fit = fit_least_squares(lambda x: basis @ x - y, np.linalg.lstsq(basis, y, rcond=None)[0], ["gain", "offset"],
                             source=src, confidence=confidence)

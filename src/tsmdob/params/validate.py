@@ -10,8 +10,19 @@ import math
 import numbers
 
 
+def shown(value) -> str:
+    """``value`` as a message shows it: a NumPy scalar or array as the Python number or list
+    it holds (``2.0``, not ``np.float64(2.0)``), anything else as its repr."""
+    if hasattr(value, "tolist") and type(value).__module__ == "numpy":
+        value = value.tolist()
+    elif isinstance(value, list | tuple):
+        return repr(type(value)(v.tolist() if type(v).__module__ == "numpy" and hasattr(v, "tolist") else v
+                                for v in value))
+    return repr(value)
+
+
 def _fail(name: str, value, rule: str):
-    raise ValueError(f"{name} must be {rule}, got {value!r}")
+    raise ValueError(f"{name} must be {rule}, got {shown(value)}")
 
 
 def real(name: str, value, *, allow_inf: bool = False) -> float:

@@ -29,13 +29,14 @@ def summarize(df) -> str:
     labels = [controller_label(k) for k in keys]
     lines = [f"{len(df)} samples; diverged: " + ", ".join(
         f"{lab} {int((df[f'{k}_status'] != 'ok').sum())}" for k, lab in zip(keys, labels, strict=True))]
-    head = f"{'metric':<30s}" + "".join(f"{lab + ' median':>14s}{'p95':>9s}{'worst':>9s}" for lab in labels)
+    # every cell starts with a space, so that wide numbers (0.0006098) never run together
+    head = f"{'metric':<30s}" + "".join(f" {lab + ' median':>13s} {'p95':>9s} {'worst':>9s}" for lab in labels)
     lines += [head, "-" * len(head)]
     for m in METRICS:
         row = f"{m:<30s}"
         for key in keys:
             vals = finite_stats(df[f"{key}_{m}"].to_numpy(float))
-            row += "".join(f"{val:>{w}.4g}" for val, w in zip(vals, (14, 9, 9), strict=True))
+            row += "".join(f" {val:>{w}.4g}" for val, w in zip(vals, (13, 9, 9), strict=True))
         lines.append(row)
     first, first_label = keys[0], labels[0]
     for key, lab in zip(keys[1:], labels[1:], strict=True):
