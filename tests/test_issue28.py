@@ -370,3 +370,13 @@ def test_design_report_counts_the_screen_and_skips_infinite_limits():
     lines = constraint_checks(res)
     assert "peak current [A] 1.08: no limit (design.current_limit_A = inf)" in lines
     assert not any("inf: held" in x for x in lines)
+
+
+def test_out_dot_in_an_empty_folder_writes_there(tmp_path, monkeypatch):
+    cfg = _cfg(tmp_path, SIM_CFG.format(c='"pi"'))
+    here = tmp_path / "here"
+    here.mkdir()
+    monkeypatch.chdir(here)
+    assert main(["simulate", str(cfg), "--out", "."]) == 0
+    assert {"pi.csv", "metrics.json"} <= set(_entries(here))
+    assert _entries(tmp_path) == ["here", "s.toml"]

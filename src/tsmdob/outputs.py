@@ -74,6 +74,9 @@ class OutputFolder:
     def __init__(self, target, *, option: str = "--out", overwrite: bool = False, command: str = "",
                  resumable: bool = False, resume: bool = False, keep: Callable[[Path], bool] | None = None):
         self.target = Path(target)
+        self._abs = self.target.absolute()  # staging goes beside it, also for "." or "out/.."
+        if self._abs.resolve().name:
+            self._abs = self._abs.resolve()
         self.option, self.overwrite, self.command = option, bool(overwrite), command
         self.resumable, self.resume, self.keep = resumable, bool(resume), keep
         self.path: Path | None = None
@@ -87,11 +90,13 @@ class OutputFolder:
     @property
     def partial_path(self) -> Path:
         """The staging folder of a resumable run: ``.<name>.partial`` next to the target."""
-        return self.target.parent / f".{self.target.name}.partial"
+        return self._abs.parent / f".{self._abs.name}.partial"
 
     def check(self) -> None:
         """Refuse the target before any work (see the class's Raises)."""
         t, where = self.target, _where(self.option, self.target)
+        if not self._abs.name:
+            raise ValueError(f"{where} is the root folder; choose a folder for the outputs")
         if t.exists() and not t.is_dir():
             raise ValueError(f"{where} exists and is not a folder (a file); choose a folder")
         resuming = self.resumable and self.resume
@@ -114,7 +119,7 @@ class OutputFolder:
             raise RuntimeError("an OutputFolder is used once")
         self._entered = True
         self.check()
-        t, where = self.target, _where(self.option, self.target)
+        t, where = self._abs, _where(self.option, self.target)
         try:
             t.parent.mkdir(parents=True, exist_ok=True)
             if self.resumable:
@@ -136,7 +141,7 @@ class OutputFolder:
     def __exit__(self, exc_type, exc, tb) -> bool:
         if exc_type is not None:
             if self._from_target:  # a finished run that could not be resumed: back where it was
-                os.rename(self.path, self.target)
+                os.rename(self.path, self._abs)
             elif not (self.resumable and self.keep is not None and self.keep(self.path)):
                 shutil.rmtree(self.path, ignore_errors=True)
             return False
@@ -148,7 +153,7 @@ class OutputFolder:
         return False
 
     def _commit(self) -> None:
-        src, t = self.path, self.target
+        src, t = self.path, self._abs
         rel = sorted(p.relative_to(src) for p in src.rglob("*") if p.is_file() and p.name != MARKER)
         (src / MARKER).write_text(json.dumps({"command": self.command, "files": [str(r) for r in rel]}, indent=1))
         if t.exists():
@@ -159,8 +164,8 @@ class OutputFolder:
             src.rmdir()
         else:
             os.rename(src, t)
-        self.path = t
-        self.files = [t / r for r in rel]
+        self.path = self.target
+        self.files = [self.target / r for r in rel]
 
     def __truediv__(self, name) -> Path:
         return self.path / name
