@@ -380,3 +380,22 @@ def test_out_dot_in_an_empty_folder_writes_there(tmp_path, monkeypatch):
     assert main(["simulate", str(cfg), "--out", "."]) == 0
     assert {"pi.csv", "metrics.json"} <= set(_entries(here))
     assert _entries(tmp_path) == ["here", "s.toml"]
+
+
+def test_a_reference_no_tendon_can_carry_is_refused_not_blamed_on_the_step(tmp_path, capsys):
+    """Defect 8: a 1e30 N reference got the advice 'try a smaller step_s'."""
+    cfg = _cfg(tmp_path, SIM_CFG.format(c='"pi"').replace("amplitude = 5.0", "amplitude = 1e30"))
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "reference peaks at 1e+30" in err and "tension_limit_N" in err and "step_s" not in err
+
+
+@pytest.mark.parametrize("value", ["0", "1", "1.5", "-1"])
+def test_the_confidence_bounds_are_one_rule(tmp_path, capsys, value):
+    """Defect 8: --confidence 1 said 'must be < 1', --confidence 1.5 'must be in (0.0, 1.0]'."""
+    log = tmp_path / "l.csv"
+    assert main(["identify", "--plan", "staircase", "--out", str(log)]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(log), "--confidence", value]) == 2
+    err = capsys.readouterr().err
+    assert "--confidence" in err and "must be in (0, 1), the open interval" in err

@@ -261,9 +261,9 @@ def identify(logs, base: TSMParams, *, resistance_ohm: float | None = None,
     """
     from ..params import validate as v
 
-    conf = v.in_range("confidence", confidence, 0.0, 1.0)
-    if conf >= 1.0:
-        raise ValueError(f"confidence must be < 1, got {confidence!r}")
+    conf = v.real("confidence (--confidence)", confidence)
+    if not 0.0 < conf < 1.0:  # one rule, one message: the open interval
+        raise ValueError(f"confidence (--confidence) must be in (0, 1), the open interval, got {v.shown(confidence)}")
     if resistance_ohm is not None:
         v.positive("resistance_ohm", resistance_ohm)
     logs = (logs,) if isinstance(logs, RigLog) else tuple(logs)

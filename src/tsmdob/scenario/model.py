@@ -51,7 +51,8 @@ class Scenario:
     max_step_s : float
         The adaptive step's largest step, s.
     output_dt_s : float
-        Spacing of recorded samples, s.
+        Spacing of recorded samples, s: a whole multiple of ``step_s`` (or below it: every
+        step); the default 5e-5 is taken to the nearest whole number of steps.
     nominal : TSMParams or None
         The nominal plant of P_n (eq. (9)); None: the plant's own first-order model.
     q_order, q_relative_degree : int
@@ -120,9 +121,11 @@ class Scenario:
                              f"got {self.step_s}")
         k = round(self.output_dt_s / self.step_s)
         if self.output_dt_s > self.step_s and abs(k * self.step_s - self.output_dt_s) > 1e-9 * self.output_dt_s:
-            raise ValueError(f"simulation.output_dt_s must be a whole multiple of simulation.step_s = "
-                             f"{self.step_s:g} s (the run records every k-th step), got {self.output_dt_s:g} s "
-                             f"({self.output_dt_s / self.step_s:.6g} steps); use e.g. {k * self.step_s:g} s")
+            if self.output_dt_s != DEFAULT_OUTPUT_DT_S:
+                raise ValueError(f"simulation.output_dt_s must be a whole multiple of simulation.step_s = "
+                                 f"{self.step_s:g} s (the run records every k-th step), got {self.output_dt_s:g} s "
+                                 f"({self.output_dt_s / self.step_s:.6g} steps); use e.g. {k * self.step_s:g} s")
+            object.__setattr__(self, "output_dt_s", k * self.step_s)  # the default: the nearest whole number of steps
         object.__setattr__(self, "uncertainty_margin", v.nonnegative("simulation.uncertainty_margin",
                                                                   self.uncertainty_margin))
         object.__setattr__(self, "adaptive", v.flag("simulation.adaptive", self.adaptive))

@@ -273,7 +273,8 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     ref = as_reference(reference)
     n_steps = int(round(duration_s / step_s))
     every = max(1, int(round(out_dt / step_s)))
-    if out_dt > step_s and abs(every * step_s - out_dt) > 1e-9 * out_dt:
+    if output_dt_s is not None and out_dt > step_s and abs(every * step_s - out_dt) > 1e-9 * out_dt:
+        # (the default, DEFAULT_OUTPUT_DT_S, is taken to the nearest whole number of steps)
         raise ValueError(f"output_dt_s must be a whole multiple of step_s = {step_s:g} s (the run records every "
                          f"k-th step), got {out_dt:g} s ({out_dt / step_s:.6g} steps); use e.g. "
                          f"{every * step_s:g} s")
@@ -299,6 +300,11 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
         raise ValueError(f"inputs must have shape {(n_steps + 1, len(INPUTS))}, got {inputs.shape}")
     else:
         known = None
+    r_peak = float(np.max(np.abs(inputs[:, INP.reference]))) if inputs.size else 0.0
+    if r_peak > tension_limit_N:  # no step size can follow it: refuse rather than diverge and blame the step
+        raise ValueError(f"the reference peaks at {r_peak:.4g}, above tension_limit_N = {tension_limit_N:.4g} N (the "
+                         "divergence limit, by default 5 % of the tendon's axial stiffness E A): lower the reference "
+                         "or raise tension_limit_N")
     if adaptive:  # one pair of matrices per step size, stacked
         mats = [trapezoid_matrices(ctrl, step_s * 2**lv) for lv in range(max_level + 1)]
         M1, M2 = np.stack([a for a, _ in mats]), np.stack([b for _, b in mats])

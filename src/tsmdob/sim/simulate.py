@@ -49,8 +49,9 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     step_s : float, default 1e-6
         The engine's fixed step, s (with ``adaptive``, the smallest step).
     output_dt_s : float, optional
-        Spacing of recorded samples, s, rounded to a whole number of steps. Default: 50 us,
-        or the step if larger.
+        Spacing of recorded samples, s: a whole multiple of the step (another value is
+        refused), or below the step (every step is recorded). Default: 50 us, rounded to a
+        whole number of steps, or the step if larger.
     nominal : TSMParams, optional
         The nominal plant that named controllers are designed on (P_n of eq. (9)).
         Default: ``params`` itself.
