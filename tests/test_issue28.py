@@ -265,7 +265,7 @@ def test_export_c_exports_every_controller_of_the_scenario(tmp_path, capsys):
     assert main(["export-c", str(cfg), "--out", str(tmp_path / "c")]) == 0
     printed = capsys.readouterr().out
     for key in ("pi", "p_dob"):
-        assert (tmp_path / "c" / key / "tsmdob_controller.c").exists() and f"({key}:" in printed
+        assert (tmp_path / "c" / key / "tsmdob_controller.c").exists() and f"({key} controller" in printed
     one = _cfg(tmp_path, SIM_CFG.format(c='"p_dob"'), "one.toml")
     assert main(["export-c", str(one), "--out", str(tmp_path / "c1")]) == 0
     assert (tmp_path / "c1" / "tsmdob_controller.c").exists()

@@ -36,6 +36,6 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     for key, dc in built.items():
         where = out.target / key if len(built) > 1 else out.target
         names = sorted(p.name for p in out.files if p.parent == where)
-        echo(f"wrote {', '.join(names)} to {where} ({key}: {dc.kind}, T_s = {sampling.sample_time_s:g} s, "
+        echo(f"wrote {', '.join(names)} to {where} ({dc.kind} controller, T_s = {sampling.sample_time_s:g} s, "
              f"{sampling.method}, {real})")
     return out.files
