@@ -54,6 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control.contract import capabilities_of
+from ..outputs import staged
 from ..params import validate as v
 from ..robust.certify import DESIGN_MODELS, Certificate
 from ..sim.chain_stability import chain_screen
@@ -185,13 +186,14 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
            popsize: int | None = None, local_maxfev: int | None = None, margin: float | None = None,
            screen_samples: int | None = None, verify_samples: int | None = None,
            verify_step_s: float | None = None, keep_failing: bool = False, weights: str | None = None,
-           pareto: bool | None = None, echo=print,
-           progress=sys.stderr) -> DesignResult:
+           pareto: bool | None = None, echo=print, progress=sys.stderr, overwrite: bool = False) -> DesignResult:
     """Tune ``structure`` (a key of :data:`STRUCTURES`) for the scenario ``config`` (a file
     with optional ``[sweep]``, ``[compare]`` and ``[design]`` tables, a Scenario, or None
     for the paper's) over ``samples`` plants of its uncertainty set. With ``out_dir``,
-    writes ``tuned.toml`` (a scenario that ``tsmdob simulate`` runs), ``report.json``,
-    ``report.md`` and figures. Same seed, same design.
+    writes ``tuned.toml`` (a scenario that ``tsmdob simulate`` runs), ``report.json`` and
+    ``report.md`` there once the design is done (a folder holding another run's outputs is
+    refused before any work unless ``overwrite``; :mod:`tsmdob.outputs`). ``out_dir`` may
+    also be an open :class:`tsmdob.outputs.OutputFolder`. Same seed, same design.
 
     The best search candidates (up to ``gate_candidates``, best score first) go through the
     verification gate (:mod:`tsmdob.design.gate`: ``verify_samples`` plants drawn apart from
@@ -229,13 +231,14 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "full_step_s",
                 "confirm_step_s"):
         d[key] = v.positive(f"design.{key}", d[key], allow_inf=key.endswith("limit_V") or key.endswith("limit_A"))
-    if out_dir is not None:
-        out_dir = Path(out_dir)
-        if out_dir.exists() and not out_dir.is_dir():
-            raise ValueError(f"out_dir {str(out_dir)!r} is a file, not a folder")
-        for held in ("tuned.toml", "unverified.toml"):
-            if (out_dir / held).exists():
-                raise ValueError(f"out_dir {str(out_dir)!r} already holds a design ({held}); choose another folder")
+    if out_dir is not None:  # checked before the work, written at its end (tsmdob.outputs)
+        with staged(out_dir, option="out_dir", overwrite=overwrite, command="design") as out:
+            res = design(config, structure, objective=objective, samples=samples, seed=seed, model=model,
+                         maxiter=maxiter, popsize=popsize, local_maxfev=local_maxfev, margin=margin,
+                         screen_samples=screen_samples, verify_samples=verify_samples, verify_step_s=verify_step_s,
+                         keep_failing=keep_failing, weights=weights, pareto=pareto, echo=echo, progress=progress)
+            write_design(res, out.path)
+        return res
     st = STRUCTURES[structure]
     base = candidate_scenario(scn, structure, {})
     spec = sweep_spec(base, opts, samples, seed, margin=margin)
@@ -394,8 +397,6 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                         "baseline_controller": scn.params.controller, "screen_plants": len(screen),
                         "screen_diverged": screen_diverged(tuned), "keep_failing": bool(keep_failing)},
                        time.perf_counter() - t_start, verification, rejected, front if d["pareto"] else [])
-    if out_dir is not None:
-        write_design(res, out_dir)
     return res
 
 
@@ -461,9 +462,7 @@ def format_design(res: DesignResult) -> str:
     ratio = c["tuned"]["tracking.rms_error_N.worst"] / c["table4_pi"]["tracking.rms_error_N.worst"]
     lines += ["", f"worst-case rms tracking error, tuned / Table 4 PI: {ratio:.3f}"]
     lines += [f"confirmed on the full plant: {msg}" for msg in constraint_checks(res)]
-    st = res.settings
-    lines.append(f"divergence screen (tracking on {st['screen_plants']} more plants, full plant): "
-                 f"{st['screen_diverged']} diverged")
+    lines.append(screen_line(res.settings))
     if res.pareto:
         names = list(res.values)
         lines += ["", "Pareto front of the search (scored on the search plants; each verified by the gate):", "",
@@ -476,16 +475,27 @@ def format_design(res: DesignResult) -> str:
     return "\n".join(lines)
 
 
+def screen_line(st: dict) -> str:
+    """The report's line on the divergence screen: the scenario's own plant and
+    ``screen_samples`` more draws (``screen_plants`` counts both)."""
+    more = st.get("screen_samples", st["screen_plants"] - 1)
+    return (f"divergence screen (tracking on the scenario's plant and {more} more plant{'s' if more != 1 else ''}, "
+            f"full plant): {st['screen_diverged']} diverged")
+
+
 def constraint_checks(res: DesignResult) -> list[str]:
     """The design's constraints as the confirmation on the full plant found them (the
     search screened them on the fast path): one line each, saying held or missed and by
     how much."""
     c, st = res.confirmation["tuned"], res.settings
     out = []
-    for key, limit, what in (("disturbance.limit_cycle_amplitude_N.worst", st["limit_cycle_N"], "limit cycle [N]"),
-                             (None, st["voltage_limit_V"], "peak voltage in the three tests [V]"),
-                             ("tracking.peak_current_A.worst", st["current_limit_A"], "peak current [A]")):
-        val = peak_voltage(c) if key is None else c[key]
+    for key, field, what in (("disturbance.limit_cycle_amplitude_N.worst", "limit_cycle_N", "limit cycle [N]"),
+                             (None, "voltage_limit_V", "peak voltage in the three tests [V]"),
+                             ("tracking.peak_current_A.worst", "current_limit_A", "peak current [A]")):
+        val, limit = peak_voltage(c) if key is None else c[key], st[field]
+        if math.isinf(limit):
+            out.append(f"{what} {val:.4g}: no limit (design.{field} = inf)")
+            continue
         out.append(f"{what} {val:.4g} {'<=' if val <= limit else '>'} {limit:.4g}: "
                    + ("held" if val <= limit else f"MISSED by {100 * (val / limit - 1):.2g} %"))
     if c["diverged"]:
@@ -528,11 +538,9 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
 
 def write_design(res: DesignResult, out_dir) -> list[Path]:
     """report.json, report.md and, for a design that passed the verification gate,
-    tuned.toml in ``out_dir`` (each written whole, then renamed); a failing design is
-    written only when its settings say ``keep_failing``, as ``unverified.toml`` with a
-    header that says it failed."""
-    import os
-
+    tuned.toml in ``out_dir`` (a folder that :func:`design` stages: :mod:`tsmdob.outputs`);
+    a failing design is written only when its settings say ``keep_failing``, as
+    ``unverified.toml`` with a header that says it failed."""
     from ..params.toml_io import dumps_toml
     from ..scenario import scenario_to_dict
 
@@ -556,8 +564,6 @@ def write_design(res: DesignResult, out_dir) -> list[Path]:
                    "see report.md); kept for study with --keep-failing, not for a rig")
     paths = []
     for name, text in texts.items():
-        tmp = out_dir / f".{name}.tmp"
-        tmp.write_text(text)
-        os.replace(tmp, out_dir / name)
+        (out_dir / name).write_text(text)
         paths.append(out_dir / name)
     return paths

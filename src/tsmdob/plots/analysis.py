@@ -4,8 +4,6 @@ root locus of delta(s; tau) against tau (the curves come from
 
 from __future__ import annotations
 
-from pathlib import Path
-
 __all__ = ["analysis_plots", "analysis_figures"]
 
 
@@ -38,19 +36,20 @@ def analysis_figures(curves):
     return fig, fig2
 
 
-def analysis_plots(result, out_dir, samples=30, seed=0):
+def analysis_plots(result, out_dir, samples=30, seed=0, *, overwrite: bool = False):
     """Bode plots of S_DOB and T_DOB over ``samples`` plants drawn from an
     :class:`~tsmdob.robust.analyze.AnalysisResult`'s coefficient box, and the root locus of
     delta(s; tau) against tau, saved as ``bode_dob.png`` and ``root_locus_tau.png`` in
-    ``out_dir``. Returns the two paths."""
+    ``out_dir`` (a folder, refused if it holds another run's outputs unless ``overwrite``,
+    or an open :class:`tsmdob.outputs.OutputFolder`). Returns the paths written."""
     import matplotlib.pyplot as plt
 
+    from ..outputs import staged
     from ..robust.analyze import analysis_curves
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "bode_dob.png", out_dir / "root_locus_tau.png"]
-    for fig, path in zip(analysis_figures(analysis_curves(result, samples, seed)), paths, strict=True):
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return paths
+    with staged(out_dir, option="--plots", overwrite=overwrite, command="analyze --plots") as out:
+        for fig, name in zip(analysis_figures(analysis_curves(result, samples, seed)),
+                             ("bode_dob.png", "root_locus_tau.png"), strict=True):
+            fig.savefig(out.path / name, dpi=110)
+            plt.close(fig)
+    return out.files

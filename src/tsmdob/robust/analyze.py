@@ -7,9 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 import control
+import numpy as np
 
 from ..control import QFilter, compliance_aware_plant, first_order_plant, pi_controller
 from ..control.loop import DOBLoop

@@ -6,9 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 import control
+import numpy as np
 
 from ..control.plant_tf import dynamic_model_polys  # re-exported: the model lives with the plant's transfer functions
 from ..params import validate as v

@@ -8,7 +8,9 @@ model, a controller and the inputs into kernel arrays; :func:`run` advances them
 from __future__ import annotations
 
 import dataclasses
+import math
 import numbers
+import os
 import time as _time
 from dataclasses import dataclass
 
@@ -192,6 +194,38 @@ def engine_settings(step_s: float, force_tol_N: float, tension_limit_N: float,
     return np.array([vals[n] for n in STEP_SETTINGS], float)
 
 
+def available_memory_bytes() -> float:
+    """The memory a run may use: Linux's MemAvailable, else the physical memory, else infinity."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return math.inf
+
+
+def run_memory_bytes(segments: int, rows: float) -> float:
+    """A lower estimate of one run's memory, bytes: the recorded rows (record level 1) and
+    some 64 float arrays over the segments (state, matrices, wrap angles)."""
+    return 8.0 * (float(rows) * record_width(int(segments), 1) + 64.0 * segments)
+
+
+def check_memory(model, rows: float) -> None:
+    """Refuse, before allocating anything large, a run whose estimated memory exceeds what is available."""
+    p = model.params
+    segments = sum(t.segments for t in (p.tendon, getattr(p, "tendon_b", None)) if t is not None)
+    need, have = run_memory_bytes(segments, rows), available_memory_bytes()
+    if need > have:
+        raise ValueError(f"the run would need about {need / 1e9:.3g} GB ({segments} segments "
+                         f"(tendon.segments), {rows:.3g} recorded rows), more than the {have / 1e9:.3g} GB "
+                         "available: lower tendon.segments, shorten duration_s or raise output_dt_s")
+
+
 def prepare(params, controller, reference, duration_s, *, coupling="stall", step_s=DEFAULT_STEP_S,
             output_dt_s=None, nominal=None, force_tol_N=1e-9, tension_limit_N=None,
             voltage=None, disturbance=None, inputs=None, adaptive=False, error_tol_N=DEFAULT_ERROR_TOL_N,
@@ -217,6 +251,7 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
     if output_dt_s is not None and out_dt > duration_s:
         raise ValueError(f"output_dt_s must be <= duration_s ({duration_s}), got {out_dt}")
+    check_memory(model, duration_s / max(out_dt, step_s))
     force_tol_N = v.positive("force_tol_N", force_tol_N)
     max_level = 0
     if adaptive:
@@ -239,6 +274,11 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     ref = as_reference(reference)
     n_steps = int(round(duration_s / step_s))
     every = max(1, int(round(out_dt / step_s)))
+    if output_dt_s is not None and out_dt > step_s and abs(every * step_s - out_dt) > 1e-9 * out_dt:
+        # (the default, DEFAULT_OUTPUT_DT_S, is taken to the nearest whole number of steps)
+        raise ValueError(f"output_dt_s must be a whole multiple of step_s = {step_s:g} s (the run records every "
+                         f"k-th step), got {out_dt:g} s ({out_dt / step_s:.6g} steps); use e.g. "
+                         f"{every * step_s:g} s")
     if n_steps > MAX_STEPS:
         raise ValueError(f"the run would take {n_steps:.3g} steps (duration_s / step_s; at most {MAX_STEPS:.0e}): "
                          "raise step_s or shorten duration_s")
@@ -260,6 +300,11 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
         raise ValueError(f"inputs must have shape {(n_steps + 1, len(INPUTS))}, got {inputs.shape}")
     else:
         known = None
+    r_peak = float(np.max(np.abs(inputs[:, INP.reference]))) if inputs.size else 0.0
+    if r_peak > tension_limit_N:  # no step size can follow it: refuse rather than diverge and blame the step
+        raise ValueError(f"the reference peaks at {r_peak:.4g}, above tension_limit_N = {tension_limit_N:.4g} N (the "
+                         "divergence limit, by default 5 % of the tendon's axial stiffness E A): lower the reference "
+                         "or raise tension_limit_N")
     if adaptive:  # one pair of matrices per step size, stacked
         mats = [trapezoid_matrices(ctrl, step_s * 2**lv) for lv in range(max_level + 1)]
         M1, M2 = np.stack([a for a, _ in mats]), np.stack([b for _, b in mats])

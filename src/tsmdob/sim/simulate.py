@@ -49,8 +49,9 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     step_s : float, default 1e-6
         The engine's fixed step, s (with ``adaptive``, the smallest step).
     output_dt_s : float, optional
-        Spacing of recorded samples, s, rounded to a whole number of steps. Default: 50 us,
-        or the step if larger.
+        Spacing of recorded samples, s: a whole multiple of the step (another value is
+        refused), or below the step (every step is recorded). Default: 50 us, rounded to a
+        whole number of steps, or the step if larger.
     nominal : TSMParams, optional
         The nominal plant that named controllers are designed on (P_n of eq. (9)).
         Default: ``params`` itself.
@@ -132,7 +133,8 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     # the coarse run covers the whole number of double steps in the run
     coarse_T = max(1, prep.n_steps // 2) * 2 * step_s
     coarse = simulate_prepared(prepare(params, controller, reference, coarse_T, step_s=2 * step_s,
-                                       output_dt_s=min(prep.every * step_s, coarse_T), **kw), 0, state=state)
+                                       output_dt_s=min(max(1, round(prep.every / 2)) * 2 * step_s, coarse_T), **kw), 0,
+                                       state=state)
     m = res.time <= coarse.time[-1] + 0.5 * step_s
     diff = res.force[m] - np.interp(res.time[m], coarse.time, coarse.force)
     return res.replace(meta={"error_estimate_N": float(np.max(np.abs(diff))),
