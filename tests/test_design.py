@@ -266,37 +266,13 @@ def test_the_shipped_designs_reload_with_their_certificate(name):
     assert certify_scenario(s, structure, model, s.uncertainty_margin).ok
 
 
-#: a short step scenario for the gate's own tests (hold 0.3 s, its limit cycle over 0.1-0.2 s)
-GATE_SCENARIO = """[simulation]
-plant = "lee2025-real"
-nominal = "lee2025-nominal"
-duration_s = 0.2
-
-[reference]
-kind = "step"
-amplitude = 3.0
-
-[compare]
-hold_duration_s = 0.3
-disturbance_time_s = 0.2
-noise_duration_s = 0.1
-
-[design]
-full_step_s = 1e-5
-confirm_step_s = 1e-5
-limit_cycle_N = 0.05
-verify_samples = 2
-verify_step_s = 1e-5
-min_step_s = 2.5e-6
-convergence_plants = 1
-"""
 HUNTING_PI = {"proportional_gain_V_per_N": 0.1, "integral_gain_V_per_Ns": 5000.0}  # README: a 0.8 N cycle
 
 
-@pytest.fixture(scope="module")
-def gate_config(tmp_path_factory):
-    path = tmp_path_factory.mktemp("gate") / "gate.toml"
-    path.write_text(GATE_SCENARIO)
+@pytest.fixture
+def gate_config(tmp_path, gate_scenario):
+    path = tmp_path / "gate.toml"
+    path.write_text(gate_scenario)
     return path
 
 
@@ -360,9 +336,9 @@ def test_design_writes_the_next_best_when_the_best_fails_the_gate(gate_config, t
     assert json.loads((out / "report.json").read_text())["verified"] is True
 
 
-def test_cli_design_writes_no_tuned_design_when_none_passes(gate_config, tmp_path, capsys):
+def test_cli_design_writes_no_tuned_design_when_none_passes(gate_scenario, tmp_path, capsys):
     cfg = tmp_path / "strict.toml"
-    cfg.write_text(GATE_SCENARIO + "voltage_limit_V = 0.5\n")  # a 3 N step needs more than 0.5 V
+    cfg.write_text(gate_scenario + "voltage_limit_V = 0.5\n")  # a 3 N step needs more than 0.5 V
     out = tmp_path / "d"
     assert main(["design", str(cfg), "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize", "2",
                  "--screen-samples", "1", "--out", str(out), "--keep-failing"]) == 1

@@ -46,37 +46,9 @@ def test_weights_by_name_and_the_default_score_is_the_tracking_error():
         parse_weights("tracking=0", {})
 
 
-GATE_SCENARIO = """[simulation]
-plant = "lee2025-real"
-nominal = "lee2025-nominal"
-duration_s = 0.2
-
-[reference]
-kind = "step"
-amplitude = 3.0
-
-[compare]
-hold_duration_s = 0.3
-disturbance_time_s = 0.2
-noise_duration_s = 0.1
-
-[design]
-full_step_s = 1e-5
-confirm_step_s = 1e-5
-design_step_s = 1e-5
-limit_cycle_N = 0.05
-verify_samples = 1
-verify_step_s = 1e-5
-min_step_s = 2.5e-6
-convergence_plants = 1
-gate_candidates = 1
-pareto_max = 3
-"""
-
-
-def test_a_pareto_run_returns_a_non_dominated_verified_front(tmp_path):
+def test_a_pareto_run_returns_a_non_dominated_verified_front(tmp_path, gate_scenario):
     cfg = tmp_path / "s.toml"
-    cfg.write_text(GATE_SCENARIO)
+    cfg.write_text(gate_scenario + "design_step_s = 1e-5\ngate_candidates = 1\npareto_max = 3\n")
     out = tmp_path / "d"
     res = design(cfg, "pi", samples=1, seed=0, maxiter=2, popsize=3, local_maxfev=2, screen_samples=1,
                  weights="tracking=1,disturbance=0.2", pareto=True, out_dir=out, keep_failing=True,
