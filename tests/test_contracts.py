@@ -28,6 +28,7 @@ NOM = tsmdob.load_preset("lee2025-nominal")
 EXAMPLE = pathlib.Path(__file__).parents[1] / "docs" / "examples" / "add_a_plant_variant.py"
 
 
+@pytest.mark.slow
 def test_a_plant_variant_added_from_outside_matches_its_closed_form(tmp_path):
     # docs/examples/add_a_plant_variant.py follows docs/architecture.md; run it as a user
     # would (its own numba cache, so the test's variant never enters the package's cache)

@@ -97,6 +97,7 @@ def tuned(tmp_path_factory, quick_config):
     return out, res
 
 
+@pytest.mark.slow
 def test_design_is_reproducible_from_its_seed(tuned, quick_config):
     _, res = tuned
     again = design(quick_config, "p_dob", samples=2, seed=3, maxiter=1, popsize=2, local_maxfev=3, screen_samples=4,
@@ -105,6 +106,7 @@ def test_design_is_reproducible_from_its_seed(tuned, quick_config):
     assert [h["score"] for h in again.history] == [h["score"] for h in res.history]
 
 
+@pytest.mark.slow
 def test_tuned_scenario_reloads_and_reproduces_its_report(tuned):
     out, res = tuned
     s = load_scenario(out / "tuned.toml")
@@ -129,6 +131,7 @@ def test_tuned_scenario_reloads_and_reproduces_its_report(tuned):
         assert res.score == min(scores.values())
 
 
+@pytest.mark.slow
 def test_design_beats_table4_pi_on_its_own_plants(tuned):
     # a weak check that can fail: the tuned design's worst rms tracking error on the full
     # plant is below Table 4 PI's on the same plants (the search minimises it)
@@ -160,6 +163,7 @@ def test_every_structure_is_certified_at_table4_gains():
         assert certify_scenario(cand, name, "first_order", 0.1).ok, name
 
 
+@pytest.mark.slow
 def test_cli_design_writes_its_outputs(tmp_path, capsys, gate_config, monkeypatch):
     import tsmdob.design.tune as tune
 
@@ -199,6 +203,7 @@ def test_dob_on_the_dynamic_nominal_model_against_python_control():
     assert ctrl.reference_gain_V_per_N == pytest.approx(D[-1] / N[-1], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_a_certified_dob_on_the_dynamic_coupling_is_stable_where_table4_pi_is_not():
     import dataclasses
 
@@ -336,6 +341,7 @@ def test_design_writes_the_next_best_when_the_best_fails_the_gate(gate_config, t
     assert json.loads((out / "report.json").read_text())["verified"] is True
 
 
+@pytest.mark.slow
 def test_cli_design_writes_no_tuned_design_when_none_passes(gate_scenario, tmp_path, capsys):
     cfg = tmp_path / "strict.toml"
     cfg.write_text(gate_scenario + "voltage_limit_V = 0.5\n")  # a 3 N step needs more than 0.5 V

@@ -46,6 +46,7 @@ def test_weights_by_name_and_the_default_score_is_the_tracking_error():
         parse_weights("tracking=0", {})
 
 
+@pytest.mark.slow
 def test_a_pareto_run_returns_a_non_dominated_verified_front(tmp_path, gate_scenario):
     cfg = tmp_path / "s.toml"
     cfg.write_text(gate_scenario + "design_step_s = 1e-5\ngate_candidates = 1\npareto_max = 3\n")

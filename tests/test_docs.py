@@ -12,6 +12,7 @@ import pytest
 ROOT = Path(__file__).parents[1]
 
 
+@pytest.mark.slow
 def test_the_site_builds_without_warnings(tmp_path):
     pytest.importorskip("mkdocs", reason="the docs extra: pip install -e '.[docs]' (part of '.[test]')")
     if not (ROOT / "mkdocs.yml").exists():

@@ -57,6 +57,7 @@ def test_dynamic_coupling_is_linearly_unstable_under_table_4():
     assert linear_stability(REAL, PI.from_params(NOM), "stall")["stable"]
 
 
+@pytest.mark.slow
 def test_analyze_says_when_the_certificate_holds_but_the_loop_hunts(capsys):
     assert main(["analyze", "--json"]) == 0
     res = json.loads(capsys.readouterr().out)

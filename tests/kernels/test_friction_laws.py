@@ -37,6 +37,7 @@ def _velocity(t):
     return 4e-3 * np.cos(2 * np.pi * 250.0 * t)
 
 
+@pytest.mark.slow
 def test_lugre_step_converges_to_solve_ivp_at_second_order():
     # reference: the LuGre state equation zeta' = sigma_0 (v - zeta |v| / g(v)) for the
     # same piecewise-linear v(t) of the coarsest grid, by Radau at rtol 1e-11

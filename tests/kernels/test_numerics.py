@@ -59,6 +59,7 @@ def _variant(law, slack):
     ("stall", "dahl", False, False), ("dynamic", "dahl", False, False), ("stall", "lugre", False, False),
     ("dynamic", "coulomb", False, False), ("stall", "dahl", True, False), ("dynamic", "lugre", True, False),
     ("stall", "dahl", False, True), ("dynamic", "dahl", True, True)])
+@pytest.mark.slow
 def test_newton_jacobian_matches_finite_differences(coupling, law, slack, joint):
     p = _variant(law, slack)
     if joint:  # a moving joint against an environment: one more unknown, last

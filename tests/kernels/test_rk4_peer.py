@@ -1,6 +1,7 @@
 """The benchmark's RK4 peer uses the same right-hand side as the numpy reference."""
 
 import numpy as np
+import pytest
 
 import tsmdob
 from tsmdob.kernels.rk4 import rhs
@@ -23,6 +24,7 @@ def test_numba_rhs_equals_numpy_reference():
         np.testing.assert_allclose(out, f_np(0.0, y), rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_rk4_agrees_with_engine_at_a_small_step():
     real, nom = tsmdob.load_preset("lee2025-real"), tsmdob.load_preset("lee2025-nominal")
     ctrl = as_state_space(PIDOB.from_params(nom), real)

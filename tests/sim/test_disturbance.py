@@ -21,6 +21,7 @@ NOM = tsmdob.load_preset("lee2025-nominal")
 FRICTIONLESS = REAL.replace(friction=dataclasses.replace(REAL.friction, coulomb_coefficient=0.0))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("coupling", ["stall", "dynamic"])
 def test_linear_frictionless_plant_is_the_numpy_reference(coupling):
     # the StateSpace against solve_ivp (tight) on the numpy right-hand side, open-loop step

@@ -47,6 +47,7 @@ def test_spectral_peak_on_runs_and_on_the_last_bin():
     assert spectral_peak_Hz(nyquist, 1.0) == pytest.approx(0.5, abs=1.0 / 64)
 
 
+@pytest.mark.slow
 def test_a_simulated_cycle_has_one_frequency_for_every_run_length():
     """PI+DOB, tau = 3 ms, 5 N step at 1 us: the peak bin of the 0.2 tail is 16.7 Hz wide
     at 0.3 s and 11.1 Hz at 0.45 s; the estimate must agree with zero crossings and with

@@ -212,6 +212,7 @@ CASES = [
 
 @pytest.mark.parametrize("coupling,ctrl,ref,T", CASES, ids=[
     f"{c}-{k.kind}-{type(r).__name__}" for c, k, r, _ in CASES])
+@pytest.mark.slow
 def test_engine_agrees_with_solve_ivp(coupling, ctrl, ref, T):
     # Radau, rtol 1e-7: the reference runs take a few seconds each for these windows
     a = simulate_ivp(REAL, ctrl, ref, T, coupling=coupling, method="Radau", rtol=1e-7, atol=1e-9,

@@ -32,6 +32,7 @@ def _ratio(p):
     return (1 - a) / (1 + a)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("coupling", ["stall", "dynamic"])
 def test_at_rest_both_tendons_hold_the_pretension(coupling):
     p = _pair()
@@ -61,6 +62,7 @@ def test_slow_pulling_either_way_is_symmetric_and_follows_the_capstan(coupling):
     assert up.force[-1] == pytest.approx(p.link.force_per_tension * (up.tension[-1, f - 1] - up.tension[-1, -1]))
 
 
+@pytest.mark.slow
 def test_the_unloaded_tendon_goes_slack_when_it_cannot_push():
     volts = PiecewiseLinear((0.0, 0.1), (0.0, 2.0))
     slack = simulate(_pair(slack=True), OpenLoop(), volts, 0.1, record_states=True)

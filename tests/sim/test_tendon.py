@@ -55,6 +55,7 @@ def test_segment_forces_match_the_numpy_reference(friction, slack, T0):
 LUGRE_FLAT = dataclasses.replace(LUGRE, static_coefficient=None)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("friction", [LUGRE_FLAT, COULOMB], ids=["lugre", "coulomb"])
 @pytest.mark.parametrize("ctrl", [PI.from_params(NOM), PIDOB.from_params(NOM)], ids=["pi", "pi_dob"])
 def test_friction_laws_agree_with_solve_ivp(friction, ctrl):
@@ -68,6 +69,7 @@ def test_friction_laws_agree_with_solve_ivp(friction, ctrl):
     np.testing.assert_allclose(b.tension_in[:n], a.tension_in[:n], atol=0.01 * np.max(np.abs(a.tension_in)))
 
 
+@pytest.mark.slow
 def test_lugre_with_a_stribeck_bump_converges_to_solve_ivp():
     # mu_s > mu_c gives the friction a falling branch at low speed, and the chain
     # stick-slips: at the default 1 us step the force is off by about 2 % of the peak on
@@ -96,6 +98,7 @@ RELEASES = {"fast": PiecewiseLinear((0.0, 0.02, 0.05, 0.0505, 0.1), (0.0, 5.0, 5
             "slow": PiecewiseLinear((0.0, 0.02, 0.05, 0.08, 0.1), (0.0, 5.0, 5.0, 0.0, 0.0))}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("release", list(RELEASES))
 @pytest.mark.parametrize("ctrl", list(CONTROLLERS))  # every registered controller
 def test_a_slack_tendon_releases_to_zero_without_negative_tension(ctrl, release):
@@ -212,6 +215,7 @@ def test_backlash_from_the_pretensioned_rest_matches_appendix_a():
 
 
 # ---- from TOML, the CLI and sweeps ------------------------------------------------------
+@pytest.mark.slow
 def test_tendon_features_from_a_scenario_file_and_the_cli(tmp_path, capsys):
     import json
 
@@ -312,6 +316,7 @@ def _contact(K, D=20.0, J_r=1e-6, B_r=1e-4, p=REAL):
 OPEN_LOOP_PULL = PiecewiseLinear((0.0, 0.01, 0.015, 0.025), (0.0, 0.5, 0.2, 0.2))
 
 
+@pytest.mark.slow
 def test_contact_run_agrees_with_solve_ivp():
     p = _contact(1e6)
     ctrl = PI.from_params(NOM)
