@@ -129,6 +129,16 @@ def cmd_export_c(args) -> int:
     return 0
 
 
+def cmd_pil(args) -> int:
+    """``tsmdob pil [FILE]``: the controller on an emulated Cortex-M4F in closed loop with the plant."""
+    from .scenario.pil import run_pil
+
+    run_pil(args.config, controller=args.controller, duration_s=args.duration, out_dir=args.out,
+            clock_hz=args.clock_mhz * 1e6, cycles_per_instruction=args.cycles_per_instruction,
+            overwrite=args.overwrite)
+    return 0
+
+
 def cmd_sweep(args) -> int:
     """``tsmdob sweep``: a Monte Carlo sweep (or ``replay DIR SAMPLE_ID``), with its summary and plots."""
     from . import sweep as sw
@@ -535,6 +545,24 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
     sp.add_argument("--out", required=True, help="output folder")
     sp.add_argument("--float", action="store_true", help="single precision (default double)")
+    add_overwrite_argument(sp)
+
+    from .scenario.pil import DEFAULT_CLOCK_HZ, DEFAULT_CYCLES_PER_INSTRUCTION
+
+    sp = cmd("pil", "processor-in-the-loop: the float C controller on an emulated Cortex-M4F (QEMU mps2-an386) "
+             "in closed loop with the plant, against the Python controller", cmd_pil)
+    sp.add_argument("config", nargs="?", default=None,
+                    help=SCENARIO_HELP + "; default: the reproduce scenario. Its [sampling] table sets T_s "
+                    "(default 10 kHz, ZOH)")
+    sp.add_argument("--controller", default=None, help="a registered exportable controller to run instead of "
+                    "the scenario's (pi, pi_dob, p_dob, ...)")
+    sp.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the scenario's)")
+    sp.add_argument("--out", default=None, help="output folder for pil.json, the per-sample CSVs and the firmware "
+                    "(default: write nothing)")
+    sp.add_argument("--clock-mhz", type=float, default=DEFAULT_CLOCK_HZ / 1e6,
+                    help="the processor clock the instruction budget is stated at, MHz")
+    sp.add_argument("--cycles-per-instruction", type=float, default=DEFAULT_CYCLES_PER_INSTRUCTION,
+                    help="cycles assumed per executed instruction for the budget (QEMU counts instructions)")
     add_overwrite_argument(sp)
 
     sp = cmd("simulate", "simulate a scenario from a TOML file", cmd_simulate)

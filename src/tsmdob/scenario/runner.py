@@ -16,7 +16,7 @@ from .config import load_scenario
 from .model import Scenario, paper_scenario
 from .report import format_metrics
 
-__all__ = ["run_controllers", "write_outputs", "run_scenario", "reproduce", "simulate_config"]
+__all__ = ["run_controllers", "controller_metrics", "write_outputs", "run_scenario", "reproduce", "simulate_config"]
 
 
 def _run_one(s: Scenario, ctrl):
@@ -40,18 +40,22 @@ def run_controllers(s: Scenario) -> tuple[dict, dict]:
         except SimulationError as exc:
             metrics[key] = {"status": "diverged", "message": str(exc), "time_s": exc.time_s}
             continue
-        y_n = None if key == "open_loop" else nominal_response(
-            s.design, PI.from_params(s.design), res.time, res.reference)
-        m = run_metrics(res, y_n, s.tail_fraction)
-        if s.sampling is not None:
-            m["rms_voltage_noise_V"] = res.meta["rms_voltage_noise_V"]
-            m["saturated_fraction"] = res.meta["saturated_fraction"]
-        m["negative_tension"] = res.negative_tension
-        m["min_tension_N"] = res.meta["min_tension_N"]
-        m["status"] = "ok"
-        m["nominal"] = s.design.name if s.nominal is not None else f"{s.params.name} (self)"
-        results[key], metrics[key] = res, m
+        results[key], metrics[key] = res, controller_metrics(s, key, res)
     return results, metrics
+
+
+def controller_metrics(s: Scenario, key: str, res) -> dict:
+    """The metrics of one controller's run of the scenario (as :func:`run_controllers` gives them)."""
+    y_n = None if key == "open_loop" else nominal_response(s.design, PI.from_params(s.design), res.time, res.reference)
+    m = run_metrics(res, y_n, s.tail_fraction)
+    if s.sampling is not None or "saturated_fraction" in res.meta:
+        m["rms_voltage_noise_V"] = res.meta["rms_voltage_noise_V"]
+        m["saturated_fraction"] = res.meta["saturated_fraction"]
+    m["negative_tension"] = res.negative_tension
+    m["min_tension_N"] = res.meta["min_tension_N"]
+    m["status"] = "ok"
+    m["nominal"] = s.design.name if s.nominal is not None else f"{s.params.name} (self)"
+    return m
 
 
 def write_outputs(out_dir, results: dict, metrics: dict) -> list[Path]:
