@@ -201,7 +201,7 @@ def _write(folder: Path, runs, instructions):
     table = np.column_stack([k, k * Ts, a, np.asarray(instructions, float), b[:, 2], b[:, 1]])
     head = ("k,time_s,reference_N,measurement_N,voltage_target_V,d_hat_target_V,voltage_python_V,d_hat_python_V,"
             "instructions,voltage_python_run_V,measurement_python_run_N")
-    np.savetxt(folder / "pil.csv", table, delimiter=",", header=head, comments="", fmt="%.9g")
+    np.savetxt(folder / "pil.csv", table, delimiter=",", header=head, comments="", fmt="%.17g")
     res_p.save(folder / "pil_run.csv")
     res_y.save(folder / "python_run.csv")
 

@@ -1,0 +1,123 @@
+"""Processor-in-the-loop (``tsmdob pil``): the float C controller on an emulated Cortex-M4F
+(QEMU mps2-an386) in closed loop with the plant, against the Python sampled loop."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from tsmdob.cli import main
+from tsmdob.codegen.pil import PilProcess, ToolchainError, build_pil
+from tsmdob.control.discrete import DiscreteController, SampledSettings
+from tsmdob.params import load_preset
+from tsmdob.scenario.pil import run_pil
+
+NOM = load_preset("lee2025-nominal")
+
+
+def need_toolchain():
+    """Skip, naming the Debian package, where the cross compiler, newlib or QEMU is missing."""
+    gcc = shutil.which("arm-none-eabi-gcc")
+    if gcc is None:
+        pytest.skip("arm-none-eabi-gcc not found: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi")
+    specs = subprocess.run([gcc, "-print-file-name=rdimon.specs"], capture_output=True, text=True).stdout.strip()
+    if specs == "rdimon.specs":
+        pytest.skip("newlib's rdimon.specs not found: apt-get install libnewlib-arm-none-eabi")
+    if shutil.which("qemu-system-arm") is None:
+        pytest.skip("qemu-system-arm not found: apt-get install qemu-system-arm")
+
+
+SCENARIO = ('[simulation]\nplant = "lee2025-real"\nnominal = "lee2025-nominal"\ncontroller = "{ctrl}"\n'
+            'duration_s = 0.02\n[reference]\nkind = "step"\namplitude = 5.0\n'
+            '[sampling]\nsample_time_s = 1e-4\nv_max_V = 3.0\ndelay_samples = 1\nnoise_std_N = 0.02\n')
+
+
+@pytest.fixture
+def scenario(tmp_path):
+    def make(ctrl="pi_dob"):
+        path = tmp_path / f"{ctrl}.toml"
+        path.write_text(SCENARIO.format(ctrl=ctrl))
+        return path
+    return make
+
+
+def test_the_emulated_controller_closes_the_loop_like_the_python_one(scenario, tmp_path):
+    need_toolchain()
+    rep = run_pil(scenario("pi_dob"), out_dir=tmp_path / "out", echo=lambda *a: None)["pi_dob"]
+    assert rep["samples"] == 200
+    # float32 on the target against double in Python, on the same measurements
+    assert 0 < rep["max_command_difference_V"] < 1e-4 * 3.0
+    # the two closed loops drift apart a little where the friction sticks and slips (tens of mN here)
+    assert 0 < rep["max_run_force_difference_N"] < 0.02 * 5.0
+    m_pil, m_py = rep["metrics_pil"], rep["metrics_python"]
+    assert m_pil["rms_error_N"] == pytest.approx(m_py["rms_error_N"], rel=0.02)
+    assert m_pil["saturated_fraction"] == m_py["saturated_fraction"] > 0  # the limit and anti-windup act
+    rows = np.genfromtxt(tmp_path / "out" / "pi_dob" / "pil.csv", delimiter=",", names=True)
+    u = rows["voltage_target_V"]
+    # the commands came from single-precision code, and the run was driven by them
+    assert np.array_equal(u.astype(np.float32).astype(float), u) and np.abs(u).max() == 3.0
+    assert not np.array_equal(u, rows["voltage_python_V"])
+    assert json.loads((tmp_path / "out" / "pil.json").read_text())["pi_dob"]["samples"] == 200
+    assert (tmp_path / "out" / "pi_dob" / "firmware" / "tsmdob_pil.elf").is_file()
+
+
+def test_the_instruction_count_is_calibrated_and_bounded(tmp_path):
+    need_toolchain()
+    counts = {}
+    for kind in ("pi", "pi_dob"):
+        dc = DiscreteController.build(kind, SampledSettings(v_max_V=3.0), NOM, NOM)
+        (tmp_path / kind).mkdir()
+        with PilProcess(build_pil(dc, tmp_path / kind)) as target:
+            # -icount shift=10: 1024 ns per instruction against SysTick's 25 MHz clock
+            assert target.ticks_per_instruction == pytest.approx(1024 / 40, rel=1e-3)
+            assert target.empty_ticks < 3 * target.ticks_per_instruction
+            for y in np.linspace(0.0, 6.0, 20):
+                u, _ = target.step(5.0, float(y))
+                assert u == pytest.approx(dc.step(5.0, float(y))[0], rel=1e-5, abs=1e-5)
+            target.reset()
+            dc.reset()
+            assert target.step(5.0, 0.0)[0] == pytest.approx(dc.step(5.0, 0.0)[0], rel=1e-6)
+            counts[kind] = target.instructions
+    # saturating and holding the PI state take more instructions than the linear path
+    assert 5 < max(counts["pi"]) < min(counts["pi_dob"]) < max(counts["pi_dob"]) < 150
+
+
+def test_cli_pil_prints_the_agreement_and_the_budget(scenario, tmp_path, capsys):
+    need_toolchain()
+    assert main(["pil", str(scenario("pi")), "--duration", "0.005", "--clock-mhz", "168"]) == 0
+    out = capsys.readouterr().out
+    assert "pi: 50 samples at T_s = 0.0001 s" in out and "differ by at most" in out
+    assert "instructions" in out and "at 168 MHz" in out and ": fits" in out
+
+
+def test_a_sample_time_the_step_does_not_fit_in_is_one_line(scenario, capsys):
+    need_toolchain()
+    assert main(["pil", str(scenario("pi_dob")), "--clock-mhz", "0.1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "sampling.sample_time_s = 0.0001 s is shorter than pi_dob's step" in err
+    assert "0.1 MHz" in err and "--clock-mhz" in err
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--controller", "nope"], "--controller must be a registered controller"),
+    (["--controller", "pi_capstan_ff"], "pi_capstan_ff has no discrete linear form"),
+    (["--clock-mhz", "0"], "clock_hz (--clock-mhz) must be"),
+    (["--duration", "-1"], "duration_s (--duration) must be"),
+])
+def test_bad_input_is_one_line_naming_the_option(argv, message, capsys):
+    assert main(["pil", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and message in err
+
+
+def test_a_missing_toolchain_names_the_package(monkeypatch, tmp_path, capsys):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(ToolchainError, match="apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi"):
+        run_pil(controller="pi")
+    with pytest.raises(ToolchainError, match="qemu-system-arm not found on PATH; Debian: apt-get install "
+                                             "qemu-system-arm"):
+        run_pil(controller="pi", gcc=shutil.which("true", path="/bin:/usr/bin"))
+    assert main(["pil", "--controller", "pi"]) == 2
+    assert "arm-none-eabi-gcc not found on PATH" in capsys.readouterr().err
