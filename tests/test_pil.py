@@ -10,8 +10,11 @@ import pytest
 
 from tsmdob.cli import main
 from tsmdob.codegen.pil import PilProcess, ToolchainError, build_pil
+from tsmdob.control.contract import capabilities_of
 from tsmdob.control.discrete import DiscreteController, SampledSettings
+from tsmdob.control.registry import CONTROLLERS
 from tsmdob.params import load_preset
+from tsmdob.scenario import paper_scenario
 from tsmdob.scenario.pil import run_pil
 
 NOM = load_preset("lee2025-nominal")
@@ -61,6 +64,22 @@ def test_the_emulated_controller_closes_the_loop_like_the_python_one(scenario, t
     assert not np.array_equal(u, rows["voltage_python_V"])
     assert json.loads((tmp_path / "out" / "pil.json").read_text())["pi_dob"]["samples"] == 200
     assert (tmp_path / "out" / "pi_dob" / "firmware" / "tsmdob_pil.elf").is_file()
+
+
+def exportable_controllers():
+    s = paper_scenario()
+    return [n for n in CONTROLLERS if n != "open_loop"
+            and capabilities_of(s.replace_controller(n).controllers()[n]).exportable]
+
+
+def test_every_exportable_controller_runs_on_the_target(scenario):
+    need_toolchain()
+    names = exportable_controllers()
+    assert {"pi", "pi_dob", "p_dob"} <= set(names)
+    for name in names:
+        rep = run_pil(scenario(name), duration_s=0.005, echo=lambda *a: None)[name]
+        assert rep["samples"] == 50 and rep["max_command_difference_relative"] < 1e-4, name
+        assert rep["budget"]["fits"] and 5 < rep["budget"]["instructions_max"] < 150, name
 
 
 def test_the_instruction_count_is_calibrated_and_bounded(tmp_path):
