@@ -129,6 +129,14 @@ def cmd_export_c(args) -> int:
     return 0
 
 
+def cmd_export_fmu(args) -> int:
+    """``tsmdob export-fmu FILE``: the scenario's sampled-data controller as an FMI 2.0 co-simulation FMU."""
+    from .scenario import export_controller_fmu
+
+    export_controller_fmu(Path(args.config), Path(args.out), overwrite=args.overwrite)
+    return 0
+
+
 def cmd_pil(args) -> int:
     """``tsmdob pil [FILE]``: the controller on an emulated Cortex-M4F in closed loop with the plant."""
     from .scenario.pil import run_pil
@@ -545,6 +553,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
     sp.add_argument("--out", required=True, help="output folder")
     sp.add_argument("--float", action="store_true", help="single precision (default double)")
+    add_overwrite_argument(sp)
+
+    sp = cmd("export-fmu", "write the sampled-data controller as an FMI 2.0 co-simulation FMU (sources and a "
+             "Linux x86-64 binary)", cmd_export_fmu)
+    sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
+    sp.add_argument("--out", required=True, help="output folder (one tsmdob_<controller>.fmu per controller)")
     add_overwrite_argument(sp)
 
     from .scenario.pil import DEFAULT_CLOCK_HZ, DEFAULT_CYCLES_PER_INSTRUCTION

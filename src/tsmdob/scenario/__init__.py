@@ -5,7 +5,7 @@ runs behind ``tsmdob reproduce``, ``tsmdob simulate`` and ``tsmdob export-c``.
 * :mod:`.config`: TOML tables in and out (strict keys; the nominal plant by value);
 * :mod:`.runner`: running every controller of a scenario and writing the outputs;
 * :mod:`.report`: the metrics table printed by the CLI;
-* :mod:`.export`: the scenario's controller as C99;
+* :mod:`.export`: the scenario's controller as C99, and as an FMI 2.0 co-simulation FMU;
 * :mod:`.pil`: processor-in-the-loop, the exported controller on an emulated Cortex-M4F.
 
 A scenario file has the parameter sections of :mod:`tsmdob.params.toml_io` (or
@@ -45,7 +45,7 @@ PI gains and tau come from the plant's ``[controller]`` table.
 from ..params.toml_io import ConfigError
 from .analysis import analyze_scenario
 from .config import load_scenario, scenario_from_dict, scenario_to_dict
-from .export import export_controller_c
+from .export import export_controller_c, export_controller_fmu
 from .model import COMPARE, Scenario, paper_scenario
 from .pil import format_pil, run_pil
 from .report import format_metrics
@@ -53,4 +53,4 @@ from .runner import reproduce, run_controllers, run_scenario, simulate_config, w
 
 __all__ = ["analyze_scenario", "Scenario", "paper_scenario", "COMPARE", "scenario_from_dict", "scenario_to_dict",
            "load_scenario", "run_scenario", "run_controllers", "write_outputs", "reproduce", "simulate_config",
-           "export_controller_c", "format_metrics", "ConfigError", "run_pil", "format_pil"]
+           "export_controller_c", "format_metrics", "ConfigError", "run_pil", "format_pil", "export_controller_fmu"]

@@ -1,4 +1,5 @@
-"""``tsmdob export-c``: a scenario's sampled-data controller as C99."""
+"""``tsmdob export-c`` and ``tsmdob export-fmu``: a scenario's sampled-data controller as
+C99, and as an FMI 2.0 co-simulation FMU."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from ..control.contract import capabilities_of
 from ..control.discrete import DiscreteController, SampledSettings
 from .config import load_scenario
 
-__all__ = ["export_controller_c"]
+__all__ = ["export_controller_c", "export_controller_fmu"]
 
 
 def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False, echo=print):
@@ -22,12 +23,7 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     from ..outputs import staged
 
     s = load_scenario(path)
-    ctrls = s.controllers()
-    refused = [k for k, c in ctrls.items() if not capabilities_of(c).exportable]
-    if refused:
-        raise ValueError(f"export-c writes controllers with discrete blocks (pi, pi_dob, p_dob, ...); "
-                         f"simulation.controller = {s.controller!r} includes {', '.join(refused)}, which has none: "
-                         "name only exportable controllers")
+    ctrls = _exportable(s, "export-c")
     sampling = s.sampling or SampledSettings()
     built = {key: DiscreteController.build(ctrl, sampling) for key, ctrl in ctrls.items()}
     with staged(out_dir, option="--out", overwrite=overwrite, command="export-c") as out:
@@ -39,4 +35,38 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
         names = sorted(p.name for p in out.files if p.parent == where)
         echo(f"wrote {', '.join(names)} to {where} ({dc.kind} controller, T_s = {sampling.sample_time_s:g} s, "
              f"{sampling.method}, {real})")
+    return out.files
+
+
+def _exportable(s, command: str) -> dict:
+    ctrls = s.controllers()
+    refused = [k for k, c in ctrls.items() if not capabilities_of(c).exportable]
+    if refused:
+        raise ValueError(f"{command} writes controllers with discrete blocks (pi, pi_dob, p_dob, ...); "
+                         f"simulation.controller = {s.controller!r} includes {', '.join(refused)}, which has none: "
+                         "name only exportable controllers")
+    return ctrls
+
+
+def export_controller_fmu(path, out_dir, *, overwrite: bool = False, cc: str | None = None, echo=print):
+    """Each of the scenario's controllers as an FMI 2.0 co-simulation FMU
+    (:mod:`tsmdob.codegen.fmu`: the double-precision C99 export behind the FMI interface,
+    its sources and a Linux x86-64 binary), written to ``out_dir/tsmdob_<name>.fmu``.
+    Sampling settings absent from the file take the defaults of :class:`SampledSettings`.
+    ``out_dir`` is checked before any work and written at its end (:mod:`tsmdob.outputs`).
+    Returns the files written."""
+    from ..codegen.fmu import build_fmu
+    from ..outputs import staged
+
+    s = load_scenario(path)
+    ctrls = _exportable(s, "export-fmu")
+    sampling = s.sampling or SampledSettings()
+    built = {key: DiscreteController.build(ctrl, sampling) for key, ctrl in ctrls.items()}
+    with staged(out_dir, option="--out", overwrite=overwrite, command="export-fmu") as out:
+        for key, dc in built.items():
+            build_fmu(dc, out.path / f"tsmdob_{key}.fmu", cc=cc)
+    for key, dc in built.items():
+        echo(f"wrote tsmdob_{key}.fmu to {out.target} (FMI 2.0 co-simulation, {dc.kind} controller, "
+             f"T_s = {sampling.sample_time_s:g} s, {sampling.method}; inputs reference_N, measurement_N; outputs "
+             "voltage_V, d_hat_V; sources and a linux64 binary)")
     return out.files
