@@ -140,3 +140,27 @@ def test_a_missing_toolchain_names_the_package(monkeypatch, tmp_path, capsys):
         run_pil(controller="pi", gcc=shutil.which("true", path="/bin:/usr/bin"))
     assert main(["pil", "--controller", "pi"]) == 2
     assert "arm-none-eabi-gcc not found on PATH" in capsys.readouterr().err
+
+
+def test_the_pil_table_sets_the_budget_and_round_trips(scenario, capsys):
+    from tsmdob.scenario import load_scenario, scenario_from_dict, scenario_to_dict
+
+    path = scenario("pi_dob")
+    path.write_text(path.read_text() + "[pil]\nclock_mhz = 80.0\ncycles_per_instruction = 1.5\n")
+    s = load_scenario(path)
+    assert (s.pil_clock_mhz, s.pil_cycles_per_instruction) == (80.0, 1.5)
+    assert scenario_from_dict(scenario_to_dict(s)) == s
+    assert "pil" not in scenario_to_dict(load_scenario(scenario("pi")))
+    bad = path.with_name("bad.toml")
+    bad.write_text(path.read_text().replace("clock_mhz = 80.0", "clock_hz = 8e7"))
+    assert main(["pil", str(bad)]) == 2
+    assert "unknown key pil.clock_hz (allowed: clock_mhz, cycles_per_instruction)" in capsys.readouterr().err
+    bad.write_text(path.read_text().replace("clock_mhz = 80.0", "clock_mhz = -1.0"))
+    assert main(["pil", str(bad)]) == 2
+    assert "pil.clock_mhz must be" in capsys.readouterr().err
+    need_toolchain()
+    path.write_text(path.read_text().replace("clock_mhz = 80.0", "clock_mhz = 0.1"))
+    assert main(["pil", str(path), "--duration", "0.001"]) == 2
+    assert "0.1 MHz: 52 instructions x 1.5 cycles" in capsys.readouterr().err
+    rep = run_pil(path, duration_s=0.001, clock_hz=80e6, echo=lambda *a: None)["pi_dob"]["budget"]
+    assert (rep["clock_hz"], rep["cycles_per_instruction"]) == (80e6, 1.5)

@@ -142,7 +142,8 @@ def cmd_pil(args) -> int:
     from .scenario.pil import run_pil
 
     run_pil(args.config, controller=args.controller, duration_s=args.duration, out_dir=args.out,
-            clock_hz=args.clock_mhz * 1e6, cycles_per_instruction=args.cycles_per_instruction,
+            clock_hz=None if args.clock_mhz is None else args.clock_mhz * 1e6,
+            cycles_per_instruction=args.cycles_per_instruction,
             overwrite=args.overwrite)
     return 0
 
@@ -573,10 +574,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the scenario's)")
     sp.add_argument("--out", default=None, help="output folder for pil.json, the per-sample CSVs and the firmware "
                     "(default: write nothing)")
-    sp.add_argument("--clock-mhz", type=float, default=DEFAULT_CLOCK_HZ / 1e6,
-                    help="the processor clock the instruction budget is stated at, MHz")
-    sp.add_argument("--cycles-per-instruction", type=float, default=DEFAULT_CYCLES_PER_INSTRUCTION,
-                    help="cycles assumed per executed instruction for the budget (QEMU counts instructions)")
+    sp.add_argument("--clock-mhz", type=float, default=None,
+                    help=f"the processor clock the instruction budget is stated at, MHz (default: the scenario's "
+                    f"pil.clock_mhz, else {DEFAULT_CLOCK_HZ / 1e6:g})")
+    sp.add_argument("--cycles-per-instruction", type=float, default=None,
+                    help="cycles assumed per executed instruction for the budget, QEMU counting instructions "
+                    f"(default: the scenario's pil.cycles_per_instruction, else {DEFAULT_CYCLES_PER_INSTRUCTION:g})")
     add_overwrite_argument(sp)
 
     sp = cmd("simulate", "simulate a scenario from a TOML file", cmd_simulate)

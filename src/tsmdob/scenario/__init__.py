@@ -17,8 +17,9 @@ prediction of ``tsmdob analyze``), a ``[nominal]`` table (the nominal plant's pa
 sections and ``name``; or ``simulation.nominal = "<preset>"``), an ``[uncertainty]`` table
 (``name = [lower, upper]`` for names of ``tsmdob.robust.PHYSICAL_PARAMETERS`` and
 ``PLANT_PARAMETERS``: the box ``tsmdob analyze`` and ``tsmdob sweep`` use instead of the
-plant-nominal span widened by the margin; ``tsmdob identify --scenario`` writes one) and a
-``[sampling]`` table::
+plant-nominal span widened by the margin; ``tsmdob identify --scenario`` writes one), a
+``[pil]`` table (``clock_mhz``, default 168, and ``cycles_per_instruction``, default 2: the
+instruction budget of ``tsmdob pil``) and a ``[sampling]`` table::
 
     [simulation]
     controller = "compare"     # a registered controller (open_loop | pi | pi_dob), a list

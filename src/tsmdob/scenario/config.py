@@ -44,6 +44,10 @@ def _nominal_from(sim: dict, data: dict, source: str):
         raise ConfigError(str(exc).replace("section [", "section [nominal.")) from None
 
 
+#: the keys of the [pil] table (tsmdob pil's instruction budget)
+PIL_KEYS = frozenset({"clock_mhz", "cycles_per_instruction"})
+
+
 def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
     """Build a :class:`Scenario` from the tables of a scenario file.
 
@@ -52,7 +56,7 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
     data : dict
         The file's tables: ``[simulation]`` (or ``simulation.plant`` naming a preset),
         the parameter sections, and optionally ``[reference]``, ``[nominal]``,
-        ``[sampling]``, ``[disturbance]``, ``[analysis]`` and ``[uncertainty]``.
+        ``[sampling]``, ``[disturbance]``, ``[analysis]``, ``[uncertainty]`` and ``[pil]``.
         Not modified.
     source : str
         The file's name, used in error messages and as the scenario's name (its stem).
@@ -83,7 +87,14 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         uncertainty = data.pop("uncertainty", None)
         if not isinstance(analysis, dict) or set(analysis) - {"operating_point_N"}:
             raise ConfigError(f"[analysis] takes only operating_point_N, got {analysis!r}")
-        known = {"simulation", "reference", "sampling", "disturbance", "analysis", "nominal", "uncertainty",
+        pil = data.pop("pil", {})
+        if not isinstance(pil, dict):
+            raise ConfigError(f"[pil] must be a table, got {pil!r}")
+        unknown = sorted(set(pil) - PIL_KEYS)
+        if unknown:
+            raise ConfigError(f"unknown key pil.{unknown[0]} (allowed: {', '.join(sorted(PIL_KEYS))})")
+        analysis.update({f"pil_{k}": x for k, x in pil.items()})
+        known = {"simulation", "reference", "sampling", "disturbance", "analysis", "nominal", "uncertainty", "pil",
                  *PARAM_SECTIONS}
         unknown = sorted(set(data) - known)
         if unknown:
@@ -155,4 +166,7 @@ def scenario_to_dict(s: Scenario) -> dict:
         out["uncertainty"] = {k: list(b) for k, b in s.uncertainty.items()}
     if s.operating_point_N is not None:
         out["analysis"] = {"operating_point_N": s.operating_point_N}
+    pil = {k: getattr(s, f"pil_{k}") for k in sorted(PIL_KEYS)}
+    if pil != {k: getattr(Scenario, f"pil_{k}") for k in sorted(PIL_KEYS)}:
+        out["pil"] = pil
     return out

@@ -73,6 +73,10 @@ class Scenario:
     uncertainty : dict or None
         An explicit box, parameter name -> (lower, upper) in SI units; None: the box
         spanned by the plant and the nominal, widened by ``uncertainty_margin``.
+    pil_clock_mhz, pil_cycles_per_instruction : float
+        For ``tsmdob pil`` (``[pil]`` table ``clock_mhz``, ``cycles_per_instruction``): the
+        processor clock, MHz, and the cycles per executed instruction the instruction budget
+        is stated at (defaults 168 and 2).
     name : str
         The scenario's name (a file's stem), used for output files.
     """
@@ -99,6 +103,8 @@ class Scenario:
     #: PHYSICAL_PARAMETERS / PLANT_PARAMETERS (e.g. from ``tsmdob identify``); None: the box
     #: spanned by the plant and the nominal, widened by the margin
     uncertainty: dict | None = None
+    pil_clock_mhz: float = 168.0  # tsmdob pil: the clock the instruction budget is stated at
+    pil_cycles_per_instruction: float = 2.0  # ... and the cycles assumed per executed instruction
     name: str = field(default="scenario", compare=False)
 
     def __post_init__(self):
@@ -154,6 +160,9 @@ class Scenario:
                 box[name] = (v.real(f"uncertainty.{name}[0]", pair[0]), v.real(f"uncertainty.{name}[1]", pair[1]))
             object.__setattr__(self, "uncertainty", box)
             self.physical_uncertainty()  # validates the names and the intervals
+        object.__setattr__(self, "pil_clock_mhz", v.positive("pil.clock_mhz", self.pil_clock_mhz))
+        object.__setattr__(self, "pil_cycles_per_instruction", v.positive("pil.cycles_per_instruction",
+                                                                          self.pil_cycles_per_instruction))
         if self.sampling is not None and "open_loop" in self.controller_names:
             raise ValueError("simulation.controller = 'open_loop' cannot be combined with [sampling]")
 

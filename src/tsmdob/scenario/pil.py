@@ -30,12 +30,13 @@ from .runner import controller_metrics
 
 __all__ = ["run_pil", "format_pil", "DEFAULT_CLOCK_HZ", "DEFAULT_CYCLES_PER_INSTRUCTION"]
 
-#: the clock the budget is stated at (an STM32F4-class Cortex-M4F), Hz
-DEFAULT_CLOCK_HZ = 168e6
+#: the clock the budget is stated at unless the scenario's [pil] table sets one (an
+#: STM32F4-class Cortex-M4F), Hz
+DEFAULT_CLOCK_HZ = Scenario.pil_clock_mhz * 1e6
 #: cycles per executed instruction assumed for the budget: Cortex-M4 ALU and single-precision
 #: FPU instructions take 1 cycle, loads 2, taken branches 2-4, VDIV 14; 2 is on the safe side
 #: for this code (QEMU counts instructions, not cycles)
-DEFAULT_CYCLES_PER_INSTRUCTION = 2.0
+DEFAULT_CYCLES_PER_INSTRUCTION = Scenario.pil_cycles_per_instruction
 
 
 class _Recorder:
@@ -81,7 +82,7 @@ def _select(s: Scenario, controller) -> dict:
 
 
 def run_pil(scenario=None, *, controller: str | None = None, duration_s: float | None = None, out_dir=None,
-            clock_hz: float = DEFAULT_CLOCK_HZ, cycles_per_instruction: float = DEFAULT_CYCLES_PER_INSTRUCTION,
+            clock_hz: float | None = None, cycles_per_instruction: float | None = None,
             overwrite: bool = False, gcc: str | None = None, qemu: str | None = None, echo=print) -> dict:
     """Run the scenario's controller(s) on an emulated Cortex-M4F in closed loop with the
     plant, and the same run with the Python controller; compare them.
@@ -102,10 +103,12 @@ def run_pil(scenario=None, *, controller: str | None = None, duration_s: float |
         measurement, instructions; and the Python run's voltage and measurement), the run
         (``<name>/pil_run.csv``, ``<name>/python_run.csv``) and the firmware sources and ELF
         (``<name>/firmware/``). None: write nothing.
-    clock_hz : float, default 168e6
-        The processor clock the instruction budget is stated at.
-    cycles_per_instruction : float, default 2.0
-        Cycles assumed per executed instruction for the budget.
+    clock_hz : float, optional
+        The processor clock the instruction budget is stated at, Hz (default: the scenario's
+        ``pil.clock_mhz``, 168 MHz unless set).
+    cycles_per_instruction : float, optional
+        Cycles assumed per executed instruction for the budget (default: the scenario's
+        ``pil.cycles_per_instruction``, 2 unless set).
     overwrite : bool, default False
         Replace another run's outputs in ``out_dir``.
     gcc, qemu : str, optional
@@ -128,8 +131,9 @@ def run_pil(scenario=None, *, controller: str | None = None, duration_s: float |
     """
     s = paper_scenario() if scenario is None else scenario if isinstance(scenario, Scenario) \
         else load_scenario(scenario)
-    clock_hz = v.positive("clock_hz (--clock-mhz)", clock_hz)
-    cpi = v.positive("cycles_per_instruction", cycles_per_instruction)
+    clock_hz = s.pil_clock_mhz * 1e6 if clock_hz is None else v.positive("clock_hz (--clock-mhz)", clock_hz)
+    cpi = s.pil_cycles_per_instruction if cycles_per_instruction is None else v.positive(
+        "cycles_per_instruction (--cycles-per-instruction)", cycles_per_instruction)
     if duration_s is not None:
         s = dataclasses.replace(s, duration_s=v.positive("duration_s (--duration)", duration_s))
     ctrls = _select(s, controller)
@@ -154,7 +158,7 @@ def run_pil(scenario=None, *, controller: str | None = None, duration_s: float |
                             f"sampling.sample_time_s = {Ts:g} s is shorter than {key}'s step on the Cortex-M4F at "
                             f"{clock_hz / 1e6:g} MHz: {n} instructions x {cpi:g} cycles = "
                             f"{n * cpi / clock_hz * 1e6:.3g} us; lengthen the sample time or raise the clock "
-                            "(--clock-mhz)")
+                            "(--clock-mhz, pil.clock_mhz)")
                 rec = _Recorder(key, target, DiscreteController.build(ctrl, sampling), check)
                 runs["pil"] = (_simulate(s, rec, sampling), rec)
             rec = _Recorder(key, DiscreteController.build(ctrl, sampling))
