@@ -129,6 +129,25 @@ def cmd_export_c(args) -> int:
     return 0
 
 
+def cmd_export_fmu(args) -> int:
+    """``tsmdob export-fmu FILE``: the scenario's sampled-data controller as an FMI 2.0 co-simulation FMU."""
+    from .scenario import export_controller_fmu
+
+    export_controller_fmu(Path(args.config), Path(args.out), overwrite=args.overwrite)
+    return 0
+
+
+def cmd_pil(args) -> int:
+    """``tsmdob pil [FILE]``: the controller on an emulated Cortex-M4F in closed loop with the plant."""
+    from .scenario.pil import run_pil
+
+    run_pil(args.config, controller=args.controller, duration_s=args.duration, out_dir=args.out,
+            clock_hz=None if args.clock_mhz is None else args.clock_mhz * 1e6,
+            cycles_per_instruction=args.cycles_per_instruction,
+            overwrite=args.overwrite)
+    return 0
+
+
 def cmd_sweep(args) -> int:
     """``tsmdob sweep``: a Monte Carlo sweep (or ``replay DIR SAMPLE_ID``), with its summary and plots."""
     from . import sweep as sw
@@ -535,6 +554,32 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
     sp.add_argument("--out", required=True, help="output folder")
     sp.add_argument("--float", action="store_true", help="single precision (default double)")
+    add_overwrite_argument(sp)
+
+    sp = cmd("export-fmu", "write the sampled-data controller as an FMI 2.0 co-simulation FMU (sources and a "
+             "Linux x86-64 binary)", cmd_export_fmu)
+    sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
+    sp.add_argument("--out", required=True, help="output folder (one tsmdob_<controller>.fmu per controller)")
+    add_overwrite_argument(sp)
+
+    from .scenario.pil import DEFAULT_CLOCK_HZ, DEFAULT_CYCLES_PER_INSTRUCTION
+
+    sp = cmd("pil", "processor-in-the-loop: the float C controller on an emulated Cortex-M4F (QEMU mps2-an386) "
+             "in closed loop with the plant, against the Python controller", cmd_pil)
+    sp.add_argument("config", nargs="?", default=None,
+                    help=SCENARIO_HELP + "; default: the reproduce scenario. Its [sampling] table sets T_s "
+                    "(default 10 kHz, ZOH)")
+    sp.add_argument("--controller", default=None, help="a registered exportable controller to run instead of "
+                    "the scenario's (pi, pi_dob, p_dob, ...)")
+    sp.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the scenario's)")
+    sp.add_argument("--out", default=None, help="output folder for pil.json, the per-sample CSVs and the firmware "
+                    "(default: write nothing)")
+    sp.add_argument("--clock-mhz", type=float, default=None,
+                    help=f"the processor clock the instruction budget is stated at, MHz (default: the scenario's "
+                    f"pil.clock_mhz, else {DEFAULT_CLOCK_HZ / 1e6:g})")
+    sp.add_argument("--cycles-per-instruction", type=float, default=None,
+                    help="cycles assumed per executed instruction for the budget, QEMU counting instructions "
+                    f"(default: the scenario's pil.cycles_per_instruction, else {DEFAULT_CYCLES_PER_INSTRUCTION:g})")
     add_overwrite_argument(sp)
 
     sp = cmd("simulate", "simulate a scenario from a TOML file", cmd_simulate)
