@@ -186,7 +186,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
            popsize: int | None = None, local_maxfev: int | None = None, margin: float | None = None,
            screen_samples: int | None = None, verify_samples: int | None = None,
            verify_step_s: float | None = None, keep_failing: bool = False, weights: str | None = None,
-           pareto: bool | None = None, echo=print, progress=sys.stderr, overwrite: bool = False) -> DesignResult:
+           pareto: bool | None = None, echo=print, progress="stderr", overwrite: bool = False) -> DesignResult:
     """Tune ``structure`` (a key of :data:`STRUCTURES`) for the scenario ``config`` (a file
     with optional ``[sweep]``, ``[compare]`` and ``[design]`` tables, a Scenario, or None
     for the paper's) over ``samples`` plants of its uncertainty set. With ``out_dir``,
@@ -200,7 +200,8 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     the search, all three tests on the full plant at a converged step); the first that
     passes is the result. When none passes, the result's ``verified`` is False and no
     ``tuned.toml`` is written (with ``keep_failing``, the best is written as
-    ``unverified.toml``, labelled as failing).
+    ``unverified.toml``, labelled as failing). ``progress`` is a stream for the search's
+    progress lines, ``"stderr"`` (the process's stderr when it writes) or None.
 
     The score weighs the tests' metrics (:mod:`tsmdob.design.objectives`: ``weights`` as
     ``"tracking=1,disturbance=0.5"`` over the table's ``weight_*`` keys; tracking alone by
@@ -330,9 +331,10 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
 
     def report_progress(xk, convergence=None):
         best = min(h["score"] for h in history)
-        if progress is not None:
-            progress.write(f"  {len(history)} evaluations, best score {best:.5g}\n")
-            progress.flush()
+        stream = sys.stderr if progress == "stderr" else progress  # looked up now, not at import
+        if stream is not None:
+            stream.write(f"  {len(history)} evaluations, best score {best:.5g}\n")
+            stream.flush()
 
     # the scenario's own gains start the search, so the design is never worse than them
     x0 = np.clip(np.log10([max(getattr(scn.params.controller, n), 10.0 ** lo[k]) for k, n in enumerate(names)]),

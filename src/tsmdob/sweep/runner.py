@@ -68,7 +68,10 @@ def run_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     return rows
 
 
-def _progress(done, total, t0, stream=sys.stderr):
+def _progress(done, total, t0, stream=None):
+    # the stream is looked up at each call: a default bound at import would keep whatever
+    # sys.stderr was then (a test's closed capture, a replaced stream)
+    stream = sys.stderr if stream is None else stream
     if not stream.isatty():
         return
     el = time.perf_counter() - t0
