@@ -9,9 +9,10 @@ What it does:
 1. a virtual environment of its own (``.mutation-venv``, made once): the project's test
    dependencies and mutmut, with tsmdob itself *uninstalled*, so the tests import the
    mutated copy mutmut puts on ``sys.path`` and never an installed tsmdob;
-2. a scratch copy of ``src/``, ``tests/`` and ``pyproject.toml`` whose ``[tool.mutmut]``
-   mutates only MODULE and selects its covering tests (:data:`COVERING_TESTS`, or
-   ``--tests``);
+2. a copy of ``src/``, ``tests/`` and ``pyproject.toml`` in ``.mutation-work/MODULE``
+   whose ``[tool.mutmut]`` mutates only MODULE and selects its covering tests
+   (:data:`COVERING_TESTS`, or ``--tests``); it is kept, so ``mutmut show NAME`` and
+   ``mutmut browse`` work there afterwards and a re-run only re-tests what changed;
 3. ``mutmut run``, then ``mutmut results``: it prints killed / survived / not reached
    and the score, killed / (mutants - equivalent), where the equivalent mutants are the
    ones listed in ``tools/mutation_equivalents.toml`` with one line on why each cannot be
@@ -29,12 +30,12 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV = ROOT / ".mutation-venv"
+WORK = ROOT / ".mutation-work"
 EQUIVALENTS = ROOT / "tools" / "mutation_equivalents.toml"
 
 #: module (under src/tsmdob, without .py) -> the test files that cover it
@@ -70,7 +71,9 @@ def equivalents(module: str) -> dict:
 
 def scratch_copy(module: str, tests: list[str], where: Path) -> Path:
     """A copy of the project in ``where`` whose [tool.mutmut] mutates ``module`` alone."""
+    where.mkdir(parents=True, exist_ok=True)
     for name in ("src", "tests"):
+        shutil.rmtree(where / name, ignore_errors=True)
         shutil.copytree(ROOT / name, where / name, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
     text = (ROOT / "pyproject.toml").read_text()
     text = re.sub(r"\n\[tool\.mutmut\].*?(?=\n\[|\Z)", "", text, flags=re.S)
@@ -98,6 +101,8 @@ def main(argv=None) -> int:
     ap.add_argument("module", help=f"a module under src/tsmdob, e.g. {', '.join(COVERING_TESTS)}")
     ap.add_argument("--tests", nargs="+", default=None, help="test files or node ids (default: COVERING_TESTS)")
     ap.add_argument("--max-children", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--only", nargs="+", default=(), metavar="MUTANT",
+                    help="mutant names or globs to run, e.g. 'tsmdob.capstan.x_output_tension*'")
     args = ap.parse_args(argv)
     module = args.module.removesuffix(".py").removeprefix("src/tsmdob/").removeprefix("tsmdob/")
     if not (ROOT / "src" / "tsmdob" / f"{module}.py").exists():
@@ -109,13 +114,13 @@ def main(argv=None) -> int:
         ap.error(f"module {args.module!r} has no covering tests in COVERING_TESTS; give --tests")
     py = _venv_python()
     mutmut = [str(py), "-m", "mutmut"]
-    with tempfile.TemporaryDirectory(prefix="tsmdob-mutation-") as tmp:
-        work = scratch_copy(module, tests, Path(tmp))
-        env = {k: val for k, val in os.environ.items() if k != "PYTHONPATH"}
-        env["MPLBACKEND"] = "Agg"
-        subprocess.run([*mutmut, "run", "--max-children", str(args.max_children)], cwd=work, env=env, check=False)
-        res = subprocess.run([*mutmut, "results", "--all", "true"], cwd=work, env=env, capture_output=True,
-                             text=True, check=False)
+    work = scratch_copy(module, tests, WORK / module.replace("/", "."))
+    env = {k: val for k, val in os.environ.items() if k != "PYTHONPATH"}
+    env["MPLBACKEND"] = "Agg"
+    subprocess.run([*mutmut, "run", "--max-children", str(args.max_children), *args.only], cwd=work, env=env,
+                   check=False)
+    res = subprocess.run([*mutmut, "results", "--all", "true"], cwd=work, env=env, capture_output=True,
+                         text=True, check=False)
     statuses = parse_results(res.stdout)
     eq = equivalents(module)
     counts = {}
@@ -130,6 +135,8 @@ def main(argv=None) -> int:
     print(f"score: killed / (mutants - equivalent) = {killed} / {denominator} = {score:.1%}")
     for name in survivors:
         print(f"  survived: {name}")
+    if survivors:
+        print(f"see one: cd {work} && {VENV}/bin/python -m mutmut show NAME")
     return 0
 
 
