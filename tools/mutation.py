@@ -40,7 +40,8 @@ EQUIVALENTS = ROOT / "tools" / "mutation_equivalents.toml"
 
 #: module (under src/tsmdob, without .py) -> the test files that cover it
 COVERING_TESTS = {
-    "capstan": ["tests/test_capstan.py", "tests/test_capstan_closed_forms.py"],
+    # stall_check and required_motor_torque are exercised by tests/test_params.py
+    "capstan": ["tests/test_capstan.py", "tests/test_capstan_closed_forms.py", "tests/test_params.py"],
     "sim/metrics": ["tests/sim/test_metrics.py"],
     "params/validate": ["tests/test_params.py"],
     "control/qfilter": ["tests/control", "tests/robust/test_theorem1.py"],
