@@ -12,7 +12,8 @@ A controller has
   ``sampled_controller(settings)`` for the sampled loop, whether it adds a
   ``feedforward_voltage(t, r)``, whether its loop has a DOB (the certificate is then
   Theorem 1's), whether ``export-c`` can write it as C99, and the ``[controller]``
-  parameters ``tsmdob design`` may tune;
+  parameters ``tsmdob design`` may tune, and the measurements its sampled form reads
+  (:data:`MEASUREMENTS`; default the distal force alone);
 * ``loop()``: the loop the certificates need (:class:`LoopParts`: the outer controller
   C(s), and with a DOB its Q and P_n), or None for a controller without a loop to certify
   (open loop, a feedforward alone).
@@ -30,7 +31,16 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 from .dob import ControllerSS
 
-__all__ = ["Capabilities", "LoopParts", "Controller", "capabilities_of", "loop_of"]
+__all__ = ["Capabilities", "LoopParts", "Controller", "capabilities_of", "loop_of", "MEASUREMENTS"]
+
+#: What the sampled-data loop can measure at each sample (:func:`tsmdob.sim.simulate_sampled`):
+#: ``force_N`` the distal load cell's F_ext (delayed, noisy, quantised as ``[sampling]`` says);
+#: ``motor_angle_rad`` theta_l, the motor pulley's angle (load side of the gearbox) read from the
+#: motor-shaft encoder (``sampling.encoder_counts_per_rev``, quantised at the sample instants);
+#: ``motor_speed_rad_per_s`` omega_l estimated from that encoder (a filtered difference,
+#: :class:`tsmdob.control.sensors.SpeedEstimator`; never the simulator's true speed);
+#: ``current_A`` the armature current i_a (an ideal sensor).
+MEASUREMENTS = ("force_N", "motor_angle_rad", "motor_speed_rad_per_s", "current_A")
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,15 @@ class Capabilities:
         ``export-c`` can write it as C99 (linear, with discrete blocks).
     tunable : tuple of str
         The :class:`tsmdob.params.Controller` fields ``tsmdob design`` may tune.
+    measurements : tuple of str
+        What its sampled form reads, in this order, from :data:`MEASUREMENTS` (default
+        ``("force_N",)``). A force-only controller's ``step(r, y)`` gets the force as a float;
+        any other gets ``y`` as a numpy array of these measurements in this order.
+
+    Raises
+    ------
+    ValueError
+        If ``measurements`` is empty, repeats a name or names one not in :data:`MEASUREMENTS`.
     """
 
     continuous: bool = True
@@ -63,6 +82,25 @@ class Capabilities:
     dob: bool = False
     exportable: bool = False
     tunable: tuple[str, ...] = ()
+    measurements: tuple[str, ...] = ("force_N",)
+
+    def __post_init__(self):
+        m = self.measurements
+        if isinstance(m, str) or not isinstance(m, tuple | list) or not m:
+            raise ValueError(f"capabilities.measurements must be a non-empty tuple of {', '.join(MEASUREMENTS)}, "
+                             f"got {m!r}")
+        for name in m:
+            if name not in MEASUREMENTS:
+                raise ValueError(f"capabilities.measurements: unknown measurement {name!r} "
+                                 f"(known: {', '.join(MEASUREMENTS)})")
+        if len(set(m)) != len(m):
+            raise ValueError(f"capabilities.measurements must not repeat a measurement, got {m!r}")
+        object.__setattr__(self, "measurements", tuple(m))
+
+    @property
+    def force_only(self) -> bool:
+        """Whether the sampled form reads the distal force alone (``step(r, y)`` with a float y)."""
+        return self.measurements == ("force_N",)
 
 
 class LoopParts(NamedTuple):

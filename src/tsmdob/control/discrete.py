@@ -61,8 +61,15 @@ def dob_blocks(polys, q, sample_time_s: float, method: str) -> dict:
 
 @dataclass(frozen=True)
 class SampledSettings:
-    """How the controller meets the hardware. Defaults: 10 kHz, ZOH, no delay, no noise,
-    no quantisation, no voltage limit."""
+    """How the controller meets the hardware. Defaults: 10 kHz, ZOH, no delay, no force
+    noise, no force quantisation, no voltage limit; a 4096-count motor-shaft encoder and
+    the bare difference for the speed (read only by controllers that declare the motor
+    measurements, :data:`tsmdob.control.contract.MEASUREMENTS`).
+
+    ``encoder_counts_per_rev`` counts per revolution of the motor shaft (before the
+    gearbox; 0: an ideal angle sensor) and ``speed_filter_time_constant_s`` is tau_w of the
+    speed estimator's low-pass (:mod:`tsmdob.control.sensors`; 0: none). ``delay_samples``
+    delays every measurement alike."""
 
     sample_time_s: float = 1e-4
     method: str = "zoh"
@@ -72,6 +79,8 @@ class SampledSettings:
     adc_resolution_N: float = 0.0  # 0: no quantisation
     v_max_V: float = math.inf
     anti_windup: bool = True
+    encoder_counts_per_rev: int = 4096  # 0: an ideal angle sensor
+    speed_filter_time_constant_s: float = 0.0  # tau_w; 0: the bare difference
 
     def __post_init__(self):
         object.__setattr__(self, "sample_time_s", v.positive("sampling.sample_time_s", self.sample_time_s))
@@ -85,6 +94,10 @@ class SampledSettings:
         object.__setattr__(self, "v_max_V", vm)
         if not isinstance(self.anti_windup, bool):
             raise ValueError(f"sampling.anti_windup must be true or false, got {self.anti_windup!r}")
+        object.__setattr__(self, "encoder_counts_per_rev",
+                           v.whole("sampling.encoder_counts_per_rev", self.encoder_counts_per_rev, 0))
+        object.__setattr__(self, "speed_filter_time_constant_s",
+                           v.nonnegative("sampling.speed_filter_time_constant_s", self.speed_filter_time_constant_s))
 
 
 @dataclass

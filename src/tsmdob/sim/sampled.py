@@ -14,8 +14,11 @@ import time as _time
 
 import numpy as np
 
+from ..control.contract import capabilities_of
 from ..control.discrete import METHODS, DiscreteController, SampledSettings, sampled_controller
 from ..control.dob import zero_controller
+from ..control.registry import resolve_controller
+from ..control.sensors import SpeedEstimator, encoder_resolution_rad, quantise_angle
 from ..kernels.layout import DIAG, INP, INPUTS, N_DIAG
 from ..params import validate as v
 from .engine import (
@@ -78,11 +81,22 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
         (``measurement_N``) to the force the sampler reads. Sensor noise belongs to
         ``settings.noise_std_N`` here.
 
+    Measurements: a controller reads what its capabilities declare
+    (``Capabilities.measurements``, :data:`tsmdob.control.contract.MEASUREMENTS`). A
+    force-only controller (today's) gets ``step(r, y)`` with the force as a float; any
+    other gets ``y`` as an array in its declared order: the force as above, the motor
+    pulley's angle theta_l read from the motor-shaft encoder at the sample instant
+    (``settings.encoder_counts_per_rev``, floor-quantised), the speed estimated from that
+    reading (:class:`tsmdob.control.sensors.SpeedEstimator`, never the simulator's speed)
+    and the armature current (ideal). ``settings.delay_samples`` delays them all alike.
+
     Returns
     -------
     SimulationResult
         The channels of :func:`~tsmdob.sim.simulate` and ``measurement`` (the controller's
-        input, held between samples, N), with ``meta["saturated_fraction"]``,
+        force input, held between samples, N); for a controller that reads the encoder also
+        ``encoder_angle`` (rad) and ``speed_estimate`` (rad/s), held between samples; with
+        ``meta["saturated_fraction"]``,
         ``meta["rms_voltage_noise_V"]`` and ``meta["rms_force_noise_N"]`` (std of the
         sample-to-sample change of u and of the true F_ext / sqrt 2: white noise in full, a
         deterministic signal by about T_s |d/dt|; compare with a noise-free run to separate
@@ -119,12 +133,23 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     if disturbance is not None and disturbance.noise_std_N > 0:
         raise ValueError("disturbance.noise_std_N is for continuous runs; with [sampling] give the sensor noise "
                          "as sampling.noise_std_N")
-    ctrl = sampled_controller(controller, settings, params, nominal)
+    ctrl_obj = resolve_controller(controller, params, nominal)
+    measured = capabilities_of(ctrl_obj).measurements
+    force_only = measured == ("force_N",)
+    ctrl = sampled_controller(ctrl_obj, settings, params, nominal)
     # the plant over one sample, driven by its voltage input alone
     prep = prepare(params, zero_controller(), 0.0, Ts, coupling=coupling, step_s=h, output_dt_s=h, nominal=nominal)
     out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
     every = _divisor_at_most(n_chunk, int(round(out_dt / h)))
     prep = with_steps(prep, n_chunk, every)
+    motor = [m for m in measured if m != "force_N"]
+    shaft = [m for m in motor if m != "current_A"]
+    if shaft and "theta" not in prep.model.channels:
+        raise ValueError(f"controller {ctrl.kind!r} reads {', '.join(shaft)}, which the {coupling!r} coupling does "
+                         f"not have (its motor shaft does not move); use coupling='dynamic'")
+    lay = prep.model.layout(prep.nc) if motor else None
+    encoder_step = encoder_resolution_rad(settings.encoder_counts_per_rev, params.motor.gear_ratio)
+    speed = SpeedEstimator(Ts, settings.speed_filter_time_constant_s)
     rows_per_chunk = n_chunk // every
     level = 1
     rec = prep.record_buffer(level, n_samples * rows_per_chunk + 2)
@@ -134,7 +159,10 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     rng = np.random.default_rng(settings.noise_seed)
     noise = rng.normal(0.0, settings.noise_std_N, n_samples) if settings.noise_std_N > 0 else np.zeros(n_samples)
     u_hold = prep.model.holding_voltage()
-    history = [0.0] * settings.delay_samples
+    # what the sensors see: (F_ext, theta_l, i_a); F_ext reads 0 before the first sample
+    history = ([(0.0, float(state[lay.theta]), float(state[lay.i]))] if motor else [(0.0,)]) * settings.delay_samples
+    ang_log = np.empty(n_samples) if motor else None
+    spd_log = np.empty(n_samples) if motor else None
     meas = np.empty(n_samples)
     u_log = np.empty(n_samples)
     f_log = np.empty(n_samples)
@@ -151,11 +179,20 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     for kk in range(n_samples):
         y_now = prep.model.force_from_state(state, prep.nc)
         f_log[kk] = y_now
-        history.append(y_now)
-        y = history.pop(0) + noise[kk] + v_samples[kk]
+        history.append((y_now, float(state[lay.theta]), float(state[lay.i])) if motor else (y_now,))
+        seen = history.pop(0)
+        y = seen[0] + noise[kk] + v_samples[kk]
         if settings.adc_resolution_N > 0:
             y = settings.adc_resolution_N * round(y / settings.adc_resolution_N)
-        u, d_hat = ctrl.step(float(r_samples[kk]), y)
+        if force_only:
+            u, d_hat = ctrl.step(float(r_samples[kk]), y)
+        else:
+            theta_m = quantise_angle(seen[1], encoder_step) if motor else 0.0
+            w_hat = speed.update(theta_m) if motor else 0.0
+            ang_log[kk], spd_log[kk] = theta_m, w_hat
+            values = {"force_N": y, "motor_angle_rad": theta_m, "motor_speed_rad_per_s": w_hat,
+                      "current_A": seen[2] if motor else 0.0}
+            u, d_hat = ctrl.step(float(r_samples[kk]), np.array([values[m] for m in measured]))
         saturated += abs(u) >= settings.v_max_V
         meas[kk], u_log[kk], d_log[kk] = y, u, d_hat
         held[:, INP.voltage] = u + u_hold if disturbance is None else u + u_hold + disturbance.input_voltage(
@@ -192,8 +229,14 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
             "rms_force_noise_N": float(np.std(np.diff(f_log)) / math.sqrt(2.0)) if n_samples > 1 else 0.0,
             "newton_iterations_mean": float(diag_all[DIAG.newton_total] / max(n_samples * n_chunk, 1))}
     channels = {"reference": np.asarray(ref(time), float), "d_hat": d_log[k_idx], "measurement": meas[k_idx]}
+    units = {"measurement": "N"}
+    if motor:
+        channels.update(encoder_angle=ang_log[k_idx], speed_estimate=spd_log[k_idx])
+        units.update(encoder_angle="rad", speed_estimate="rad/s")
+        meta.update(measurements=list(measured), encoder_counts_per_rev=settings.encoder_counts_per_rev,
+                    speed_filter_time_constant_s=settings.speed_filter_time_constant_s)
     if disturbance is not None:
         channels["input_disturbance"] = disturbance.input_voltage(time)
         meta["disturbance"] = disturbance.to_dict()
-    return to_result(whole, rec, diag_all, wall, level, channels=channels, units={"measurement": "N"}, meta=meta,
+    return to_result(whole, rec, diag_all, wall, level, channels=channels, units=units, meta=meta,
                      final_state=state)
