@@ -8,7 +8,8 @@ Nothing here imports the simulation engine; :mod:`tsmdob.sim` imports this layer
 re-exports the controllers under their old names.
 """
 
-from .contract import Capabilities, Controller, LoopParts, capabilities_of, loop_of
+from .cascade import CascadePI
+from .contract import MEASUREMENTS, Capabilities, Controller, LoopParts, capabilities_of, loop_of
 from .controllers import NOMINAL_MODELS, PDOB, PI, PIDOB, OpenLoop
 from .discrete import METHODS, DiscreteController, SampledSettings, discretise, sampled_controller
 from .dob import (
@@ -48,4 +49,4 @@ __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_pl
            "branch_state", "CONTROLLERS", "ControllerEntry", "register_controller", "controller_label",
            "controller_from_name", "resolve_controller", "as_state_space",
            "SampledSettings", "DiscreteController", "METHODS", "discretise", "sampled_controller",
-           "Controller", "Capabilities", "LoopParts", "capabilities_of", "loop_of"]
+           "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of"]

@@ -356,17 +356,29 @@ class Drive:
 
 @dataclass(frozen=True)
 class Controller:
-    """PI gains (18) and Q-filter time constant (20), Table 4."""
+    """PI gains (18) and Q-filter time constant (20), Table 4; the velocity cascade's four
+    gains (``cascade_pi``, :mod:`tsmdob.control.cascade`; 0 unless set, written to TOML
+    only when set)."""
 
     proportional_gain_V_per_N: float  # k_P
     integral_gain_V_per_Ns: float  # k_I
     q_time_constant_s: float  # tau
+    force_to_speed_proportional_gain_rad_per_Ns: float = 0.0  # K_Pf, speed command per N of force error
+    force_to_speed_integral_gain_rad_per_Ns2: float = 0.0  # K_If
+    speed_proportional_gain_Vs_per_rad: float = 0.0  # K_Pw, V per rad/s of speed error
+    speed_integral_gain_V_per_rad: float = 0.0  # K_Iw
+    speed_feedforward_rad_per_N: float = 0.0  # K_ff, speed command per N/s of reference rate
 
     def __post_init__(self):
         _coerce(self, "controller", {
             "proportional_gain_V_per_N": v.nonnegative,
             "integral_gain_V_per_Ns": v.nonnegative,
             "q_time_constant_s": v.positive,
+            "force_to_speed_proportional_gain_rad_per_Ns": v.nonnegative,
+            "force_to_speed_integral_gain_rad_per_Ns2": v.nonnegative,
+            "speed_proportional_gain_Vs_per_rad": v.nonnegative,
+            "speed_integral_gain_V_per_rad": v.nonnegative,
+            "speed_feedforward_rad_per_N": v.nonnegative,
         })
 
 

@@ -1,0 +1,292 @@
+"""The velocity cascade for the dynamic coupling: an inner PI on the motor pulley's
+estimated speed, an outer PI on the distal force (``cascade_pi``).
+
+    omega_ref = K_Pf e_F + K_If int e_F + K_ff dr/dt,   e_F = r - F_ext  (outer, rad/s)
+    v_m       = K_Pw e_w + K_Iw int e_w,   e_w = omega_ref - omega_hat  (inner, V)
+
+omega_hat is the speed estimated from the motor-shaft encoder
+(:mod:`tsmdob.control.sensors`), so the controller reads two measurements
+(``force_N``, ``motor_speed_rad_per_s``) and runs in the sampled-data loop only
+(:func:`tsmdob.sim.simulate_sampled`; the continuous engine passes the force alone). The
+reference-rate feedforward K_ff dr/dt (K_ff = 1/g of the design model below: the speed
+that raises the force at the reference's rate; dr/dt as the reference's backward
+difference at the samples) lets a force loop slower than the reference track it. This
+is the cascade rig builders put around a servo motor (speed loop inside, force loop
+outside: the velocity-sourced force control of series-elastic actuators, Pratt and
+Williamson 1995, Wyeth 2006): the inner loop damps the motor-on-tendon mode that a
+force-only loop must get past.
+
+Tuning by pole placement (:func:`place_cascade_poles`) on the design model of
+:func:`reduced_shaft_model`: the dynamic coupling's model of
+:func:`tsmdob.control.plant_tf.dynamic_model_polys` (the shaft (2) on one tendon spring
+K = k/(f + 1), T_out = e^-lambda T_in, F = (rho_r/h) T_out) with the armature's
+inductance neglected (L_a/R_a = 69 us, below the design's time scales):
+
+    J theta'' + c theta' + K_th theta = b v_m,   F = g theta,
+    c = B + eta n_g^2 K_t K_e / R_a,  b = eta n_g K_t / R_a,  K_th = rho_l^2 K,
+    g = e^-lambda (rho_r/h) K rho_l.
+
+With the cascade the closed loop's characteristic polynomial is
+
+    s^2 (J s^2 + c s + K_th) + b (K_Pw s + K_Iw)(s^2 + g K_Pf s + g K_If),
+
+four gains for four coefficients: given the four poles, K_Pw follows from s^3, and
+K_Iw, K_Pf, K_If from the cubic in K_Pf of the rest (the root with all gains positive).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from ..params import validate as v
+from ..params.groups import TSMParams
+from .contract import Capabilities
+from .discrete import discretise
+from .registry import check_options, register_controller
+
+__all__ = ["CascadePI", "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
+
+_FIELDS = ("force_to_speed_proportional_gain_rad_per_Ns", "force_to_speed_integral_gain_rad_per_Ns2",
+           "speed_proportional_gain_Vs_per_rad", "speed_integral_gain_V_per_rad", "speed_feedforward_rad_per_N")
+
+
+class ShaftModel(NamedTuple):
+    """The design model J theta'' + c theta' + K_th theta = b v_m, F = g theta (SI units:
+    kg m^2, N m s/rad, N m/rad, N m/V, N/rad)."""
+
+    J: float
+    c: float
+    K_th: float
+    b: float
+    g: float
+
+    def plant(self):
+        """python-control state space, states (theta_l, omega_l), input v_m, outputs (F_ext, omega_l)."""
+        import control
+
+        A = [[0.0, 1.0], [-self.K_th / self.J, -self.c / self.J]]
+        B = [[0.0], [self.b / self.J]]
+        C = [[self.g, 0.0], [0.0, 1.0]]
+        return control.ss(A, B, C, np.zeros((2, 1)), inputs=["v_m"], outputs=["F_ext", "omega_l"])
+
+
+def reduced_shaft_model(p: TSMParams) -> ShaftModel:
+    """The module's design model of the plant ``p`` (the nominal plant for a design)."""
+    if not isinstance(p, TSMParams):
+        raise ValueError(f"params must be a TSMParams, got {p!r}")
+    m, t, ln = p.motor, p.tendon, p.link
+    K = t.segment_stiffness_N_per_m / (t.segments + 1)
+    kt = m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A
+    R = m.resistance_ohm
+    c = m.damping_Nms_per_rad + kt * m.gear_ratio * m.back_emf_constant_Vs_per_rad / R
+    return ShaftModel(J=m.inertia_kg_m2, c=c,
+                      K_th=ln.motor_pulley_radius_m ** 2 * K, b=kt / R,
+                      g=math.exp(-p.friction_exponent) * ln.force_per_tension * K * ln.motor_pulley_radius_m)
+
+
+def place_cascade_poles(model: ShaftModel, poles) -> tuple[float, float, float, float]:
+    """(K_Pf, K_If, K_Pw, K_Iw) that put the design model's closed-loop poles at ``poles``
+    (complex ones in conjugate pairs), by the module's characteristic polynomial.
+
+    Four poles: both loops PI (the loop is type 2 in the force: two integrators in series).
+    Three poles: the outer loop proportional (K_If = 0; the inner integrator then
+    integrates K_Pf e_F - omega, so the loop is type 1 in the force), with the cubic
+
+        J s^3 + (c + b K_Pw) s^2 + (K_th + b K_Iw + b g K_Pw K_Pf) s + b g K_Iw K_Pf.
+
+    Raises
+    ------
+    ValueError
+        If there are not three or four poles, they are not a conjugate set in the open
+        left half plane, or no choice of positive gains places them.
+    """
+    poles = np.asarray(poles, complex)
+    if poles.ndim != 1 or len(poles) not in (3, 4) or np.any(poles.real >= 0):
+        raise ValueError(f"poles must be three or four in the open left half plane, got {poles}")
+    a = np.poly(poles)
+    if np.max(np.abs(a.imag)) > 1e-9 * np.max(np.abs(a)):
+        raise ValueError(f"poles must come in conjugate pairs, got {poles}")
+    a = a.real
+    J, c, K_th, b, g = model
+    kpw = (J * a[1] - c) / b
+    beta = g * kpw
+    A2 = (J * a[2] - K_th) / b
+    candidates = []
+    if len(poles) == 3:
+        A0 = J * a[3] / (b * g)
+        for x in np.roots([beta, -A2, A0]):
+            if abs(x.imag) <= 1e-9 * max(1.0, abs(x)):
+                candidates.append((float(x.real), 0.0, kpw, A2 - beta * float(x.real)))
+    else:
+        A1, A0 = J * a[3] / (b * g), J * a[4] / (b * g)
+        for x in np.roots([beta ** 2, -2.0 * A2 * beta, A2 ** 2 + A1 * beta, kpw * A0 - A1 * A2]):
+            if abs(x.imag) <= 1e-9 * max(1.0, abs(x)):
+                kiw = A2 - beta * float(x.real)
+                candidates.append((float(x.real), A0 / kiw if kiw else -1.0, kpw, kiw))
+    ok = [gains for gains in candidates if min(gains) >= 0 and gains[0] > 0 and gains[2] > 0 and gains[3] > 0]
+    if not ok:
+        raise ValueError(f"no positive cascade gains place the poles {poles} on {model}")
+    return min(ok, key=lambda gains: gains[0] * gains[2])  # the least force-to-voltage gain
+
+
+def cascade_closed_loop(plant, gains, speed_filter_time_constant_s: float = 0.0):
+    """The continuous closed loop (python-control ``interconnect``) of ``plant`` (a state
+    space with input v_m and outputs F_ext and omega_l, in that order) and the cascade with
+    ``gains`` = (K_Pf, K_If, K_Pw, K_Iw), the speed through 1/(tau_w s + 1) (none for
+    tau_w = 0); input r (N), outputs F_ext and v_m."""
+    import control
+
+    kpf, kif, kpw, kiw = gains
+    P = control.ss(plant.A, plant.B, plant.C, plant.D, inputs=["v_m"], outputs=["F_ext", "omega_l"], name="P")
+    outer = control.tf2ss(control.tf([kpf, kif], [1.0, 0.0]))
+    inner = control.tf2ss(control.tf([kpw, kiw], [1.0, 0.0]))
+    Co = control.ss(outer.A, outer.B, outer.C, outer.D, inputs=["e_F"], outputs=["w_ref"], name="Co")
+    Ci = control.ss(inner.A, inner.B, inner.C, inner.D, inputs=["e_w"], outputs=["v_m"], name="Ci")
+    tau = float(speed_filter_time_constant_s)
+    filt = control.tf2ss(control.tf([1.0], [tau, 1.0])) if tau > 0 else control.ss([], [], [], [[1.0]])
+    Fw = control.ss(filt.A, filt.B, filt.C, filt.D, inputs=["omega_l"], outputs=["w_hat"], name="Fw")
+    sF = control.summing_junction(inputs=["r", "-F_ext"], output="e_F", name="sF")
+    sw = control.summing_junction(inputs=["w_ref", "-w_hat"], output="e_w", name="sw")
+    return control.interconnect([P, Co, Ci, Fw, sF, sw], inputs=["r"], outputs=["F_ext", "v_m"])
+
+
+@dataclass(frozen=True)
+class CascadePI:
+    """The velocity cascade of the module's docstring (registered as ``cascade_pi``).
+
+    Parameters
+    ----------
+    force_kp_rad_per_Ns : float
+        K_Pf >= 0, the outer loop's speed command per newton of force error, rad/(N s).
+    force_ki_rad_per_Ns2 : float
+        K_If >= 0, its integral gain, rad/(N s^2).
+    speed_kp_Vs_per_rad : float
+        K_Pw >= 0, the inner loop's voltage per rad/s of speed error, V s/rad.
+    speed_ki_V_per_rad : float
+        K_Iw >= 0, its integral gain, V/rad.
+    speed_feedforward_rad_per_N : float, default 0
+        K_ff >= 0, the speed command per N/s of reference rate, rad/N (1/g of the design model).
+
+    Raises
+    ------
+    ValueError
+        If a gain is negative or not a finite number.
+
+    Examples
+    --------
+    >>> CascadePI(0.01, 2.0, 3.0, 300.0).capabilities.measurements
+    ('force_N', 'motor_speed_rad_per_s')
+    """
+
+    force_kp_rad_per_Ns: float
+    force_ki_rad_per_Ns2: float
+    speed_kp_Vs_per_rad: float
+    speed_ki_V_per_rad: float
+    speed_feedforward_rad_per_N: float = 0.0
+    kind = "cascade_pi"
+    #: the sampled loop only (it reads the estimated speed); no certificate yet
+    capabilities = Capabilities(continuous=False, sampled=True, measurements=("force_N", "motor_speed_rad_per_s"))
+
+    def __post_init__(self):
+        for name in ("force_kp_rad_per_Ns", "force_ki_rad_per_Ns2", "speed_kp_Vs_per_rad", "speed_ki_V_per_rad",
+                     "speed_feedforward_rad_per_N"):
+            object.__setattr__(self, name, v.nonnegative(f"controller.{name}", getattr(self, name)))
+
+    @property
+    def gains(self) -> tuple[float, float, float, float]:
+        """(K_Pf, K_If, K_Pw, K_Iw) (the loop's gains; K_ff is outside the loop)."""
+        return (self.force_kp_rad_per_Ns, self.force_ki_rad_per_Ns2, self.speed_kp_Vs_per_rad,
+                self.speed_ki_V_per_rad)
+
+    @classmethod
+    def from_params(cls, p: TSMParams, q=None, **options) -> CascadePI:
+        """The four gains of ``p.controller`` (``q`` is accepted and unused); no options."""
+        check_options("cascade_pi", options, ())
+        if not isinstance(p, TSMParams):
+            raise ValueError(f"params must be a TSMParams, got {p!r}")
+        return cls(*(getattr(p.controller, f) for f in _FIELDS))
+
+    @classmethod
+    def by_pole_placement(cls, nominal: TSMParams, poles, *, feedforward: bool = True) -> CascadePI:
+        """The gains that put the design model of ``nominal`` at ``poles``
+        (:func:`place_cascade_poles`: three poles, a proportional outer loop; four, PI),
+        with the reference-rate feedforward K_ff = 1/g unless ``feedforward`` is false."""
+        model = reduced_shaft_model(nominal)
+        return cls(*place_cascade_poles(model, poles), 1.0 / model.g if feedforward else 0.0)
+
+    def state_space(self):
+        """None: the cascade reads the estimated speed, which the continuous engine does not pass."""
+        raise ValueError("cascade_pi reads the motor speed estimated from the encoder: it has no state-space "
+                         "form on (r, F_ext) and runs in the sampled-data loop only (give a [sampling] table, "
+                         "or call tsmdob.sim.simulate_sampled)")
+
+    def loop(self) -> None:
+        """None: the certificates of :mod:`tsmdob.robust.certify` take a force-only loop."""
+        return None
+
+    def sampled_controller(self, settings) -> CascadeSampled:
+        """The discrete cascade at ``settings.sample_time_s`` by ``settings.method``."""
+        kpf, kif, kpw, kiw = self.gains
+        Ts, method = settings.sample_time_s, settings.method
+        return CascadeSampled(discretise([kpf, kif], [1.0, 0.0], Ts, method),
+                              discretise([kpw, kiw], [1.0, 0.0], Ts, method),
+                              settings.v_max_V, settings.anti_windup, self.kind, self.speed_feedforward_rad_per_N, Ts)
+
+
+@dataclass
+class CascadeSampled:
+    """The sampled cascade: each PI discretised as a block (A, B, C, D) like
+    :class:`~tsmdob.control.discrete.DiscreteController`'s; ``step(r, [F, omega_hat])``.
+
+    Anti-windup (only while the voltage saturates, as for the other controllers): each
+    integrator is held on a sample where the voltage is saturated and its error would drive
+    it further into saturation (conditional integration)."""
+
+    outer: tuple
+    inner: tuple
+    v_max_V: float
+    anti_windup: bool
+    kind: str
+    feedforward: float = 0.0
+    sample_time_s: float = 1.0
+    state: dict = field(default_factory=dict)
+    previous_reference: float | None = None
+
+    def __post_init__(self):
+        self.reset()
+
+    def reset(self):
+        """Both integrators to zero, no previous reference."""
+        self.previous_reference = None
+        self.state = {"outer": np.zeros(self.outer[0].shape[0]), "inner": np.zeros(self.inner[0].shape[0])}
+
+    def step(self, r: float, y) -> tuple[float, float]:
+        """One sample: (applied voltage, 0) from r and y = (F_ext, omega_hat)."""
+        F, w_hat = float(y[0]), float(y[1])
+        r_prev = r if self.previous_reference is None else self.previous_reference
+        self.previous_reference = r
+        Ao, Bo, Co, Do = self.outer
+        Ai, Bi, Ci, Di = self.inner
+        st = self.state
+        e_f = r - F
+        w_ff = self.feedforward * (r - r_prev) / self.sample_time_s
+        w_ref = float((Co @ st["outer"])[0] + Do[0, 0] * e_f) + w_ff
+        e_w = w_ref - w_hat
+        u_lin = float((Ci @ st["inner"])[0] + Di[0, 0] * e_w)
+        u = min(max(u_lin, -self.v_max_V), self.v_max_V)
+        push = np.sign(u_lin - u)
+        saturated = u != u_lin
+        if not (self.anti_windup and saturated and np.sign(e_w) == push):
+            st["inner"] = Ai @ st["inner"] + Bi[:, 0] * e_w
+        if not (self.anti_windup and saturated and np.sign(e_f) == push):
+            st["outer"] = Ao @ st["outer"] + Bo[:, 0] * e_f
+        return u, 0.0
+
+
+register_controller("cascade_pi", CascadePI.from_params, label="speed/force cascade",
+                    description="inner PI on the encoder's speed estimate, outer PI on the force (dynamic coupling, "
+                                "sampled loop only)")
