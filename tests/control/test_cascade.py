@@ -67,6 +67,24 @@ def test_three_poles_give_a_proportional_outer_loop():
         place_cascade_poles(M, [-600.0] * 3)
 
 
+def test_a_proportional_inner_loop_places_three_poles_uniquely():
+    M = reduced_shaft_model(NOM)
+    poles = [-300.0, -300.0, -300.0]
+    kpf, kif, kpw, kiw = place_cascade_poles(M, poles, "pi_p")
+    assert kiw == 0.0 and min(kpf, kif, kpw) > 0
+    # python-control's transfer-function algebra: 1 + K_Pw P_w + C_f K_Pw P_F = 0
+    s = control.tf("s")
+    P_F = control.tf([M.g * M.b], [M.J, M.c, M.K_th])
+    P_w = control.tf([M.b, 0.0], [M.J, M.c, M.K_th])
+    L = control.minreal(kpw * P_w + (kpf + kif / s) * kpw * P_F, verbose=False)
+    char = np.polyadd(np.asarray(L.den[0][0]), np.asarray(L.num[0][0]))
+    np.testing.assert_allclose(char / char[0], np.poly(poles), rtol=1e-7)
+    with pytest.raises(ValueError, match="structure 'pi_p' places 3 poles"):
+        place_cascade_poles(M, POLES, "pi_p")
+    with pytest.raises(ValueError, match="structure"):
+        place_cascade_poles(M, poles, "pid")
+
+
 def test_pole_placement_refuses_what_it_cannot_place():
     M = reduced_shaft_model(NOM)
     with pytest.raises(ValueError, match="left half plane"):

@@ -48,7 +48,10 @@ from .contract import Capabilities
 from .discrete import discretise
 from .registry import check_options, register_controller
 
-__all__ = ["CascadePI", "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
+__all__ = ["CascadePI", "STRUCTURES", "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
+
+#: the cascade's structures for :func:`place_cascade_poles` (outer loop _ inner loop)
+STRUCTURES = ("pi_pi", "p_pi", "pi_p")
 
 _FIELDS = ("force_to_speed_proportional_gain_rad_per_Ns", "force_to_speed_integral_gain_rad_per_Ns2",
            "speed_proportional_gain_Vs_per_rad", "speed_integral_gain_V_per_rad", "speed_feedforward_rad_per_N")
@@ -88,15 +91,23 @@ def reduced_shaft_model(p: TSMParams) -> ShaftModel:
                       g=math.exp(-p.friction_exponent) * ln.force_per_tension * K * ln.motor_pulley_radius_m)
 
 
-def place_cascade_poles(model: ShaftModel, poles) -> tuple[float, float, float, float]:
+def place_cascade_poles(model: ShaftModel, poles, structure: str | None = None) -> tuple[float, float, float, float]:
     """(K_Pf, K_If, K_Pw, K_Iw) that put the design model's closed-loop poles at ``poles``
     (complex ones in conjugate pairs), by the module's characteristic polynomial.
 
-    Four poles: both loops PI (the loop is type 2 in the force: two integrators in series).
-    Three poles: the outer loop proportional (K_If = 0; the inner integrator then
-    integrates K_Pf e_F - omega, so the loop is type 1 in the force), with the cubic
+    ``structure`` (default ``"pi_pi"`` for four poles, ``"p_pi"`` for three):
 
-        J s^3 + (c + b K_Pw) s^2 + (K_th + b K_Iw + b g K_Pw K_Pf) s + b g K_Iw K_Pf.
+    * ``"pi_pi"``, four poles: both loops PI (the loop is type 2 in the force: two
+      integrators in series).
+    * ``"p_pi"``, three poles: the outer loop proportional (K_If = 0; the inner integrator
+      integrates K_Pf e_F - omega, so the loop is type 1 in the force; it is a position
+      servo on the encoder's angle), with the cubic
+      J s^3 + (c + b K_Pw) s^2 + (K_th + b K_Iw + b g K_Pw K_Pf) s + b g K_Iw K_Pf.
+    * ``"pi_p"``, three poles: the inner loop proportional (K_Iw = 0; type 1, the one
+      integrator on the force error), with the cubic
+      J s^3 + (c + b K_Pw) s^2 + (K_th + b g K_Pw K_Pf) s + b g K_Pw K_If,
+      linear in (K_Pw, K_Pw K_Pf, K_Pw K_If): one solution, positive whenever the poles
+      are faster than the open loop's coefficients.
 
     Raises
     ------
@@ -107,6 +118,10 @@ def place_cascade_poles(model: ShaftModel, poles) -> tuple[float, float, float, 
     poles = np.asarray(poles, complex)
     if poles.ndim != 1 or len(poles) not in (3, 4) or np.any(poles.real >= 0):
         raise ValueError(f"poles must be three or four in the open left half plane, got {poles}")
+    structure = structure or ("pi_pi" if len(poles) == 4 else "p_pi")
+    v.choice("structure", structure, STRUCTURES)
+    if len(poles) != (4 if structure == "pi_pi" else 3):
+        raise ValueError(f"structure {structure!r} places {4 if structure == 'pi_pi' else 3} poles, got {len(poles)}")
     a = np.poly(poles)
     if np.max(np.abs(a.imag)) > 1e-9 * np.max(np.abs(a)):
         raise ValueError(f"poles must come in conjugate pairs, got {poles}")
@@ -116,7 +131,9 @@ def place_cascade_poles(model: ShaftModel, poles) -> tuple[float, float, float, 
     beta = g * kpw
     A2 = (J * a[2] - K_th) / b
     candidates = []
-    if len(poles) == 3:
+    if structure == "pi_p":
+        candidates.append(((J * a[2] - K_th) / (b * g * kpw), J * a[3] / (b * g * kpw), kpw, 0.0))
+    elif structure == "p_pi":
         A0 = J * a[3] / (b * g)
         for x in np.roots([beta, -A2, A0]):
             if abs(x.imag) <= 1e-9 * max(1.0, abs(x)):
@@ -127,7 +144,8 @@ def place_cascade_poles(model: ShaftModel, poles) -> tuple[float, float, float, 
             if abs(x.imag) <= 1e-9 * max(1.0, abs(x)):
                 kiw = A2 - beta * float(x.real)
                 candidates.append((float(x.real), A0 / kiw if kiw else -1.0, kpw, kiw))
-    ok = [gains for gains in candidates if min(gains) >= 0 and gains[0] > 0 and gains[2] > 0 and gains[3] > 0]
+    ok = [gains for gains in candidates
+          if min(gains) >= 0 and gains[0] > 0 and gains[2] > 0 and (gains[1] > 0 or gains[3] > 0)]
     if not ok:
         raise ValueError(f"no positive cascade gains place the poles {poles} on {model}")
     return min(ok, key=lambda gains: gains[0] * gains[2])  # the least force-to-voltage gain
@@ -211,12 +229,13 @@ class CascadePI:
         return cls(*(getattr(p.controller, f) for f in _FIELDS))
 
     @classmethod
-    def by_pole_placement(cls, nominal: TSMParams, poles, *, feedforward: bool = True) -> CascadePI:
-        """The gains that put the design model of ``nominal`` at ``poles``
-        (:func:`place_cascade_poles`: three poles, a proportional outer loop; four, PI),
-        with the reference-rate feedforward K_ff = 1/g unless ``feedforward`` is false."""
+    def by_pole_placement(cls, nominal: TSMParams, poles, structure: str | None = None, *,
+                          feedforward: bool = True) -> CascadePI:
+        """The gains that put the design model of ``nominal`` at ``poles`` with ``structure``
+        (:func:`place_cascade_poles`), with the reference-rate feedforward K_ff = 1/g
+        unless ``feedforward`` is false."""
         model = reduced_shaft_model(nominal)
-        return cls(*place_cascade_poles(model, poles), 1.0 / model.g if feedforward else 0.0)
+        return cls(*place_cascade_poles(model, poles, structure), 1.0 / model.g if feedforward else 0.0)
 
     def state_space(self):
         """None: the cascade reads the estimated speed, which the continuous engine does not pass."""
