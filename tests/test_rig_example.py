@@ -30,3 +30,12 @@ def test_the_cascade_needs_the_sampled_loop():
     s = dataclasses.replace(load_scenario(EXAMPLE), sampling=None, duration_s=0.01)
     with pytest.raises(ValueError, match="sampled-data loop only"):
         run_controllers(s)
+
+
+def test_analyze_leaves_out_what_only_the_sampled_loop_runs():
+    # the limit-cycle prediction runs the continuous engine; before, analyze stopped on
+    # cascade_pi's state_space()
+    from tsmdob.scenario import analyze_scenario
+
+    res = analyze_scenario(load_scenario(EXAMPLE))
+    assert "limit_cycle" not in res.nonlinear

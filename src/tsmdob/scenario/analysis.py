@@ -3,7 +3,7 @@ and, beside them, what the nonlinear loop does (:mod:`tsmdob.sim.limit_cycle`)."
 
 from __future__ import annotations
 
-from ..control.contract import loop_of
+from ..control.contract import capabilities_of, loop_of
 from ..robust.analyze import AnalysisResult, analyze
 from ..robust.certify import DESIGN_MODELS, Certificate, certify, coefficient_box, design_plant, motor_extras
 from ..sim.limit_cycle import linear_stability, predict_limit_cycle
@@ -82,7 +82,9 @@ def analyze_scenario(s: Scenario | None = None, *, limit_cycle: bool = True) -> 
     if not limit_cycle:
         return res
     s = s_eff
-    ctrls = {k: c for k, c in s.controllers().items() if k != "open_loop"}
+    # the prediction runs the continuous engine: controllers of the sampled loop only
+    # (cascade_pi) are left out
+    ctrls = {k: c for k, c in s.controllers().items() if k != "open_loop" and capabilities_of(c).continuous}
     if not ctrls:
         return res
     ctrl = ctrls.get("pi_dob", next(iter(ctrls.values())))
