@@ -107,17 +107,20 @@ def test_the_cascade_damps_the_motor_on_tendon_mode_of_the_full_linear_model():
     assert np.all(-slow.real / np.abs(slow) > 0.5)
 
 
-def _linear_discrete_step(Ts, gains, n, r=1.0):
+def _discrete_loop(Ts, gains, plant=FRICTIONLESS, tau_w=0.0):
     """python-control's discrete closed loop: the frictionless full plant by ZOH at T_s, the
-    speed as the backward difference of theta_l, the cascade's PIs by ZOH; F_ext[k]."""
-    f = REAL.tendon.segments
-    P = plant_model(FRICTIONLESS, "dynamic").linear_frictionless()
+    speed as the backward difference of theta_l through the estimator's low-pass, the
+    cascade's PIs by ZOH; input r, output F_ext."""
+    f = plant.tendon.segments
+    P = plant_model(plant, "dynamic").linear_frictionless()
     C = np.zeros((2, P.nstates))
     C[0] = np.asarray(P.C)[0]
     C[1, 2 * f + 1] = 1.0
     Pd = control.c2d(control.ss(P.A, P.B, C, np.zeros((2, 1)), inputs=["v_m"], outputs=["F", "th"]), Ts, "zoh")
     kpf, kif, kpw, kiw = gains
-    diff = control.ss(control.tf([1.0, -1.0], [Ts, 0.0], Ts))  # (1 - z^-1) / T_s
+    a = np.exp(-Ts / tau_w) if tau_w else 0.0
+    # (1 - a)(1 - z^-1) / (T_s (1 - a z^-1))
+    diff = control.ss(control.tf([(1 - a), -(1 - a)], [Ts, -a * Ts], Ts))
     Co = control.sample_system(control.tf([kpf, kif], [1, 0]), Ts, "zoh")
     Ci = control.sample_system(control.tf([kpw, kiw], [1, 0]), Ts, "zoh")
     blocks = [control.ss(Pd, name="P"),
@@ -125,8 +128,29 @@ def _linear_discrete_step(Ts, gains, n, r=1.0):
               control.ss(Co, inputs=["eF"], outputs=["wr"], name="Co"),
               control.ss(Ci, inputs=["ew"], outputs=["v_m"], name="Ci"),
               control.summing_junction(["r", "-F"], "eF", dt=Ts), control.summing_junction(["wr", "-w"], "ew", dt=Ts)]
-    cl = control.interconnect(blocks, inputs=["r"], outputs=["F"])
+    return control.interconnect(blocks, inputs=["r"], outputs=["F"])
+
+
+def _linear_discrete_step(Ts, gains, n, r=1.0):
+    cl = _discrete_loop(Ts, gains)
     return np.asarray(control.forced_response(cl, np.arange(n) * Ts, r * np.ones(n)).outputs).ravel()
+
+
+def test_the_readme_design_is_stable_in_the_discrete_linear_loop_of_both_presets():
+    # docs/make_rig_cascade.py's design, at 10 kHz with its 0.5 ms speed filter, on the
+    # frictionless 20-segment chain with the shaft: every pole inside the unit circle but
+    # the unused outer integrator's (K_If = 0: z = 1, neither driven nor seen); the same
+    # gains with a 5 times stiffer inner loop are unstable (near 750 Hz, the filter's lag)
+    z = 0.7
+    poles = [1000 * complex(-z, np.sqrt(1 - z * z)), 1000 * complex(-z, -np.sqrt(1 - z * z)), -250.0]
+    gains = place_cascade_poles(reduced_shaft_model(NOM), poles, "p_pi")
+    for p in (REAL, NOM):
+        plant = p.replace(friction=dataclasses.replace(p.friction, coulomb_coefficient=0.0))
+        z_cl = control.poles(_discrete_loop(1e-4, gains, plant, 5e-4))
+        assert np.sum(np.abs(z_cl - 1.0) < 1e-9) == 1
+        assert np.max(np.abs(z_cl[np.abs(z_cl - 1.0) > 1e-9])) < 1.0
+    kpf, kif, kpw, kiw = gains
+    assert np.max(np.abs(control.poles(_discrete_loop(1e-4, (kpf, kif, 5 * kpw, kiw), FRICTIONLESS, 5e-4)))) > 1.0
 
 
 def _sampled_force(Ts, gains, duration_s, r=1.0):
