@@ -53,6 +53,15 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     plant is advanced by the same engine as :func:`~tsmdob.sim.simulate` (with no continuous
     controller; the held voltage enters through the engine's voltage input).
 
+    Measurements: a controller reads what its capabilities declare
+    (``Capabilities.measurements``, :data:`tsmdob.control.contract.MEASUREMENTS`). A
+    force-only controller (today's) gets ``step(r, y)`` with the force as a float; any
+    other gets ``y`` as an array in its declared order: that force, the motor
+    pulley's angle theta_l read from the motor-shaft encoder at the sample instant
+    (``settings.encoder_counts_per_rev``, floor-quantised), the speed estimated from that
+    reading (:class:`tsmdob.control.sensors.SpeedEstimator`, never the simulator's speed)
+    and the armature current (ideal). ``settings.delay_samples`` delays them all alike.
+
     Parameters
     ----------
     params : TSMParams
@@ -80,15 +89,6 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
         d (``input_V``) is added to the held voltage at the plant's input, v
         (``measurement_N``) to the force the sampler reads. Sensor noise belongs to
         ``settings.noise_std_N`` here.
-
-    Measurements: a controller reads what its capabilities declare
-    (``Capabilities.measurements``, :data:`tsmdob.control.contract.MEASUREMENTS`). A
-    force-only controller (today's) gets ``step(r, y)`` with the force as a float; any
-    other gets ``y`` as an array in its declared order: the force as above, the motor
-    pulley's angle theta_l read from the motor-shaft encoder at the sample instant
-    (``settings.encoder_counts_per_rev``, floor-quantised), the speed estimated from that
-    reading (:class:`tsmdob.control.sensors.SpeedEstimator`, never the simulator's speed)
-    and the armature current (ideal). ``settings.delay_samples`` delays them all alike.
 
     Returns
     -------
