@@ -4,6 +4,7 @@ docs/rig_cascade_table.md and docs/examples/rig_cascade.toml, and prints the tab
 
     python docs/make_rig_cascade.py            # the table (about 3 minutes on 2 cores)
     python docs/make_rig_cascade.py --search   # the small search the design came from
+    python docs/make_rig_cascade.py --plants 24 [--ids 0-11]   # plants of the default uncertainty set
 
 The design (``DESIGN``): gains by pole placement on the nominal plant's 2-state shaft
 model (tsmdob.control.cascade), the structure, poles and speed filter chosen by the small
@@ -153,12 +154,36 @@ def write_example():
     (HERE / "examples" / "rig_cascade.toml").write_text(text + dumps_toml(scenario_to_dict(s)))
 
 
+def plant_set(n, ids, seed=0):
+    """Plants ``ids`` of ``n`` uniform draws (seeded as ``tsmdob sweep`` draws them) from the
+    default uncertainty set: the box spanned by the real and nominal presets, widened by 10 %."""
+    from tsmdob.sweep.sampling import sample_plant
+
+    unc = Scenario(params=REAL, reference=paper_demo_reference(), nominal=NOM).uncertainty_set(0.1)
+    children = np.random.SeedSequence(seed).spawn(n)
+    return [(i, sample_plant(REAL, unc.values_at(np.random.default_rng(children[i]).random(len(unc.intervals)))))
+            for i in ids]
+
+
+def on_plants(n, ids):
+    ctrl = design_controller()
+    for i, plant in plant_set(n, ids):
+        m = evaluate(plant, ctrl, DESIGN["speed_filter_time_constant_s"])
+        print(i, {a: round(b, 4) if isinstance(b, float) else b for a, b in m.items()}, flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--search", action="store_true")
+    ap.add_argument("--plants", type=int, default=0)
+    ap.add_argument("--ids", default=None, help="a range a-b of plant ids (default all)")
     args = ap.parse_args()
     if args.search:
         search()
+        sys.exit(0)
+    if args.plants:
+        a, b = map(int, args.ids.split("-")) if args.ids else (0, args.plants - 1)
+        on_plants(args.plants, range(a, b + 1))
         sys.exit(0)
     write_example()
     table()
