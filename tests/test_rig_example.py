@@ -39,3 +39,16 @@ def test_analyze_leaves_out_what_only_the_sampled_loop_runs():
 
     res = analyze_scenario(load_scenario(EXAMPLE))
     assert "limit_cycle" not in res.nonlinear
+
+
+def test_the_sensor_keys_of_sampling_are_strict():
+    from tsmdob.params.toml_io import ConfigError, read_toml
+    from tsmdob.scenario import scenario_from_dict
+
+    data = read_toml(EXAMPLE)
+    with pytest.raises(ConfigError, match="sampling.encoder_count_per_rev"):
+        scenario_from_dict({**data, "sampling": {**data["sampling"], "encoder_count_per_rev": 4096}})
+    with pytest.raises(ConfigError, match="sampling.encoder_counts_per_rev must be a whole number.*4096.5"):
+        scenario_from_dict({**data, "sampling": {**data["sampling"], "encoder_counts_per_rev": 4096.5}})
+    with pytest.raises(ConfigError, match="sampling.speed_filter_time_constant_s.*-0.001"):
+        scenario_from_dict({**data, "sampling": {**data["sampling"], "speed_filter_time_constant_s": -1e-3}})
