@@ -46,7 +46,7 @@ from ..params import validate as v
 from ..params.groups import TSMParams
 from .contract import Capabilities
 from .discrete import discretise
-from .registry import check_options, register_controller
+from .registry import check_options
 
 __all__ = ["CascadePI", "STRUCTURES", "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
 
@@ -304,8 +304,3 @@ class CascadeSampled:
         if not (self.anti_windup and saturated and np.sign(e_f) == push):
             st["outer"] = Ao @ st["outer"] + Bo[:, 0] * e_f
         return u, 0.0
-
-
-register_controller("cascade_pi", CascadePI.from_params, label="speed/force cascade",
-                    description="inner PI on the encoder's speed estimate, outer PI on the force (dynamic coupling, "
-                                "sampled loop only)")

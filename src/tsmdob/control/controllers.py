@@ -29,6 +29,7 @@ import numpy as np
 
 from ..params import validate as v
 from ..params.groups import TSMParams
+from .cascade import CascadePI
 from .contract import Capabilities, LoopParts
 from .discrete import discretise, dob_blocks
 from .dob import ControllerSS, dob_controller, dob_equivalent, open_loop_controller, pi_controller_ss
@@ -390,3 +391,7 @@ register_controller("hysteresis_ff", lambda design, q=None: HysteresisInverse(de
 register_controller("pi_hysteresis_ff",
                     lambda design, q=None: HysteresisInverse(design, PI.from_params(design)),
                     label="PI+inverse hysteresis", description="PI of eq. (18) plus the inverse hysteresis")
+# after the paper's controllers, so that listings and messages name those first
+register_controller("cascade_pi", CascadePI.from_params, label="speed/force cascade",
+                    description="inner PI on the encoder's speed estimate, outer PI on the force (dynamic coupling, "
+                                "sampled loop only)")
