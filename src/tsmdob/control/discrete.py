@@ -64,7 +64,12 @@ class SampledSettings:
     """How the controller meets the hardware. Defaults: 10 kHz, ZOH, no delay, no force
     noise, no force quantisation, no voltage limit; a 4096-count motor-shaft encoder and
     the bare difference for the speed (read only by controllers that declare the motor
-    measurements, :data:`tsmdob.control.contract.MEASUREMENTS`).
+    measurements, :data:`tsmdob.control.contract.MEASUREMENTS`); a voltage drive.
+
+    ``drive = "current"``: the controller's output is a current command [A], clipped at
+    +/-``current_limit_A``, that a servo amplifier follows with its own PI current loop
+    (``current_loop_bandwidth_Hz``, run every ``current_loop_sample_time_s``; ``v_max_V``
+    is then its supply; :mod:`tsmdob.control.amplifier`).
 
     ``encoder_counts_per_rev`` counts per revolution of the motor shaft (before the
     gearbox; 0: an ideal angle sensor) and ``speed_filter_time_constant_s`` is tau_w of the
@@ -81,6 +86,10 @@ class SampledSettings:
     anti_windup: bool = True
     encoder_counts_per_rev: int = 4096  # 0: an ideal angle sensor
     speed_filter_time_constant_s: float = 0.0  # tau_w; 0: the bare difference
+    drive: str = "voltage"  # "current": the controller commands a current (tsmdob.control.amplifier)
+    current_loop_bandwidth_Hz: float = 2000.0
+    current_loop_sample_time_s: float = 1e-5
+    current_limit_A: float = math.inf
 
     def __post_init__(self):
         object.__setattr__(self, "sample_time_s", v.positive("sampling.sample_time_s", self.sample_time_s))
@@ -98,6 +107,13 @@ class SampledSettings:
                            v.whole("sampling.encoder_counts_per_rev", self.encoder_counts_per_rev, 0))
         object.__setattr__(self, "speed_filter_time_constant_s",
                            v.nonnegative("sampling.speed_filter_time_constant_s", self.speed_filter_time_constant_s))
+        v.choice("sampling.drive", self.drive, ("voltage", "current"))
+        object.__setattr__(self, "current_loop_bandwidth_Hz",
+                           v.positive("sampling.current_loop_bandwidth_Hz", self.current_loop_bandwidth_Hz))
+        object.__setattr__(self, "current_loop_sample_time_s",
+                           v.positive("sampling.current_loop_sample_time_s", self.current_loop_sample_time_s))
+        object.__setattr__(self, "current_limit_A",
+                           v.positive("sampling.current_limit_A", self.current_limit_A, allow_inf=True))
 
 
 @dataclass

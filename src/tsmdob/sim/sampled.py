@@ -14,6 +14,7 @@ import time as _time
 
 import numpy as np
 
+from ..control.amplifier import CurrentAmplifier
 from ..control.contract import capabilities_of
 from ..control.discrete import METHODS, DiscreteController, SampledSettings, sampled_controller
 from ..control.dob import zero_controller
@@ -140,17 +141,33 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     # the plant over one sample, driven by its voltage input alone
     prep = prepare(params, zero_controller(), 0.0, Ts, coupling=coupling, step_s=h, output_dt_s=h, nominal=nominal)
     out_dt = DEFAULT_OUTPUT_DT_S if output_dt_s is None else v.positive("output_dt_s", output_dt_s)
-    every = _divisor_at_most(n_chunk, int(round(out_dt / h)))
-    prep = with_steps(prep, n_chunk, every)
+    current_mode = settings.drive == "current"
+    # the engine runs in pieces of n_piece steps: one sample, or one period of the amplifier
+    n_sub = 1
+    if current_mode:
+        Ta = settings.current_loop_sample_time_s
+        n_sub = int(round(Ts / Ta))
+        if n_sub < 1 or not math.isclose(n_sub * Ta, Ts, rel_tol=1e-9):
+            raise ValueError(f"sampling.current_loop_sample_time_s must divide sampling.sample_time_s ({Ts}), "
+                             f"got {Ta}")
+        if n_chunk % n_sub:
+            raise ValueError(f"step_s must divide sampling.current_loop_sample_time_s ({Ta}), got {h}")
+        tuned = nominal or params
+        amp = CurrentAmplifier(tuned.motor.inductance_H, tuned.motor.resistance_ohm,
+                               settings.current_loop_bandwidth_Hz, Ta, settings.v_max_V)
+    n_piece = n_chunk // n_sub
+    every = _divisor_at_most(n_piece, int(round(out_dt / h)))
+    prep = with_steps(prep, n_piece, every)
     motor = [m for m in measured if m != "force_N"]
     shaft = [m for m in motor if m != "current_A"]
     if shaft and "theta" not in prep.model.channels:
         raise ValueError(f"controller {ctrl.kind!r} reads {', '.join(shaft)}, which the {coupling!r} coupling does "
                          f"not have (its motor shaft does not move); use coupling='dynamic'")
-    lay = prep.model.layout(prep.nc) if motor else None
+    lay = prep.model.layout(prep.nc)
     encoder_step = encoder_resolution_rad(settings.encoder_counts_per_rev, params.motor.gear_ratio)
     speed = SpeedEstimator(Ts, settings.speed_filter_time_constant_s)
-    rows_per_chunk = n_chunk // every
+    rows_per_piece = n_piece // every
+    rows_per_chunk = n_sub * rows_per_piece
     level = 1
     rec = prep.record_buffer(level, n_samples * rows_per_chunk + 2)
     state = prep.initial_state()
@@ -168,8 +185,10 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     f_log = np.empty(n_samples)
     d_log = np.empty(n_samples)
     r_samples = np.asarray(ref(np.arange(n_samples) * Ts), float)
-    held = np.zeros((n_chunk + 1, len(INPUTS)))
-    t_chunk = np.arange(n_chunk + 1) * h
+    held = np.zeros((n_piece + 1, len(INPUTS)))
+    t_piece = np.arange(n_piece + 1) * h
+    v_log = np.empty(n_samples)  # the voltage applied over the sample's last piece
+    i_limit = settings.current_limit_A
     v_samples = (np.zeros(n_samples) if disturbance is None
                  else disturbance.measurement(np.arange(n_samples) * Ts))
     ptr = 0
@@ -193,30 +212,37 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
             values = {"force_N": y, "motor_angle_rad": theta_m, "motor_speed_rad_per_s": w_hat,
                       "current_A": seen[2] if motor else 0.0}
             u, d_hat = ctrl.step(float(r_samples[kk]), np.array([values[m] for m in measured]))
-        saturated += abs(u) >= settings.v_max_V
+        if current_mode:  # u is the current command; the amplifier makes the voltage
+            u = min(max(u, -i_limit), i_limit)
+            saturated += abs(u) >= i_limit
+        else:
+            saturated += abs(u) >= settings.v_max_V
         meas[kk], u_log[kk], d_log[kk] = y, u, d_hat
-        held[:, INP.voltage] = u + u_hold if disturbance is None else u + u_hold + disturbance.input_voltage(
-            kk * Ts + t_chunk)
-        rows = rec[ptr:ptr + rows_per_chunk + 1]
-        raw = run(prep, level, state=state, inputs=held, rec=rows)
-        state = raw.state
-        t_k = kk * Ts
-        rows[:, 0] += t_k
-        diag = raw.diag
-        if diag[DIAG.first_negative_tension_s] >= 0 and diag_all[DIAG.first_negative_tension_s] < 0:
-            diag_all[DIAG.first_negative_tension_s] = diag[DIAG.first_negative_tension_s] + t_k
-        diag_all[DIAG.min_tension_N] = min(diag_all[DIAG.min_tension_N], diag[DIAG.min_tension_N])
-        diag_all[DIAG.newton_max] = max(diag_all[DIAG.newton_max], diag[DIAG.newton_max])
-        diag_all[DIAG.newton_total] += diag[DIAG.newton_total]
-        diag_all[N_DIAG:] += diag[N_DIAG:]
-        if raw.status != 0:
-            diag_all[DIAG.failure_time_s] = diag[DIAG.failure_time_s] + t_k
-            check_status(prep, raw.status, rec[:ptr + rows_per_chunk + 1], diag_all, state)
-        ptr += rows_per_chunk
+        for j in range(n_sub):
+            t_k = kk * Ts + j * n_piece * h
+            volts = amp.step(u + prep.model.holding_current(), float(state[lay.i])) if current_mode else u + u_hold
+            v_log[kk] = volts
+            held[:, INP.voltage] = volts if disturbance is None else volts + disturbance.input_voltage(t_k + t_piece)
+            rows = rec[ptr:ptr + rows_per_piece + 1]
+            raw = run(prep, level, state=state, inputs=held, rec=rows)
+            state = raw.state
+            rows[:, 0] += t_k
+            diag = raw.diag
+            if diag[DIAG.first_negative_tension_s] >= 0 and diag_all[DIAG.first_negative_tension_s] < 0:
+                diag_all[DIAG.first_negative_tension_s] = diag[DIAG.first_negative_tension_s] + t_k
+            diag_all[DIAG.min_tension_N] = min(diag_all[DIAG.min_tension_N], diag[DIAG.min_tension_N])
+            diag_all[DIAG.newton_max] = max(diag_all[DIAG.newton_max], diag[DIAG.newton_max])
+            diag_all[DIAG.newton_total] += diag[DIAG.newton_total]
+            diag_all[N_DIAG:] += diag[N_DIAG:]
+            if raw.status != 0:
+                diag_all[DIAG.failure_time_s] = diag[DIAG.failure_time_s] + t_k
+                check_status(prep, raw.status, rec[:ptr + rows_per_piece + 1], diag_all, state)
+            ptr += rows_per_piece
     wall = _time.perf_counter() - t0
     rec = rec[:ptr + 1]
     # the same plant over the whole run, for the result's metadata
     whole = with_steps(prep, n_samples * n_chunk, every)
+    u_v = v_log if current_mode else u_log
     time = rec[:, 0]
     k_idx = np.minimum((time / Ts + 1e-9).astype(int), n_samples - 1)
     meta = {"controller": ctrl.kind, "sample_time_s": Ts, "method": settings.method,
@@ -225,11 +251,19 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
             "anti_windup": settings.anti_windup, "saturated_fraction": saturated / n_samples,
             # sample-to-sample voltage changes / sqrt(2): the white-noise part of u (a
             # deterministic u contributes about T_s |du/dt|)
-            "rms_voltage_noise_V": float(np.std(np.diff(u_log)) / math.sqrt(2.0)) if n_samples > 1 else 0.0,
+            "rms_voltage_noise_V": float(np.std(np.diff(u_v)) / math.sqrt(2.0)) if n_samples > 1 else 0.0,
             "rms_force_noise_N": float(np.std(np.diff(f_log)) / math.sqrt(2.0)) if n_samples > 1 else 0.0,
             "newton_iterations_mean": float(diag_all[DIAG.newton_total] / max(n_samples * n_chunk, 1))}
     channels = {"reference": np.asarray(ref(time), float), "d_hat": d_log[k_idx], "measurement": meas[k_idx]}
     units = {"measurement": "N"}
+    if current_mode:
+        channels["current_command"] = u_log[k_idx]
+        units["current_command"] = "A"
+        meta.update(drive="current", current_loop_bandwidth_Hz=settings.current_loop_bandwidth_Hz,
+                    current_loop_sample_time_s=settings.current_loop_sample_time_s,
+                    current_limit_A=settings.current_limit_A,
+                    rms_current_command_noise_A=float(np.std(np.diff(u_log)) / math.sqrt(2.0)) if n_samples > 1
+                    else 0.0)
     if motor:
         channels.update(encoder_angle=ang_log[k_idx], speed_estimate=spd_log[k_idx])
         units.update(encoder_angle="rad", speed_estimate="rad/s")
