@@ -85,6 +85,20 @@ def test_a_proportional_inner_loop_places_three_poles_uniquely():
         place_cascade_poles(M, poles, "pid")
 
 
+def test_the_current_drive_model_has_no_back_emf_damping():
+    v_model, i_model = reduced_shaft_model(NOM), reduced_shaft_model(NOM, "current")
+    m = NOM.motor
+    kt = m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A
+    assert i_model.b == pytest.approx(kt) and i_model.c == m.damping_Nms_per_rad
+    assert v_model.b == pytest.approx(kt / m.resistance_ohm)
+    assert v_model.c == pytest.approx(m.damping_Nms_per_rad + kt * m.gear_ratio * m.back_emf_constant_Vs_per_rad
+                                      / m.resistance_ohm)
+    cl = cascade_closed_loop(i_model.plant(), place_cascade_poles(i_model, POLES))
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(cl.A)), np.sort_complex(POLES), rtol=1e-6)
+    with pytest.raises(ValueError, match="drive"):
+        reduced_shaft_model(NOM, "torque")
+
+
 def test_pole_placement_refuses_what_it_cannot_place():
     M = reduced_shaft_model(NOM)
     with pytest.raises(ValueError, match="left half plane"):

@@ -77,17 +77,24 @@ class ShaftModel(NamedTuple):
         return control.ss(A, B, C, np.zeros((2, 1)), inputs=["v_m"], outputs=["F_ext", "omega_l"])
 
 
-def reduced_shaft_model(p: TSMParams) -> ShaftModel:
-    """The module's design model of the plant ``p`` (the nominal plant for a design)."""
+def reduced_shaft_model(p: TSMParams, drive: str = "voltage") -> ShaftModel:
+    """The module's design model of the plant ``p`` (the nominal plant for a design).
+
+    ``drive = "current"``: the input is the current command of a current-mode drive
+    (``sampling.drive = "current"``) and the current loop is taken as ideal, so the shaft
+    sees b = eta n_g K_t [N m/A] and only its own damping, c = B (no back-EMF term)."""
     if not isinstance(p, TSMParams):
         raise ValueError(f"params must be a TSMParams, got {p!r}")
+    v.choice("drive", drive, ("voltage", "current"))
     m, t, ln = p.motor, p.tendon, p.link
     K = t.segment_stiffness_N_per_m / (t.segments + 1)
     kt = m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A
     R = m.resistance_ohm
-    c = m.damping_Nms_per_rad + kt * m.gear_ratio * m.back_emf_constant_Vs_per_rad / R
-    return ShaftModel(J=m.inertia_kg_m2, c=c,
-                      K_th=ln.motor_pulley_radius_m ** 2 * K, b=kt / R,
+    if drive == "current":
+        c, b = m.damping_Nms_per_rad, kt
+    else:
+        c, b = m.damping_Nms_per_rad + kt * m.gear_ratio * m.back_emf_constant_Vs_per_rad / R, kt / R
+    return ShaftModel(J=m.inertia_kg_m2, c=c, K_th=ln.motor_pulley_radius_m ** 2 * K, b=b,
                       g=math.exp(-p.friction_exponent) * ln.force_per_tension * K * ln.motor_pulley_radius_m)
 
 
@@ -230,11 +237,12 @@ class CascadePI:
 
     @classmethod
     def by_pole_placement(cls, nominal: TSMParams, poles, structure: str | None = None, *,
-                          feedforward: bool = True) -> CascadePI:
+                          feedforward: bool = True, drive: str = "voltage") -> CascadePI:
         """The gains that put the design model of ``nominal`` at ``poles`` with ``structure``
         (:func:`place_cascade_poles`), with the reference-rate feedforward K_ff = 1/g
-        unless ``feedforward`` is false."""
-        model = reduced_shaft_model(nominal)
+        unless ``feedforward`` is false; ``drive = "current"`` designs for a current-mode
+        drive (the inner gains are then in A s/rad and A/rad: the output is a current)."""
+        model = reduced_shaft_model(nominal, drive)
         return cls(*place_cascade_poles(model, poles, structure), 1.0 / model.g if feedforward else 0.0)
 
     def state_space(self):
