@@ -105,10 +105,17 @@ def test_a_slack_tendon_releases_to_zero_without_negative_tension(ctrl, release)
     from tsmdob.sim.sampled import SampledSettings, simulate_sampled
 
     p = _with(slack=True)
-    if getattr(CONTROLLERS[ctrl].factory(NOM), "continuous", True):
+    from tsmdob.control.contract import capabilities_of
+
+    caps = capabilities_of(CONTROLLERS[ctrl].factory(NOM))
+    if {"motor_angle_rad", "motor_speed_rad_per_s"} & set(caps.measurements):
+        # the stall coupling's motor shaft does not move: the sampled loop refuses a
+        # controller that reads it, naming the coupling (tests/sim/test_sampled_measurements.py)
+        pytest.skip(f"{ctrl} reads the motor shaft, which the stall coupling of this test does not have")
+    if caps.continuous:
         r = simulate(p, ctrl, RELEASES[release], 0.1, nominal=NOM, record_states=True)
         assert r.tension.min() >= 0.0
-    else:  # a DOB with feedforward: the sampled-data loop at 100 kHz
+    else:  # a DOB with feedforward, or a cascade on the motor's speed: the sampled-data loop at 100 kHz
         r = simulate_sampled(p, CONTROLLERS[ctrl].factory(NOM), RELEASES[release], 0.1,
                              settings=SampledSettings(sample_time_s=1e-5))
     assert r.time[-1] == pytest.approx(0.1)  # ran to the end
