@@ -380,8 +380,9 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
         ev = evaluate_controller(sc, sc.controllers()[name], plants, settings,
                                  engine={"coupling": sc.coupling, "step_s": d["confirm_step_s"]}, noise_seed=nseed)
         confirmation[label] = _summary(ev)
-    front = pareto_designs(history, scn.coupling, "median" if d["objective"] == "rms" else "worst", d["pareto_max"])
-    if d["pareto"]:
+    front = (pareto_designs(history, scn.coupling, "median" if d["objective"] == "rms" else "worst", d["pareto_max"])
+             if d["pareto"] else [])
+    if front:
         for member in front:
             ver = verify(candidate_scenario(scn, structure, member["values"]), structure, vplants, vvalues, settings,
                          limits, d, nseed, _summary, vchain)
@@ -398,7 +399,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                         "fast_coupling": fast, "confirm_coupling": scn.coupling, "compare": settings,
                         "baseline_controller": scn.params.controller, "screen_plants": len(screen),
                         "screen_diverged": screen_diverged(tuned), "keep_failing": bool(keep_failing)},
-                       time.perf_counter() - t_start, verification, rejected, front if d["pareto"] else [])
+                       time.perf_counter() - t_start, verification, rejected, front)
     return res
 
 

@@ -7,7 +7,7 @@ from ..control.contract import capabilities_of
 from ..control.discrete import DiscreteController, SampledSettings
 from .config import load_scenario
 
-__all__ = ["export_controller_c", "export_controller_fmu"]
+__all__ = ["export_controller_c", "export_controller_fmu", "exportable_controllers"]
 
 
 def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False, echo=print):
@@ -23,7 +23,7 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     from ..outputs import staged
 
     s = load_scenario(path)
-    ctrls = _exportable(s, "export-c")
+    ctrls = exportable_controllers(s, "export-c")
     sampling = s.sampling or SampledSettings()
     built = {key: DiscreteController.build(ctrl, sampling) for key, ctrl in ctrls.items()}
     with staged(out_dir, option="--out", overwrite=overwrite, command="export-c") as out:
@@ -38,12 +38,17 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     return out.files
 
 
-def _exportable(s, command: str) -> dict:
+def exportable_controllers(s, command: str, refusal: str | None = None) -> dict:
+    """The scenario's controllers, each of which must be exportable to C (its capabilities
+    say so); otherwise a ValueError naming those that are not, from ``refusal`` (a format
+    string with ``{names}``) or a message naming ``command``."""
     ctrls = s.controllers()
     refused = [k for k, c in ctrls.items() if not capabilities_of(c).exportable]
     if refused:
-        raise ValueError(f"{command} writes controllers with discrete blocks (pi, pi_dob, p_dob, ...); "
-                         f"simulation.controller = {s.controller!r} includes {', '.join(refused)}, which has none: "
+        names = ", ".join(refused)
+        raise ValueError(refusal.format(names=names) if refusal is not None else
+                         f"{command} writes controllers with discrete blocks (pi, pi_dob, p_dob, ...); "
+                         f"simulation.controller = {s.controller!r} includes {names}, which has none: "
                          "name only exportable controllers")
     return ctrls
 
@@ -59,7 +64,7 @@ def export_controller_fmu(path, out_dir, *, overwrite: bool = False, cc: str | N
     from ..outputs import staged
 
     s = load_scenario(path)
-    ctrls = _exportable(s, "export-fmu")
+    ctrls = exportable_controllers(s, "export-fmu")
     sampling = s.sampling or SampledSettings()
     built = {key: DiscreteController.build(ctrl, sampling) for key, ctrl in ctrls.items()}
     with staged(out_dir, option="--out", overwrite=overwrite, command="export-fmu") as out:

@@ -17,13 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from ..codegen.pil import GCC, QEMU, PilProcess, budget, build_pil, find_tool
-from ..control.contract import Capabilities, capabilities_of
+from ..control.contract import Capabilities
 from ..control.discrete import DiscreteController, SampledSettings
 from ..control.registry import CONTROLLERS
 from ..outputs import staged
 from ..params import validate as v
 from ..sim.sampled import simulate_sampled
 from .config import load_scenario
+from .export import exportable_controllers
 from .model import Scenario, paper_scenario
 from .report import format_metrics
 from .runner import controller_metrics
@@ -72,13 +73,9 @@ def _select(s: Scenario, controller) -> dict:
             raise ValueError(f"--controller must be a registered controller ({', '.join(CONTROLLERS)}), got "
                              f"{controller!r}")
         s = s.replace_controller(controller)
-    ctrls = s.controllers()
-    refused = [k for k, c in ctrls.items() if not capabilities_of(c).exportable]
-    if refused:
-        raise ValueError(f"tsmdob pil runs controllers that export-c can write (pi, pi_dob, p_dob, ...); "
-                         f"{', '.join(refused)} has no discrete linear form: name an exportable controller "
-                         "(--controller or simulation.controller)")
-    return ctrls
+    return exportable_controllers(s, "tsmdob pil", "tsmdob pil runs controllers that export-c can write (pi, pi_dob, "
+                                  "p_dob, ...); {names} has no discrete linear form: name an exportable controller "
+                                  "(--controller or simulation.controller)")
 
 
 def run_pil(scenario=None, *, controller: str | None = None, duration_s: float | None = None, out_dir=None,
