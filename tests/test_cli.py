@@ -107,3 +107,43 @@ def test_simulating_does_not_import_python_control():
             "print('control' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+NUMERICS = ("numpy", "scipy", "control", "numba", "matplotlib")
+IMPORTED = ("import sys\n{body}\nprint('imported:' + ','.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({mods!r}))))")
+
+
+def _imported_after(body: str) -> set[str]:
+    out = subprocess.run([sys.executable, "-c", IMPORTED.format(body=body, mods=NUMERICS)], capture_output=True,
+                         text=True, check=True).stdout.splitlines()[-1]
+    assert out.startswith("imported:"), out
+    return set(filter(None, out.removeprefix("imported:").split(",")))
+
+
+def test_help_and_import_load_none_of_the_numerics():
+    # issue 28: `tsmdob --help` took 3.6 s because the command line imported the whole
+    # library; the start-up time itself is in benchmarks/startup.py, not timed here
+    help_ = "from tsmdob.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass"
+    assert _imported_after(help_) == set()
+    assert _imported_after("import tsmdob") == set()
+    # a command's own options still import what their defaults need, and only that
+    assert "numba" not in _imported_after("from tsmdob.cli import main\nmain(['presets'])")
+
+
+def test_lazy_package_names_resolve_and_unknown_names_fail():
+    assert tsmdob.load_preset("lee2025-real").name == "lee2025-real"
+    assert tsmdob.capstan.__name__ == "tsmdob.capstan"
+    assert set(tsmdob.__all__) <= set(dir(tsmdob))
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        tsmdob.nope  # noqa: B018
+
+
+def test_each_command_parses_its_own_options_when_built_alone():
+    # main builds only the named command's options; each must still parse as in the full parser
+    from tsmdob.cli import build_parser
+
+    full = build_parser()
+    sub = next(a for a in full._actions if a.dest == "command")
+    for name, parser in sub.choices.items():
+        alone = next(a for a in build_parser(name)._actions if a.dest == "command").choices[name]
+        assert [a.dest for a in alone._actions] == [a.dest for a in parser._actions], name

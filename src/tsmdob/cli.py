@@ -9,13 +9,10 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
 
-from . import params as P
-from .analytics import format_summary, model_summary
+def _params_from(args):
+    from . import params as P
 
-
-def _params_from(args) -> P.TSMParams:
     if getattr(args, "config", None):
         return P.load_config(args.config)
     return P.load_preset(args.preset or "lee2025-real")
@@ -23,6 +20,8 @@ def _params_from(args) -> P.TSMParams:
 
 def cmd_presets(args) -> int:
     """``tsmdob presets``: print each built-in parameter set with its description."""
+    from . import params as P
+
     for name, (desc, _) in P.PRESETS.items():
         print(f"{name:<18s} {desc}")
     return 0
@@ -49,6 +48,8 @@ def cmd_controllers(args) -> int:
 
 def cmd_config_show(args) -> int:
     """``tsmdob config show NAME``: print a preset as a complete parameter TOML file."""
+    from . import params as P
+
     p = P.load_preset(args.name)
     sys.stdout.write(P.dumps_toml(P.params_to_dict(p), header=f"tsmdob parameters: {p.name}"))
     return 0
@@ -56,6 +57,8 @@ def cmd_config_show(args) -> int:
 
 def cmd_model(args) -> int:
     """``tsmdob model``: the closed-form quantities of a parameter set, as text or JSON."""
+    from .analytics import format_summary, model_summary
+
     p = _params_from(args)
     s = model_summary(p)
     print(json.dumps(s, indent=2) if args.json else format_summary(p, s))
@@ -90,6 +93,9 @@ def cmd_analyze(args) -> int:
 
         s = load_scenario(args.config)
     if args.map:
+        import numpy as np
+
+        from . import params as P
         from .sweep.limit_cycle_map import get_parameter, limit_cycle_map
 
         if args.map[0] == args.map[1]:
@@ -293,6 +299,7 @@ def cmd_identify(args) -> int:
 
 
 def _identify(args, ident, base, out, scen, plots) -> int:
+    from . import params as P
     from .outputs import write_file
 
     logs = [ident.read_log(p) for p in args.logs]
@@ -386,12 +393,20 @@ def add_overwrite_argument(sp):
                     "refused; a folder is cleared first, and only if tsmdob wrote it)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``argparse`` parser of every command, with help text and defaults."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``argparse`` parser of every command, with help text and defaults.
+
+    With ``command`` (a name, or ``""`` for none), only that command gets its options (and
+    imports what their defaults need); the others keep their name and one-line help. :func:`main` passes the command it
+    was given, so ``tsmdob --help`` imports none of the numerics."""
     from . import __version__
 
     ap = argparse.ArgumentParser(prog="tsmdob", description=DESCRIPTION, formatter_class=_Formatter)
     ap.add_argument("--version", action="version", version=f"tsmdob {__version__}")
+
+    def full(name: str) -> bool:
+        return command is None or command == name
+
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def cmd(name, help_, func, description=None):
@@ -406,206 +421,235 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("config", help="configuration files", description="configuration files",
                         formatter_class=_Formatter)
     csub = sp.add_subparsers(dest="config_command", required=True, metavar="SUBCOMMAND")
-    cs = csub.add_parser("show", help="print a preset as a complete TOML file",
-                         description=f"print a preset as a complete TOML file; presets: {', '.join(P.PRESETS)}",
-                         formatter_class=_Formatter)
-    cs.add_argument("name", choices=list(P.PRESETS), help="the preset to print")
+    cs = csub.add_parser("show", help="print a preset as a complete TOML file", formatter_class=_Formatter)
     cs.set_defaults(func=cmd_config_show)
+    if full("config"):
+        from .params import PRESETS
+
+        cs.description = f"print a preset as a complete TOML file; presets: {', '.join(PRESETS)}"
+        cs.add_argument("name", choices=list(PRESETS), help="the preset to print")
 
     sp = cmd("model", "closed-form quantities of a parameter set (lambda, k_e, xi_B, P(s))", cmd_model)
-    g = sp.add_mutually_exclusive_group()
-    g.add_argument("--preset", help="preset name (default lee2025-real)")
-    g.add_argument("config", nargs="?", help="parameter TOML file")
-    sp.add_argument("--json", action="store_true", help="print JSON instead of text")
+    if full("model"):
+        g = sp.add_mutually_exclusive_group()
+        g.add_argument("--preset", help="preset name (default lee2025-real)")
+        g.add_argument("config", nargs="?", help="parameter TOML file")
+        sp.add_argument("--json", action="store_true", help="print JSON instead of text")
 
     sp = cmd("reproduce", "the paper's Figure 4: PI against PI+DOB on the built-in parameters", cmd_reproduce)
-    sp.add_argument("--out", default="tsmdob-reproduce", help="output folder (CSVs, metrics.json, figure4.png)")
-    add_overwrite_argument(sp)
+    if full("reproduce"):
+        sp.add_argument("--out", default="tsmdob-reproduce", help="output folder (CSVs, metrics.json, figure4.png)")
+        add_overwrite_argument(sp)
 
     sp = cmd("analyze", "Theorem 1 verdicts over the uncertainty set, tau*, and the predicted limit cycle",
              cmd_analyze)
-    sp.add_argument("config", nargs="?", help=SCENARIO_HELP + " (default: the paper's presets)")
-    sp.add_argument("--json", action="store_true", help="print the verdicts and predictions as JSON")
-    sp.add_argument("--plots", metavar="DIR", help="write Bode and root-locus PNGs here")
-    sp.add_argument("--linear-only", action="store_true",
-                    help="only Theorem 1's linear verdicts, no limit-cycle prediction")
-    sp.add_argument("--map", nargs=2, metavar=("PARAM1", "PARAM2"),
-                    help="limit-cycle map over two parameters (e.g. q_time_constant_s integral_gain_V_per_Ns)")
-    sp.add_argument("--grid", type=int, default=7, help="grid points per map parameter")
-    sp.add_argument("--span", nargs=2, type=float, default=(0.3, 3.0), metavar=("LOW", "HIGH"),
-                    help="map range as factors of the scenario's values")
-    sp.add_argument("--out", default="tsmdob-map", help="output folder of --map")
-    sp.add_argument("--workers", type=int, default=None, help="processes for --map (default: all cores)")
-    add_overwrite_argument(sp)
+    if full("analyze"):
+        sp.add_argument("config", nargs="?", help=SCENARIO_HELP + " (default: the paper's presets)")
+        sp.add_argument("--json", action="store_true", help="print the verdicts and predictions as JSON")
+        sp.add_argument("--plots", metavar="DIR", help="write Bode and root-locus PNGs here")
+        sp.add_argument("--linear-only", action="store_true",
+                        help="only Theorem 1's linear verdicts, no limit-cycle prediction")
+        sp.add_argument("--map", nargs=2, metavar=("PARAM1", "PARAM2"),
+                        help="limit-cycle map over two parameters (e.g. q_time_constant_s integral_gain_V_per_Ns)")
+        sp.add_argument("--grid", type=int, default=7, help="grid points per map parameter")
+        sp.add_argument("--span", nargs=2, type=float, default=(0.3, 3.0), metavar=("LOW", "HIGH"),
+                        help="map range as factors of the scenario's values")
+        sp.add_argument("--out", default="tsmdob-map", help="output folder of --map")
+        sp.add_argument("--workers", type=int, default=None, help="processes for --map (default: all cores)")
+        add_overwrite_argument(sp)
 
     sp = cmd("sweep", "Monte Carlo sweep of the scenario's controllers over the uncertainty set; "
              "'tsmdob sweep replay DIR SAMPLE_ID' re-runs one sample", cmd_sweep)
-    sp.add_argument("rest", nargs="*", metavar="CONFIG.toml | replay DIR SAMPLE_ID",
-                    help="a scenario TOML (with an optional [sweep] table), or replay DIR SAMPLE_ID")
-    sp.add_argument("--samples", type=int, default=200, help="number of plants drawn from the uncertainty set")
-    sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
-    sp.add_argument("--seed", type=int, default=0, help="root seed of the draws (same seed, same plants)")
-    sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
-    sp.add_argument("--out", default="tsmdob-sweep", help="output folder (Parquet chunks, summary, plots)")
-    sp.add_argument("--resume", action="store_true",
-                    help="finish the sweep in --out (or the unfinished one kept beside it), skipping done chunks")
-    add_overwrite_argument(sp)
-    sp.add_argument("--method", choices=["uniform", "lhs"], default=None,
-                    help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
-    add_engine_arguments(sp, "adaptive")
+    if full("sweep"):
+        sp.add_argument("rest", nargs="*", metavar="CONFIG.toml | replay DIR SAMPLE_ID",
+                        help="a scenario TOML (with an optional [sweep] table), or replay DIR SAMPLE_ID")
+        sp.add_argument("--samples", type=int, default=200, help="number of plants drawn from the uncertainty set")
+        sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
+        sp.add_argument("--seed", type=int, default=0, help="root seed of the draws (same seed, same plants)")
+        sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+        sp.add_argument("--out", default="tsmdob-sweep", help="output folder (Parquet chunks, summary, plots)")
+        sp.add_argument("--resume", action="store_true",
+                        help="finish the sweep in --out (or the unfinished one kept beside it), skipping done chunks")
+        add_overwrite_argument(sp)
+        sp.add_argument("--method", choices=["uniform", "lhs"], default=None,
+                        help="sampling: uniform or Latin hypercube (default: the [sweep] table's, else uniform)")
+        add_engine_arguments(sp, "adaptive")
 
     sp = cmd("compare", "every named controller on the same sampled plants in three tests (tracking, an "
              "input-disturbance step, sensor noise): table, CDFs and traces", cmd_compare)
-    sp.add_argument("config", nargs="?", help=SCENARIO_HELP + "; optional [compare] and [sweep] tables "
-                    "(default: the paper's scenario)")
-    sp.add_argument("--controllers", help="comma-separated registered names (default: all but open_loop; "
-                    "see tsmdob controllers)")
-    sp.add_argument("--samples", type=int, default=200, help="number of plants drawn from the uncertainty set")
-    sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
-    sp.add_argument("--seed", type=int, default=0, help="root seed of the plants and the noise")
-    from .sweep.compare import COMPARE_ENGINE
+    if full("compare"):
+        sp.add_argument("config", nargs="?", help=SCENARIO_HELP + "; optional [compare] and [sweep] tables "
+                        "(default: the paper's scenario)")
+        sp.add_argument("--controllers", help="comma-separated registered names (default: all but open_loop; "
+                        "see tsmdob controllers)")
+        sp.add_argument("--samples", type=int, default=200, help="number of plants drawn from the uncertainty set")
+        sp.add_argument("--workers", type=int, default=None, help="processes (1: serial; default: all cores)")
+        sp.add_argument("--seed", type=int, default=0, help="root seed of the plants and the noise")
+        from .sweep.compare import COMPARE_ENGINE
 
-    add_engine_arguments(sp, COMPARE_ENGINE)
-    sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
-    sp.add_argument("--out", default="tsmdob-compare", help="output folder (Parquet chunks, summary, figures)")
-    sp.add_argument("--resume", action="store_true", help="finish a comparison in --out, skipping done chunks")
-    sp.add_argument("--no-traces", action="store_true", help="skip the trace figures on the scenario's plant")
-    add_overwrite_argument(sp)
-
-    from .design.tune import DESIGN_DEFAULTS, STRUCTURES
-    from .robust.certify import DESIGN_MODELS
+        add_engine_arguments(sp, COMPARE_ENGINE)
+        sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+        sp.add_argument("--out", default="tsmdob-compare", help="output folder (Parquet chunks, summary, figures)")
+        sp.add_argument("--resume", action="store_true", help="finish a comparison in --out, skipping done chunks")
+        sp.add_argument("--no-traces", action="store_true", help="skip the trace figures on the scenario's plant")
+        add_overwrite_argument(sp)
 
     sp = cmd("design", "tune a controller structure over the uncertainty set: certified on the whole box, no "
              "limit cycle, within the drive's limits; writes the tuned scenario and a report", cmd_design)
-    sp.add_argument("config", nargs="?", help=SCENARIO_HELP + "; optional [design], [compare] and [sweep] "
-                    "tables (default: the paper's scenario)")
-    sp.add_argument("--structure", required=True, choices=list(STRUCTURES), help="the structure to tune")
-    sp.add_argument("--objective", choices=["rms", "worst"], default=None,
-                    help=f"median or worst rms tracking error over the plants (default {DESIGN_DEFAULTS['objective']})")
-    sp.add_argument("--model", choices=list(DESIGN_MODELS), default=None,
-                    help=f"design model of the certificate (default {DESIGN_DEFAULTS['model']})")
-    sp.add_argument("--samples", type=int, default=16, help="plants drawn from the uncertainty set")
-    sp.add_argument("--seed", type=int, default=0, help="seed of the plants and of the optimiser")
-    sp.add_argument("--maxiter", type=int, default=None,
-                    help=f"differential-evolution generations (default {DESIGN_DEFAULTS['maxiter']})")
-    sp.add_argument("--popsize", type=int, default=None,
-                    help=f"population per parameter (default {DESIGN_DEFAULTS['popsize']})")
-    sp.add_argument("--screen-samples", type=int, default=None,
-                    help="more plants each new best must run on the full plant without diverging (default "
-                    f"{DESIGN_DEFAULTS['screen_samples']})")
-    sp.add_argument("--verify-samples", type=int, default=None,
-                    help="plants of the verification gate, drawn apart from the search set (default "
-                    f"{DESIGN_DEFAULTS['verify_samples']})")
-    sp.add_argument("--verify-step", type=float, default=None,
-                    help="the gate's first full-plant step in s, halved until the design's metrics converge "
-                    f"(default {DESIGN_DEFAULTS['verify_step_s']:g})")
-    sp.add_argument("--weights", default=None, metavar="OBJ=W,...",
-                    help="weights of the score: tracking (1/N), disturbance (1/N), noise (1/V), limit_cycle "
-                    "(1/N), e.g. tracking=1,disturbance=0.5 (default: the [design] weight_* keys, tracking=1)")
-    sp.add_argument("--pareto", action="store_true",
-                    help="also verify the search's Pareto front in tracking, disturbance and noise; writes "
-                    "pareto.csv and pareto.png")
-    sp.add_argument("--keep-failing", action="store_true",
-                    help="when no design passes the gate, write the best as unverified.toml, for study "
-                    "(the command still exits 1)")
-    sp.add_argument("--out", default="tsmdob-design", help="output folder (tuned.toml, report, figures)")
-    add_overwrite_argument(sp)
+    if full("design"):
+        from .design.tune import DESIGN_DEFAULTS, STRUCTURES
+        from .robust.certify import DESIGN_MODELS
+
+        sp.add_argument("config", nargs="?", help=SCENARIO_HELP + "; optional [design], [compare] and [sweep] "
+                        "tables (default: the paper's scenario)")
+        sp.add_argument("--structure", required=True, choices=list(STRUCTURES), help="the structure to tune")
+        sp.add_argument("--objective", choices=["rms", "worst"], default=None,
+                        help="median or worst rms tracking error over the plants (default "
+                        f"{DESIGN_DEFAULTS['objective']})")
+        sp.add_argument("--model", choices=list(DESIGN_MODELS), default=None,
+                        help=f"design model of the certificate (default {DESIGN_DEFAULTS['model']})")
+        sp.add_argument("--samples", type=int, default=16, help="plants drawn from the uncertainty set")
+        sp.add_argument("--seed", type=int, default=0, help="seed of the plants and of the optimiser")
+        sp.add_argument("--maxiter", type=int, default=None,
+                        help=f"differential-evolution generations (default {DESIGN_DEFAULTS['maxiter']})")
+        sp.add_argument("--popsize", type=int, default=None,
+                        help=f"population per parameter (default {DESIGN_DEFAULTS['popsize']})")
+        sp.add_argument("--screen-samples", type=int, default=None,
+                        help="more plants each new best must run on the full plant without diverging (default "
+                        f"{DESIGN_DEFAULTS['screen_samples']})")
+        sp.add_argument("--verify-samples", type=int, default=None,
+                        help="plants of the verification gate, drawn apart from the search set (default "
+                        f"{DESIGN_DEFAULTS['verify_samples']})")
+        sp.add_argument("--verify-step", type=float, default=None,
+                        help="the gate's first full-plant step in s, halved until the design's metrics converge "
+                        f"(default {DESIGN_DEFAULTS['verify_step_s']:g})")
+        sp.add_argument("--weights", default=None, metavar="OBJ=W,...",
+                        help="weights of the score: tracking (1/N), disturbance (1/N), noise (1/V), limit_cycle "
+                        "(1/N), e.g. tracking=1,disturbance=0.5 (default: the [design] weight_* keys, tracking=1)")
+        sp.add_argument("--pareto", action="store_true",
+                        help="also verify the search's Pareto front in tracking, disturbance and noise; writes "
+                        "pareto.csv and pareto.png")
+        sp.add_argument("--keep-failing", action="store_true",
+                        help="when no design passes the gate, write the best as unverified.toml, for study "
+                        "(the command still exits 1)")
+        sp.add_argument("--out", default="tsmdob-design", help="output folder (tuned.toml, report, figures)")
+        add_overwrite_argument(sp)
 
     sp = cmd("identify", "fit the first-order model (17), the capstan parameters (Appendix A) and their "
              "uncertainty to rig logs; or, with --plan, write an excitation to run on the rig", cmd_identify)
-    sp.add_argument("logs", nargs="*", metavar="LOG.csv",
-                    help="rig logs: CSV with time_s and any of voltage_V, current_A, force_N, tension_in_N, "
-                         "tension_out_N, motor_angle_rad, proximal_displacement_m (tsmdob/identify/log.py)")
-    g = sp.add_mutually_exclusive_group()
-    g.add_argument("--preset", help="base parameter set: the fields the logs do not determine (default lee2025-real)")
-    g.add_argument("--config", help="base parameter TOML file instead of a preset")
-    sp.add_argument("--model", choices=["compliance_aware", "first_order"], default="compliance_aware",
-                    help="how the fitted alpha_1 maps onto motor.inductance_H: alpha_1 - L_s (the stall plant then "
-                         "has the measured time constant) or alpha_1 as is (the paper's (17))")
-    sp.add_argument("--resistance", type=float, default=None,
-                    help="R_a in ohm that alpha_0 is fixed to (default: the base's)")
-    sp.add_argument("--confidence", type=float, default=0.95, help="confidence level of the intervals")
-    sp.add_argument("--friction", action="store_true",
-                    help="also fit the Dahl stiffness sigma (from the plateaus after the reversals of a "
-                         "pull-release log with voltage_V; some 30 simulations of the log; it needs lambda and "
-                         "the drive's gain right to well under 1 %%, see the README)")
-    sp.add_argument("--out", default=None,
-                    help="write the identified parameter TOML here (with --plan: the plan CSV, default "
-                         "plan_KIND.csv)")
-    sp.add_argument("--scenario", default=None,
-                    help="also write a scenario TOML: the identified plant and an [uncertainty] box over the logs "
-                         "(for tsmdob analyze and tsmdob sweep)")
-    sp.add_argument("--json", action="store_true", help="print the values, intervals, box and residuals as JSON")
-    sp.add_argument("--plots", metavar="DIR", help="write identify.png (measured against fitted) here")
-    sp.add_argument("--plan", choices=["chirp", "prbs", "staircase", "pull_release"], default=None,
-                    help="write an excitation (time_s, voltage_V) instead of identifying")
-    sp.add_argument("--voltage-limit", type=float, default=None,
-                    help=f"--plan: the amplifier's voltage limit, V (default {PLAN_DEFAULTS['voltage_limit']:g})")
-    sp.add_argument("--current-limit", type=float, default=None,
-                    help="--plan: current limit in A (default: the motor's continuous current)")
-    sp.add_argument("--duration", type=float, default=None, help="--plan: length in s (default: per kind)")
-    sp.add_argument("--sample-time", type=float, default=None,
-                    help=f"--plan: the DAQ's sample time, s (default {PLAN_DEFAULTS['sample_time']:g})")
-    sp.add_argument("--seed", type=int, default=None,
-                    help=f"--plan: seed of prbs and staircase (default {PLAN_DEFAULTS['seed']})")
-    add_overwrite_argument(sp)
+    if full("identify"):
+        sp.add_argument("logs", nargs="*", metavar="LOG.csv",
+                        help="rig logs: CSV with time_s and any of voltage_V, current_A, force_N, tension_in_N, "
+                             "tension_out_N, motor_angle_rad, proximal_displacement_m (tsmdob/identify/log.py)")
+        g = sp.add_mutually_exclusive_group()
+        g.add_argument("--preset",
+                       help="base parameter set: the fields the logs do not determine (default lee2025-real)")
+        g.add_argument("--config", help="base parameter TOML file instead of a preset")
+        sp.add_argument("--model", choices=["compliance_aware", "first_order"], default="compliance_aware",
+                        help="how the fitted alpha_1 maps onto motor.inductance_H: alpha_1 - L_s (the stall plant then "
+                             "has the measured time constant) or alpha_1 as is (the paper's (17))")
+        sp.add_argument("--resistance", type=float, default=None,
+                        help="R_a in ohm that alpha_0 is fixed to (default: the base's)")
+        sp.add_argument("--confidence", type=float, default=0.95, help="confidence level of the intervals")
+        sp.add_argument("--friction", action="store_true",
+                        help="also fit the Dahl stiffness sigma (from the plateaus after the reversals of a "
+                             "pull-release log with voltage_V; some 30 simulations of the log; it needs lambda and "
+                             "the drive's gain right to well under 1 %%, see the README)")
+        sp.add_argument("--out", default=None,
+                        help="write the identified parameter TOML here (with --plan: the plan CSV, default "
+                             "plan_KIND.csv)")
+        sp.add_argument("--scenario", default=None,
+                        help="also write a scenario TOML: the identified plant and an [uncertainty] box over the logs "
+                             "(for tsmdob analyze and tsmdob sweep)")
+        sp.add_argument("--json", action="store_true", help="print the values, intervals, box and residuals as JSON")
+        sp.add_argument("--plots", metavar="DIR", help="write identify.png (measured against fitted) here")
+        sp.add_argument("--plan", choices=["chirp", "prbs", "staircase", "pull_release"], default=None,
+                        help="write an excitation (time_s, voltage_V) instead of identifying")
+        sp.add_argument("--voltage-limit", type=float, default=None,
+                        help=f"--plan: the amplifier's voltage limit, V (default {PLAN_DEFAULTS['voltage_limit']:g})")
+        sp.add_argument("--current-limit", type=float, default=None,
+                        help="--plan: current limit in A (default: the motor's continuous current)")
+        sp.add_argument("--duration", type=float, default=None, help="--plan: length in s (default: per kind)")
+        sp.add_argument("--sample-time", type=float, default=None,
+                        help=f"--plan: the DAQ's sample time, s (default {PLAN_DEFAULTS['sample_time']:g})")
+        sp.add_argument("--seed", type=int, default=None,
+                        help=f"--plan: seed of prbs and staircase (default {PLAN_DEFAULTS['seed']})")
+        add_overwrite_argument(sp)
 
     sp = cmd("export-c", "write the sampled-data controller as C99", cmd_export_c)
-    sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
-    sp.add_argument("--out", required=True, help="output folder")
-    sp.add_argument("--float", action="store_true", help="single precision (default double)")
-    add_overwrite_argument(sp)
+    if full("export-c"):
+        sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
+        sp.add_argument("--out", required=True, help="output folder")
+        sp.add_argument("--float", action="store_true", help="single precision (default double)")
+        add_overwrite_argument(sp)
 
     sp = cmd("export-fmu", "write the sampled-data controller as an FMI 2.0 co-simulation FMU (sources and a "
              "Linux x86-64 binary)", cmd_export_fmu)
-    sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
-    sp.add_argument("--out", required=True, help="output folder (one tsmdob_<controller>.fmu per controller)")
-    add_overwrite_argument(sp)
-
-    from .scenario.pil import DEFAULT_CLOCK_HZ, DEFAULT_CYCLES_PER_INSTRUCTION
+    if full("export-fmu"):
+        sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
+        sp.add_argument("--out", required=True, help="output folder (one tsmdob_<controller>.fmu per controller)")
+        add_overwrite_argument(sp)
 
     sp = cmd("pil", "processor-in-the-loop: the float C controller on an emulated Cortex-M4F (QEMU mps2-an386) "
              "in closed loop with the plant, against the Python controller", cmd_pil)
-    sp.add_argument("config", nargs="?", default=None,
-                    help=SCENARIO_HELP + "; default: the reproduce scenario. Its [sampling] table sets T_s "
-                    "(default 10 kHz, ZOH)")
-    sp.add_argument("--controller", default=None, help="a registered exportable controller to run instead of "
-                    "the scenario's (pi, pi_dob, p_dob, ...)")
-    sp.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the scenario's)")
-    sp.add_argument("--out", default=None, help="output folder for pil.json, the per-sample CSVs and the firmware "
-                    "(default: write nothing)")
-    sp.add_argument("--clock-mhz", type=float, default=None,
-                    help=f"the processor clock the instruction budget is stated at, MHz (default: the scenario's "
-                    f"pil.clock_mhz, else {DEFAULT_CLOCK_HZ / 1e6:g})")
-    sp.add_argument("--cycles-per-instruction", type=float, default=None,
-                    help="cycles assumed per executed instruction for the budget, QEMU counting instructions "
-                    f"(default: the scenario's pil.cycles_per_instruction, else {DEFAULT_CYCLES_PER_INSTRUCTION:g})")
-    add_overwrite_argument(sp)
+    if full("pil"):
+        from .scenario.pil import DEFAULT_CLOCK_HZ, DEFAULT_CYCLES_PER_INSTRUCTION
+
+        sp.add_argument("config", nargs="?", default=None,
+                        help=SCENARIO_HELP + "; default: the reproduce scenario. Its [sampling] table sets T_s "
+                        "(default 10 kHz, ZOH)")
+        sp.add_argument("--controller", default=None, help="a registered exportable controller to run instead of "
+                        "the scenario's (pi, pi_dob, p_dob, ...)")
+        sp.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the scenario's)")
+        sp.add_argument("--out", default=None, help="output folder for pil.json, the per-sample CSVs and the firmware "
+                        "(default: write nothing)")
+        sp.add_argument("--clock-mhz", type=float, default=None,
+                        help=f"the processor clock the instruction budget is stated at, MHz (default: the scenario's "
+                        f"pil.clock_mhz, else {DEFAULT_CLOCK_HZ / 1e6:g})")
+        sp.add_argument("--cycles-per-instruction", type=float, default=None,
+                        help="cycles assumed per executed instruction for the budget, QEMU counting instructions "
+                        "(default: the scenario's pil.cycles_per_instruction, else "
+                        f"{DEFAULT_CYCLES_PER_INSTRUCTION:g})")
+        add_overwrite_argument(sp)
 
     sp = cmd("simulate", "simulate a scenario from a TOML file", cmd_simulate)
-    sp.add_argument("config", help=SCENARIO_HELP)
-    sp.add_argument("--out", default="tsmdob-simulate", help="output folder")
-    add_overwrite_argument(sp)
+    if full("simulate"):
+        sp.add_argument("config", help=SCENARIO_HELP)
+        sp.add_argument("--out", default="tsmdob-simulate", help="output folder")
+        add_overwrite_argument(sp)
+
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
     """The console script: parse ``argv``, run the command, and turn expected errors into one line on
     stderr (exit 2; 130 on Ctrl-C). Returns the exit code."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # the command's name, or "" for none (``tsmdob --help``): only that command's options are built
+    command = next((a for a in argv if not a.startswith("-")), "")
+    args = build_parser(command).parse_args(argv)
     # the commands only write image files: draw with Agg unless the user chose a backend
     # (before matplotlib is imported; the library itself never selects one)
     os.environ.setdefault("MPLBACKEND", "Agg")
-    from .sim.result import SimulationError
-
     try:
         return args.func(args)
     except KeyboardInterrupt:
         print("tsmdob: interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError, ImportError, SimulationError) as exc:
+    except Exception as exc:
+        if not _expected(exc):
+            raise
         print(f"tsmdob: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _expected(exc: Exception) -> bool:
+    """An error the commands report in one line: bad input, a file problem, a missing extra, or a
+    diverging simulation (a SimulationError can come only from an imported ``tsmdob.sim``)."""
+    if isinstance(exc, (ValueError, OSError, ImportError)):
+        return True
+    result = sys.modules.get("tsmdob.sim.result")
+    return result is not None and isinstance(exc, result.SimulationError)
 
 
 if __name__ == "__main__":

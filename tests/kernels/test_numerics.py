@@ -156,3 +156,16 @@ def test_cache_guard_clears_the_cache_when_a_kernel_source_changes(tmp_path, mon
     assert not invalidate_stale_cache(tmp_path) and (cache / "a.f-1.py311.nbi").exists()
     (tmp_path / "a.py").write_text("x = 2\n")
     assert invalidate_stale_cache(tmp_path) and not (cache / "a.f-1.py311.nbi").exists()
+
+
+def test_engine_cache_is_warm_looks_for_the_engine_index_files(tmp_path, monkeypatch):
+    # issue 28: the first run prints that it compiles the engine; it knows from numba's index files
+    from tsmdob.kernels.cache_guard import engine_cache_is_warm
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    (tmp_path / "__pycache__").mkdir()
+    assert engine_cache_is_warm(tmp_path) is False
+    (tmp_path / "__pycache__" / "trapezoid.run_adaptive-120.py311.nbi").write_text("index")
+    assert engine_cache_is_warm(tmp_path) is True
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert engine_cache_is_warm(tmp_path) is None

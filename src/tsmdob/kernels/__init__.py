@@ -24,7 +24,7 @@ apart: its helpers are ``inline="always"``; otherwise numba keeps atomic referen
 counts on every array argument of every call.
 """
 
-from .cache_guard import invalidate_stale_cache
+from .cache_guard import engine_cache_is_warm, invalidate_stale_cache
 
 invalidate_stale_cache()
 
@@ -47,7 +47,8 @@ from .registry import DRIVES, HOOKS, SPRINGS, kernel_type, register_variant  # n
 from .spring import LINEAR, TENSION_ONLY  # noqa: E402
 from .trapezoid import run_adaptive, run_trapezoid  # noqa: E402
 
-__all__ = ["run_trapezoid", "run_adaptive", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
+__all__ = ["engine_cache_is_warm",
+           "run_trapezoid", "run_adaptive", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
            "DynamicPlant", "register_variant", "kernel_type", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "DRIVES", "DAHL",
            "LUGRE", "COULOMB", "FRICTION_LAWS", "LINEAR", "TENSION_ONLY", "SPRINGS", "SEG", "SEGMENT_PARAMS",
            "diag_size", "STEP", "INP", "DIAG", "COL", "NCOL_FIXED", "STATUS_MESSAGES", "record_width"]

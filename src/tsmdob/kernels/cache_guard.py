@@ -46,3 +46,13 @@ def invalidate_stale_cache(folder: Path | None = None) -> bool:
         return True
     except OSError:
         return False
+
+
+def engine_cache_is_warm(folder: Path | None = None) -> bool | None:
+    """Whether numba's on-disk cache holds the engine (:mod:`.trapezoid`'s index files), so
+    that a first run loads it in about a second instead of compiling it (about a minute on
+    two cores). None when ``NUMBA_CACHE_DIR`` moves the cache elsewhere (not looked for)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    folder = Path(__file__).parent if folder is None else Path(folder)
+    return any((folder / "__pycache__").glob("trapezoid.*.nbi"))

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ..control.controllers import PI
+from ..kernels import engine_cache_is_warm
 from ..outputs import staged
 from ..sim.metrics import nominal_response, run_metrics
 from ..sim.result import SimulationError
@@ -88,6 +89,9 @@ def run_scenario(s: Scenario, out_dir, *, overwrite: bool = False, echo=print) -
     (:class:`tsmdob.outputs.OutputFolder`): a folder holding another run's outputs is
     refused unless ``overwrite``, and a failure or Ctrl-C leaves nothing behind."""
     with staged(out_dir, overwrite=overwrite, command="simulate") as out:
+        if engine_cache_is_warm() is False:
+            echo("compiling the engine once (about a minute on two cores; later runs load it from numba's "
+                 "cache in about a second)")
         results, metrics = run_controllers(s)
         if results:
             write_outputs(out.path, results, metrics)
