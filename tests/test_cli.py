@@ -110,7 +110,8 @@ def test_simulating_does_not_import_python_control():
 
 
 NUMERICS = ("numpy", "scipy", "control", "numba", "matplotlib")
-IMPORTED = ("import sys\n{body}\nprint('imported:' + ','.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({mods!r}))))")
+IMPORTED = ("import sys\n{body}\n"
+            "print('imported:' + ','.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({mods!r}))))")
 
 
 def _imported_after(body: str) -> set[str]:

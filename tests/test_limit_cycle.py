@@ -79,7 +79,7 @@ def test_operating_point_from_the_analysis_table(tmp_path):
     assert res["limit_cycle"]["operating_point_N"] == 2.0
     path = tmp_path / "a.toml"
     path.write_text('[simulation]\nplant = "lee2025-real"\n[analysis]\noperating_point = 2.0\n')
-    with pytest.raises(ValueError, match=r"\[analysis\] takes only operating_point_N"):
+    with pytest.raises(ValueError, match=r"unknown key analysis\.[a-z_]+ \(allowed: operating_point_N\)"):
         load_scenario(path)
     assert np.isfinite(res["limit_cycle"]["amplitude_N"])
 

@@ -1,5 +1,6 @@
 """
-# The capstan hysteresis, closed form
+The capstan hysteresis, closed form
+===================================
 
 Appendix A's quasi-static loop (A16): pulling, T_out = T_in exp(-lambda); loosening,
 T_out = T_in exp(+lambda); in between the distal tension holds (the backlash band).

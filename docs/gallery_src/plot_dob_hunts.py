@@ -1,5 +1,6 @@
 """
-# PI+DOB hunts, P+DOB does not
+PI+DOB hunts, P+DOB does not
+============================
 
 A 5 N step on the paper's real plant: the paper's PI+DOB settles into a limit cycle
 around the capstan hysteresis; a proportional outer loop with the same DOB (type 1)

@@ -1,5 +1,6 @@
 """
-# Feedforward with and without memory
+Feedforward with and without memory
+===================================
 
 PI alone, PI with the capstan feedforward (direction from tanh(r'/r'_s)) and PI with
 the inverse hysteresis (a branch state with memory), all designed on the plant itself,

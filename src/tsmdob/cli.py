@@ -55,6 +55,14 @@ def cmd_config_show(args) -> int:
     return 0
 
 
+def cmd_config_format(args) -> int:
+    """``tsmdob config format``: print the scenario file format (:mod:`tsmdob.reference`)."""
+    from .reference import scenario_reference
+
+    sys.stdout.write(scenario_reference() + "\n")
+    return 0
+
+
 def cmd_model(args) -> int:
     """``tsmdob model``: the closed-form quantities of a parameter set, as text or JSON."""
     from .analytics import format_summary, model_summary
@@ -359,8 +367,8 @@ Start with:  tsmdob reproduce        (the paper's Figure 4, written to tsmdob-re
              tsmdob config show lee2025-real > my.toml; edit; tsmdob simulate my.toml"""
 
 SCENARIO_HELP = ("scenario TOML: parameter sections (or simulation.plant = PRESET), [simulation], [reference], "
-                 "optional [nominal], [disturbance], [sampling], [analysis]; the format is in the README "
-                 "('Command line') and in tsmdob/scenario/__init__.py")
+                 "optional [nominal], [disturbance], [sampling], [analysis]; every table and key: "
+                 "tsmdob config format")
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
@@ -423,6 +431,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     csub = sp.add_subparsers(dest="config_command", required=True, metavar="SUBCOMMAND")
     cs = csub.add_parser("show", help="print a preset as a complete TOML file", formatter_class=_Formatter)
     cs.set_defaults(func=cmd_config_show)
+    cf = csub.add_parser("format", help="print the scenario file format: every table and key, with defaults "
+                         "(Markdown)", formatter_class=_Formatter)
+    cf.set_defaults(func=cmd_config_format)
     if full("config"):
         from .params import PRESETS
 

@@ -37,7 +37,7 @@ class CurrentAmplifier:
     sample_time_s : float
         T_a, s.
     v_max_V : float
-        The supply: |v| <= v_max (inf: none).
+        The supply: abs(v) <= v_max (inf: none).
     """
 
     inductance_H: float

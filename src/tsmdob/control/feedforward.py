@@ -153,9 +153,9 @@ class CapstanFeedforward:
 
 def branch_state(r, width_N: float, s0: float = 0.0) -> np.ndarray:
     """The rate-independent branch state of the inverse hysteresis on the samples of a
-    reference ``r``: ds = (sgn(dr) - s) |dr| / w, integrated exactly over each sample,
+    reference ``r``: ds = (sgn(dr) - s) abs(dr) / w, integrated exactly over each sample,
 
-        s(k+1) = sgn(dr) - (sgn(dr) - s(k)) exp(-|dr| / w),
+        s(k+1) = sgn(dr) - (sgn(dr) - s(k)) exp(-abs(dr) / w),
 
     so s moves from one capstan branch (-1 loosening, +1 pulling) to the other over a
     change of the reference of a few ``width_N`` after each reversal, and holds while the

@@ -64,7 +64,7 @@ class Estimate:
 
     @property
     def relative_half_width(self) -> float:
-        """Half the interval's width over |value| (inf at value 0)."""
+        """Half the interval's width over abs(value) (inf at value 0)."""
         half = 0.5 * (self.upper - self.lower)
         return half / abs(self.value) if self.value != 0.0 else math.inf
 

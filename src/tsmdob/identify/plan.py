@@ -1,7 +1,7 @@
 """Experiment design: voltage excitations to run on the rig, as logs a DAQ can replay.
 
 Every plan is a voltage between 0 and a peak V_pk = min(voltage limit, R_a x current
-limit), so both |v| <= the voltage limit and the steady current |v| / R_a <= the current
+limit), so both abs(v) <= the voltage limit and the steady current abs(v) / R_a <= the current
 limit hold (the default current limit is the motor's continuous current,
 ``motor.continuous_torque_Nm / motor.torque_constant_Nm_per_A``, Section 2.1). The voltage
 never goes negative: a tendon only pulls.

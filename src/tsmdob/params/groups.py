@@ -254,7 +254,7 @@ class Friction:
       (default mu_c), ``stribeck_velocity_m_per_s`` v_s, sigma_0 =
       ``dahl_stiffness_per_m``, ``microdamping_s_per_m`` sigma_1 and
       ``viscous_coefficient_s_per_m`` sigma_2; steady sliding at v gives the coefficient
-      mu_c + (mu_s - mu_c) exp(-(v/v_s)^2) + sigma_2 |v|;
+      mu_c + (mu_s - mu_c) exp(-(v/v_s)^2) + sigma_2 abs(v);
     * ``"coulomb"``, regularised: mu_c tanh(v / v_reg) + sigma_2 v with
       ``regularization_velocity_m_per_s`` v_reg (``dahl_stiffness_per_m`` unused).
 

@@ -23,7 +23,7 @@ The segment plant: positions are displacements from rest, ``x_i = (i-1) l/f + q_
 the distal anchor is fixed (q_{f+1} = 0). Tensions T_i = k (q_{i+1} - q_i),
 T_out = T_f = -k q_f (the paper's T_i = k (x_{i+1} - x_i - l/f)). Normal force
 N_i = phi_i (T_{i-1} + T_i)/2 with T_0 := T_in, friction F_{d,i} = z_i N_i with the Dahl
-state z_i (the paper's mu_{d,i}), z_i' = sigma (v_i - z_i |v_i| / mu_c). phi_i is
+state z_i (the paper's mu_{d,i}), z_i' = sigma (v_i - z_i abs(v_i) / mu_c). phi_i is
 segment i's own wrap angle on the route (l/(r f) for the paper's single arc).
 
 Motor couplings (EQUATIONS.md, open choice), the two variants:
@@ -351,7 +351,7 @@ class SegmentPlant(PlantModel):
 
     def friction_rate_np(self, g, z, v):
         """dz/dt of the friction law (numpy reference of the kernel's ``friction_rate``);
-        Dahl: z' = sigma (v - z |v| / mu_c)."""
+        Dahl: z' = sigma (v - z abs(v) / mu_c)."""
         return friction_rate_np(self.friction_law, g, z, v)
 
     @abstractmethod

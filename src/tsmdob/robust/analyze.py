@@ -303,7 +303,7 @@ class AnalysisCurves:
     :func:`tsmdob.plots.analysis_plots`).
 
     ``w`` (rad/s) and, per plant sampled from the coefficient box, ``S_dB`` and ``T_dB``
-    (samples x len(w), 20 log10 |S_DOB| and |T_DOB|); ``taus`` (s) and, for the real and the
+    (samples x len(w), 20 log10 abs(S_DOB) and abs(T_DOB)); ``taus`` (s) and, for the real and the
     nominal plant, ``roots[name]`` (the roots of delta(s; tau), len(taus) x degree, complex)."""
 
     w: np.ndarray

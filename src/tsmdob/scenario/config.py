@@ -85,8 +85,11 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         disturbance = data.pop("disturbance", None)
         analysis = data.pop("analysis", {})
         uncertainty = data.pop("uncertainty", None)
-        if not isinstance(analysis, dict) or set(analysis) - {"operating_point_N"}:
-            raise ConfigError(f"[analysis] takes only operating_point_N, got {analysis!r}")
+        if not isinstance(analysis, dict):
+            raise ConfigError(f"[analysis] must be a table, got {analysis!r}")
+        unknown = sorted(set(analysis) - {"operating_point_N"})
+        if unknown:
+            raise ConfigError(f"unknown key analysis.{unknown[0]} (allowed: operating_point_N)")
         pil = data.pop("pil", {})
         if not isinstance(pil, dict):
             raise ConfigError(f"[pil] must be a table, got {pil!r}")

@@ -29,7 +29,7 @@ def limit_cycle(time, error, tail_fraction: float = DEFAULT_TAIL_FRACTION):
 
     The tail's mean is removed and the amplitude is half its peak-to-peak. The frequency
     is the peak of the tail's Hann-windowed spectrum (DC excluded), placed between bins:
-    for a tone at bin k + delta the Hann window gives |X[k+1]| / |X[k]| = (1 + delta) /
+    for a tone at bin k + delta the Hann window gives abs(X[k+1]) / abs(X[k]) = (1 + delta) /
     (2 - delta) exactly (Grandke's interpolation), so the estimate is not limited to the
     1 / T_tail grid of the bins (:func:`spectral_peak_Hz`). ``error`` may be 2-D
     (runs x time); ``time`` is the shared, uniform grid. With fewer than 8 samples in the
@@ -53,7 +53,7 @@ def spectral_peak_Hz(signal, dt_s: float):
     """Frequency [Hz] of the largest peak (DC excluded) of ``signal``'s Hann-windowed
     spectrum, interpolated between bins along the last axis.
 
-    With the peak bin k and its larger neighbour k +/- 1, alpha = |X[k+/-1]| / |X[k]|
+    With the peak bin k and its larger neighbour k +/- 1, alpha = abs(X[k+/-1]) / abs(X[k])
     and the offset is delta = +/-(2 alpha - 1) / (alpha + 1), which is exact for a pure
     tone whose window images do not overlap (Grandke 1983, IEEE Trans. Instrum. Meas.
     32(2), 350-355); with fewer than about 3 periods in the signal the images overlap and

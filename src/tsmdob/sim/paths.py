@@ -7,7 +7,7 @@ Three paths, each with the accuracy measured for it on the reproduce scenario by
 * ``"adaptive"`` (the default): the full segment plant with adaptive steps
   (:func:`~tsmdob.kernels.run_adaptive`) from ``step_s`` up to ``max_step_s``, each step's
   local error on every spring's tension held below ``error_tol_N`` (default
-  :data:`DEFAULT_RTOL` times the largest |r(t)| of the run);
+  :data:`DEFAULT_RTOL` times the largest abs(r(t)) of the run);
 * ``"fixed"``: the full plant at the fixed step ``step_s``;
 * ``"reduced"``: the reduced plant (massless segments, pure-play friction; the model
   registered with ``full_model`` = the scenario's coupling) at the fixed step ``step_s``.
@@ -31,7 +31,7 @@ __all__ = ["ENGINES", "DEFAULT_ENGINE_STEPS", "DEFAULT_RTOL", "DEFAULT_MAX_STEP_
 ENGINES = ("adaptive", "fixed", "reduced")
 #: each path's default step_s, s (adaptive: the smallest step)
 DEFAULT_ENGINE_STEPS = {"adaptive": 1e-6, "fixed": 1e-6, "reduced": 2e-4}
-#: the adaptive path's default local error tolerance, relative to the largest |r(t)|
+#: the adaptive path's default local error tolerance, relative to the largest abs(r(t))
 DEFAULT_RTOL = 1e-3
 #: what each path's default was measured to give (benchmarks/engine.py, reproduce
 #: scenario, f = 20, against tsmdob at 0.125 us; README "Speed")

@@ -100,7 +100,7 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
         ``meta["saturated_fraction"]``,
         ``meta["rms_voltage_noise_V"]`` and ``meta["rms_force_noise_N"]`` (std of the
         sample-to-sample change of u and of the true F_ext / sqrt 2: white noise in full, a
-        deterministic signal by about T_s |d/dt|; compare with a noise-free run to separate
+        deterministic signal by about T_s abs(d/dt); compare with a noise-free run to separate
         the two, as ``docs/make_noise_tradeoff.py`` does).
 
     Raises

@@ -67,7 +67,7 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     force_tol_N : float, default 1e-9
         Newton tolerance on each segment's force balance, N.
     tension_limit_N : float, optional
-        |T_in| or |T_out| beyond this, N, stops the run as diverged. Default: 0.05 E A
+        abs(T_in) or abs(T_out) beyond this, N, stops the run as diverged. Default: 0.05 E A
         (5 % strain, ten times the yield strain of steel).
     disturbance : Disturbance, optional
         A :class:`~tsmdob.sim.disturbance.Disturbance`: d added to the plant's input

@@ -11,7 +11,7 @@ The tests, each on every plant drawn from the scenario's uncertainty set:
   limit cycle before the step (amplitude and frequency of F_ext - r over the second half
   of the time before it, :func:`tsmdob.sim.metrics.limit_cycle`; a slow settling counts
   too, so the hold before the step is long) and the peak deviation
-  max |F_ext - r| after it;
+  max abs(F_ext - r) after it;
 * ``noise``: the same hold, ``noise_duration_s`` long, with white sensor noise of ``noise_std_N`` held at
   ``noise_rate_Hz`` (so the noise does not depend on the engine step) on the measured
   force; reported over the second half of the run: the voltage noise std(u) and the rms
