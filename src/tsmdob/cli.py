@@ -131,9 +131,9 @@ def cmd_export_c(args) -> int:
 
 def cmd_export_fmu(args) -> int:
     """``tsmdob export-fmu FILE``: the scenario's sampled-data controller as an FMI 2.0 co-simulation FMU."""
-    from .scenario import export_controller_fmu
+    from .scenario.export import export_fmu
 
-    export_controller_fmu(Path(args.config), Path(args.out), overwrite=args.overwrite)
+    export_fmu(Path(args.config), Path(args.out), what=args.what, overwrite=args.overwrite)
     return 0
 
 
@@ -556,10 +556,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--float", action="store_true", help="single precision (default double)")
     add_overwrite_argument(sp)
 
-    sp = cmd("export-fmu", "write the sampled-data controller as an FMI 2.0 co-simulation FMU (sources and a "
-             "Linux x86-64 binary)", cmd_export_fmu)
+    sp = cmd("export-fmu", "write the sampled-data controller, or the plant, as an FMI 2.0 co-simulation FMU "
+             "(sources and a Linux x86-64 binary)", cmd_export_fmu)
     sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
-    sp.add_argument("--out", required=True, help="output folder (one tsmdob_<controller>.fmu per controller)")
+    sp.add_argument("--what", choices=("controller", "plant"), default="controller",
+                    help="controller (default): one tsmdob_<controller>.fmu per controller; plant: tsmdob_plant.fmu, "
+                    "the segment plant at the fixed simulation.step_s")
+    sp.add_argument("--out", required=True, help="output folder")
     add_overwrite_argument(sp)
 
     from .scenario.pil import DEFAULT_CLOCK_HZ, DEFAULT_CYCLES_PER_INSTRUCTION

@@ -7,7 +7,11 @@ from ..control.contract import capabilities_of
 from ..control.discrete import DiscreteController, SampledSettings
 from .config import load_scenario
 
-__all__ = ["export_controller_c", "export_controller_fmu", "exportable_controllers"]
+__all__ = ["export_controller_c", "export_controller_fmu", "export_plant_fmu", "export_fmu", "exportable_controllers",
+           "FMU_KINDS"]
+
+#: what ``tsmdob export-fmu --what`` writes
+FMU_KINDS = ("controller", "plant")
 
 
 def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False, echo=print):
@@ -75,3 +79,49 @@ def export_controller_fmu(path, out_dir, *, overwrite: bool = False, cc: str | N
              f"T_s = {sampling.sample_time_s:g} s, {sampling.method}; inputs reference_N, measurement_N; outputs "
              "voltage_V, d_hat_V; sources and a linux64 binary)")
     return out.files
+
+
+def export_plant_fmu(path, out_dir, *, overwrite: bool = False, cc: str | None = None, echo=print):
+    """The scenario's plant as an FMI 2.0 co-simulation FMU, ``out_dir/tsmdob_plant.fmu``
+    (:mod:`tsmdob.codegen.plant_c`: the segment plant with the scenario's parameters and
+    coupling, advanced by the engine's fixed-step implicit trapezoid at
+    ``simulation.step_s``; input the motor voltage, outputs F_ext, the motor angle and
+    speed, the current and T_in). Its default communication step is the sampling's T_s,
+    which must be a whole number of steps. Returns the files written."""
+    import math
+
+    from ..codegen.fmu import build_plant_fmu
+    from ..codegen.plant_c import plant_c_support
+    from ..outputs import staged
+    from ..plant.model import plant_model
+
+    s = load_scenario(path)
+    model = plant_model(s.params, s.coupling)
+    plant_c_support(model)
+    sampling = s.sampling or SampledSettings()
+    Ts, h = sampling.sample_time_s, s.step_s
+    n = round(Ts / h)
+    if n < 1 or not math.isclose(n * h, Ts, rel_tol=1e-9):
+        raise ValueError(f"simulation.step_s must divide sampling.sample_time_s ({Ts:g} s) for the plant FMU, "
+                         f"got {h:g} s")
+    if sampling.drive != "voltage":
+        raise ValueError("sampling.drive = 'current': the plant FMU's input is the motor voltage (the servo "
+                         "amplifier is not in it); use drive = 'voltage' for export-fmu --what plant")
+    with staged(out_dir, option="--out", overwrite=overwrite, command="export-fmu") as out:
+        build_plant_fmu(model, out.path / "tsmdob_plant.fmu", h, Ts, cc=cc)
+    fixed = " (simulation.adaptive is ignored: the FMU takes fixed steps)" if s.adaptive else ""
+    echo(f"wrote tsmdob_plant.fmu to {out.target} (FMI 2.0 co-simulation, {s.params.name} plant, {s.coupling} "
+         f"coupling, {model.f} segments, fixed step {h:g} s{fixed}, default communication step {Ts:g} s; input "
+         "voltage_V; outputs force_N, motor_angle_rad, motor_speed_rad_per_s, current_A, tension_in_N; sources "
+         "and a linux64 binary)")
+    return out.files
+
+
+def export_fmu(path, out_dir, *, what: str = "controller", overwrite: bool = False, cc: str | None = None,
+               echo=print):
+    """``tsmdob export-fmu --what controller|plant``: :func:`export_controller_fmu` or
+    :func:`export_plant_fmu`."""
+    if what not in FMU_KINDS:
+        raise ValueError(f"--what must be one of {', '.join(FMU_KINDS)}, got {what!r}")
+    fn = export_controller_fmu if what == "controller" else export_plant_fmu
+    return fn(path, out_dir, overwrite=overwrite, cc=cc, echo=echo)

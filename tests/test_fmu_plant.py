@@ -1,0 +1,189 @@
+"""``tsmdob export-fmu --what plant``: the segment plant in generated C as an FMI 2.0
+co-simulation FMU, validated with fmpy and checked against tsmdob's engine at the same
+fixed step (the engine runs here through :func:`tsmdob.sim.engine.run`, once per sample
+with the voltage held, as the sampled-data loop runs it)."""
+
+import dataclasses
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+
+from tsmdob.cli import main
+from tsmdob.codegen.fmu import build_plant_fmu
+from tsmdob.control.discrete import SampledSettings
+from tsmdob.control.dob import zero_controller
+from tsmdob.kernels.layout import COL, INP, INPUTS
+from tsmdob.params import load_preset
+from tsmdob.plant.model import plant_model
+from tsmdob.sim.engine import prepare, run, with_steps
+from tsmdob.sim.references import paper_demo_reference
+from tsmdob.sim.sampled import simulate_sampled
+
+REAL = load_preset("lee2025-real")
+NOM = load_preset("lee2025-nominal")
+H = 1e-6
+TS = 1e-4
+
+
+def need():
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        pytest.skip("no C compiler (cc) for the FMU's binary: apt-get install gcc")
+    return pytest.importorskip("fmpy", reason="fmpy not installed: pip install fmpy (in the test extra)")
+
+
+def engine_per_sample(model, volts, *, h=H, ts=TS):
+    """F_ext, current and T_in at t_k = k T_s from the engine, one run of T_s per sample
+    with volts[k] (plus the holding voltage) held: what simulate_sampled does."""
+    n_piece = round(ts / h)
+    prep = with_steps(prepare(model.params, zero_controller(), 0.0, ts, coupling=model, step_s=h, output_dt_s=h),
+                      n_piece, n_piece)
+    state = prep.initial_state()
+    held = np.zeros((n_piece + 1, len(INPUTS)))
+    rows = []
+    for u in volts:
+        held[:, INP.voltage] = u + model.holding_voltage()
+        raw = run(prep, 0, state=state, inputs=held)
+        rows.append(raw.rec[0, [COL["force"], COL["current"], COL["tension_in"]]])
+        state = raw.state
+    rows.append(raw.rec[1, [COL["force"], COL["current"], COL["tension_in"]]])
+    return np.array(rows)
+
+
+def fmu_run(fmpy, path, volts, *, ts=TS, outputs=("force_N", "current_A", "tension_in_N")):
+    n = len(volts)
+    t = np.arange(n + 1) * ts
+    sig = np.array(list(zip(t, np.append(volts, volts[-1]), strict=True)),
+                   dtype=[("time", float), ("voltage_V", float)])
+    res = fmpy.simulate_fmu(str(path), start_time=0.0, stop_time=n * ts, step_size=ts, output_interval=ts,
+                            input=sig, output=list(outputs))
+    return np.column_stack([res[name] for name in outputs])
+
+
+def open_loop_voltage(n):
+    """A sine (its falls reverse the tendon, the friction sticks and slips) and a step up on it."""
+    k = np.arange(n)
+    return 0.6 + 0.4 * np.sin(2 * np.pi * k / 150.0) + np.where(k > n // 2, 0.8, 0.0)
+
+
+PLANTS = {
+    "stall": (REAL, "stall"),
+    "dynamic": (REAL, "dynamic"),
+    "slack_pretensioned": (REAL.replace(tendon=dataclasses.replace(REAL.tendon, slack=True, pretension_N=1.0)),
+                           "stall"),
+}
+
+
+@pytest.mark.parametrize("which", list(PLANTS))
+def test_the_plant_fmu_validates_and_matches_the_engine_on_an_open_loop_voltage(which, tmp_path):
+    fmpy = need()
+    from fmpy.validation import validate_fmu
+
+    params, coupling = PLANTS[which]
+    model = plant_model(params, coupling)
+    path = build_plant_fmu(model, tmp_path / "plant.fmu", H, TS)
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    assert md.fmiVersion == "2.0" and md.coSimulation.modelIdentifier == "tsmdob_plant"
+    causality = {v.name: v.causality for v in md.modelVariables}
+    assert causality == {"voltage_V": "input", "force_N": "output", "motor_angle_rad": "output",
+                         "motor_speed_rad_per_s": "output", "current_A": "output", "tension_in_N": "output",
+                         "holding_voltage_V": "parameter"}
+    volts = open_loop_voltage(400)
+    want = engine_per_sample(model, volts)
+    got = fmu_run(fmpy, path, volts)
+    peak = np.abs(want[:, 0]).max()
+    assert peak > 1.0  # the run pulls on the tendon
+    assert np.abs(got[:, 0] - want[:, 0]).max() <= 1e-6 * peak
+    np.testing.assert_allclose(got[:, 1:], want[:, 1:], rtol=0, atol=1e-6 * np.abs(want[:, 1:]).max())
+
+
+def test_the_plant_fmu_matches_the_reproduce_scenarios_sampled_loop(tmp_path):
+    """The voltages the reproduce scenario's PI+DOB applied in tsmdob's sampled loop, fed
+    to the plant FMU, give that loop's force."""
+    fmpy = need()
+    res = simulate_sampled(REAL, "pi_dob", paper_demo_reference(), 0.03, settings=SampledSettings(sample_time_s=TS),
+                           nominal=NOM, step_s=H, output_dt_s=TS)
+    n = round(0.03 / TS)
+    volts = res.channels["voltage"][:n] - plant_model(REAL, "stall").holding_voltage()
+    path = build_plant_fmu(plant_model(REAL, "stall"), tmp_path / "plant.fmu", H, TS)
+    got = fmu_run(fmpy, path, volts, outputs=("force_N",))[:, 0]
+    want = res.channels["force"][:n + 1]
+    peak = np.abs(want).max()
+    assert peak > 1.0  # the paper's reference ramps up over the first 0.1 s
+    assert np.abs(got - want).max() <= 1e-6 * peak
+
+
+def test_a_communication_step_off_the_plants_grid_is_an_error(tmp_path):
+    fmpy = need()
+    from fmpy import extract
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    path = build_plant_fmu(plant_model(REAL, "stall"), tmp_path / "plant.fmu", H, TS)
+    md = fmpy.read_model_description(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="tsmdob_plant",
+                    instanceName="p", fmiCallLogger=None)
+    fmu.instantiate(loggingOn=True, callbacks=None)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=5 * H)
+    with pytest.raises(FMICallException):
+        fmu.doStep(currentCommunicationPoint=5 * H, communicationStepSize=2.5 * H)
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_cli_export_fmu_what_plant(tmp_path, capsys):
+    need()
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[simulation]\nplant = "lee2025-real"\ncoupling = "dynamic"\nstep_s = 2e-6\n'
+                   "[sampling]\nsample_time_s = 2e-4\n")
+    assert main(["export-fmu", str(cfg), "--what", "plant", "--out", str(tmp_path / "f")]) == 0
+    out = capsys.readouterr().out
+    assert "wrote tsmdob_plant.fmu" in out and "dynamic coupling" in out
+    with zipfile.ZipFile(tmp_path / "f" / "tsmdob_plant.fmu") as z:
+        names = set(z.namelist())
+        md = z.read("modelDescription.xml").decode()
+        src = z.read("sources/tsmdob_plant.c").decode()
+        hdr = z.read("sources/tsmdob_plant.h").decode()
+    assert 'stepSize="0.0002"' in md and "#define DYNAMIC 1" in src
+    assert {"modelDescription.xml", "sources/fmu.c", "sources/tsmdob_plant.c", "sources/tsmdob_plant.h",
+            "binaries/linux64/tsmdob_plant.so"} <= names
+    assert "#define TSMDOB_PLANT_STEP_S 2e-06" in hdr
+
+
+@pytest.mark.parametrize("toml, words", [
+    ('[simulation]\nplant = "lee2025-real"\nstep_s = 3e-6\n[sampling]\nsample_time_s = 1e-4\n',
+     "simulation.step_s must divide sampling.sample_time_s"),
+    ('[simulation]\nplant = "lee2025-real"\n[sampling]\ndrive = "current"\n', "sampling.drive = 'current'"),
+])
+def test_cli_export_fmu_what_plant_refuses_what_it_does_not_cover(toml, words, tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(toml)
+    assert main(["export-fmu", str(cfg), "--what", "plant", "--out", str(tmp_path / "g")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and words in err, err
+    assert not (tmp_path / "g").exists()
+
+
+def test_the_plant_c_refuses_a_plant_it_does_not_cover():
+    from tsmdob.codegen.plant_c import render_plant_c
+
+    lugre = REAL.replace(friction=dataclasses.replace(REAL.friction, model="lugre"))
+    with pytest.raises(ValueError, match="friction.model = 'dahl'.*got 'lugre'") as err:
+        render_plant_c(plant_model(lugre, "stall"), H)
+    assert "\n" not in str(err.value)
+    with pytest.raises(ValueError, match="step_s must be a positive number"):
+        render_plant_c(plant_model(REAL, "stall"), -1.0)
+
+
+def test_cli_export_fmu_what_must_be_controller_or_plant(tmp_path, capsys):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[simulation]\nplant = "lee2025-real"\n')
+    with pytest.raises(SystemExit):
+        main(["export-fmu", str(cfg), "--what", "motor", "--out", str(tmp_path / "g")])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--what" in err and "'motor'" in err and "controller" in err and "plant" in err
