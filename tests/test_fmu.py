@@ -88,7 +88,8 @@ def test_cli_export_fmu(tmp_path, capsys):
     with zipfile.ZipFile(tmp_path / "f" / "tsmdob_pi_dob.fmu") as z:
         names = set(z.namelist())
         assert 'stepSize="0.0002"' in z.read("modelDescription.xml").decode()
-    assert {"modelDescription.xml", "sources/fmu.c", "sources/tsmdob_controller.c", "sources/tsmdob_controller.h",
+    # a scenario's PI+DOB has its gains as parameters: the tunable C discretises them
+    assert {"modelDescription.xml", "sources/fmu.c", "sources/tsmdob_tunable.c", "sources/tsmdob_tunable.h",
             "binaries/linux64/tsmdob_pi_dob.so"} <= names
     assert (tmp_path / "f" / "tsmdob_pi.fmu").is_file()
     bad = tmp_path / "bad.toml"
@@ -97,3 +98,90 @@ def test_cli_export_fmu(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "export-fmu writes controllers with discrete blocks" in err
     assert not (tmp_path / "g").exists()
+
+
+# ---- the gains as FMU parameters ---------------------------------------------------------
+def _sine_run(fmpy, path, n=300, params=None):
+    t = np.arange(n + 1) * TS
+    y = 3.0 + 3.0 * np.sin(0.05 * np.arange(n + 1))
+    sig = np.array(list(zip(t, np.full(n + 1, 5.0), y, strict=True)),
+                   dtype=[("time", float), ("reference_N", float), ("measurement_N", float)])
+    res = fmpy.simulate_fmu(str(path), start_time=0.0, stop_time=n * TS, step_size=TS, output_interval=TS,
+                            input=sig, output=["voltage_V", "d_hat_V"], start_values=params or {})
+    return y[:n], np.column_stack([res["voltage_V"][1:], res["d_hat_V"][1:]])
+
+
+def _controllers(kp, ki, tau):
+    from tsmdob.control.controllers import PDOB, PI, PIDOB
+    from tsmdob.control.qfilter import QFilter
+
+    q = QFilter.binomial(2, 1, tau)  # a second-order Q: the DOB's blocks are of order 2 and 3
+    return {"pi": PI(kp, ki), "pi_dob": PIDOB(PI(kp, ki), NOM, q), "p_dob": PDOB(kp, NOM, q)}
+
+
+@pytest.mark.parametrize("method", ["zoh", "tustin", "backward_euler"])
+@pytest.mark.parametrize("kind", ["pi", "pi_dob", "p_dob"])
+def test_the_gains_are_fmu_parameters_and_setting_one_acts_as_in_python(kind, method, tmp_path):
+    fmpy = need()
+    from fmpy.validation import validate_fmu
+
+    from tsmdob.codegen.tunable_c import tunable_controller
+
+    st = SampledSettings(sample_time_s=TS, method=method, v_max_V=6.0)
+    kp, ki, tau = NOM.controller.proportional_gain_V_per_N, NOM.controller.integral_gain_V_per_Ns, 1e-3
+    obj = _controllers(kp, ki, tau)[kind]
+    dc = DiscreteController.build(obj, st)
+    path = build_fmu(dc, tmp_path / f"{kind}.fmu", tunable=tunable_controller(obj, st, dc.kind))
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    params = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    assert params["k_P_V_per_N"] == kp and params["v_max_V"] == 6.0
+    assert ("k_I_V_per_Ns" in params) == (kind != "p_dob") and ("tau_Q_s" in params) == (kind != "pi")
+    # the exported gains: the Python controller's commands
+    y, got = _sine_run(fmpy, path)
+    want = np.array([dc.step(5.0, float(v)) for v in y])
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
+    # other gains, set before initialisation: the Python controller designed with them
+    new = {"k_P_V_per_N": 2.5 * kp}
+    if kind != "p_dob":
+        new["k_I_V_per_Ns"] = 0.4 * ki
+    if kind != "pi":
+        new["tau_Q_s"] = 2.5e-3
+    y, got2 = _sine_run(fmpy, path, params=new)
+    other = _controllers(new["k_P_V_per_N"], new.get("k_I_V_per_Ns", ki), new.get("tau_Q_s", tau))[kind]
+    dc2 = DiscreteController.build(other, st)
+    want2 = np.array([dc2.step(5.0, float(v)) for v in y])
+    assert np.abs(want2[:, 0] - want[:, 0]).max() > 0.1  # the gains matter
+    np.testing.assert_allclose(got2, want2, rtol=1e-9, atol=1e-9)
+
+
+def test_a_bad_gain_is_refused_at_initialisation_and_gains_are_fixed_after_it(tmp_path):
+    fmpy = need()
+    from fmpy import extract
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    from tsmdob.codegen.tunable_c import tunable_controller
+
+    st = SampledSettings(sample_time_s=TS)
+    obj = _controllers(0.1, 1000.0, 1e-3)["pi_dob"]
+    dc = DiscreteController.build(obj, st)
+    path = build_fmu(dc, tmp_path / "c.fmu", tunable=tunable_controller(obj, st, dc.kind))
+    md = fmpy.read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="tsmdob_pi_dob",
+                    instanceName="c")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["tau_Q_s"]], [-1e-3])
+    fmu.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu.exitInitializationMode()
+    fmu.reset()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu.setReal([vr["k_P_V_per_N"]], [1.0])
+    fmu.terminate()
+    fmu.freeInstance()

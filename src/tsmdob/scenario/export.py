@@ -65,19 +65,22 @@ def export_controller_fmu(path, out_dir, *, overwrite: bool = False, cc: str | N
     ``out_dir`` is checked before any work and written at its end (:mod:`tsmdob.outputs`).
     Returns the files written."""
     from ..codegen.fmu import build_fmu
+    from ..codegen.tunable_c import tunable_controller
     from ..outputs import staged
 
     s = load_scenario(path)
     ctrls = exportable_controllers(s, "export-fmu")
     sampling = s.sampling or SampledSettings()
     built = {key: DiscreteController.build(ctrl, sampling) for key, ctrl in ctrls.items()}
+    tunable = {key: tunable_controller(ctrls[key], sampling, dc.kind) for key, dc in built.items()}
     with staged(out_dir, option="--out", overwrite=overwrite, command="export-fmu") as out:
         for key, dc in built.items():
-            build_fmu(dc, out.path / f"tsmdob_{key}.fmu", cc=cc)
+            build_fmu(dc, out.path / f"tsmdob_{key}.fmu", tunable=tunable[key], cc=cc)
     for key, dc in built.items():
+        params = ", ".join(name for name, _, _ in tunable[key].parameters) if tunable[key] else "none"
         echo(f"wrote tsmdob_{key}.fmu to {out.target} (FMI 2.0 co-simulation, {dc.kind} controller, "
              f"T_s = {sampling.sample_time_s:g} s, {sampling.method}; inputs reference_N, measurement_N; outputs "
-             "voltage_V, d_hat_V; sources and a linux64 binary)")
+             f"voltage_V, d_hat_V; parameters {params}; sources and a linux64 binary)")
     return out.files
 
 
