@@ -81,8 +81,8 @@ def test_a_master_that_sets_the_measurement_first_reads_that_samples_command(tmp
 def test_cli_export_fmu(tmp_path, capsys):
     need()
     cfg = tmp_path / "s.toml"
-    cfg.write_text('[simulation]\nplant = "lee2025-real"\nnominal = "lee2025-nominal"\ncontroller = ["pi", "pi_dob"]\n'
-                   "[sampling]\nsample_time_s = 2e-4\n")
+    cfg.write_text('[simulation]\nplant = "lee2025-real"\nnominal = "lee2025-nominal"\n'
+                   'controller = ["pi", "pi_dob", "p_dob"]\n[sampling]\nsample_time_s = 2e-4\n')
     assert main(["export-fmu", str(cfg), "--out", str(tmp_path / "f")]) == 0
     assert "wrote tsmdob_pi_dob.fmu" in capsys.readouterr().out
     with zipfile.ZipFile(tmp_path / "f" / "tsmdob_pi_dob.fmu") as z:
@@ -91,7 +91,7 @@ def test_cli_export_fmu(tmp_path, capsys):
     # a scenario's PI+DOB has its gains as parameters: the tunable C discretises them
     assert {"modelDescription.xml", "sources/fmu.c", "sources/tsmdob_tunable.c", "sources/tsmdob_tunable.h",
             "binaries/linux64/tsmdob_pi_dob.so"} <= names
-    assert (tmp_path / "f" / "tsmdob_pi.fmu").is_file()
+    assert (tmp_path / "f" / "tsmdob_pi.fmu").is_file() and (tmp_path / "f" / "tsmdob_p_dob.fmu").is_file()
     bad = tmp_path / "bad.toml"
     bad.write_text('[simulation]\nplant = "lee2025-real"\ncontroller = "pi_capstan_ff"\n')
     assert main(["export-fmu", str(bad), "--out", str(tmp_path / "g")]) == 2

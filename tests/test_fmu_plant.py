@@ -187,3 +187,40 @@ def test_cli_export_fmu_what_must_be_controller_or_plant(tmp_path, capsys):
         main(["export-fmu", str(cfg), "--what", "motor", "--out", str(tmp_path / "g")])
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "--what" in err and "'motor'" in err and "controller" in err and "plant" in err
+
+
+# ---- the two FMUs in closed loop ------------------------------------------------------------
+def test_the_controller_and_plant_fmus_in_closed_loop_match_tsmdobs_sampled_loop(tmp_path):
+    """The scenario's two FMUs (written by tsmdob export-fmu) closed by a Gauss-Seidel master
+    under fmpy, once per sample, against simulate_sampled on the same scenario. (Over the
+    paper's ramp, before the friction's stick-slip sets in: once the plant sticks and slips
+    it amplifies differences of rounding, the controller FMU's discretisation in C against
+    python-control's, as it does between any two runs, see the tutorial.)"""
+    need()
+    import sys
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    sys.path.insert(0, str(docs))
+    try:
+        from make_fmu_closed_loop import closed_loop
+    finally:
+        sys.path.remove(str(docs))
+    from tsmdob.scenario import load_scenario
+
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[simulation]\nplant = "lee2025-real"\nnominal = "lee2025-nominal"\ncontroller = "pi_dob"\n'
+                   "duration_s = 0.05\n[sampling]\nsample_time_s = 1e-4\n")
+    for what in ("controller", "plant"):
+        assert main(["export-fmu", str(cfg), "--what", what, "--out", str(tmp_path / what)]) == 0
+    s = load_scenario(cfg)
+    n = round(s.duration_s / TS)
+    t = np.arange(n + 1) * TS
+    force, volts = closed_loop(tmp_path / "controller" / "tsmdob_pi_dob.fmu", tmp_path / "plant" / "tsmdob_plant.fmu",
+                               np.asarray(s.reference(t), float), n, TS)
+    res = simulate_sampled(s.params, "pi_dob", s.reference, s.duration_s, settings=s.sampling, nominal=s.nominal,
+                           step_s=s.step_s, output_dt_s=TS)
+    want_f, want_u = res.channels["force"][:n + 1], res.channels["voltage"][:n]
+    peak = np.abs(want_f).max()
+    assert np.abs(force - want_f).max() <= 1e-6 * peak
+    np.testing.assert_allclose(volts, want_u, rtol=0, atol=1e-8)

@@ -226,7 +226,7 @@ static void expm(int n, const double *M, double *E)
 /* the block x+ = A x + B w, out = C x + D w of num/den (highest power first) at T */
 static int realise(const double *num, int nn, const double *den, int nd, double T, tsmdob_block *b)
 {
-    double a[M1], bp[M1], Ac[M1 * M1], W[M1 * M1], R[M1 * M1];
+    double a[M1] = {0.0}, bp[M1] = {0.0}, Ac[M1 * M1], W[M1 * M1], R[M1 * M1];
     int n = nd - 1, i, j;
     memset(b, 0, sizeof *b);
     if (n > NMAX || nn > nd || den[0] == 0.0) return 1;
