@@ -18,6 +18,7 @@ nav:
       - Sweeps on a Dask cluster: tutorials/sweeps.md
       - Fast runs and engine paths: tutorials/speed.md
       - Sampled-data control and C export: tutorials/hardware.md
+      - Controller and plant FMUs in closed loop: tutorials/fmu.md
       - Identification from rig logs: tutorials/identification.md
   - Gallery: generated/gallery
   - API reference:
