@@ -44,9 +44,11 @@ def test_the_site_builds_renders_its_cross_references_and_runs_the_gallery(site)
     assert (site / "index.html").exists() and (site / "api" / "sim.html").exists()
     raw = [f"{p.relative_to(site)}: {m}" for p in pages for m in RAW_ROLE.findall(p.read_text(encoding="utf-8"))]
     assert not raw, "roles shown as raw text:\n" + "\n".join(raw[:20])
-    # a role in a docstring became a link: simulate's docstring names tsmdob.sim.paths
+    # roles in docstrings became links: :data:`DEFAULT_RTOL` in tsmdob.sim.paths (same page)
+    # and a control object named from a sim docstring (another page)
     sim = (site / "api" / "sim.html").read_text(encoding="utf-8")
-    assert re.search(r'<a class="reference internal" href="#module-tsmdob\.sim\.paths"', sim)
+    assert re.search(r'<a class="reference internal" href="#tsmdob\.sim\.paths\.DEFAULT_RTOL"', sim)
+    assert re.search(r'<a class="reference internal" href="control\.html#tsmdob\.control\.', sim)
     # the gallery ran: its figures are in the site, without "Out: <matplotlib...>" noise
     gallery = list((site / "generated" / "gallery").glob("plot_*.html"))
     assert len(gallery) >= 3 and list((site / "_images").glob("sphx_glr_plot_*.png"))
@@ -58,6 +60,8 @@ def test_every_link_of_the_site_works_from_disk(site):
     # file:// has no folder index pages: every relative link must name an existing file
     broken = []
     for page in site.rglob("*.html"):
+        if "_static" in page.parts:  # the theme's template fragments, not pages
+            continue
         for href in _relative_links(page):
             path = unquote(urldefrag(href).url.split("?")[0])
             if path and not (page.parent / path).is_file():

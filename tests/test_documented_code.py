@@ -4,7 +4,8 @@ What each kind of block gets:
 
 * ``python``: a page's blocks run in order in one namespace, in a fresh folder; the
   files a block reads (``my_scenario.toml``, a sweep in ``sw/``, an FMU) are made first
-  by the short commands in :data:`SETUP`, the page's own commands with fewer samples;
+  by the short commands in :data:`SETUP`, the page's own commands with fewer samples, or
+  (:data:`RUN_COMMANDS`) by the page's own commands as written;
 * ``bash``: every ``tsmdob ...`` line (continuations joined, comments dropped) is parsed
   by the command line's own parser: its options, choices and arguments exist. Running
   them all would take hours (``compare --samples 200`` is about 45 min), so the commands
@@ -32,6 +33,8 @@ SETUP = {
     "hardware.md": [["config", "show", "lee2025-real"]],  # -> my_scenario.toml, see _setup
     "sweeps.md": [["sweep", "--samples", "2", "--workers", "1", "--engine", "reduced", "--out", "sw"]],
 }
+#: pages whose python blocks read what the page's own tsmdob commands write: those run first, as given
+RUN_COMMANDS = {"fmu.md"}
 
 
 def _blocks(page: Path, lang: str) -> list[str]:
@@ -87,6 +90,13 @@ def _setup(page: Path, folder: Path):
     from tsmdob.params import dumps_toml
     from tsmdob.scenario import paper_scenario, scenario_to_dict
 
+    if page.name in RUN_COMMANDS:
+        import shutil
+
+        shutil.copytree(ROOT / "docs" / "examples", folder / "docs" / "examples")
+        for body in _blocks(page, "bash"):
+            for argv in _commands(body):
+                assert main(argv) == 0, argv
     for argv in SETUP.get(page.name, []):
         if argv[:2] == ["config", "show"]:  # "my_scenario.toml": the paper's scenario, as a user starts from it
             (folder / "my_scenario.toml").write_text(dumps_toml(scenario_to_dict(paper_scenario())))
