@@ -399,3 +399,66 @@ def test_the_confidence_bounds_are_one_rule(tmp_path, capsys, value):
     assert main(["identify", str(log), "--confidence", value]) == 2
     err = capsys.readouterr().err
     assert "--confidence" in err and "must be in (0, 1), the open interval" in err
+
+
+# --- item 5: one scenario file for every command -------------------------------------
+
+ONE_FILE = """[simulation]
+plant = "lee2025-real"
+nominal = "lee2025-nominal"
+controller = "pi"
+duration_s = 0.02
+[sampling]
+sample_time_s = 1e-4
+[sweep]
+margin = 0.1
+[compare]
+ramp_s = 0.02
+[design]
+voltage_limit_V = 24.0
+"""
+
+
+def test_one_scenario_file_serves_every_command(tmp_path, capsys):
+    path = tmp_path / "one.toml"
+    path.write_text(ONE_FILE)
+    assert main(["model", str(path)]) == 0
+    assert main(["analyze", str(path), "--linear-only"]) == 0
+    assert main(["export-c", str(path), "--out", str(tmp_path / "c")]) == 0
+    assert main(["simulate", str(path), "--out", str(tmp_path / "sim")]) == 0
+    capsys.readouterr()
+    # the command that reads a table still checks its keys
+    path.write_text(ONE_FILE.replace("margin = 0.1", "margni = 0.1"))
+    assert main(["sweep", str(path), "--samples", "2", "--out", str(tmp_path / "sw")]) == 2
+    assert "unknown key sweep.margni" in capsys.readouterr().err
+
+
+def test_scenario_new_writes_a_complete_file_that_loads_to_the_paper_scenario(tmp_path, capsys):
+    import tomllib
+
+    from tsmdob.design.tune import DESIGN_DEFAULTS
+    from tsmdob.scenario import load_scenario, paper_scenario
+    from tsmdob.sweep.compare import COMPARE_DEFAULTS
+    from tsmdob.sweep.runner import scenario_and_options
+
+    out = tmp_path / "start.toml"
+    assert main(["scenario", "new", "--out", str(out)]) == 0
+    text = out.read_text()
+    assert {"simulation", "reference", "motor", "tendon", "route", "friction", "link", "controller"} <= set(
+        tomllib.loads(text))
+    s, paper = load_scenario(out), paper_scenario()
+    assert (s.params, s.nominal, s.reference, s.controller, s.coupling, s.duration_s) == (
+        paper.params, paper.nominal, paper.reference, paper.controller, paper.coupling, paper.duration_s)
+    # the optional tables it shows as comments are valid as written, once uncommented
+    lines = [ln[2:].split("  #")[0] if ln.startswith("# [") or (ln.startswith("# ") and " = " in ln) else ln
+             for ln in text.splitlines()]
+    full = tmp_path / "full.toml"
+    full.write_text("\n".join(lines))
+    scen, opts, tables = scenario_and_options(full, {"compare": COMPARE_DEFAULTS, "design": DESIGN_DEFAULTS})
+    assert scen.sampling is not None and scen.disturbance is not None and scen.uncertainty is not None
+    assert tables["compare"]["ramp_s"] == 0.02 and opts["margin"] == 0.1
+    # never over an existing file without --overwrite
+    assert main(["scenario", "new", "--out", str(out)]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert main(["scenario", "new", "--out", str(out), "--plant", "lee2025-nominal", "--overwrite"]) == 0
+    assert load_scenario(out).params == paper.nominal

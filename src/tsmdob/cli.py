@@ -11,10 +11,13 @@ from pathlib import Path
 
 
 def _params_from(args):
+    """The plant of ``args.config`` (a parameter file or any scenario file), else the preset."""
     from . import params as P
 
     if getattr(args, "config", None):
-        return P.load_config(args.config)
+        from .scenario import load_scenario
+
+        return load_scenario(args.config).params
     return P.load_preset(args.preset or "lee2025-real")
 
 
@@ -52,6 +55,20 @@ def cmd_config_show(args) -> int:
 
     p = P.load_preset(args.name)
     sys.stdout.write(P.dumps_toml(P.params_to_dict(p), header=f"tsmdob parameters: {p.name}"))
+    return 0
+
+
+def cmd_scenario_new(args) -> int:
+    """``tsmdob scenario new``: write a complete, commented scenario file to start from."""
+    from .outputs import write_file
+    from .scenario import new_scenario_toml
+
+    text = new_scenario_toml(args.plant, args.nominal)
+    if args.out == "-":
+        sys.stdout.write(text)
+        return 0
+    path = write_file(args.out, text, option="--out", overwrite=args.overwrite, suffix=".toml")
+    print(f"wrote {path}; run it with: tsmdob simulate {path}")
     return 0
 
 
@@ -429,7 +446,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sp = sub.add_parser("config", help="configuration files", description="configuration files",
                         formatter_class=_Formatter)
     csub = sp.add_subparsers(dest="config_command", required=True, metavar="SUBCOMMAND")
-    cs = csub.add_parser("show", help="print a preset as a complete TOML file", formatter_class=_Formatter)
+    cs = csub.add_parser("show", help="print a preset's parameter sections (a parameter file; 'tsmdob scenario "
+                         "new' writes a complete scenario)", formatter_class=_Formatter)
     cs.set_defaults(func=cmd_config_show)
     cf = csub.add_parser("format", help="print the scenario file format: every table and key, with defaults "
                          "(Markdown)", formatter_class=_Formatter)
@@ -437,14 +455,32 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     if full("config"):
         from .params import PRESETS
 
-        cs.description = f"print a preset as a complete TOML file; presets: {', '.join(PRESETS)}"
+        cs.description = (f"print a preset's parameter sections as TOML (a parameter file, for --config and "
+                          f"[nominal]; tsmdob scenario new writes a complete scenario); presets: {', '.join(PRESETS)}")
         cs.add_argument("name", choices=list(PRESETS), help="the preset to print")
+
+    sp = sub.add_parser("scenario", help="scenario files", description="scenario files", formatter_class=_Formatter)
+    ssub = sp.add_subparsers(dest="scenario_command", required=True, metavar="SUBCOMMAND",
+                             help="new: write a complete scenario file")
+    sn = ssub.add_parser("new", help="write a complete, commented scenario file to start from",
+                         description="write a complete scenario file: a preset's parameter sections, [simulation] "
+                         "(PI and PI+DOB designed on the nominal preset) and [reference] (the paper's), the optional "
+                         "tables as comments", formatter_class=_Formatter)
+    sn.set_defaults(func=cmd_scenario_new)
+    if full("scenario"):
+        from .params import PRESETS
+
+        sn.add_argument("--out", default="scenario.toml", help="the file to write ('-': standard output)")
+        sn.add_argument("--plant", choices=list(PRESETS), default="lee2025-real", help="the plant's preset")
+        sn.add_argument("--nominal", choices=list(PRESETS), default="lee2025-nominal",
+                        help="the preset the controllers are designed on")
+        add_overwrite_argument(sn)
 
     sp = cmd("model", "closed-form quantities of a parameter set (lambda, k_e, xi_B, P(s))", cmd_model)
     if full("model"):
         g = sp.add_mutually_exclusive_group()
         g.add_argument("--preset", help="preset name (default lee2025-real)")
-        g.add_argument("config", nargs="?", help="parameter TOML file")
+        g.add_argument("config", nargs="?", help="parameter or scenario TOML file (its plant)")
         sp.add_argument("--json", action="store_true", help="print JSON instead of text")
 
     sp = cmd("reproduce", "the paper's Figure 4: PI against PI+DOB on the built-in parameters", cmd_reproduce)

@@ -45,13 +45,14 @@ PI gains and tau come from the plant's ``[controller]`` table.
 
 from ..params.toml_io import ConfigError
 from .analysis import analyze_scenario
-from .config import load_scenario, scenario_from_dict, scenario_to_dict
+from .config import load_scenario, new_scenario_toml, scenario_from_dict, scenario_to_dict
 from .export import export_controller_c, export_controller_fmu
 from .model import COMPARE, Scenario, paper_scenario
 from .pil import format_pil, run_pil
 from .report import format_metrics
 from .runner import reproduce, run_controllers, run_scenario, simulate_config, write_outputs
 
-__all__ = ["analyze_scenario", "Scenario", "paper_scenario", "COMPARE", "scenario_from_dict", "scenario_to_dict",
+__all__ = ["analyze_scenario", "new_scenario_toml",
+           "Scenario", "paper_scenario", "COMPARE", "scenario_from_dict", "scenario_to_dict",
            "load_scenario", "run_scenario", "run_controllers", "write_outputs", "reproduce", "simulate_config",
            "export_controller_c", "format_metrics", "ConfigError", "run_pil", "format_pil", "export_controller_fmu"]

@@ -16,7 +16,8 @@ from ..sim.disturbance import disturbance_from_dict
 from ..sim.references import paper_demo_reference, reference_from_dict
 from .model import Scenario
 
-__all__ = ["scenario_from_dict", "scenario_to_dict", "load_scenario", "SIM_KEYS"]
+__all__ = ["scenario_from_dict", "scenario_to_dict", "load_scenario", "new_scenario_toml", "SIM_KEYS",
+           "COMMAND_TABLES"]
 
 SIM_KEYS = {"uncertainty_margin", "controller", "coupling", "duration_s", "step_s", "output_dt_s", "nominal", "plant",
             "q_order", "q_relative_degree", "tail_fraction", "nominal_model", "adaptive", "error_tol_N", "max_step_s"}
@@ -43,6 +44,11 @@ def _nominal_from(sim: dict, data: dict, source: str):
     except ConfigError as exc:
         raise ConfigError(str(exc).replace("section [", "section [nominal.")) from None
 
+
+#: tables that only some commands read, each checked by the command that reads it
+#: (``tsmdob sweep``, ``compare``, ``design``); every other command accepts and ignores
+#: them, so one scenario file serves every command
+COMMAND_TABLES = ("sweep", "compare", "design")
 
 #: the keys of the [pil] table (tsmdob pil's instruction budget)
 PIL_KEYS = frozenset({"clock_mhz", "cycles_per_instruction"})
@@ -97,6 +103,9 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         if unknown:
             raise ConfigError(f"unknown key pil.{unknown[0]} (allowed: {', '.join(sorted(PIL_KEYS))})")
         analysis.update({f"pil_{k}": x for k, x in pil.items()})
+        for name in COMMAND_TABLES:
+            if not isinstance(data.pop(name, {}), dict):
+                raise ConfigError(f"[{name}] must be a table")
         known = {"simulation", "reference", "sampling", "disturbance", "analysis", "nominal", "uncertainty", "pil",
                  *PARAM_SECTIONS}
         unknown = sorted(set(data) - known)
@@ -173,3 +182,39 @@ def scenario_to_dict(s: Scenario) -> dict:
     if pil != {k: getattr(Scenario, f"pil_{k}") for k in sorted(PIL_KEYS)}:
         out["pil"] = pil
     return out
+
+
+def new_scenario_toml(plant: str = "lee2025-real", nominal: str = "lee2025-nominal") -> str:
+    """A complete scenario file to start from (``tsmdob scenario new``): the preset
+    ``plant``'s parameter sections, ``[simulation]`` (PI and PI+DOB designed on the preset
+    ``nominal``, the stall coupling, 1 s) and ``[reference]`` (the paper's), each key
+    written out; the optional tables follow as comments. Loading it gives
+    :func:`~tsmdob.scenario.model.paper_scenario` for the default presets."""
+    from ..params.toml_io import dumps_toml
+    from .model import paper_scenario
+
+    s = paper_scenario()
+    s = dataclasses.replace(s, params=load_preset(plant), nominal=None, name="scenario")
+    data = scenario_to_dict(s)
+    data["simulation"]["nominal"] = nominal
+    data = {"simulation": data.pop("simulation"), "reference": data.pop("reference"), **data}
+    header = (f"tsmdob scenario: the plant {plant}, the controllers designed on {nominal}\n"
+              "SI units; a key's unit is in its name. Every table and key: tsmdob config format\n"
+              "Run it: tsmdob simulate THIS.toml (also analyze, sweep, compare, design, export-c, pil)")
+    optional = """
+# Optional tables (uncomment and edit; tsmdob config format lists every key):
+# [sampling]            # the controller as a sampled-data loop
+# sample_time_s = 1e-4
+# noise_std_N = 0.0
+# [disturbance]         # d and v of Figure 2
+# input_V = {kind = "step", amplitude = 0.5, time_s = 0.5}
+# [uncertainty]         # an explicit box instead of the plant-nominal span
+# coulomb_coefficient = [0.25, 0.35]
+# [sweep]               # tsmdob sweep, compare and design
+# margin = 0.1
+# [compare]             # tsmdob compare's three tests
+# ramp_s = 0.02
+# [design]              # tsmdob design
+# voltage_limit_V = 24.0
+"""
+    return dumps_toml(data, header=header) + optional
