@@ -33,7 +33,8 @@ def test_a_built_in_controller_declares_what_its_methods_do(name):
     assert caps.discrete == hasattr(ctrl, "discrete_blocks")
     assert caps.sampled == hasattr(ctrl, "sampled_controller")
     assert caps.feedforward == hasattr(ctrl, "feedforward_voltage")
-    assert not caps.exportable or caps.discrete  # C export runs the discrete blocks
+    # C export runs the discrete blocks, or the encoder form of a controller reading the encoder
+    assert not caps.exportable or caps.discrete or (hasattr(ctrl, "export_form") and not caps.force_only)
     assert caps.dob == (name in ("pi_dob", "p_dob", "pi_dob_capstan_ff"))
     assert caps.continuous == (name != "pi_dob_capstan_ff")  # a DOB with feedforward runs sampled only
     assert (loop_of(ctrl) is None) == (name in ("open_loop", "capstan_ff", "hysteresis_ff"))

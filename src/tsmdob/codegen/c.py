@@ -5,15 +5,27 @@ does, in the same order: the outer controller on e = r - y, the DOB's Q P_n^-1 o
 and Q on the applied voltage, saturation at +/-V_max, conditional integration of the
 PI state and the saturated voltage fed to Q (anti-windup). Every coefficient is
 computed in Python and written with 17 significant digits (``repr``).
+
+A controller that reads the motor's encoder (``cascade_pi``) is exported in its encoder
+form (:class:`~tsmdob.control.cascade.EncoderCascade`, :func:`export_form`): the C
+contains the speed estimator (the filtered difference of
+:class:`~tsmdob.control.sensors.SpeedEstimator`) with the cascade, and its step takes the
+raw measurements, ``tsmdob_step(&st, reference_N, force_N, motor_angle_rad)``, the angle
+being the encoder's count times ``TSMDOB_ENCODER_RAD_PER_COUNT`` (the header defines
+``TSMDOB_ENCODER``). The force-only controllers' API, ``tsmdob_step(&st, reference_N,
+measured_force_N)``, is unchanged.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
 import numpy as np
 
+from ..control.cascade import EncoderCascade, reduced_shaft_model
+from ..control.contract import capabilities_of
 from ..control.discrete import DiscreteController
 from ..outputs import staged
 
@@ -59,7 +71,38 @@ def _block_code(tag: str, blk, inp: str, real: str) -> tuple[str, str, str]:
 
 
 #: what the generated header calls each exportable controller
-KIND_DESCRIPTIONS = {"pi": "PI", "pi_dob": "PI + disturbance observer", "p_dob": "P + disturbance observer"}
+KIND_DESCRIPTIONS = {"pi": "PI", "pi_dob": "PI + disturbance observer", "p_dob": "P + disturbance observer",
+                     "cascade_pi": "speed/force cascade (speed estimated from the encoder)"}
+
+
+def export_form(controller, settings, params=None):
+    """The sampled controller ``export-c`` writes for ``controller`` (a controller of the
+    contract whose capabilities say ``exportable``): a force-only one's
+    :class:`DiscreteController`, or, for one that reads the motor's encoder, its
+    ``export_form(settings, gear_ratio)`` (:class:`~tsmdob.control.cascade.EncoderCascade`;
+    ``params`` is the plant whose gear ratio converts the encoder's counts)."""
+    caps = capabilities_of(controller)
+    if not caps.exportable:
+        raise ValueError(f"{getattr(controller, 'kind', controller)!r} is not exportable to C")
+    if caps.force_only:
+        return DiscreteController.build(controller, settings)
+    if params is None:
+        raise ValueError(f"{controller.kind} reads the motor encoder: its C export needs the plant's parameters "
+                         "(the gear ratio converts the encoder's counts)")
+    return controller.export_form(settings, params.motor.gear_ratio)
+
+
+def shaft_example(nominal, sample_time_s: float) -> tuple:
+    """(A_d, B_d, g) of the design model of :func:`tsmdob.control.cascade.reduced_shaft_model`
+    of ``nominal``, discretised exactly (zero-order hold) at T_s: the cascade's example plant."""
+    from scipy.linalg import expm
+
+    J, c, K_th, b, g = reduced_shaft_model(nominal)
+    M = np.zeros((3, 3))
+    M[:2, :2] = [[0.0, 1.0], [-K_th / J, -c / J]]
+    M[1, 2] = b / J
+    E = expm(M * sample_time_s)
+    return E[:2, :2], E[:2, 2], g
 
 
 def render_c(ctrl: DiscreteController, *, real: str = "double", name: str = "tsmdob",
@@ -97,6 +140,8 @@ def render_c(ctrl: DiscreteController, *, real: str = "double", name: str = "tsm
     """
     if real not in ("double", "float"):
         raise ValueError(f"real must be 'double' or 'float', got {real!r}")
+    if isinstance(ctrl, EncoderCascade):
+        return render_cascade_c(ctrl, real=real, example_shaft=example_plant, reference=reference, steps=steps)
     dob = "F1" in ctrl.blocks
     describe = KIND_DESCRIPTIONS.get(ctrl.kind, f"{ctrl.kind} ({'with a disturbance observer' if dob else 'no DOB'})")
     sizes = {k: b[0].shape[0] for k, b in ctrl.blocks.items()}
@@ -233,6 +278,179 @@ int main(void)
     return {HEADER: header, SOURCE: source, EXAMPLE: example}
 
 
+def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaft: tuple | None = None,
+                     reference: float = 5.0, steps: int = 50) -> dict[str, str]:
+    """The C99 files of the cascade's encoder form (:class:`EncoderCascade`): the speed
+    estimator and the sampled cascade in one ``tsmdob_step(s, reference, force_N,
+    motor_angle_rad)``, the same arithmetic in the same order as
+    :meth:`EncoderCascade.step`. ``example_shaft`` = (A_d, B_d, g) of :func:`shaft_example`
+    (the example main's plant; None: it runs against F = 0 at rest)."""
+    if real not in ("double", "float"):
+        raise ValueError(f"real must be 'double' or 'float', got {real!r}")
+    cas, est = ctrl.cascade, ctrl.estimator
+    Ts = cas.sample_time_s
+    blocks = {"CO": cas.outer, "CI": cas.inner}
+    sizes = {k: b[0].shape[0] for k, b in blocks.items()}
+    nmax = max(1, *sizes.values())
+    members = "".join(f"    tsmdob_real {k.lower()}[{n}];\n" for k, n in sizes.items() if n)
+    a = est.pole
+    lim = math.isfinite(cas.v_max_V)
+    aw = cas.anti_windup and lim
+    header = f"""/* {HEADER}: generated by tsmdob; do not edit.
+
+   Sampled-data {KIND_DESCRIPTIONS.get(cas.kind, cas.kind)} force controller for a
+   tendon-sheath mechanism with a motor-shaft encoder: the speed estimator (the filtered
+   backward difference of the encoder's angle, low-pass time constant
+   {est.filter_time_constant_s!r} s) and the cascade (outer loop on the force error to a
+   speed command, with the reference-rate feedforward; inner PI on the speed error to the
+   voltage), as tsmdob's sampled-data loop runs them.
+   Sample time T_s = {Ts!r} s; voltage limit +/-{cas.v_max_V!r} V; anti-windup
+   {'on' if cas.anti_windup else 'off'}.
+
+   Inputs, once every T_s: the reference (N), the distal force (N) and the motor pulley's
+   angle theta_l (rad) as the encoder gives it, count * TSMDOB_ENCODER_RAD_PER_COUNT (the
+   motor-shaft count over the gearbox; keep |theta_l| below about 100 rad in float, where
+   one float step is still below a count).
+
+       tsmdob_state st;
+       tsmdob_init(&st);
+       for (;;) {{
+           tsmdob_real u = tsmdob_step(&st, reference_N, force_N,
+                                       (tsmdob_real)encoder_count * TSMDOB_ENCODER_RAD_PER_COUNT);
+           apply_motor_voltage(u);        (held until the next sample)
+       }}
+   tsmdob_reset(&st) clears the state (the next step is a first sample again: no previous
+   angle or reference). tsmdob_speed_estimate(&st) is the last speed estimate (rad/s);
+   tsmdob_d_hat(&st) is 0 (no disturbance observer). No dynamic memory; C99.
+*/
+#ifndef TSMDOB_CONTROLLER_H
+#define TSMDOB_CONTROLLER_H
+
+#include <stddef.h>
+
+typedef {real} tsmdob_real;
+
+#define TSMDOB_SAMPLE_TIME_S {_lit(Ts, real)}
+#define TSMDOB_ENCODER 1
+#define TSMDOB_ENCODER_RAD_PER_COUNT {_lit(ctrl.encoder_resolution_rad, real)}
+
+typedef struct {{
+{members}    tsmdob_real theta_prev, w_hat, r_prev, d_hat;
+    int started;
+}} tsmdob_state;
+
+void tsmdob_init(tsmdob_state *s);
+void tsmdob_reset(tsmdob_state *s);
+tsmdob_real tsmdob_step(tsmdob_state *s, tsmdob_real reference, tsmdob_real force_N, tsmdob_real motor_angle_rad);
+tsmdob_real tsmdob_speed_estimate(const tsmdob_state *s);
+tsmdob_real tsmdob_d_hat(const tsmdob_state *s);
+size_t tsmdob_state_size(void);
+
+#endif
+"""
+    consts = (f"static const tsmdob_real TS = {_lit(Ts, real)};\n"
+              f"static const tsmdob_real EST_A = {_lit(a, real)};\n"
+              f"static const tsmdob_real EST_B = {_lit(1.0 - a, real)};\n"
+              f"static const tsmdob_real K_FF = {_lit(cas.feedforward, real)};\n")
+    parts = {}
+    for tag, inp in (("CO", "e_f"), ("CI", "e_w")):
+        c, o, u = _block_code(tag, blocks[tag], inp, real)
+        consts += c
+        parts[tag] = (o, u)
+    decl = ["    tsmdob_real e_f = reference - force_N;", f"    tsmdob_real nx[{nmax}];", "    tsmdob_real acc;",
+            "    tsmdob_real raw, w_ff, w_ref, e_w, CO_out, CI_out, u;", "    int i, j;"]
+    if lim:
+        decl.append("    tsmdob_real u_lin;")
+        decl.append("    int saturated;" if not aw else "    int saturated, push;")
+    body = "\n".join(decl) + "\n    (void)acc; (void)j;\n"
+    body += ("    /* the speed estimator: filtered backward difference (0 on the first sample) */\n"
+             "    raw = s->started ? (motor_angle_rad - s->theta_prev) / TS : (tsmdob_real)0;\n"
+             "    s->theta_prev = motor_angle_rad;\n"
+             "    s->w_hat = EST_A * s->w_hat + EST_B * raw;\n"
+             "    /* the outer loop and the reference-rate feedforward (0 on the first sample) */\n"
+             "    w_ff = K_FF * (reference - (s->started ? s->r_prev : reference)) / TS;\n")
+    body += parts["CO"][0] + "    CO_out += CO_D * e_f;\n    w_ref = CO_out + w_ff;\n"
+    body += "    /* the inner loop */\n    e_w = w_ref - s->w_hat;\n"
+    body += parts["CI"][0] + "    CI_out += CI_D * e_w;\n"
+    if lim:
+        vmax = _lit(cas.v_max_V, real)
+        body += (f"    u_lin = CI_out;\n    u = u_lin;\n    if (u > {vmax}) u = {vmax};\n"
+                 f"    if (u < -{vmax}) u = -{vmax};\n    saturated = (u != u_lin);\n")
+    else:
+        body += "    u = CI_out;\n"
+
+    def indent(code):
+        return code.replace("\n    ", "\n        ").replace("    for", "        for", 1)
+
+    if aw:  # conditional integration of each loop's integrator
+        body += ("    push = SIGN(u_lin - u);\n"
+                 "    if (!(saturated && SIGN(e_w) == push)) {\n" + indent(parts["CI"][1]) + "    }\n"
+                 "    if (!(saturated && SIGN(e_f) == push)) {\n" + indent(parts["CO"][1]) + "    }\n")
+    else:
+        body += parts["CI"][1] + parts["CO"][1]
+    body += ("    s->r_prev = reference;\n    s->started = 1;\n    s->d_hat = (tsmdob_real)0;\n"
+             "    return u;\n")
+    source = f"""/* {SOURCE}: generated by tsmdob; do not edit. See {HEADER}. */
+#include "{HEADER}"
+#include <math.h>
+#include <string.h>
+
+#define SIGN(x) (((x) > 0) - ((x) < 0))
+
+{consts}
+void tsmdob_reset(tsmdob_state *s) {{ memset(s, 0, sizeof *s); }}
+
+void tsmdob_init(tsmdob_state *s) {{ tsmdob_reset(s); }}
+
+size_t tsmdob_state_size(void) {{ return sizeof(tsmdob_state); }}
+
+tsmdob_real tsmdob_d_hat(const tsmdob_state *s) {{ return s->d_hat; }}
+
+tsmdob_real tsmdob_speed_estimate(const tsmdob_state *s) {{ return s->w_hat; }}
+
+tsmdob_real tsmdob_step(tsmdob_state *s, tsmdob_real reference, tsmdob_real force_N, tsmdob_real motor_angle_rad)
+{{
+{body}}}
+"""
+    if example_shaft is not None:
+        Ad, Bd, g = example_shaft
+    else:
+        Ad, Bd, g = np.zeros((2, 2)), np.zeros(2), 0.0
+    Ad, Bd = np.asarray(Ad, float), np.asarray(Bd, float)
+    L = functools.partial(_lit, real=real)
+    example = f"""/* {EXAMPLE}: runs a {reference!r} N step through the controller against the design
+   model of the shaft on the tendon (J theta'' + c theta' + K_th theta = b u, F = g theta;
+   tsmdob.control.cascade.reduced_shaft_model of the nominal plant, discretised exactly at
+   T_s), its angle read by the encoder, and prints the voltages.
+   Build: cc -std=c99 -O2 main.c tsmdob_controller.c -o example -lm */
+#include <math.h>
+#include <stdio.h>
+#include "{HEADER}"
+
+int main(void)
+{{
+    tsmdob_state st;
+    double th = 0.0, w = 0.0, th_next, angle, res = (double)TSMDOB_ENCODER_RAD_PER_COUNT;
+    const double a11 = {L(Ad[0, 0])}, a12 = {L(Ad[0, 1])}, a21 = {L(Ad[1, 0])}, a22 = {L(Ad[1, 1])};
+    const double b1 = {L(Bd[0])}, b2 = {L(Bd[1])}, g = {L(g)};
+    tsmdob_real u;
+    int k;
+    tsmdob_init(&st);
+    printf("# k u_V w_hat_rad_per_s F_N  (step, voltage, speed estimate, force)\\n");
+    for (k = 0; k < {steps}; ++k) {{
+        angle = res > 0.0 ? res * floor(th / res) : th;
+        u = tsmdob_step(&st, {L(reference)}, (tsmdob_real)(g * th), (tsmdob_real)angle);
+        printf("%d %.9g %.9g %.9g\\n", k, (double)u, (double)tsmdob_speed_estimate(&st), g * th);
+        th_next = a11 * th + a12 * w + b1 * (double)u;
+        w = a21 * th + a22 * w + b2 * (double)u;
+        th = th_next;
+    }}
+    return 0;
+}}
+"""
+    return {HEADER: header, SOURCE: source, EXAMPLE: example}
+
+
 def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal=None,
              overwrite: bool = False) -> list[Path]:
     """Write the C99 files of :func:`render_c` to ``out_dir``.
@@ -276,7 +494,9 @@ def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal
     3
     """
     plant = None
-    if nominal is not None:
+    if nominal is not None and isinstance(ctrl, EncoderCascade):
+        plant = shaft_example(nominal, ctrl.sample_time_s)
+    elif nominal is not None:
         a0, a1, b0 = nominal.alpha0, nominal.alpha1, nominal.beta0
         ad = math.exp(-a0 / a1 * ctrl.sample_time_s)
         plant = (ad, b0 / a0 * (1.0 - ad))

@@ -16,7 +16,9 @@ The channel is one text line per sample, every float given as the 8 hex digits o
 IEEE-754 bits (exact both ways):
 
 * host -> target: ``S rrrrrrrr yyyyyyyy`` (reference and measurement), ``R`` (reset the
-  state) or end of input (the program returns and QEMU exits);
+  state) or end of input (the program returns and QEMU exits); for a controller that
+  reads the encoder (``cascade_pi``, whose C has the speed estimator)
+  ``S rrrrrrrr ffffffff aaaaaaaa`` (reference, force and the encoder's angle);
 * target -> host: ``uuuuuuuu dddddddd TICKS`` (voltage, d_hat, and the SysTick ticks the
   call of ``tsmdob_step`` took).
 
@@ -39,6 +41,7 @@ import subprocess
 import time
 from pathlib import Path
 
+from ..control.cascade import EncoderCascade
 from ..control.discrete import DiscreteController
 from .c import render_c
 
@@ -147,7 +150,7 @@ int main(void)
 {
     static tsmdob_state st;
     char line[96];
-    unsigned long rb, yb, t0, t1;
+    unsigned long rb, yb, ab, t0, t1;
     float u;
     SYST_RVR = 0xFFFFFFu;
     SYST_CVR = 0u;
@@ -166,9 +169,9 @@ int main(void)
         if (line[0] == 'R') {
             tsmdob_reset(&st);
             printf("ok\\n");
-        } else if (line[0] == 'S' && sscanf(line + 1, "%lx %lx", &rb, &yb) == 2) {
+        } else if (line[0] == 'S' && sscanf(line + 1, SCAN) == INPUTS) {
             t0 = SYST_CVR;
-            u = tsmdob_step(&st, from_bits(rb), from_bits(yb));
+            u = STEP;
             t1 = SYST_CVR;
             printf("%08lx %08lx %lu\\n", to_bits(u), to_bits(tsmdob_d_hat(&st)), TICKS(t0, t1));
         } else {
@@ -181,12 +184,21 @@ int main(void)
 """
 
 
-def render_harness() -> dict[str, str]:
-    """The harness files (name -> text): ``pil_startup.c``, ``pil.ld``, ``pil_main.c``."""
-    return {"pil_startup.c": STARTUP, "pil.ld": LINKER, "pil_main.c": MAIN.replace("NOPS", str(NOPS))}
+def render_harness(encoder: bool = False) -> dict[str, str]:
+    """The harness files (name -> text): ``pil_startup.c``, ``pil.ld``, ``pil_main.c``;
+    ``encoder``: the step takes the force and the encoder's angle (``TSMDOB_ENCODER``)."""
+    if encoder:
+        scan, inputs = '"%lx %lx %lx", &rb, &yb, &ab', "3"
+        step = "tsmdob_step(&st, from_bits(rb), from_bits(yb), from_bits(ab))"
+    else:
+        scan, inputs, step = '"%lx %lx", &rb, &yb', "2", "tsmdob_step(&st, from_bits(rb), from_bits(yb))"
+    main = (MAIN.replace("NOPS", str(NOPS)).replace("SCAN", scan).replace("INPUTS", inputs).replace("STEP", step))
+    if not encoder:
+        main = main.replace("unsigned long rb, yb, ab, t0, t1;", "unsigned long rb, yb, t0, t1;")
+    return {"pil_startup.c": STARTUP, "pil.ld": LINKER, "pil_main.c": main}
 
 
-def build_pil(ctrl: DiscreteController, folder, *, gcc: str | None = None) -> Path:
+def build_pil(ctrl: DiscreteController | EncoderCascade, folder, *, gcc: str | None = None) -> Path:
     """Write the float C export of ``ctrl`` and the harness into ``folder`` (an existing
     folder) and cross-compile them for the Cortex-M4F; returns the ELF file.
 
@@ -197,7 +209,7 @@ def build_pil(ctrl: DiscreteController, folder, *, gcc: str | None = None) -> Pa
     """
     cc = find_tool(GCC, gcc)
     folder = Path(folder)
-    files = {**render_c(ctrl, real="float"), **render_harness()}
+    files = {**render_c(ctrl, real="float"), **render_harness(isinstance(ctrl, EncoderCascade))}
     files.pop("main.c")  # the export's host example; the harness has its own main
     for name, text in files.items():
         (folder / name).write_text(text)
@@ -278,9 +290,11 @@ class PilProcess:
         self._proc.stdin.flush()
         return self._line()
 
-    def step(self, r: float, y: float) -> tuple[float, float]:
-        """One sample on the target: (voltage, d_hat), each a float32 widened to Python's float."""
-        parts = self._send(f"S {_bits(r)} {_bits(y)}\n").split()
+    def step(self, r: float, y) -> tuple[float, float]:
+        """One sample on the target: (voltage, d_hat), each a float32 widened to Python's float;
+        ``y`` the force, or (force, encoder angle) for a controller that reads the encoder."""
+        ys = [y] if isinstance(y, int | float) else list(y)
+        parts = self._send("S " + " ".join(_bits(float(x)) for x in (r, *ys)) + "\n").split()
         if len(parts) != 3:
             raise ToolchainError(f"the PIL program answered {' '.join(parts)!r} to a sample")
         n = (int(parts[2]) - self.empty_ticks) / self.ticks_per_instruction

@@ -32,6 +32,16 @@ With the cascade the closed loop's characteristic polynomial is
 
 four gains for four coefficients: given the four poles, K_Pw follows from s^3, and
 K_Iw, K_Pf, K_If from the cubic in K_Pf of the rest (the root with all gains positive).
+
+**Exported form** (``export-c``, ``export-fmu``, ``tsmdob pil``; :class:`EncoderCascade`):
+a rig's controller gets the encoder's reading, not a speed, so the exported controller is
+the speed estimator of :class:`tsmdob.control.sensors.SpeedEstimator` (the filtered
+difference, its tau_w from ``sampling.speed_filter_time_constant_s``) followed by the
+cascade, on the raw measurements (force N, the motor pulley's angle theta_l in rad as the
+encoder gives it: count x 2 pi / (counts_per_rev n_g)). The encoder's quantisation is the
+encoder's own (the sampled loop floors the angle to whole counts); the exported code takes
+the angle it reads. It computes exactly what the sampled loop's estimator and
+:class:`CascadeSampled` compute.
 """
 
 from __future__ import annotations
@@ -47,8 +57,9 @@ from ..params.groups import TSMParams
 from .contract import Capabilities
 from .discrete import discretise
 from .registry import check_options
+from .sensors import SpeedEstimator, encoder_resolution_rad
 
-__all__ = ["CascadePI", "STRUCTURES", "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
+__all__ = ["CascadePI", "CascadeSampled", "EncoderCascade", "STRUCTURES", "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
 
 #: the cascade's structures for :func:`place_cascade_poles` (outer loop _ inner loop)
 STRUCTURES = ("pi_pi", "p_pi", "pi_p")
@@ -213,8 +224,10 @@ class CascadePI:
     speed_ki_V_per_rad: float
     speed_feedforward_rad_per_N: float = 0.0
     kind = "cascade_pi"
-    #: the sampled loop only (it reads the estimated speed); no certificate yet
-    capabilities = Capabilities(continuous=False, sampled=True, measurements=("force_N", "motor_speed_rad_per_s"))
+    #: the sampled loop only (it reads the estimated speed); no certificate yet; exportable
+    #: as the speed estimator and the cascade on the raw force and angle (:meth:`export_form`)
+    capabilities = Capabilities(continuous=False, sampled=True, exportable=True,
+                                measurements=("force_N", "motor_speed_rad_per_s"))
 
     def __post_init__(self):
         for name in ("force_kp_rad_per_Ns", "force_ki_rad_per_Ns2", "speed_kp_Vs_per_rad", "speed_ki_V_per_rad",
@@ -262,6 +275,14 @@ class CascadePI:
         return CascadeSampled(discretise([kpf, kif], [1.0, 0.0], Ts, method),
                               discretise([kpw, kiw], [1.0, 0.0], Ts, method),
                               settings.v_max_V, settings.anti_windup, self.kind, self.speed_feedforward_rad_per_N, Ts)
+
+    def export_form(self, settings, gear_ratio: float) -> EncoderCascade:
+        """The controller ``export-c`` writes (:class:`EncoderCascade`): the speed estimator
+        of ``settings`` and :meth:`sampled_controller`, on the raw force and encoder angle;
+        ``gear_ratio`` (the plant's n_g) gives the encoder's count in rad of theta_l."""
+        return EncoderCascade(self.sampled_controller(settings),
+                              SpeedEstimator(settings.sample_time_s, settings.speed_filter_time_constant_s),
+                              encoder_resolution_rad(settings.encoder_counts_per_rev, gear_ratio))
 
 
 @dataclass
@@ -312,3 +333,63 @@ class CascadeSampled:
         if not (self.anti_windup and saturated and np.sign(e_f) == push):
             st["outer"] = Ao @ st["outer"] + Bo[:, 0] * e_f
         return u, 0.0
+
+
+@dataclass
+class EncoderCascade:
+    """The exported form of the cascade (the module's docstring): ``step(r, [F, theta_m])``
+    runs the speed estimator on the encoder's angle theta_m [rad], then
+    :class:`CascadeSampled` on (F, w_hat); the same arithmetic, in the same order, as the
+    sampled-data loop with ``cascade_pi``, and as the exported C.
+
+    Attributes
+    ----------
+    cascade : CascadeSampled
+        The sampled cascade.
+    estimator : SpeedEstimator
+        The filtered difference of the angle.
+    encoder_resolution_rad : float
+        One encoder count as an angle of theta_l, rad (0: an ideal angle sensor); the C
+        header gives it so a rig converts its count.
+    """
+
+    cascade: CascadeSampled
+    estimator: SpeedEstimator
+    encoder_resolution_rad: float = 0.0
+    #: what ``step`` reads, in this order (:data:`tsmdob.control.contract.MEASUREMENTS`)
+    measurements = ("force_N", "motor_angle_rad")
+
+    @property
+    def kind(self) -> str:
+        return self.cascade.kind
+
+    @property
+    def sample_time_s(self) -> float:
+        return self.cascade.sample_time_s
+
+    @property
+    def v_max_V(self) -> float:
+        return self.cascade.v_max_V
+
+    @property
+    def anti_windup(self) -> bool:
+        return self.cascade.anti_windup
+
+    @property
+    def speed_estimate(self) -> float:
+        """w_hat of the last step, rad/s."""
+        return self._w_hat
+
+    def __post_init__(self):
+        self._w_hat = 0.0
+
+    def reset(self):
+        """The cascade's state and the estimator's to zero (no previous angle, no previous reference)."""
+        self.cascade.reset()
+        self.estimator.reset()
+        self._w_hat = 0.0
+
+    def step(self, r: float, y) -> tuple[float, float]:
+        """One sample: (applied voltage, 0) from r and y = (F_ext, theta_m)."""
+        self._w_hat = self.estimator.update(float(y[1]))
+        return self.cascade.step(r, (float(y[0]), self._w_hat))

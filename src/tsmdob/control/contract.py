@@ -61,7 +61,10 @@ class Capabilities:
     dob : bool
         Its loop has a disturbance observer (certified by Theorem 1, not the Edge Theorem).
     exportable : bool
-        ``export-c`` can write it as C99 (linear, with discrete blocks).
+        ``export-c`` can write it as C99: a force-only controller with discrete blocks, or
+        one that reads the motor's encoder and gives ``export_form(settings, gear_ratio)``
+        (the speed estimator with the controller on the raw force and encoder angle,
+        :class:`tsmdob.control.cascade.EncoderCascade`).
     tunable : tuple of str
         The :class:`tsmdob.params.Controller` fields ``tsmdob design`` may tune.
     measurements : tuple of str

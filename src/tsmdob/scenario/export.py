@@ -4,10 +4,10 @@ C99, and as an FMI 2.0 co-simulation FMU."""
 from __future__ import annotations
 
 from ..control.contract import capabilities_of
-from ..control.discrete import DiscreteController, SampledSettings
+from ..control.discrete import SampledSettings
 from .config import load_scenario
 
-__all__ = ["export_controller_c", "export_controller_fmu", "export_plant_fmu", "export_fmu", "exportable_controllers",
+__all__ = ["check_measurable", "export_controller_c", "export_controller_fmu", "export_plant_fmu", "export_fmu", "exportable_controllers",
            "FMU_KINDS"]
 
 #: what ``tsmdob export-fmu --what`` writes
@@ -15,8 +15,9 @@ FMU_KINDS = ("controller", "plant")
 
 
 def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False, echo=print):
-    """Each of the scenario's controllers as C99 (they must all have discrete blocks: pi,
-    pi_dob, p_dob, ...): one controller's files go into ``out_dir`` itself; a scenario
+    """Each of the scenario's controllers as C99 (they must all be exportable: pi, pi_dob,
+    p_dob, and cascade_pi, whose C has the speed estimator and takes the raw force and
+    encoder angle, :func:`tsmdob.codegen.c.export_form`): one controller's files go into ``out_dir`` itself; a scenario
     naming several (``controller = ["pi", "pi_dob"]``, or ``"compare"``, the default)
     writes each into its own ``out_dir/<name>/``, since their C symbols are the same.
     Sampling settings absent from the file take the defaults of :class:`SampledSettings`
@@ -24,12 +25,14 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     a folder holding another run's outputs is refused unless ``overwrite``
     (:mod:`tsmdob.outputs`). Returns the files written."""
     from ..codegen import export_c
+    from ..codegen.c import export_form
     from ..outputs import staged
 
     s = load_scenario(path)
     ctrls = exportable_controllers(s, "export-c")
     sampling = s.sampling or SampledSettings()
-    built = {key: DiscreteController.build(ctrl, sampling) for key, ctrl in ctrls.items()}
+    check_measurable(s, ctrls, "export-c")
+    built = {key: export_form(ctrl, sampling, s.params) for key, ctrl in ctrls.items()}
     with staged(out_dir, option="--out", overwrite=overwrite, command="export-c") as out:
         for key, dc in built.items():
             export_c(dc, out.path / key if len(built) > 1 else out.path, real=real, nominal=s.design,
@@ -37,8 +40,10 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     for key, dc in built.items():
         where = out.target / key if len(built) > 1 else out.target
         names = sorted(p.name for p in out.files if p.parent == where)
+        reads = ("; tsmdob_step(&st, reference_N, force_N, motor_angle_rad): the speed estimator is in the C"
+                 if getattr(dc, "measurements", ("force_N",)) != ("force_N",) else "")
         echo(f"wrote {', '.join(names)} to {where} ({dc.kind} controller, T_s = {sampling.sample_time_s:g} s, "
-             f"{sampling.method}, {real})")
+             f"{sampling.method}, {real}{reads})")
     return out.files
 
 
@@ -57,6 +62,17 @@ def exportable_controllers(s, command: str, refusal: str | None = None) -> dict:
     return ctrls
 
 
+def check_measurable(s, ctrls, command: str):
+    """A ValueError (one line) if a controller reads the motor's shaft on a coupling without one."""
+    from ..plant.model import plant_model
+
+    for key, ctrl in ctrls.items():
+        shaft = [m for m in capabilities_of(ctrl).measurements if m in ("motor_angle_rad", "motor_speed_rad_per_s")]
+        if shaft and "theta" not in plant_model(s.params, s.coupling).channels:
+            raise ValueError(f"{command}: controller {key!r} reads the motor encoder, which the {s.coupling!r} coupling "
+                             "does not have (its motor shaft does not move); use simulation.coupling = 'dynamic'")
+
+
 def export_controller_fmu(path, out_dir, *, overwrite: bool = False, cc: str | None = None, echo=print):
     """Each of the scenario's controllers as an FMI 2.0 co-simulation FMU
     (:mod:`tsmdob.codegen.fmu`: the double-precision C99 export behind the FMI interface,
@@ -64,23 +80,28 @@ def export_controller_fmu(path, out_dir, *, overwrite: bool = False, cc: str | N
     Sampling settings absent from the file take the defaults of :class:`SampledSettings`.
     ``out_dir`` is checked before any work and written at its end (:mod:`tsmdob.outputs`).
     Returns the files written."""
-    from ..codegen.fmu import build_fmu
+    from ..codegen.c import export_form
+    from ..codegen.fmu import build_fmu, fmu_variables
     from ..codegen.tunable_c import tunable_controller
     from ..outputs import staged
 
     s = load_scenario(path)
     ctrls = exportable_controllers(s, "export-fmu")
     sampling = s.sampling or SampledSettings()
-    built = {key: DiscreteController.build(ctrl, sampling) for key, ctrl in ctrls.items()}
+    check_measurable(s, ctrls, "export-fmu")
+    built = {key: export_form(ctrl, sampling, s.params) for key, ctrl in ctrls.items()}
     tunable = {key: tunable_controller(ctrls[key], sampling, dc.kind) for key, dc in built.items()}
     with staged(out_dir, option="--out", overwrite=overwrite, command="export-fmu") as out:
         for key, dc in built.items():
             build_fmu(dc, out.path / f"tsmdob_{key}.fmu", tunable=tunable[key], cc=cc)
     for key, dc in built.items():
         params = ", ".join(name for name, _, _ in tunable[key].parameters) if tunable[key] else "none"
+        var = fmu_variables(dc)
+        ins = ", ".join(name for name, _, c, _ in var if c == "input")
+        outs = ", ".join(name for name, _, c, _ in var if c == "output")
         echo(f"wrote tsmdob_{key}.fmu to {out.target} (FMI 2.0 co-simulation, {dc.kind} controller, "
-             f"T_s = {sampling.sample_time_s:g} s, {sampling.method}; inputs reference_N, measurement_N; outputs "
-             f"voltage_V, d_hat_V; parameters {params}; sources and a linux64 binary)")
+             f"T_s = {sampling.sample_time_s:g} s, {sampling.method}; inputs {ins}; outputs "
+             f"{outs}; parameters {params}; sources and a linux64 binary)")
     return out.files
 
 

@@ -16,15 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..codegen.c import export_form
 from ..codegen.pil import GCC, QEMU, PilProcess, budget, build_pil, find_tool
-from ..control.contract import Capabilities
-from ..control.discrete import DiscreteController, SampledSettings
+from ..control.contract import Capabilities, capabilities_of
+from ..control.discrete import SampledSettings, sampled_controller
 from ..control.registry import CONTROLLERS
 from ..outputs import staged
 from ..params import validate as v
 from ..sim.sampled import simulate_sampled
 from .config import load_scenario
-from .export import exportable_controllers
+from .export import check_measurable, exportable_controllers
 from .model import Scenario, paper_scenario
 from .report import format_metrics
 from .runner import controller_metrics
@@ -40,15 +41,33 @@ DEFAULT_CLOCK_HZ = Scenario.pil_clock_mhz * 1e6
 DEFAULT_CYCLES_PER_INSTRUCTION = Scenario.pil_cycles_per_instruction
 
 
+#: what the loop passes a recorder of a controller that reads the encoder: the target and the
+#: Python export form read (force, angle), the loop's own controller (force, speed estimate)
+_ENCODER_MEASUREMENTS = ("force_N", "motor_angle_rad", "motor_speed_rad_per_s")
+
+
+def _force_angle(y):
+    return y if isinstance(y, float) else (float(y[0]), float(y[1]))
+
+
+def _force_speed(y):
+    return y if isinstance(y, float) else (float(y[0]), float(y[2]))
+
+
 class _Recorder:
     """The sampled loop's controller: forwards each sample to ``inner`` (the emulated target
     or the Python controller), records it, and with ``shadow`` also runs the Python
-    controller on the same inputs."""
+    controller on the same inputs. With ``encoder`` the loop passes (force, encoder angle,
+    speed estimate); ``inner`` and ``shadow`` each get what ``inner_reads`` and
+    :func:`_force_angle` pick (the exported form reads the angle and estimates the speed)."""
 
-    def __init__(self, kind: str, inner, shadow: DiscreteController | None = None, check=None):
+    def __init__(self, kind: str, inner, shadow=None, check=None, *, encoder: bool = False, inner_reads=_force_angle):
         self.kind, self.inner, self.shadow, self.check = kind, inner, shadow, check
-        self.capabilities = Capabilities(continuous=False, sampled=True)
+        self.capabilities = Capabilities(continuous=False, sampled=True,
+                                         measurements=_ENCODER_MEASUREMENTS if encoder else ("force_N",))
+        self.inner_reads = inner_reads
         self.rows: list[tuple] = []
+        self.angles: list[float] = []
 
     def sampled_controller(self, settings):
         return self
@@ -58,10 +77,13 @@ class _Recorder:
         if self.shadow is not None:
             self.shadow.reset()
 
-    def step(self, r: float, y: float):
-        u, d = self.inner.step(r, y)
-        u_s, d_s = self.shadow.step(r, y) if self.shadow is not None else (u, d)
-        self.rows.append((r, y, u, d, u_s, d_s))
+    def step(self, r: float, y):
+        u, d = self.inner.step(r, self.inner_reads(y))
+        u_s, d_s = self.shadow.step(r, _force_angle(y)) if self.shadow is not None else (u, d)
+        force = y if isinstance(y, float) else float(y[0])
+        if not isinstance(y, float):
+            self.angles.append(float(y[1]))
+        self.rows.append((r, force, u, d, u_s, d_s))
         if self.check is not None:
             self.check()
         return u, d
@@ -73,9 +95,11 @@ def _select(s: Scenario, controller) -> dict:
             raise ValueError(f"--controller must be a registered controller ({', '.join(CONTROLLERS)}), got "
                              f"{controller!r}")
         s = s.replace_controller(controller)
-    return exportable_controllers(s, "tsmdob pil", "tsmdob pil runs controllers that export-c can write (pi, pi_dob, "
-                                  "p_dob, ...); {names} has no discrete linear form: name an exportable controller "
-                                  "(--controller or simulation.controller)")
+    ctrls = exportable_controllers(s, "tsmdob pil", "tsmdob pil runs controllers that export-c can write (pi, "
+                                   "pi_dob, p_dob, cascade_pi, ...); {names} has no discrete linear form: name an "
+                                   "exportable controller (--controller or simulation.controller)")
+    check_measurable(s, ctrls, "tsmdob pil")
+    return ctrls
 
 
 def run_pil(scenario=None, *, controller: str | None = None, duration_s: float | None = None, out_dir=None,
@@ -145,7 +169,8 @@ def run_pil(scenario=None, *, controller: str | None = None, duration_s: float |
         for key, ctrl in ctrls.items():
             fw = (out.path / key / "firmware") if out is not None else Path(tmp) / key
             fw.mkdir(parents=True, exist_ok=True)
-            elf = build_pil(DiscreteController.build(ctrl, sampling), fw, gcc=gcc)
+            encoder = not capabilities_of(ctrl).force_only
+            elf = build_pil(export_form(ctrl, sampling, s.params), fw, gcc=gcc)
             runs = {}
             with PilProcess(elf, qemu=qemu) as target:
                 def check(target=target, key=key):
@@ -156,9 +181,10 @@ def run_pil(scenario=None, *, controller: str | None = None, duration_s: float |
                             f"{clock_hz / 1e6:g} MHz: {n} instructions x {cpi:g} cycles = "
                             f"{n * cpi / clock_hz * 1e6:.3g} us; lengthen the sample time or raise the clock "
                             "(--clock-mhz, pil.clock_mhz)")
-                rec = _Recorder(key, target, DiscreteController.build(ctrl, sampling), check)
+                rec = _Recorder(key, target, export_form(ctrl, sampling, s.params), check, encoder=encoder)
                 runs["pil"] = (_simulate(s, rec, sampling), rec)
-            rec = _Recorder(key, DiscreteController.build(ctrl, sampling))
+            # the Python run: the loop's own sampled controller (for the cascade: on the loop's speed estimate)
+            rec = _Recorder(key, sampled_controller(ctrl, sampling), encoder=encoder, inner_reads=_force_speed)
             runs["python"] = (_simulate(s, rec, sampling), rec)
             report[key] = _compare(s, key, runs, target.instructions, Ts, clock_hz, cpi)
             if out is not None:
@@ -202,6 +228,9 @@ def _write(folder: Path, runs, instructions):
     table = np.column_stack([k, k * Ts, a, np.asarray(instructions, float), b[:, 2], b[:, 1]])
     head = ("k,time_s,reference_N,measurement_N,voltage_target_V,d_hat_target_V,voltage_python_V,d_hat_python_V,"
             "instructions,voltage_python_run_V,measurement_python_run_N")
+    if rec_p.angles:  # a controller that reads the encoder: the angle it got
+        table = np.column_stack([table, np.asarray(rec_p.angles)])
+        head += ",motor_angle_rad"
     np.savetxt(folder / "pil.csv", table, delimiter=",", header=head, comments="", fmt="%.17g")
     res_p.save(folder / "pil_run.csv")
     res_y.save(folder / "python_run.csv")
