@@ -1,0 +1,140 @@
+"""cascade_pi exported to C (its encoder form: the speed estimator with the cascade, on the
+raw force and encoder angle), compiled with the host's C compiler and run on the
+measurements of the Python sampled-data loop on docs/examples/rig_cascade.toml, sample by
+sample; the CLI's export-c of it; and its one-line refusals."""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tsmdob.cli import main
+from tsmdob.codegen.c import export_form, render_c
+from tsmdob.control.cascade import EncoderCascade
+from tsmdob.control.contract import Capabilities
+from tsmdob.scenario.config import load_scenario
+from tsmdob.sim.sampled import simulate_sampled
+
+RIG = Path(__file__).resolve().parents[1] / "docs" / "examples" / "rig_cascade.toml"
+DURATION_S = 0.25  # the ramp to 5 N, the hold and the start of the sine
+
+DRIVER = r"""#include <stdio.h>
+#include "tsmdob_controller.h"
+int main(void)
+{
+    tsmdob_state st;
+    double r, f, a, u;
+    tsmdob_init(&st);
+    while (scanf("%la %la %la", &r, &f, &a) == 3) {
+        u = (double)tsmdob_step(&st, (tsmdob_real)r, (tsmdob_real)f, (tsmdob_real)a);
+        printf("%a %a\n", u, (double)tsmdob_speed_estimate(&st));
+    }
+    return 0;
+}
+"""
+
+
+class Recorder:
+    """cascade_pi as the sampled loop runs it (on the loop's speed estimate), recording
+    what the loop passed: (r, force, encoder angle, speed estimate, voltage)."""
+
+    kind = "cascade_pi"
+    capabilities = Capabilities(continuous=False, sampled=True,
+                                measurements=("force_N", "motor_angle_rad", "motor_speed_rad_per_s"))
+
+    def __init__(self, inner):
+        self.inner, self.rows = inner, []
+
+    def sampled_controller(self, settings):
+        return self
+
+    def reset(self):
+        self.inner.reset()
+
+    def step(self, r, y):
+        u, d = self.inner.step(r, (y[0], y[2]))
+        self.rows.append((r, y[0], y[1], y[2], u))
+        return u, d
+
+
+@pytest.fixture(scope="module")
+def rig_run():
+    s = load_scenario(RIG)
+    ctrl = s.controllers()["cascade_pi"]
+    rec = Recorder(ctrl.sampled_controller(s.sampling))
+    simulate_sampled(s.params, rec, s.reference, DURATION_S, settings=s.sampling, coupling=s.coupling,
+                     step_s=s.step_s, output_dt_s=s.output_dt_s)
+    return s, ctrl, np.asarray(rec.rows)
+
+
+def run_c(files: dict, rows, folder: Path) -> np.ndarray:
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no host C compiler (cc or gcc) on PATH: apt-get install gcc")
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in {**files, "driver.c": DRIVER}.items():
+        (folder / name).write_text(text)
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "driver.c", "tsmdob_controller.c",
+                    "-o", "driver", "-lm"], cwd=folder, check=True)
+    text = "".join(f"{r.hex()} {f.hex()} {a.hex()}\n" for r, f, a in rows[:, :3])
+    out = subprocess.run(["./driver"], cwd=folder, input=text, capture_output=True, text=True, check=True).stdout
+    return np.array([[float.fromhex(x) for x in line.split()] for line in out.splitlines()])
+
+
+def test_the_python_encoder_form_is_the_sampled_loop(rig_run):
+    s, ctrl, rows = rig_run
+    ec = export_form(ctrl, s.sampling, s.params)
+    assert isinstance(ec, EncoderCascade) and ec.measurements == ("force_N", "motor_angle_rad")
+    # the angle the loop passed is whole encoder counts of theta_l
+    counts = rows[:, 2] / ec.encoder_resolution_rad
+    assert np.allclose(counts, np.round(counts), atol=1e-6) and np.ptp(counts) > 100
+    u = np.array([ec.step(r, (f, a))[0] for r, f, a in rows[:, :3]])
+    assert np.array_equal(u, rows[:, 4])
+
+
+def test_the_compiled_c_matches_the_sampled_loop_sample_by_sample(rig_run, tmp_path):
+    s, ctrl, rows = rig_run
+    ec = export_form(ctrl, s.sampling, s.params)
+    u_ref, w_ref = rows[:, 4], rows[:, 3]
+    scale = np.abs(u_ref).max()
+    assert scale > 1.0 and len(rows) == round(DURATION_S / s.sampling.sample_time_s)
+    dbl = run_c(render_c(ec, real="double"), rows, tmp_path / "double")
+    assert np.max(np.abs(dbl[:, 0] - u_ref)) <= 1e-12 * scale
+    assert np.max(np.abs(dbl[:, 1] - w_ref)) <= 1e-12 * np.abs(w_ref).max()
+    flt = run_c(render_c(ec, real="float"), rows, tmp_path / "float")
+    # float32 on the same measurements: within 5e-5 of the largest |u| (measured: 1.2e-4 V of 6.6 V, 1.8e-5;
+    # the inner integrator's float rounding, which accumulates over the run)
+    diff = np.max(np.abs(flt[:, 0] - u_ref))
+    print(f"cascade_pi C against the sampled loop over {len(rows)} samples: double "
+          f"{np.max(np.abs(dbl[:, 0] - u_ref)):.3g} V, float {diff:.3g} V (largest |u| {scale:.3g} V)")
+    assert 0 < diff <= 5e-5 * scale
+
+
+def test_export_c_cli_writes_the_cascade_with_its_encoder_input(tmp_path, capsys):
+    assert main(["export-c", str(RIG), "--out", str(tmp_path / "c"), "--float"]) == 0
+    out = capsys.readouterr().out
+    assert "cascade_pi controller" in out and "motor_angle_rad" in out
+    header = (tmp_path / "c" / "tsmdob_controller.h").read_text()
+    assert "tsmdob_real force_N, tsmdob_real motor_angle_rad" in header and "TSMDOB_ENCODER_RAD_PER_COUNT" in header
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no host C compiler (cc or gcc) on PATH: apt-get install gcc")
+    c = tmp_path / "c"
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-c",
+                    "tsmdob_controller.c"], cwd=c, check=True)
+    subprocess.run([cc, "-std=c99", "-O2", "main.c", "tsmdob_controller.c", "-o", "example", "-lm"], cwd=c, check=True)
+    lines = subprocess.run(["./example"], cwd=c, capture_output=True, text=True, check=True).stdout.splitlines()
+    assert len(lines) == 51 and lines[0].startswith("# k u_V w_hat")
+    # against the design model the force rises toward the reference (the loop works in the example)
+    assert 0 < float(lines[-1].split()[3]) < 10
+
+
+def test_the_cascade_on_a_coupling_without_a_shaft_is_one_line(tmp_path, capsys):
+    text = RIG.read_text().replace('coupling = "dynamic"', 'coupling = "stall"')
+    path = tmp_path / "stall.toml"
+    path.write_text(text)
+    assert main(["export-c", str(path), "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "reads the motor encoder" in err and "'stall' coupling" in err
