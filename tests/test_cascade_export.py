@@ -138,3 +138,31 @@ def test_the_cascade_on_a_coupling_without_a_shaft_is_one_line(tmp_path, capsys)
     assert main(["export-c", str(path), "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "reads the motor encoder" in err and "'stall' coupling" in err
+
+
+def test_the_cascade_fmu_validates_has_an_input_per_measurement_and_matches_the_loop(rig_run, tmp_path, capsys):
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        pytest.skip("no C compiler (cc) for the FMU's binary: apt-get install gcc")
+    fmpy = pytest.importorskip("fmpy", reason="fmpy not installed: pip install fmpy (in the test extra)")
+    from fmpy.validation import validate_fmu
+
+    s, ctrl, rows = rig_run
+    assert main(["export-fmu", str(RIG), "--out", str(tmp_path / "f")]) == 0
+    out = capsys.readouterr().out
+    assert "inputs reference_N, force_N, motor_angle_rad" in out and "speed_estimate_rad_per_s" in out
+    path = tmp_path / "f" / "tsmdob_cascade_pi.fmu"
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    assert inputs == {"reference_N", "force_N", "motor_angle_rad"}
+    Ts = s.sampling.sample_time_s
+    n = len(rows)
+    t = np.arange(n + 1) * Ts
+    ext = np.vstack([rows[:, :3], rows[-1:, :3]])
+    sig = np.array([tuple(x) for x in np.column_stack([t, ext])],
+                   dtype=[("time", float), ("reference_N", float), ("force_N", float), ("motor_angle_rad", float)])
+    res = fmpy.simulate_fmu(str(path), start_time=0.0, stop_time=n * Ts, step_size=Ts, output_interval=Ts,
+                            input=sig, output=["voltage_V", "speed_estimate_rad_per_s"])
+    # read after each fmi2DoStep(t_k, T_s): the row at t_(k+1) holds u[k]
+    np.testing.assert_allclose(res["voltage_V"][1:], rows[:, 4], rtol=0, atol=1e-12 * np.abs(rows[:, 4]).max())
+    np.testing.assert_allclose(res["speed_estimate_rad_per_s"][1:], rows[:, 3], rtol=0, atol=1e-12)
