@@ -4,6 +4,7 @@
 import json
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,12 +73,17 @@ def exportable_controllers():
             and capabilities_of(s.replace_controller(n).controllers()[n]).exportable]
 
 
+RIG = Path(__file__).resolve().parents[1] / "docs" / "examples" / "rig_cascade.toml"
+
+
 def test_every_exportable_controller_runs_on_the_target(scenario):
     need_toolchain()
     names = exportable_controllers()
-    assert {"pi", "pi_dob", "p_dob"} <= set(names)
+    assert {"pi", "pi_dob", "p_dob", "cascade_pi"} <= set(names)
     for name in names:
-        rep = run_pil(scenario(name), duration_s=0.005, echo=lambda *a: None)[name]
+        # a controller that reads the encoder runs on the rig (the dynamic coupling: a shaft that moves)
+        path = RIG if name == "cascade_pi" else scenario(name)
+        rep = run_pil(path, duration_s=0.005, echo=lambda *a: None)[name]
         assert rep["samples"] == 50 and rep["max_command_difference_relative"] < 1e-4, name
         assert rep["budget"]["fits"] and 5 < rep["budget"]["instructions_max"] < 150, name
 
@@ -164,3 +170,25 @@ def test_the_pil_table_sets_the_budget_and_round_trips(scenario, capsys):
     assert "0.1 MHz: 52 instructions x 1.5 cycles" in capsys.readouterr().err
     rep = run_pil(path, duration_s=0.001, clock_hz=80e6, echo=lambda *a: None)["pi_dob"]["budget"]
     assert (rep["clock_hz"], rep["cycles_per_instruction"]) == (80e6, 1.5)
+
+
+def test_the_cascade_with_its_speed_estimator_runs_on_the_target_like_python(tmp_path):
+    """cascade_pi on rig_cascade.toml: the float C (speed estimator and cascade) reads the force and the
+    encoder's angle on the emulated Cortex-M4F; the Python run is the sampled loop's own cascade."""
+    need_toolchain()
+    rep = run_pil(RIG, duration_s=0.02, out_dir=tmp_path / "out", echo=lambda *a: None)["cascade_pi"]
+    assert rep["samples"] == 200
+    # float32 against double on the same measurements (measured: about 1e-5 of the largest |u|)
+    assert 0 < rep["max_command_difference_relative"] < 5e-5
+    assert rep["max_run_force_difference_N"] < 0.01
+    m_pil, m_py = rep["metrics_pil"], rep["metrics_python"]
+    assert m_pil["rms_error_N"] == pytest.approx(m_py["rms_error_N"], rel=0.02)
+    bud = rep["budget"]
+    assert bud["fits"] and 20 < bud["instructions_max"] < 150 and bud["budget_fraction"] < 0.05
+    rows = np.genfromtxt(tmp_path / "out" / "cascade_pi" / "pil.csv", delimiter=",", names=True)
+    assert "motor_angle_rad" in rows.dtype.names and np.ptp(rows["motor_angle_rad"]) > 0
+    main_c = (tmp_path / "out" / "cascade_pi" / "firmware" / "pil_main.c").read_text()
+    assert "from_bits(ab)" in main_c
+    print(f"cascade_pi on the Cortex-M4F: {rep['max_command_difference_V']:.3g} V "
+          f"({rep['max_command_difference_relative']:.2g}), {bud['instructions_min']}-{bud['instructions_max']} "
+          f"instructions per step")
