@@ -37,7 +37,8 @@ from .c import HEADER, KIND_DESCRIPTIONS, SOURCE, render_c
 from .plant_c import PLANT_HEADER, PLANT_SOURCE, describe_plant, render_plant_c
 from .tunable_c import TUNABLE_HEADER, TUNABLE_SOURCE, TunableController, render_tunable_c
 
-__all__ = ["render_fmu", "build_fmu", "fmu_variables", "ENCODER_VARIABLES", "render_plant_fmu", "build_plant_fmu", "FMI_VERSION", "VARIABLES",
+__all__ = ["render_fmu", "build_fmu", "fmu_variables", "ENCODER_VARIABLES",
+           "render_plant_fmu", "build_plant_fmu", "FMI_VERSION", "VARIABLES",
            "PLANT_VARIABLES", "PARAMETER_REFERENCES"]
 
 FMI_VERSION = "2.0"
@@ -551,7 +552,8 @@ def render_fmu(ctrl: DiscreteController | EncoderCascade, tunable: TunableContro
     text = (f"sampled-data {describe} force controller of a tendon-sheath mechanism, "
             f"T_s = {ctrl.sample_time_s!r} s, voltage limit +/-{ctrl.v_max_V!r} V, "
             f"anti-windup {'on' if ctrl.anti_windup else 'off'} (tsmdob export-fmu)")
-    variables = fmu_variables(ctrl) + tuple((name, PARAMETER_REFERENCES[name], "parameter", desc) for name, _, desc in params)
+    variables = fmu_variables(ctrl) + tuple((name, PARAMETER_REFERENCES[name], "parameter", desc)
+                                            for name, _, desc in params)
     md = _model_description(ident, guid, __version__, text, variables, step_s=ctrl.sample_time_s, feedthrough=True,
                             starts={name: float(x) for name, x, _ in params}, sources=(WRAPPER, source))
     return {"modelDescription.xml": md, f"sources/{WRAPPER}": _wrapper(_CONTROLLER_C, guid, header, source),

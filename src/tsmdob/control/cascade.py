@@ -59,7 +59,8 @@ from .discrete import discretise
 from .registry import check_options
 from .sensors import SpeedEstimator, encoder_resolution_rad
 
-__all__ = ["CascadePI", "CascadeSampled", "EncoderCascade", "STRUCTURES", "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
+__all__ = ["CascadePI", "CascadeSampled", "EncoderCascade", "STRUCTURES",
+           "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
 
 #: the cascade's structures for :func:`place_cascade_poles` (outer loop _ inner loop)
 STRUCTURES = ("pi_pi", "p_pi", "pi_p")

@@ -7,7 +7,8 @@ from ..control.contract import capabilities_of
 from ..control.discrete import SampledSettings
 from .config import load_scenario
 
-__all__ = ["check_measurable", "export_controller_c", "export_controller_fmu", "export_plant_fmu", "export_fmu", "exportable_controllers",
+__all__ = ["check_measurable", "export_controller_c",
+           "export_controller_fmu", "export_plant_fmu", "export_fmu", "exportable_controllers",
            "FMU_KINDS"]
 
 #: what ``tsmdob export-fmu --what`` writes
@@ -69,8 +70,9 @@ def check_measurable(s, ctrls, command: str):
     for key, ctrl in ctrls.items():
         shaft = [m for m in capabilities_of(ctrl).measurements if m in ("motor_angle_rad", "motor_speed_rad_per_s")]
         if shaft and "theta" not in plant_model(s.params, s.coupling).channels:
-            raise ValueError(f"{command}: controller {key!r} reads the motor encoder, which the {s.coupling!r} coupling "
-                             "does not have (its motor shaft does not move); use simulation.coupling = 'dynamic'")
+            raise ValueError(f"{command}: controller {key!r} reads the motor encoder, which the {s.coupling!r} "
+                             "coupling does not have (its motor shaft does not move); use "
+                             "simulation.coupling = 'dynamic'")
 
 
 def export_controller_fmu(path, out_dir, *, overwrite: bool = False, cc: str | None = None, echo=print):
