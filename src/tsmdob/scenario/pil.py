@@ -4,6 +4,11 @@ cross-compiled for a Cortex-M4F and run on QEMU's ``mps2-an386`` board
 through :func:`~tsmdob.sim.sampled.simulate_sampled`, which holds its voltage between
 samples and advances the engine. The same scenario is then run with the Python
 controller, and the two are compared.
+
+A controller that reads the motor's encoder (``cascade_pi``) runs on the target in its
+exported form, the speed estimator with the cascade (:func:`tsmdob.codegen.c.export_form`):
+each sample sends the force and the encoder's angle; its Python run is the sampled loop's
+own cascade on the loop's speed estimate.
 """
 
 from __future__ import annotations
@@ -121,7 +126,8 @@ def run_pil(scenario=None, *, controller: str | None = None, duration_s: float |
     out_dir : str or path-like, optional
         Write ``pil.json`` and, per controller, ``<name>/pil.csv`` (per sample: reference,
         measurement, the target's and the Python controller's voltage and d_hat on the same
-        measurement, instructions; and the Python run's voltage and measurement), the run
+        measurement, instructions; and the Python run's voltage and measurement; for a
+        controller that reads the encoder, ``cascade_pi``, also the angle it was given), the run
         (``<name>/pil_run.csv``, ``<name>/python_run.csv``) and the firmware sources and ELF
         (``<name>/firmware/``). None: write nothing.
     clock_hz : float, optional
