@@ -95,6 +95,20 @@ typedef struct {
 
 #: the FMI functions both wrappers implement alike (each instance has a ``time``)
 _COMMON = r"""/* the functions every tsmdob FMU implements alike */
+EXPORT void fmi2FreeInstance(fmi2Component c) { free(c); }
+
+EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
+                                      fmi2Boolean stop_defined, fmi2Real stop)
+{
+    instance *s = (instance *)c;
+    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
+    s->start = start;
+    s->time = start;
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+
 #define NONE_GET(T, name) EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, T v[]) \
     { (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }
 #define NONE_SET(T, name) EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, \
@@ -209,19 +223,6 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     return c;
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c) { free(c); }
-
-EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
-                                      fmi2Boolean stop_defined, fmi2Real stop)
-{
-    instance *s = (instance *)c;
-    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
-    s->start = start;
-    s->time = start;
-    return fmi2OK;
-}
-
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 #ifdef TSMDOB_TUNABLE
 EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
@@ -370,19 +371,6 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     return s;
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c) { free(c); }
-
-EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
-                                      fmi2Boolean stop_defined, fmi2Real stop)
-{
-    instance *s = (instance *)c;
-    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
-    s->start = start;
-    s->time = start;
-    return fmi2OK;
-}
-
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 EXPORT fmi2Status fmi2Reset(fmi2Component c)
