@@ -25,6 +25,8 @@ not mutated; their guard is the numpy reference each kernel is tested against.
 from __future__ import annotations
 
 import argparse
+import ast
+import hashlib
 import os
 import re
 import shutil
@@ -37,14 +39,24 @@ ROOT = Path(__file__).resolve().parents[1]
 VENV = ROOT / ".mutation-venv"
 WORK = ROOT / ".mutation-work"
 EQUIVALENTS = ROOT / "tools" / "mutation_equivalents.toml"
+SCORES = ROOT / "tools" / "mutation_scores.toml"
+
+#: the core modules of issue 29, whose scores tools/mutation_scores.toml records and
+#: tests/test_mutation_scores.py checks in the fast tier
+CORE_MODULES = ("capstan", "control/qfilter", "control/loop", "robust/polynomials", "robust/theorem1",
+                "robust/certify", "params/validate", "sim/metrics")
+#: the share of the non-equivalent mutants a core module's tests must kill
+TARGET = 0.90
 
 #: module (under src/tsmdob, without .py) -> the test files that cover it
 COVERING_TESTS = {
     # stall_check and required_motor_torque are exercised by tests/test_params.py
     "capstan": ["tests/test_capstan.py", "tests/test_capstan_closed_forms.py", "tests/test_params.py"],
-    "sim/metrics": ["tests/sim/test_metrics.py"],
-    "params/validate": ["tests/test_params.py"],
+    "sim/metrics": ["tests/sim/test_metrics.py", "tests/sim/test_metrics_values.py"],
+    "params/validate": ["tests/test_params.py", "tests/test_validate.py"],
     "control/qfilter": ["tests/control", "tests/robust/test_theorem1.py"],
+    "control/loop": ["tests/robust/test_theorem1.py", "tests/control/test_qfilter_loop.py"],
+    "robust/certify": ["tests/robust/test_theorem1.py", "tests/robust/test_certify.py"],
     "robust/polynomials": ["tests/robust/test_polynomials.py"],
     "robust/theorem1": ["tests/robust/test_theorem1.py"],
     "design/objectives": ["tests/test_design_objectives.py::test_pareto_front_is_the_brute_force_front",
@@ -68,6 +80,53 @@ def equivalents(module: str) -> dict:
         return {}
     data = tomllib.loads(EQUIVALENTS.read_text())
     return dict(data.get(module, {}))
+
+
+def fingerprint(module: str, root: Path = ROOT) -> str:
+    """A hash of ``module``'s code with docstrings, comments and layout left out (the AST
+    without positions): what a recorded score was measured on. A docstring edit keeps it;
+    any change mutmut could mutate changes it."""
+    tree = ast.parse((root / "src" / "tsmdob" / f"{module}.py").read_text())
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest()[:16]
+
+
+def load_scores(path: Path = SCORES) -> dict:
+    """module -> its recorded entry, from tools/mutation_scores.toml."""
+    return tomllib.loads(path.read_text()) if path.exists() else {}
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in value) + "]"
+    return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+SCORES_HEADER = """\
+# Mutation scores of the core modules, written by `python tools/mutation.py MODULE --record`.
+# score = killed / (mutants - equivalent), the equivalent mutants being those listed in
+# tools/mutation_equivalents.toml; `before` is the score before issue 29's tests.
+# fingerprint: the module's code (docstrings and comments left out) the score was measured
+# on; tests/test_mutation_scores.py fails when it no longer matches, or a score is below
+# the target without a stated `reason`.
+"""
+
+
+def dump_scores(scores: dict, path: Path = SCORES) -> None:
+    """Write ``scores`` (module -> entry) to tools/mutation_scores.toml, modules sorted."""
+    parts = [SCORES_HEADER]
+    for module in sorted(scores):
+        parts.append(f'\n["{module}"]\n' + "".join(f"{k} = {_toml_value(val)}\n" for k, val in scores[module].items()))
+    path.write_text("".join(parts))
 
 
 def scratch_copy(module: str, tests: list[str], where: Path) -> Path:
@@ -104,6 +163,9 @@ def main(argv=None) -> int:
     ap.add_argument("--max-children", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--only", nargs="+", default=(), metavar="MUTANT",
                     help="mutant names or globs to run, e.g. 'tsmdob.capstan.x_output_tension*'")
+    ap.add_argument("--record", action="store_true",
+                    help="a fresh full run (the kept work copy deleted first) whose score is written to "
+                         "tools/mutation_scores.toml; not with --only")
     args = ap.parse_args(argv)
     module = args.module.removesuffix(".py").removeprefix("src/tsmdob/").removeprefix("tsmdob/")
     if not (ROOT / "src" / "tsmdob" / f"{module}.py").exists():
@@ -113,8 +175,12 @@ def main(argv=None) -> int:
     tests = args.tests or COVERING_TESTS.get(module)
     if not tests:
         ap.error(f"module {args.module!r} has no covering tests in COVERING_TESTS; give --tests")
+    if args.record and args.only:
+        ap.error("--record needs a full run: leave out --only")
     py = _venv_python()
     mutmut = [str(py), "-m", "mutmut"]
+    if args.record:  # no verdict cached from older tests or code counts
+        shutil.rmtree(WORK / module.replace("/", "."), ignore_errors=True)
     work = scratch_copy(module, tests, WORK / module.replace("/", "."))
     env = {k: val for k, val in os.environ.items() if k != "PYTHONPATH"}
     env["MPLBACKEND"] = "Agg"
@@ -138,6 +204,32 @@ def main(argv=None) -> int:
         print(f"  survived: {name}")
     if survivors:
         print(f"see one: cd {work} && {VENV}/bin/python -m mutmut show NAME")
+    if args.record:
+        return record(module, statuses, eq, tests)
+    return 0
+
+
+def record(module: str, statuses: dict, eq: dict, tests: list[str]) -> int:
+    """Write ``module``'s score to tools/mutation_scores.toml, keeping the fields this script
+    does not own (``before``, ``reason``) and the other modules' entries."""
+    unrun = sorted(n for n, s in statuses.items() if s in ("not checked", "running"))
+    if not statuses or unrun:
+        print(f"not recorded: {len(unrun)} of {len(statuses)} mutants have not been run (run without --only)")
+        return 1
+    counts = {}
+    for status in statuses.values():
+        counts[status] = counts.get(status, 0) + 1
+    n_eq = len([n for n in statuses if n in eq])
+    killed = counts.get("killed", 0)
+    scores = load_scores()
+    entry = dict(scores.get(module, {}))
+    entry.update({"fingerprint": fingerprint(module), "mutants": len(statuses), "killed": killed,
+                  "survived": counts.get("survived", 0), "no_tests": counts.get("no tests", 0),
+                  "other": len(statuses) - killed - counts.get("survived", 0) - counts.get("no tests", 0),
+                  "equivalent": n_eq, "score": round(killed / (len(statuses) - n_eq), 4), "tests": list(tests)})
+    scores[module] = entry
+    dump_scores(scores)
+    print(f"recorded {module} in {SCORES.relative_to(ROOT)}: score {entry['score']:.1%}")
     return 0
 
 
