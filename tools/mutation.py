@@ -48,6 +48,13 @@ CORE_MODULES = ("capstan", "control/qfilter", "control/loop", "robust/polynomial
 #: the share of the non-equivalent mutants a core module's tests must kill
 TARGET = 0.90
 
+#: the fast tests of tests/test_design.py that call robust.certify
+CERTIFY_IN_DESIGN = [
+    "tests/test_design.py::test_pi_certificate_on_the_dynamic_model_agrees_with_python_control",
+    "tests/test_design.py::test_pi_certificate_on_the_first_order_box_is_the_closed_form",
+    "tests/test_design.py::test_dob_certificate_needs_q_of_the_plants_relative_degree",
+]
+
 #: module (under src/tsmdob, without .py) -> the test files that cover it
 COVERING_TESTS = {
     # stall_check and required_motor_torque are exercised by tests/test_params.py
@@ -56,7 +63,7 @@ COVERING_TESTS = {
     "params/validate": ["tests/test_params.py", "tests/test_validate.py"],
     "control/qfilter": ["tests/control", "tests/robust/test_theorem1.py"],
     "control/loop": ["tests/robust/test_theorem1.py", "tests/control/test_qfilter_loop.py"],
-    "robust/certify": ["tests/robust/test_theorem1.py", "tests/robust/test_certify.py"],
+    "robust/certify": ["tests/robust/test_certify.py", *CERTIFY_IN_DESIGN],
     "robust/polynomials": ["tests/robust/test_polynomials.py"],
     "robust/theorem1": ["tests/robust/test_theorem1.py"],
     "design/objectives": ["tests/test_design_objectives.py::test_pareto_front_is_the_brute_force_front",
