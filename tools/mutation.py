@@ -58,7 +58,8 @@ CERTIFY_IN_DESIGN = [
 #: module (under src/tsmdob, without .py) -> the test files that cover it
 COVERING_TESTS = {
     # stall_check and required_motor_torque are exercised by tests/test_params.py
-    "capstan": ["tests/test_capstan.py", "tests/test_capstan_closed_forms.py", "tests/test_params.py"],
+    "capstan": ["tests/test_capstan.py", "tests/test_capstan_closed_forms.py", "tests/test_capstan_edges.py",
+                "tests/test_params.py"],
     "sim/metrics": ["tests/sim/test_metrics.py", "tests/sim/test_metrics_values.py"],
     "params/validate": ["tests/test_params.py", "tests/test_validate.py"],
     "control/qfilter": ["tests/control", "tests/robust/test_theorem1.py"],
