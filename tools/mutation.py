@@ -14,7 +14,8 @@ What it does:
    (:data:`COVERING_TESTS`, or ``--tests``); it is kept, so ``mutmut show NAME`` and
    ``mutmut browse`` work there afterwards and a re-run only re-tests what changed;
 3. ``mutmut run``, then ``mutmut results``: it prints killed / survived / not reached
-   and the score, killed / (mutants - equivalent), where the equivalent mutants are the
+   and the score, killed / (mutants - equivalent) (a timeout counts as killed: the tests
+   caught the mutant by hanging), where the equivalent mutants are the
    ones listed in ``tools/mutation_equivalents.toml`` with one line on why each cannot be
    told apart from the original.
 
@@ -66,7 +67,7 @@ COVERING_TESTS = {
     "control/loop": ["tests/robust/test_theorem1.py", "tests/control/test_qfilter_loop.py"],
     "robust/certify": ["tests/robust/test_certify.py", *CERTIFY_IN_DESIGN],
     "robust/polynomials": ["tests/robust/test_polynomials.py"],
-    "robust/theorem1": ["tests/robust/test_theorem1.py"],
+    "robust/theorem1": ["tests/robust/test_theorem1.py", "tests/robust/test_theorem1_values.py"],
     "design/objectives": ["tests/test_design_objectives.py::test_pareto_front_is_the_brute_force_front",
                           "tests/test_design_objectives.py::test_weights_by_name_and_the_default_score_is_the_tracking_error"],
 }
@@ -201,7 +202,7 @@ def main(argv=None) -> int:
     counts = {}
     for status in statuses.values():
         counts[status] = counts.get(status, 0) + 1
-    killed = counts.get("killed", 0)
+    killed = counts.get("killed", 0) + counts.get("timeout", 0)  # a mutant that hangs the tests is caught
     survivors = sorted(n for n, s in statuses.items() if s == "survived" and n not in eq)
     denominator = len(statuses) - len([n for n in statuses if n in eq])
     print(f"\n{module}: {len(statuses)} mutants; " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
@@ -228,12 +229,13 @@ def record(module: str, statuses: dict, eq: dict, tests: list[str]) -> int:
     for status in statuses.values():
         counts[status] = counts.get(status, 0) + 1
     n_eq = len([n for n in statuses if n in eq])
-    killed = counts.get("killed", 0)
+    killed = counts.get("killed", 0) + counts.get("timeout", 0)
     scores = load_scores()
     entry = dict(scores.get(module, {}))
     entry.update({"fingerprint": fingerprint(module), "mutants": len(statuses), "killed": killed,
                   "survived": counts.get("survived", 0), "no_tests": counts.get("no tests", 0),
                   "other": len(statuses) - killed - counts.get("survived", 0) - counts.get("no tests", 0),
+                  "timeout": counts.get("timeout", 0),
                   "equivalent": n_eq, "score": round(killed / (len(statuses) - n_eq), 4), "tests": list(tests)})
     scores[module] = entry
     dump_scores(scores)

@@ -130,3 +130,60 @@ def test_nominal_response_is_the_closed_loop_step_response():
     y = nominal_response(nom, pi, list(t), list(r))
     assert y.shape == t.shape
     np.testing.assert_allclose(y, y_ref, atol=2e-3 * np.max(np.abs(y_ref)))
+
+
+def test_limit_cycle_removes_each_rows_own_mean():
+    # rows far apart in level: a mean over all rows would leave each row's offset, whose
+    # window leakage in bin 1 would swamp the 50 Hz tone
+    t = T[:2000]
+    rows = np.stack([100.0 + 0.1 * np.sin(2 * np.pi * 50.0 * t), -100.0 + 0.1 * np.sin(2 * np.pi * 50.0 * t)])
+    amp, freq = limit_cycle(t, rows, 1.0)
+    np.testing.assert_allclose(amp, [0.1, 0.1], rtol=1e-6)
+    np.testing.assert_allclose(freq, [50.0, 50.0], rtol=1e-4)
+
+
+def test_limit_cycle_of_a_vanishing_tail_is_its_last_sample():
+    # 1 - 1e-17 rounds to 1: the tail is still the last sample, not empty
+    amp, freq = limit_cycle(np.arange(10.0), np.arange(10.0) ** 2, 1e-17)
+    assert amp == 0.0 and np.isnan(freq)
+
+
+def test_spectral_peak_near_nyquist_and_near_dc():
+    n = 64
+    k = np.arange(n)
+    # tones just below Nyquist (bin 32 is the last): the estimate stays within 0.15 bin
+    for f in (31.35, 31.65):
+        assert spectral_peak_Hz(np.cos(2 * np.pi * f / n * k), 1.0) * n == pytest.approx(f, abs=0.15)
+    # all power in the last bin, at any amplitude: exactly Nyquist
+    for a in (1.0, 1e-4):
+        assert spectral_peak_Hz(a * np.cos(np.pi * k), 1.0) * n == pytest.approx(32.0, abs=0.05)
+    # one period of a cosine: bin 1 exactly, whatever the window leaks into bin 0
+    for a in (1.0, 1e-4):
+        assert spectral_peak_Hz(a * np.cos(2 * np.pi * k / n), 1.0) * n == pytest.approx(1.0, abs=0.05)
+    # 1.75 bins: between bins 1 and 2, not on bin 2
+    assert spectral_peak_Hz(np.cos(2 * np.pi * 1.75 / 256 * np.arange(256) + 0.3), 1.0) * 256 == pytest.approx(
+        1.75, abs=0.1)
+
+
+def test_spectral_peak_of_a_small_tone_is_still_between_bins():
+    tt = np.arange(1000) * 1e-3
+    assert spectral_peak_Hz(1e-6 * np.sin(2 * np.pi * 20.25 * tt + 0.4), 1e-3) == pytest.approx(20.25, abs=2e-3)
+
+
+def test_spectral_peak_keeps_a_lone_bin_on_its_bin():
+    # windowed, this is a cosine on bin 10 alone (neighbours near 0, alpha < 1/2): no tone's
+    # ratio, so no offset
+    n = 128
+    w = np.hanning(n)
+    x = np.zeros(n)
+    x[1:-1] = np.cos(2 * np.pi * 10 * np.arange(1, n - 1) / n) / w[1:-1]
+    assert spectral_peak_Hz(x, 1.0) * n == pytest.approx(10.0, abs=1e-6)
+
+
+def test_spectral_peak_of_silence_is_bin_1_without_warnings():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert spectral_peak_Hz(np.zeros(64), 1.0) == pytest.approx(1.0 / 64)
+        np.testing.assert_allclose(spectral_peak_Hz(np.zeros((2, 64)), 0.5), [1.0 / 32, 1.0 / 32])
