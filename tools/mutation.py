@@ -66,7 +66,7 @@ COVERING_TESTS = {
     "control/qfilter": ["tests/control", "tests/robust/test_theorem1.py"],
     "control/loop": ["tests/robust/test_theorem1.py", "tests/control/test_qfilter_loop.py"],
     "robust/certify": ["tests/robust/test_certify.py", *CERTIFY_IN_DESIGN],
-    "robust/polynomials": ["tests/robust/test_polynomials.py"],
+    "robust/polynomials": ["tests/robust/test_polynomials.py", "tests/robust/test_polynomial_values.py"],
     "robust/theorem1": ["tests/robust/test_theorem1.py", "tests/robust/test_theorem1_values.py"],
     "design/objectives": ["tests/test_design_objectives.py::test_pareto_front_is_the_brute_force_front",
                           "tests/test_design_objectives.py::test_weights_by_name_and_the_default_score_is_the_tracking_error"],

@@ -32,7 +32,7 @@ def _coeffs(p, name="coeffs") -> np.ndarray:
     if a.ndim != 1 or a.size == 0:
         raise ValueError(f"{name} must be a non-empty 1-D sequence, got {p!r}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {list(a)}")
+        raise ValueError(f"{name} must be finite, got {a.tolist()}")
     return a
 
 
@@ -194,6 +194,8 @@ def segment_is_hurwitz(p_a, p_b) -> SegmentVerdict:
     a, b = _coeffs(p_a, "p_a"), _coeffs(p_b, "p_b")
     n = max(a.size, b.size)
     a, b = _pad(a, n), _pad(b, n)
+    while a.size > 1 and a[0] == 0.0 and b[0] == 0.0:  # leading zeros of both ends: a lower degree
+        a, b = a[1:], b[1:]
     for t, p in ((0.0, a), (1.0, b)):
         if not is_hurwitz(p):
             return SegmentVerdict(False, (), t, p)
@@ -254,7 +256,7 @@ def stability_interval(p0, p1) -> tuple[float, float]:
     """
     a, b = _coeffs(p0, "p0"), _coeffs(p1, "p1")
     if not is_hurwitz(a):
-        raise ValueError(f"p0 must be Hurwitz, got {list(a)}")
+        raise ValueError(f"p0 must be Hurwitz, got {a.tolist()}")
     n = max(a.size, b.size)
     a, b = _pad(a, n), _pad(b, n)
     a_t = _trim(a)
@@ -311,9 +313,9 @@ def kharitonov_polynomials(lower, upper) -> list[np.ndarray]:
     bad = np.flatnonzero(lo > hi)
     if bad.size:
         j = bad[0]
-        raise ValueError(f"interval {j} is empty: lower {lo[j]!r} > upper {hi[j]!r}")
+        raise ValueError(f"interval {j} is empty: lower {float(lo[j])!r} > upper {float(hi[j])!r}")
     if lo[0] <= 0.0 <= hi[0]:
-        raise ValueError(f"the leading coefficient's interval [{lo[0]!r}, {hi[0]!r}] contains 0: "
+        raise ValueError(f"the leading coefficient's interval [{float(lo[0])!r}, {float(hi[0])!r}] contains 0: "
                          "the degree would drop")
     if hi[0] < 0:
         lo, hi = -hi, -lo
@@ -401,10 +403,15 @@ def polytope_is_hurwitz(p0, directions, lower, upper) -> FamilyVerdict:
         raise ValueError(f"lower and upper must have one bound per direction ({m})")
     for j in range(m):
         if not lo[j] <= hi[j]:
-            raise ValueError(f"interval {j} is empty: lower {lo[j]!r} > upper {hi[j]!r}")
+            raise ValueError(f"interval {j} is empty: lower {float(lo[j])!r} > upper {float(hi[j])!r}")
     n = max([p0.size] + [d.size for d in dirs])
     P0 = _pad(p0, n)
     D = np.array([_pad(d, n) for d in dirs]).reshape(m, n)
+    while P0.size > 1 and P0[0] == 0.0 and not np.any(D[:, 0]):  # a leading zero of every member
+        P0, D = P0[1:], D[:, 1:]
+    if m == 0:
+        ok = is_hurwitz(P0)
+        return FamilyVerdict(ok, 0, None if ok else np.zeros(0), None if ok else P0)
 
     def member(q):
         return P0 + q @ D
@@ -415,9 +422,6 @@ def polytope_is_hurwitz(p0, directions, lower, upper) -> FamilyVerdict:
     if np.any(leads == 0.0) or np.any(np.sign(leads) != np.sign(leads[0])):
         q = verts[np.argmin(np.abs(leads))]
         return FamilyVerdict(False, 0, q, member(q))
-    if m == 0:
-        ok = is_hurwitz(P0)
-        return FamilyVerdict(ok, 0, None if ok else np.zeros(0), None if ok else P0)
     edges = 0
     for j in range(m):
         others = [k for k in range(m) if k != j]
