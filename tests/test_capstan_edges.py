@@ -24,12 +24,15 @@ def _ratio_series(lam: float, terms: int = 25) -> float:
     return float(sum(x ** (k - 1) / math.factorial(k) for k in range(2, terms)))
 
 
-@pytest.mark.parametrize("lam", [9.9e-4, 5e-4, 1e-4, -5e-4, -9.9e-4, 1.1e-3, -2e-3, 0.5, 2.0])
+@pytest.mark.parametrize("lam", [9.99e-4, 5e-4, 1e-4, -5e-4, -9.99e-4, 1.1e-3, -2e-3, 0.5, 2.0])
 def test_backlash_threshold_near_and_far_from_zero(lam):
     # (A15): xi_B = (T_0 l / (E A)) (e^lambda - lambda - 1) / lambda, on both sides of the series' switch
     T0, length = 3.0, 0.25
     want = T0 * length / (E * A) * _ratio_series(lam)
-    assert capstan.backlash_threshold(T0, length, E, A, lam) == pytest.approx(want, rel=2e-12)
+    # below |lambda| = 1e-3 the series is good to lambda^4 / 360 < 3e-15; above, e^lambda - 1 -
+    # lambda loses about 1e-16 / lambda of its digits to cancellation
+    rel = 2e-14 if abs(lam) < 1e-3 else 2e-12
+    assert capstan.backlash_threshold(T0, length, E, A, lam) == pytest.approx(want, rel=rel, abs=0)
 
 
 def test_backlash_threshold_at_zero_and_on_arrays():
@@ -41,7 +44,7 @@ def test_backlash_threshold_at_zero_and_on_arrays():
 
 def test_effective_stiffness_at_zero_and_negative_lambda():
     # (A20): k_e = (E A / l) lambda / (e^lambda - 1); E A / l at lambda = 0
-    assert capstan.effective_stiffness(0.2, E, A, 0.0) == pytest.approx(E * A / 0.2, rel=1e-15)
+    assert capstan.effective_stiffness(0.2, E, A, 0.0) == pytest.approx(E * A / 0.2, rel=1e-15, abs=0)
     assert capstan.effective_stiffness(0.2, E, A, -0.7) == pytest.approx(
         E * A / 0.2 * -0.7 / (math.exp(-0.7) - 1.0), rel=1e-13)
 
@@ -49,7 +52,7 @@ def test_effective_stiffness_at_zero_and_negative_lambda():
 def test_required_motor_torque_is_section_2_1():
     # tau_m = rho_l exp(lambda) T_out / (eta n_g)
     got = capstan.required_motor_torque(25.0, 0.3, 0.01, 0.6, 70.0)
-    assert got == pytest.approx(0.01 * math.exp(0.3) * 25.0 / (0.6 * 70.0), rel=1e-15)
+    assert got == pytest.approx(0.01 * math.exp(0.3) * 25.0 / (0.6 * 70.0), rel=1e-15, abs=0)
     got = capstan.required_motor_torque(np.array([10.0, 20.0]), np.array([0.0, -0.2]), 0.02, 0.5, 10.0)
     np.testing.assert_allclose(got, [0.02 * 10.0 / 5.0, 0.02 * math.exp(-0.2) * 20.0 / 5.0], rtol=1e-15)
 
@@ -59,10 +62,10 @@ def test_stall_check_from_tension_and_at_its_boundary():
     # F_ext = rho_r T_out / h = 0.01 T_out / 0.05 (Table 2)
     chk = capstan.stall_check(p, T_out_N=10)
     assert chk.T_out_N == 10.0 and type(chk.T_out_N) is float
-    assert chk.force_N == pytest.approx(10.0 * 0.01 / 0.05, rel=1e-12)
+    assert chk.force_N == pytest.approx(10.0 * 0.01 / 0.05, rel=1e-12, abs=0)
     tau = 0.01 * math.exp(p.friction_exponent) * 10.0 / (0.621 * 70)
-    assert chk.required_torque_Nm == pytest.approx(tau, rel=1e-12)
-    assert chk.required_current_A == pytest.approx(tau / 7.68e-3, rel=1e-12)
+    assert chk.required_torque_Nm == pytest.approx(tau, rel=1e-12, abs=0)
+    assert chk.required_current_A == pytest.approx(tau / 7.68e-3, rel=1e-12, abs=0)
     assert chk.continuous_torque_Nm == p.motor.continuous_torque_Nm
     # the rule is tau_cont >= tau_m: equality passes, a hair less fails
     at = p.replace(motor=dataclasses.replace(p.motor, continuous_torque_Nm=chk.required_torque_Nm))
@@ -71,7 +74,7 @@ def test_stall_check_from_tension_and_at_its_boundary():
     assert capstan.stall_check(below, T_out_N=10.0).ok is False
     # from the force: T_out = h F / rho_r
     chk_f = capstan.stall_check(p, force_N=2)
-    assert chk_f.T_out_N == pytest.approx(2.0 * 0.05 / 0.01, rel=1e-12) and chk_f.force_N == pytest.approx(2.0)
+    assert chk_f.T_out_N == pytest.approx(2.0 * 0.05 / 0.01, rel=1e-12, abs=0) and chk_f.force_N == pytest.approx(2.0)
     for kwargs in ({}, {"T_out_N": 1.0, "force_N": 1.0}):
         with pytest.raises(ValueError) as err:
             capstan.stall_check(p, **kwargs)
@@ -92,8 +95,8 @@ def test_hysteresis_messages_and_start():
     lam = 0.3
     # T_out0 inside the branches stays; the default start is the pulling branch T_in e^-lam
     np.testing.assert_allclose(capstan.hysteresis_loop([5.0, 5.0], lam, T_out0=5.0), [5.0, 5.0], rtol=0)
-    assert capstan.hysteresis_loop([5.0], lam)[0] == pytest.approx(5.0 * math.exp(-lam), rel=1e-15)
-    assert capstan.hysteresis_loop([5.0], lam, T_out0=0.0)[0] == pytest.approx(5.0 * math.exp(-lam), rel=1e-15)
+    assert capstan.hysteresis_loop([5.0], lam)[0] == pytest.approx(5.0 * math.exp(-lam), rel=1e-15, abs=0)
+    assert capstan.hysteresis_loop([5.0], lam, T_out0=0.0)[0] == pytest.approx(5.0 * math.exp(-lam), rel=1e-15, abs=0)
     out = capstan.hysteresis_loop([1, 2], 0)
     assert out.dtype == float and out.tolist() == [1.0, 2.0]
 
@@ -125,7 +128,7 @@ def test_route_given_as_tuples_arcs_or_route_agree_with_A8():
     c1, c2 = 0.3 / 0.05, 0.3 / 0.2
     T1 = 8.0 * math.exp(-c1 * 0.1)
     want_d = (8.0 / c1 * (1 - math.exp(-c1 * 0.1)) + T1 / c2 * (1 - math.exp(-c2 * 0.16))) / (E * A)
-    assert capstan.elongation(0.26, 8.0, 0.3, arcs, E, A) == pytest.approx(want_d, rel=1e-12)
+    assert capstan.elongation(0.26, 8.0, 0.3, arcs, E, A) == pytest.approx(want_d, rel=1e-12, abs=0)
 
 
 def test_route_before_its_start_and_at_the_pretension():
@@ -160,9 +163,9 @@ def test_loosening_against_a_pretension_on_a_route_and_one_arc():
 def test_a_straight_arc_keeps_the_tension_and_a_list_of_radii_is_not_a_route():
     # r = inf: phi' = 0, T = T_in along it, delta = T_in x / (E A)
     arcs = [(0.1, math.inf), (0.1, 0.05)]
-    assert capstan.tension_profile(0.08, 6.0, 0.3, arcs) == pytest.approx(6.0, rel=1e-15)
-    assert capstan.elongation(0.08, 6.0, 0.3, arcs, E, A) == pytest.approx(6.0 * 0.08 / (E * A), rel=1e-12)
-    assert capstan.tension_profile(0.08, 6.0, 0.3, arcs, T0=2.0) == pytest.approx(6.0, rel=1e-15)
+    assert capstan.tension_profile(0.08, 6.0, 0.3, arcs) == pytest.approx(6.0, rel=1e-15, abs=0)
+    assert capstan.elongation(0.08, 6.0, 0.3, arcs, E, A) == pytest.approx(6.0 * 0.08 / (E * A), rel=1e-12, abs=0)
+    assert capstan.tension_profile(0.08, 6.0, 0.3, arcs, T0=2.0) == pytest.approx(6.0, rel=1e-15, abs=0)
     # a list of numbers is one radius per point, broadcast like any array argument
     got = capstan.tension_profile([0.1, 0.1], 6.0, 0.3, [0.05, 0.1])
     np.testing.assert_allclose(got, [6.0 * math.exp(-0.3 * 0.1 / 0.05), 6.0 * math.exp(-0.3 * 0.1 / 0.1)],
@@ -175,3 +178,70 @@ def test_route_direction_must_match_the_arcs():
         with pytest.raises(ValueError) as err:
             capstan.tension_profile(0.1, 8.0, 0.3, arcs, direction=bad)
         assert str(err.value) == f"direction must be one sign or one sign per arc (2), got {bad!r}"
+
+
+def test_edge_cases_warn_about_nothing():
+    # T_0 = 0 (the default) makes ln(T_in / T_0) infinite, a straight arc makes c = 0, T_in = T_0
+    # makes l_1 = 0 / 0 on a straight arc, lambda = 0 makes k_e and xi_B 0 / 0: each is a
+    # case of (A6)-(A20) with a plain answer, and none may print a RuntimeWarning
+    import warnings
+
+    x = np.array([0.0, 0.1, 0.2])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        np.testing.assert_allclose(capstan.tension_profile(x, 5.0, 0.2, math.inf), 5.0)
+        np.testing.assert_allclose(capstan.elongation(x, 5.0, 0.2, math.inf, E, A), 5.0 * x / (E * A), rtol=1e-12)
+        np.testing.assert_allclose(capstan.tension_profile(x, 5.0, 0.2, 0.05), 5.0 * np.exp(-4.0 * x), rtol=1e-12)
+        np.testing.assert_allclose(capstan.tension_profile(x, 4.0, 0.3, math.inf, T0=4.0), 4.0)
+        np.testing.assert_allclose(capstan.elongation(x, 4.0, 0.3, math.inf, E, A, T0=4.0), 0.0, atol=0)
+        np.testing.assert_allclose(capstan.tension_profile(x, 0.0, 0.3, 0.05, T0=0.0), 0.0)
+        np.testing.assert_allclose(capstan.tension_profile(x, 5.0, 0.2, [(0.1, math.inf), (0.1, 0.05)]),
+                                   [5.0, 5.0, 5.0 * math.exp(-0.4)], rtol=1e-12)
+        assert capstan.effective_stiffness(0.2, E, A, 0.0) == pytest.approx(E * A / 0.2, rel=1e-15, abs=0)
+        assert capstan.backlash_threshold(3.0, 0.2, E, A, 0.0) == 0.0
+        np.testing.assert_allclose(capstan.effective_stiffness(0.2, E, A, np.array([0.0, 0.5])),
+                                   [E * A / 0.2, E * A / 0.2 * 0.5 / math.expm1(0.5)], rtol=1e-13)
+
+
+def test_defaults_of_tension_profile():
+    # T_0 = 0 by default: the tension decays below 1 N without stopping there
+    x = np.array([0.0, 0.2])
+    np.testing.assert_allclose(capstan.tension_profile(x, 2.0, 1.0, 0.1), 2.0 * np.exp(-10.0 * x), rtol=1e-13)
+    np.testing.assert_allclose(capstan.elongation(x, 2.0, 1.0, 0.1, E, A),
+                               2.0 / 10.0 * -np.expm1(-10.0 * x) / (E * A), rtol=1e-12)
+    # direction 0 (at rest): sgn = 0, no friction, T = T_in
+    np.testing.assert_allclose(capstan.tension_profile(x, 2.0, 1.0, 0.1, direction=0), 2.0)
+
+
+def test_loosening_above_the_pretension_never_reaches_it():
+    # T_in > T_0 while loosening: T = T_in e^{+mu x / r} grows away from T_0, l_1 = inf (A9)
+    x = np.array([0.0, 0.1, 0.2])
+    np.testing.assert_allclose(capstan.tension_profile(x, 10.0, 0.2, 0.05, T0=4.0, direction=-1),
+                               10.0 * np.exp(4.0 * x), rtol=1e-13)
+
+
+def test_routes_of_one_arc_and_of_no_points():
+    x = np.array([0.0, 0.1, 0.3])
+    want = 6.0 * np.exp(-0.3 * x / 0.05)
+    np.testing.assert_allclose(capstan.tension_profile(x, 6.0, 0.3, [(0.2, 0.05)]), want, rtol=1e-12)
+    np.testing.assert_allclose(capstan.tension_profile(x, 6.0, 0.3, [0.05]), want, rtol=1e-12)
+    for radius in ([(0.1, 0.05), (0.1, 0.2)], 0.05):
+        T = capstan.tension_profile(np.array([]), 6.0, 0.3, radius)
+        assert T.shape == (0,) and T.dtype == float
+
+
+def test_route_pretension_below_one_newton_and_a_unit_decay_rate():
+    # T_0 = 0.5 N reached in the first arc: T = 2 e^{-x / 0.1 * 0.3}, l_1 = ln(4) / 3
+    arcs = [(0.6, 0.1), (0.2, 0.05)]
+    l1 = math.log(4.0) / 3.0
+    x = np.array([0.1, l1 + 0.01, 0.7])
+    np.testing.assert_allclose(capstan.tension_profile(x, 2.0, 0.3, arcs, T0=0.5),
+                               [2.0 * math.exp(-0.3), 0.5, 0.5], rtol=1e-12)
+    # mu / r = 0.5 / 0.5 = 1 exactly: T = 2 e^{-x} reaches T_0 = 1 at ln 2 inside the first arc
+    arcs = [(1.0, 0.5), (1.0, 0.5)]
+    x = np.array([0.5, math.log(2.0) + 0.01, 1.5])
+    np.testing.assert_allclose(capstan.tension_profile(x, 2.0, 0.5, arcs, T0=1.0),
+                               [2.0 * math.exp(-0.5), 1.0, 1.0], rtol=1e-12)
+    # the stretch stops at l_1: (A12) with c = 1
+    want = (2.0 * (1.0 - 0.5) - 1.0 * math.log(2.0)) / (E * A)
+    assert capstan.elongation(1.5, 2.0, 0.5, arcs, E, A, T0=1.0) == pytest.approx(want, rel=1e-12, abs=0)
