@@ -172,6 +172,12 @@ def main(argv=None) -> int:
     ap.add_argument("--max-children", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--only", nargs="+", default=(), metavar="MUTANT",
                     help="mutant names or globs to run, e.g. 'tsmdob.capstan.x_output_tension*'")
+    ap.add_argument("--scratch", default=None, metavar="NAME",
+                    help="the work copy's name under .mutation-work (default: the module's), e.g. to measure "
+                         "older tests beside the current ones")
+    ap.add_argument("--no-run", action="store_true",
+                    help="do not run mutmut: score the kept work copy's results again (after listing equivalents); "
+                         "with --record, only if the work copy holds the current code")
     ap.add_argument("--record", action="store_true",
                     help="a fresh full run (the kept work copy deleted first) whose score is written to "
                          "tools/mutation_scores.toml; not with --only")
@@ -186,15 +192,22 @@ def main(argv=None) -> int:
         ap.error(f"module {args.module!r} has no covering tests in COVERING_TESTS; give --tests")
     if args.record and args.only:
         ap.error("--record needs a full run: leave out --only")
+    if args.record and args.no_run:
+        tests = load_scores().get(module, {}).get("tests", tests)  # the tests that run measured
     py = _venv_python()
     mutmut = [str(py), "-m", "mutmut"]
-    if args.record:  # no verdict cached from older tests or code counts
-        shutil.rmtree(WORK / module.replace("/", "."), ignore_errors=True)
-    work = scratch_copy(module, tests, WORK / module.replace("/", "."))
+    work = WORK / (args.scratch or module.replace("/", "."))
     env = {k: val for k, val in os.environ.items() if k != "PYTHONPATH"}
     env["MPLBACKEND"] = "Agg"
-    subprocess.run([*mutmut, "run", "--max-children", str(args.max_children), *args.only], cwd=work, env=env,
-                   check=False)
+    if args.no_run:
+        if args.record and (not (work / "src").exists() or fingerprint(module, work) != fingerprint(module)):
+            ap.error(f"--no-run --record: {work} does not hold the current src/tsmdob/{module}.py; run it again")
+    else:
+        if args.record:  # no verdict cached from older tests or code counts
+            shutil.rmtree(work, ignore_errors=True)
+        scratch_copy(module, tests, work)
+        subprocess.run([*mutmut, "run", "--max-children", str(args.max_children), *args.only], cwd=work, env=env,
+                       check=False)
     res = subprocess.run([*mutmut, "results", "--all", "true"], cwd=work, env=env, capture_output=True,
                          text=True, check=False)
     statuses = parse_results(res.stdout)

@@ -178,7 +178,7 @@ def test_certify_with_an_inadmissible_q():
     Pn, C = control.tf([1.5], [1.0, 3.0, 2.0]), control.tf([1.0], [1.0])
     cert = certify(C, unc, Pn, QFilter.first_order(1e-3))
     assert cert.conditions["q_admissible"] is False and cert.conditions["robustly_stable"] is False
-    assert cert.message.startswith("fails: ") and "q_admissible" in cert.message
-    assert cert.message.endswith("robustly_stable") and not cert.ok
+    # the other conditions hold: P_n C loop s^2 + 3 s + 3.5, constant numerator, p_f = s + g, g > 0
+    assert cert.message == "fails: q_admissible, robustly_stable" and not cert.ok
     # with Q of the plant's relative degree every condition holds
     assert certify(C, unc, Pn, QFilter.binomial(2, 2, 1e-3)).ok

@@ -224,3 +224,83 @@ def test_polytope_edges_and_counterexample():
     v = polytope_is_hurwitz(pa, [pb - pa], [0.0], [1.0])
     assert not v.ok and v.edges_tested == 1
     assert v.counterexample_q[0] == pytest.approx(0.5, abs=1e-9)
+
+
+def test_kharitonov_sign_of_the_leading_interval():
+    # a negative leading interval whose next coefficient is positive: the box is negated,
+    # c_1 in [1, 2], c_0 in [-2, -1]; K1 = (l, l) ascending = (-2, 1), K2 = (u, u) = (-1, 2)
+    ks = kharitonov_polynomials([-2.0, 1.0], [-1.0, 2.0])
+    np.testing.assert_array_equal(ks[0], [1.0, -2.0])
+    np.testing.assert_array_equal(ks[1], [2.0, -1.0])
+    # a leading interval holding 0 while the next is negative
+    assert "contains 0" in _message(kharitonov_polynomials, [-1.0, -3.0], [1.0, -2.0])
+    # a positive leading interval below 1 is not negated
+    ks = kharitonov_polynomials([0.5, 1.0], [0.8, 2.0])
+    np.testing.assert_array_equal(ks[0], [0.5, 1.0])  # (c_0, c_1) = (l, l)
+    np.testing.assert_array_equal(ks[1], [0.8, 2.0])
+
+
+def test_segment_counterexample_is_the_middle_of_an_asymmetric_unstable_stretch():
+    # s^3 + (1 + 2t) s^2 + (1 + 2t) s + 0.52 + 7.2t: a b - c = 4 (t - 0.2)(t - 0.6), unstable
+    # for 0.2 < t < 0.6; the counterexample is the stretch's midpoint t = 0.4
+    v = segment_is_hurwitz([1.0, 1.0, 1.0, 0.52], [1.0, 3.0, 3.0, 7.72])
+    assert v.ok is False
+    assert v.crossings == (pytest.approx(0.2, abs=1e-9), pytest.approx(0.6, abs=1e-9))
+    assert v.counterexample_t == pytest.approx(0.4, abs=1e-9)
+    np.testing.assert_allclose(v.counterexample, [1.0, 1.8, 1.8, 0.52 + 2.88], rtol=1e-9)
+
+
+def test_segment_verdict_fields_are_exact():
+    assert segment_is_hurwitz([1.0, 1.0, 1.0, 0.5], [1.0, 3.0, 3.0, 8.5]).ok is False
+    assert segment_is_hurwitz([1.0, -1.0], [1.0, 1.0]).ok is False
+    assert segment_is_hurwitz([1.0, 2.0, 1.0], [-2.0, -3.0, -1.0]).ok is False
+    # the ray beyond t = 1 crosses at t = 2 (s + 1 - t/2): not a crossing of the segment
+    v = segment_is_hurwitz([1.0, 1.0], [1.0, 0.5])
+    assert v.ok is True and v.crossings == ()
+    # zero polynomials at both ends: the constant 0, not Hurwitz, refuted at t = 0
+    v = segment_is_hurwitz([0.0], [0.0])
+    assert v.ok is False and v.counterexample_t == 0.0
+
+
+def test_stability_interval_ends_below_one_and_degree_drop_scaling():
+    # s + 0.5 - q: q < 0.5, unbounded below
+    assert stability_interval([1.0, 0.5], [0.0, -1.0]) == (-math.inf, pytest.approx(0.5))
+    # (1 + 2 q) s^2 + 2 s + 1: the degree drops at q = -1/2
+    assert stability_interval([1.0, 2.0, 1.0], [2.0, 0.0, 0.0]) == (pytest.approx(-0.5), math.inf)
+    assert _message(stability_interval, [], [1.0]) == "p0 must be a non-empty 1-D sequence, got []"
+    assert _message(stability_interval, [1.0, math.nan], [1.0]) == "p0 must be finite, got [1.0, nan]"
+
+
+def test_polytope_refusals_and_reductions():
+    # s + 3 + q s, q in [-2, 0]: the leading coefficient 1 + q passes 0; found on the vertices
+    v = polytope_is_hurwitz([1.0, 3.0], [[1.0, 0.0]], [-2.0], [0.0])
+    assert v.ok is False and v.edges_tested == 0
+    # s + 1 + q s, q in [-3, -1]: the member of smallest |leading coefficient| is q = -1
+    v = polytope_is_hurwitz([1.0, 1.0], [[1.0, 0.0]], [-3.0], [-1.0])
+    assert v.ok is False and v.counterexample_q.tolist() == [-1.0]
+    # the zero polynomial everywhere: refuted on its leading coefficient, no edge tested
+    v = polytope_is_hurwitz([0.0], [[0.0]], [0.0], [1.0])
+    assert v.ok is False and v.edges_tested == 0
+    # a degenerate interval (lower = upper) is a fixed parameter
+    v = polytope_is_hurwitz([1.0, 2.0], [[0.0, 1.0], [0.0, 1.0]], [0.5, -1.0], [0.5, 1.0])
+    assert v.ok is True and v.edges_tested == 4
+    # 0 s + 1 + q: a constant, Hurwitz for q > -1
+    assert polytope_is_hurwitz([0.0, 1.0], [[0.0, 1.0]], [0.0], [1.0]).ok is True
+    # 0 s^2 + s - 0.5 + q1 s + q2 with q1 in [0, 1], q2 in [1, 2]: (1 + q1) s + q2 - 0.5, Hurwitz
+    v = polytope_is_hurwitz([0.0, 1.0, -0.5], [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0, 1.0], [1.0, 2.0])
+    assert v.ok is True and v.edges_tested == 4
+    # q1 in [-2, -1.5]: the leading coefficient 1 + q1 is negative, the constant positive
+    v = polytope_is_hurwitz([0.0, 1.0, -0.5], [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [-2.0, 1.0], [-1.5, 2.0])
+    assert v.ok is False
+    # a leading coefficient q s^2 that changes sign is a degree drop, whatever the rest
+    assert polytope_is_hurwitz([0.0, 1.0, 1.0], [[1.0, 0.0, 0.0]], [-1.0], [1.0]).ok is False
+
+
+def test_polytope_counterexample_on_a_shifted_edge():
+    # the unstable segment of test_polynomials, parametrised by q in [1, 2]: p0 + q d with
+    # p0 = pa - d, so q = 1 + t; the first unstable stretch's middle is t = 1/2, q = 3/2
+    pa, pb = np.array([1.0, 1.0, 1.0, 0.5]), np.array([1.0, 3.0, 3.0, 8.5])
+    d = pb - pa
+    v = polytope_is_hurwitz(pa - d, [d], [1.0], [2.0])
+    assert v.ok is False and v.counterexample_q[0] == pytest.approx(1.5, abs=1e-9)
+    np.testing.assert_allclose(v.counterexample, pa + 0.5 * d, rtol=1e-9)
