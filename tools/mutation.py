@@ -63,7 +63,10 @@ COVERING_TESTS = {
                 "tests/test_params.py"],
     "sim/metrics": ["tests/sim/test_metrics.py", "tests/sim/test_metrics_values.py"],
     "params/validate": ["tests/test_params.py", "tests/test_validate.py"],
-    "control/qfilter": ["tests/control", "tests/robust/test_theorem1.py"],
+    # the Q-filter and PI closed forms; tests/control's cascade and sensor tests (the before
+    # run's) reach QFilter too but take minutes per mutant and add no kill
+    "control/qfilter": ["tests/control/test_qfilter_loop.py", "tests/robust/test_theorem1.py",
+                        "tests/robust/test_theorem1_values.py"],
     "control/loop": ["tests/robust/test_theorem1.py", "tests/control/test_qfilter_loop.py"],
     "robust/certify": ["tests/robust/test_certify.py", *CERTIFY_IN_DESIGN],
     "robust/polynomials": ["tests/robust/test_polynomials.py", "tests/robust/test_polynomial_values.py"],
