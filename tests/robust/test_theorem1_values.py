@@ -182,3 +182,14 @@ def test_design_q_filter_low_orders_and_refusals():
     with pytest.raises(ValueError) as err:
         design_q_filter(0, (0.5, 2.0))
     assert str(err.value) == "relative_degree must be >= 1, got 0"
+
+
+def test_p_f_with_a_numerator_of_degree_one():
+    # Q = (2 tau s + 1) / (tau s + 1)^2 (binomial 2, relative degree 1): (16b) at tau = 1 is
+    # p_f = s^2 + 2 s + 1 + (g - 1)(2 s + 1) = s^2 + 2 g s + g, g = b / 3 over b in [2, 4]
+    unc = CoefficientUncertainty((2.0,), (4.0,), (1.0, 3.0), (1.0, 3.0))
+    rep = check_theorem1(unc, control.tf([3.0], [1.0, 3.0]), control.tf([1.0, 2.0], [1.0, 0.0]),
+                         QFilter.binomial(2, 1, 1e-3))
+    for got, g in ((rep.p_f_lower, 2.0 / 3.0), (rep.p_f_upper, 4.0 / 3.0)):
+        np.testing.assert_allclose(got, [1.0, 2.0 * g, g], rtol=1e-12)
+    assert rep.fast_polynomial_stable is True
