@@ -43,6 +43,7 @@ def test_first_order_q_is_eq20():
         assert Q2.tf()(s) == pytest.approx(4.0 / (2e-3 * s + 4.0), rel=1e-12)
         assert Q2.tf(1e-4)(s) == pytest.approx(4.0 / (1e-4 * s + 4.0), rel=1e-12)
     assert (Q.order, Q.relative_degree) == (1, 1)
+    assert Q.tf().name == "Q" and Q.tf(1e-4).name == "Q"  # the block's name in python-control interconnections
 
 
 @pytest.mark.parametrize("order,rel,num,den", [
