@@ -92,13 +92,13 @@ def test_qfilter_refusals_name_the_field_and_the_rule():
     assert _message(QFilter, (1.0,), (1.0, 1.0), 0.0) == "qfilter.tau_s must be > 0, got 0.0"
     assert _message(QFilter, (), (1.0, 1.0), 1e-3) == "qfilter numerator and denominator must be non-empty"
     assert _message(QFilter, (1.0,), (), 1e-3) == "qfilter numerator and denominator must be non-empty"
-    assert (_message(QFilter, (2.0,), (2.0, 2.0), 1e-3)
+    assert (_message(QFilter, (2.0,), (2.0, 3.0), 1e-3)
             == "qfilter.denominator[0] must be 1 (monic in tau s, eq. 13), got 2.0")
     assert (_message(QFilter, (1.0, 1.0), (1.0, 1.0), 1e-3)
             == "qfilter relative degree must be >= 1 (strictly proper), got 0")
     assert (_message(QFilter, (1.0, 1.0, 1.0), (1.0, 1.0), 1e-3)
             == "qfilter relative degree must be >= 1 (strictly proper), got -1")
-    assert (_message(QFilter, (2.0,), (1.0, 1.0), 1e-3)
+    assert (_message(QFilter, (2.0,), (1.0, 3.0, 1.0), 1e-3)
             == "qfilter needs a_0 = c_0 != 0 (unity DC gain), got c_0=2.0, a_0=1.0")
     assert (_message(QFilter, (0.0,), (1.0, 0.0), 1e-3)
             == "qfilter needs a_0 = c_0 != 0 (unity DC gain), got c_0=0.0, a_0=0.0")
