@@ -193,3 +193,16 @@ def test_p_f_with_a_numerator_of_degree_one():
     for got, g in ((rep.p_f_lower, 2.0 / 3.0), (rep.p_f_upper, 4.0 / 3.0)):
         np.testing.assert_allclose(got, [1.0, 2.0 * g, g], rtol=1e-12)
     assert rep.fast_polynomial_stable is True
+
+
+def test_tau_star_scan_stops_at_tau_max_and_reports_its_rtol():
+    # the P loop fails only above tau = 1/2: a scan up to 0.3 finds no failure
+    ts = tau_star(P_BOX, PN, C1, QFilter.first_order(1.0), tau_max=0.3)
+    assert (ts.tau_star_s, ts.bounded, ts.rtol) == (0.3, False, 1e-3)
+    ts = tau_star(SAFE_BOX, PN, control.tf([-5.0], [1.0]), QFilter.first_order(1.0), rtol=1e-2)
+    assert ts.rtol == 1e-2 and ts.tau_star_s == 0.0
+
+
+def test_design_q_filter_a0_is_k_max_over_margin_exactly():
+    # K_max = 9 for n = 3: the locus probe starts 1e-9 inside, and a_0 adds it back
+    assert design_q_filter(3, (0.5, 2.0)).numerator[0] == pytest.approx(9.0 / 4.0, rel=1e-11, abs=0)
