@@ -3,6 +3,12 @@
     python tools/mutation.py capstan            # src/tsmdob/capstan.py
     python tools/mutation.py sim/metrics        # src/tsmdob/sim/metrics.py
     python tools/mutation.py capstan --tests tests/test_capstan.py tests/test_params.py
+    python tools/mutation.py capstan --record    # a fresh full run, its score into tools/mutation_scores.toml
+    python tools/mutation.py capstan --no-run --record   # rescore the kept copy after listing equivalents
+
+The core modules (:data:`CORE_MODULES`) keep their recorded score: tests/test_mutation_scores.py,
+in the fast tier and without mutmut, fails when one's code changed since its score was
+recorded (:func:`fingerprint`) or its score is below :data:`TARGET` without a ``reason``.
 
 What it does:
 
