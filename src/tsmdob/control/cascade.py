@@ -362,18 +362,22 @@ class EncoderCascade:
 
     @property
     def kind(self) -> str:
+        """The cascade's registered name."""
         return self.cascade.kind
 
     @property
     def sample_time_s(self) -> float:
+        """T_s, s (the cascade's)."""
         return self.cascade.sample_time_s
 
     @property
     def v_max_V(self) -> float:
+        """The voltage limit, V (the cascade's)."""
         return self.cascade.v_max_V
 
     @property
     def anti_windup(self) -> bool:
+        """Whether the integrators hold while saturated (the cascade's)."""
         return self.cascade.anti_windup
 
     @property
