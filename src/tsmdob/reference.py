@@ -131,7 +131,8 @@ def scenario_reference() -> str:
            "the allowed ones. SI units throughout; a key's unit is in its name. This page is generated from the "
            "code that reads the file (`tsmdob config format` prints it).", "",
            "The plant: either `simulation.plant = PRESET` or every parameter section below "
-           "(`tsmdob config show lee2025-real` prints a complete set to edit).", ""]
+           "(`tsmdob config show lee2025-real` prints a complete set to edit). `tsmdob scenario new` writes a "
+           "complete scenario, every key written out, to start from.", ""]
     for sec, cls in GROUPS.items():
         out += [f"## `[{sec}]`", "", _summary(cls), ""]
         out += _dataclass_table(cls) + [""]
