@@ -274,7 +274,11 @@ def tau_star(unc, Pn, C, Q: QFilter, *, tau_min: float = 1e-7, tau_max: float = 
     if last_ok is None:
         return TauStar(0.0, 0.0, first_bad[0], rtol, True, first_bad[1])
     lo, (hi, bad) = last_ok, first_bad
-    while hi / lo > 1.0 + rtol:
+    # geometric halving of log(hi / lo): 64 halvings reach float resolution from any bracket,
+    # so the cap never binds; it keeps a wrong rtol or bracket from looping for ever
+    for _ in range(128):
+        if hi / lo <= 1.0 + rtol:
+            break
         mid = math.sqrt(lo * hi)
         verdict = robustly_stable(unc, Pn, C, Q, mid)
         if verdict.ok:
