@@ -30,7 +30,7 @@ PAGES = [ROOT / "README.md", ROOT / "docs" / "index.md", *sorted((ROOT / "docs" 
 FENCE = re.compile(r"^```(\w+)\n(.*?)^```", flags=re.S | re.M)
 #: page -> commands (argv of tsmdob.cli.main) that make the files its python blocks read
 SETUP = {
-    "hardware.md": [["config", "show", "lee2025-real"]],  # -> my_scenario.toml, see _setup
+    "hardware.md": [["scenario", "new", "--out", "my_scenario.toml"]],
     "sweeps.md": [["sweep", "--samples", "2", "--workers", "1", "--engine", "reduced", "--out", "sw"]],
 }
 #: pages whose python blocks read what the page's own tsmdob commands write: those run first, as given
@@ -87,8 +87,6 @@ def test_every_documented_toml_fragment_loads(page, tmp_path):
 
 def _setup(page: Path, folder: Path):
     from tsmdob.cli import main
-    from tsmdob.params import dumps_toml
-    from tsmdob.scenario import paper_scenario, scenario_to_dict
 
     if page.name in RUN_COMMANDS:
         import shutil
@@ -98,10 +96,7 @@ def _setup(page: Path, folder: Path):
             for argv in _commands(body):
                 assert main(argv) == 0, argv
     for argv in SETUP.get(page.name, []):
-        if argv[:2] == ["config", "show"]:  # "my_scenario.toml": the paper's scenario, as a user starts from it
-            (folder / "my_scenario.toml").write_text(dumps_toml(scenario_to_dict(paper_scenario())))
-        else:
-            assert main(argv) == 0, argv
+        assert main(argv) == 0, argv
     for body in _blocks(page, "python"):
         for fmu in re.findall(r'"(fmus/[^"]+\.fmu)"', body):
             assert main(["export-fmu", "my_scenario.toml", "--out", str(Path(fmu).parent), "--overwrite"]) == 0

@@ -1,7 +1,5 @@
 """The scenario format page (tsmdob.reference) lists exactly what the readers accept."""
 
-import math
-
 import pytest
 
 from tsmdob.cli import main
@@ -10,8 +8,6 @@ from tsmdob.reference import scenario_reference, table_keys
 from tsmdob.scenario import paper_scenario, scenario_to_dict
 from tsmdob.sweep.compare import COMPARE_DEFAULTS
 from tsmdob.sweep.runner import scenario_and_options
-
-EXTRA = {"compare": COMPARE_DEFAULTS, "design": {}}
 
 
 def _load(tmp_path, table, key, value):
@@ -54,5 +50,4 @@ def test_the_page_names_every_table_the_readers_know_and_prints_from_the_cli(cap
     assert ":attr:" not in page and ":mod:" not in page  # roles are rendered as code
     assert main(["config", "format"]) == 0
     assert capsys.readouterr().out.startswith("# The scenario file format")
-    assert math.isinf(float("inf"))  # (inf defaults print as "inf (none)")
     assert "| `v_max_V` | inf (none) |" in page
