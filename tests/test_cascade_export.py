@@ -3,6 +3,7 @@ raw force and encoder angle), compiled with the host's C compiler and run on the
 measurements of the Python sampled-data loop on docs/examples/rig_cascade.toml, sample by
 sample; the CLI's export-c of it; and its one-line refusals."""
 
+import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -166,3 +167,102 @@ def test_the_cascade_fmu_validates_has_an_input_per_measurement_and_matches_the_
     # read after each fmi2DoStep(t_k, T_s): the row at t_(k+1) holds u[k]
     np.testing.assert_allclose(res["voltage_V"][1:], rows[:, 4], rtol=0, atol=1e-12 * np.abs(rows[:, 4]).max())
     np.testing.assert_allclose(res["speed_estimate_rad_per_s"][1:], rows[:, 3], rtol=0, atol=1e-12)
+
+
+# ---- the cascade's gains as FMU parameters ---------------------------------------------------
+CHANGED = {"k_Pf_rad_per_Ns": 0.4, "k_If_rad_per_Ns2": 30.0, "k_Pw_Vs_per_rad": 25.0, "k_Iw_V_per_rad": 8000.0,
+           "k_ff_rad_per_N": 1e-3, "tau_w_s": 2e-4}
+
+
+def _python_cascade(s, ctrl, sampling, values):
+    """The sampled loop's cascade (its encoder form) built with the FMU parameters ``values``."""
+    import dataclasses
+
+    c = dataclasses.replace(ctrl, force_kp_rad_per_Ns=values["k_Pf_rad_per_Ns"],
+                            force_ki_rad_per_Ns2=values["k_If_rad_per_Ns2"],
+                            speed_kp_Vs_per_rad=values["k_Pw_Vs_per_rad"], speed_ki_V_per_rad=values["k_Iw_V_per_rad"],
+                            speed_feedforward_rad_per_N=values["k_ff_rad_per_N"])
+    st = dataclasses.replace(sampling, speed_filter_time_constant_s=values["tau_w_s"])
+    return export_form(c, st, s.params)
+
+
+@pytest.mark.parametrize("method, v_max", [("zoh", float("inf")), ("tustin", 3.0), ("backward_euler", 3.0)])
+def test_the_cascade_fmus_gains_are_parameters_and_changed_ones_act_as_in_python(rig_run, tmp_path, method, v_max):
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        pytest.skip("no C compiler (cc) for the FMU's binary: apt-get install gcc")
+    fmpy = pytest.importorskip("fmpy", reason="fmpy not installed: pip install fmpy (in the test extra)")
+    import dataclasses
+
+    from fmpy.validation import validate_fmu
+
+    from tsmdob.codegen.fmu import build_fmu
+    from tsmdob.codegen.tunable_c import tunable_controller
+
+    s, ctrl, rows = rig_run
+    sampling = dataclasses.replace(s.sampling, method=method, v_max_V=v_max)
+    dc = export_form(ctrl, sampling, s.params)
+    tc = tunable_controller(ctrl, sampling, dc.kind, gear_ratio=s.params.motor.gear_ratio)
+    path = build_fmu(dc, tmp_path / "c.fmu", tunable=tc)
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    defaults = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    assert set(defaults) == set(CHANGED) | {"v_max_V"}
+    # the defaults are the scenario's [controller] gains and sampling.speed_filter_time_constant_s
+    assert defaults["k_Pw_Vs_per_rad"] == s.params.controller.speed_proportional_gain_Vs_per_rad
+    assert defaults["tau_w_s"] == s.sampling.speed_filter_time_constant_s
+    Ts = s.sampling.sample_time_s
+    n = len(rows)
+    t = np.arange(n + 1) * Ts
+    ext = np.vstack([rows[:, :3], rows[-1:, :3]])
+    sig = np.array([tuple(x) for x in np.column_stack([t, ext])],
+                   dtype=[("time", float), ("reference_N", float), ("force_N", float), ("motor_angle_rad", float)])
+    runs = {}
+    for label, values in (("exported", defaults), ("changed", {**defaults, **CHANGED})):
+        res = fmpy.simulate_fmu(str(path), start_time=0.0, stop_time=n * Ts, step_size=Ts, output_interval=Ts,
+                                input=sig, output=["voltage_V", "speed_estimate_rad_per_s"],
+                                start_values={} if label == "exported" else CHANGED)
+        py = _python_cascade(s, ctrl, sampling, values)
+        want = np.array([(py.step(r, (f, a))[0], py.speed_estimate) for r, f, a in rows[:, :3]])
+        got = np.column_stack([res["voltage_V"][1:], res["speed_estimate_rad_per_s"][1:]])
+        scale = np.abs(want).max(axis=0)
+        assert np.all(np.abs(got - want).max(axis=0) <= 1e-9 * scale), (label, np.abs(got - want).max(axis=0))
+        runs[label] = want
+    assert np.abs(runs["changed"][:, 0] - runs["exported"][:, 0]).max() > 0.1  # the gains matter
+    if math.isfinite(v_max):
+        assert np.abs(runs["changed"][:, 0]).max() == v_max  # the limit and the anti-windup act
+
+
+def test_a_bad_cascade_gain_is_refused_at_initialisation(rig_run, tmp_path):
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        pytest.skip("no C compiler (cc) for the FMU's binary: apt-get install gcc")
+    fmpy = pytest.importorskip("fmpy", reason="fmpy not installed: pip install fmpy (in the test extra)")
+    from fmpy import extract
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    from tsmdob.codegen.fmu import build_fmu
+    from tsmdob.codegen.tunable_c import tunable_controller
+
+    s, ctrl, _ = rig_run
+    dc = export_form(ctrl, s.sampling, s.params)
+    path = build_fmu(dc, tmp_path / "c.fmu",
+                     tunable=tunable_controller(ctrl, s.sampling, dc.kind, gear_ratio=s.params.motor.gear_ratio))
+    md = fmpy.read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="tsmdob_cascade_pi",
+                    instanceName="c")
+    fmu.instantiate(loggingOn=True, callbacks=None)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["tau_w_s"]], [-1e-4])
+    fmu.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu.exitInitializationMode()
+    fmu.reset()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu.setReal([vr["k_Pw_Vs_per_rad"]], [1.0])
+    assert fmu.getReal([vr["k_Pw_Vs_per_rad"]]) == [s.params.controller.speed_proportional_gain_Vs_per_rad]
+    fmu.terminate()
+    fmu.freeInstance()

@@ -35,7 +35,7 @@ from ..control.cascade import EncoderCascade
 from ..control.discrete import DiscreteController
 from .c import HEADER, KIND_DESCRIPTIONS, SOURCE, render_c
 from .plant_c import PLANT_HEADER, PLANT_SOURCE, describe_plant, render_plant_c
-from .tunable_c import TUNABLE_HEADER, TUNABLE_SOURCE, TunableController, render_tunable_c
+from .tunable_c import TUNABLE_HEADER, TUNABLE_SOURCE, TunableCascade, TunableController, render_tunable_c
 
 __all__ = ["render_fmu", "build_fmu", "fmu_variables", "ENCODER_VARIABLES",
            "render_plant_fmu", "build_plant_fmu", "FMI_VERSION", "VARIABLES",
@@ -177,7 +177,7 @@ typedef struct {
 #endif
 } instance;
 
-/* take the sample instants up to t (inclusive) or before it (not inclusive) */
+@GAINS@/* take the sample instants up to t (inclusive) or before it (not inclusive) */
 static void sample_due(instance *c, double t, int inclusive)
 {
     for (;;) {
@@ -267,14 +267,11 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], si
         case 9: value[i] = s->theta; break;
         case 10: value[i] = s->w; break;
 #endif
+        default:
 #ifdef TSMDOB_TUNABLE
-        case 4: value[i] = s->g.k_P; break;
-        case 5: value[i] = s->g.k_I; break;
-        case 6: value[i] = s->g.tau_Q; break;
-        case 7: value[i] = s->g.reference_gain; break;
-        case 8: value[i] = s->g.v_max; break;
+            if (gain_of(&s->g, vr[i]) != NULL) { value[i] = *gain_of(&s->g, vr[i]); break; }
 #endif
-        default: return fmi2Error;
+            return fmi2Error;
         }
     }
     return fmi2OK;
@@ -291,9 +288,8 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], si
         else if (vr[i] == 9) s->theta = value[i];
 #endif
 #ifdef TSMDOB_TUNABLE
-        else if (vr[i] >= 4 && vr[i] <= 8 && !s->initialized) {  /* fixed parameters: before initialisation */
-            double *g[] = {&s->g.k_P, &s->g.k_I, &s->g.tau_Q, &s->g.reference_gain, &s->g.v_max};
-            *g[vr[i] - 4] = value[i];
+        else if (gain_of(&s->g, vr[i]) != NULL && !s->initialized) {  /* fixed parameters: before initialisation */
+            *gain_of(&s->g, vr[i]) = value[i];
             continue;
         }
 #endif
@@ -500,16 +496,31 @@ def _guid(*texts: str) -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "tsmdob-fmu:" + digest)) + "}"
 
 
-def _wrapper(template: str, guid: str, header: str = HEADER, source: str = SOURCE) -> str:
+def _wrapper(template: str, guid: str, header: str = HEADER, source: str = SOURCE, gains: str = "") -> str:
     return (template.replace("@PREAMBLE@", _PREAMBLE).replace("@COMMON@", _COMMON).replace("@GUID@", guid)
-            .replace("@CHEADER@", header).replace("@CSOURCE@", source))
+            .replace("@CHEADER@", header).replace("@CSOURCE@", source).replace("@GAINS@", gains))
+
+
+def _gain_lookup(tunable) -> str:
+    """The wrapper's ``gain_of``: the field of ``tsmdob_gains`` behind each parameter's value reference."""
+    if tunable is None:
+        return ""
+    cases = "".join(f"    case {PARAMETER_REFERENCES[name]}: return &g->{tunable.fields[name]};\n"
+                    for name, _, _ in tunable.parameters)
+    return ("/* the parameter of value reference vr, or NULL */\n"
+            "static double *gain_of(tsmdob_gains *g, fmi2ValueReference vr)\n{\n    switch (vr) {\n"
+            f"{cases}    default: return NULL;\n    }}\n}}\n\n")
 
 
 #: the value references of the tunable controller's parameters (:mod:`tsmdob.codegen.tunable_c`)
-PARAMETER_REFERENCES = {"k_P_V_per_N": 4, "k_I_V_per_Ns": 5, "tau_Q_s": 6, "reference_gain_V_per_N": 7, "v_max_V": 8}
+PARAMETER_REFERENCES = {"k_P_V_per_N": 4, "k_I_V_per_Ns": 5, "tau_Q_s": 6, "reference_gain_V_per_N": 7, "v_max_V": 8,
+                        # the cascade's (9 and 10 are its encoder input and speed output)
+                        "k_Pf_rad_per_Ns": 11, "k_If_rad_per_Ns2": 12, "k_Pw_Vs_per_rad": 13, "k_Iw_V_per_rad": 14,
+                        "k_ff_rad_per_N": 15, "tau_w_s": 16}
 
 
-def render_fmu(ctrl: DiscreteController | EncoderCascade, tunable: TunableController | None = None) -> dict[str, str]:
+def render_fmu(ctrl: DiscreteController | EncoderCascade,
+               tunable: TunableController | TunableCascade | None = None) -> dict[str, str]:
     """The FMU's text files (path inside the archive -> text): ``modelDescription.xml`` and
     ``sources/`` (the FMI wrapper and the double-precision C99 controller). With
     ``tunable`` (:func:`tsmdob.codegen.tunable_c.tunable_controller` of the same
@@ -539,7 +550,8 @@ def render_fmu(ctrl: DiscreteController | EncoderCascade, tunable: TunableContro
                                             for name, _, desc in params)
     md = _model_description(ident, guid, __version__, text, variables, step_s=ctrl.sample_time_s, feedthrough=True,
                             starts={name: float(x) for name, x, _ in params}, sources=(WRAPPER, source))
-    return {"modelDescription.xml": md, f"sources/{WRAPPER}": _wrapper(_CONTROLLER_C, guid, header, source),
+    wrapper = _wrapper(_CONTROLLER_C, guid, header, source, _gain_lookup(tunable))
+    return {"modelDescription.xml": md, f"sources/{WRAPPER}": wrapper,
             f"sources/{header}": files[header], f"sources/{source}": files[source]}
 
 
@@ -592,7 +604,8 @@ def _pack(files: dict[str, str], ident: str, sources: tuple, path, cc: str | Non
     return path
 
 
-def build_fmu(ctrl: DiscreteController | EncoderCascade, path, *, tunable: TunableController | None = None,
+def build_fmu(ctrl: DiscreteController | EncoderCascade, path, *,
+              tunable: TunableController | TunableCascade | None = None,
               cc: str | None = None) -> Path:
     """Write the FMU of ``ctrl`` to ``path`` (a ``.fmu`` file): its sources and a Linux
     x86-64 binary ``binaries/linux64/tsmdob_<kind>.so`` built with the host's C compiler.

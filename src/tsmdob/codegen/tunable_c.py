@@ -22,9 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.discrete import SampledSettings
+from ..control.sensors import encoder_resolution_rad
 
-__all__ = ["TunableController", "tunable_controller", "render_tunable_c", "TUNABLE_HEADER", "TUNABLE_SOURCE",
-           "MAX_ORDER"]
+__all__ = ["TunableController", "TunableCascade", "tunable_controller", "render_tunable_c", "TUNABLE_HEADER",
+           "TUNABLE_SOURCE", "MAX_ORDER"]
 
 TUNABLE_HEADER = "tsmdob_tunable.h"
 TUNABLE_SOURCE = "tsmdob_tunable.c"
@@ -68,14 +69,74 @@ class TunableController:
         rows.append(("v_max_V", vmax, "voltage limit, V (the largest double: none)"))
         return tuple(rows)
 
+    #: the C field of ``tsmdob_gains`` behind each parameter
+    fields = {"k_P_V_per_N": "k_P", "k_I_V_per_Ns": "k_I", "tau_Q_s": "tau_Q",
+              "reference_gain_V_per_N": "reference_gain", "v_max_V": "v_max"}
 
-def tunable_controller(controller, settings: SampledSettings, kind: str) -> TunableController | None:
+
+@dataclass(frozen=True)
+class TunableCascade:
+    """What the tunable C of the velocity cascade in its encoder form needs
+    (:class:`tsmdob.control.cascade.EncoderCascade`): the default gains K_Pf, K_If, K_Pw,
+    K_Iw, K_ff, the speed estimator's tau_w and the voltage limit, and what stays fixed (T_s,
+    the method, anti-windup, the encoder's count in rad)."""
+
+    kind: str
+    k_Pf: float
+    k_If: float
+    k_Pw: float
+    k_Iw: float
+    k_ff: float
+    tau_w_s: float
+    sample_time_s: float
+    encoder_resolution_rad: float = 0.0
+    method: str = "zoh"
+    v_max_V: float = math.inf
+    anti_windup: bool = True
+
+    @property
+    def parameters(self) -> tuple:
+        """(name, default, description) of each FMU parameter."""
+        vmax = self.v_max_V if math.isfinite(self.v_max_V) else float(np.finfo(float).max)
+        return (("k_Pf_rad_per_Ns", self.k_Pf, "outer loop: speed command per N of force error, rad/(N s) "
+                 "(controller.force_to_speed_proportional_gain_rad_per_Ns)"),
+                ("k_If_rad_per_Ns2", self.k_If, "outer loop's integral gain, rad/(N s^2) "
+                 "(controller.force_to_speed_integral_gain_rad_per_Ns2)"),
+                ("k_Pw_Vs_per_rad", self.k_Pw, "inner loop: command per rad/s of speed error, V s/rad (A s/rad with "
+                 "a current-mode drive) (controller.speed_proportional_gain_Vs_per_rad)"),
+                ("k_Iw_V_per_rad", self.k_Iw, "inner loop's integral gain, V/rad (A/rad with a current-mode drive) "
+                 "(controller.speed_integral_gain_V_per_rad)"),
+                ("k_ff_rad_per_N", self.k_ff, "reference-rate feedforward, rad/N "
+                 "(controller.speed_feedforward_rad_per_N)"),
+                ("tau_w_s", self.tau_w_s, "the speed estimator's low-pass time constant tau_w, s (0: the bare "
+                 "difference) (sampling.speed_filter_time_constant_s)"),
+                ("v_max_V", vmax, "command limit, V (the largest double: none) (sampling.v_max_V)"))
+
+    #: the C field of ``tsmdob_gains`` behind each parameter
+    fields = {"k_Pf_rad_per_Ns": "k_Pf", "k_If_rad_per_Ns2": "k_If", "k_Pw_Vs_per_rad": "k_Pw",
+              "k_Iw_V_per_rad": "k_Iw", "k_ff_rad_per_N": "k_ff", "tau_w_s": "tau_w", "v_max_V": "v_max"}
+
+
+def tunable_controller(controller, settings: SampledSettings, kind: str, *,
+                       gear_ratio: float | None = None) -> TunableController | TunableCascade | None:
     """The :class:`TunableController` of a PI, PI+DOB or P+DOB controller object
-    (:mod:`tsmdob.control.controllers`), or None for any other (its FMU then has fixed
-    coefficients)."""
+    (:mod:`tsmdob.control.controllers`), the :class:`TunableCascade` of ``cascade_pi``
+    (given the plant's ``gear_ratio``, which converts the encoder's count), or None for any
+    other (its FMU then has fixed coefficients)."""
+    common_extra = {} if gear_ratio is None else {"gear_ratio": gear_ratio}
     common = {"kind": kind, "sample_time_s": settings.sample_time_s, "method": settings.method,
               "v_max_V": settings.v_max_V, "anti_windup": settings.anti_windup}
     name = type(controller).__name__
+    if name == "CascadePI":
+        if "gear_ratio" not in common_extra:
+            return None
+        return TunableCascade(kind=kind, k_Pf=controller.force_kp_rad_per_Ns, k_If=controller.force_ki_rad_per_Ns2,
+                              k_Pw=controller.speed_kp_Vs_per_rad, k_Iw=controller.speed_ki_V_per_rad,
+                              k_ff=controller.speed_feedforward_rad_per_N,
+                              tau_w_s=settings.speed_filter_time_constant_s, sample_time_s=settings.sample_time_s,
+                              encoder_resolution_rad=encoder_resolution_rad(settings.encoder_counts_per_rev,
+                                                                            common_extra["gear_ratio"]),
+                              method=settings.method, v_max_V=settings.v_max_V, anti_windup=settings.anti_windup)
     if name == "PI":
         return TunableController(outer="pi", k_P=controller.kp_V_per_N, k_I=controller.ki_V_per_Ns,
                                  reference_gain=None, dob=False, **common)
@@ -136,7 +197,7 @@ double tsmdob_d_hat(const tsmdob_state *s);
 #endif
 """
 
-_SOURCE = r"""/* tsmdob_tunable.c: generated by tsmdob; do not edit. See tsmdob_tunable.h. */
+_FORCE_HEAD = r"""/* tsmdob_tunable.c: generated by tsmdob; do not edit. See tsmdob_tunable.h. */
 #include <math.h>
 #include <string.h>
 #include "tsmdob_tunable.h"
@@ -159,8 +220,11 @@ void tsmdob_default_gains(tsmdob_gains *g)
 {
     g->k_P = @KP@; g->k_I = @KI@; g->tau_Q = @TAU@; g->reference_gain = @RG@; g->v_max = @VMAX@;
 }
+"""
 
-/* X (n x m, row stride M1) = M^-1 R by Gaussian elimination with partial pivoting; M is destroyed */
+#: the C both tunable controllers share: a linear solve, the matrix exponential, and the
+#: realisation and discretisation of a transfer function (needs NMAX, M1 and METHOD)
+_NUMERICS = r"""/* X (n x m, row stride M1) = M^-1 R by Gaussian elimination with partial pivoting; M is destroyed */
 static void solve(int n, double *M, double *R, int m)
 {
     int i, j, k, p;
@@ -279,8 +343,9 @@ static int realise(const double *num, int nn, const double *den, int nd, double 
     }
     return 0;
 }
+"""
 
-#if HAS_DOB
+_FORCE_TAIL = r"""#if HAS_DOB
 static void polymul(const double *x, int nx, const double *y, int ny, double *z)
 {
     int i, j;
@@ -400,8 +465,10 @@ double tsmdob_step(tsmdob_state *s, double reference, double measurement)
 """
 
 
-def render_tunable_c(tc: TunableController) -> dict[str, str]:
+def render_tunable_c(tc: TunableController | TunableCascade) -> dict[str, str]:
     """``tsmdob_tunable.h`` and ``tsmdob_tunable.c`` of ``tc``."""
+    if isinstance(tc, TunableCascade):
+        return _render_cascade(tc)
     vmax = dict((n, x) for n, x, _ in tc.parameters)["v_max_V"]
     subs = {"KIND": tc.kind, "TS": _lit(tc.sample_time_s), "MAXN": str(MAX_ORDER),
             "OUTER_PI": "1" if tc.outer == "pi" else "0", "HAS_DOB": "1" if tc.dob else "0",
@@ -411,7 +478,176 @@ def render_tunable_c(tc: TunableController) -> dict[str, str]:
             "PND": _arr(tc.nominal_den), "PNNN": str(len(tc.nominal_num)), "PNND": str(len(tc.nominal_den)),
             "KP": _lit(tc.k_P), "KI": _lit(tc.k_I), "TAU": _lit(tc.tau_s),
             "RG": _lit(tc.reference_gain or 0.0), "VMAX": _lit(vmax)}
-    hdr, src = _HEADER, _SOURCE
+    hdr, src = _HEADER, _FORCE_HEAD + _NUMERICS + _FORCE_TAIL
+    for key, val in subs.items():
+        hdr = hdr.replace(f"@{key}@", val)
+        src = src.replace(f"@{key}@", val)
+    return {TUNABLE_HEADER: hdr, TUNABLE_SOURCE: src}
+
+
+_CASCADE_HEADER = r"""/* tsmdob_tunable.h: generated by tsmdob; do not edit.
+   The sampled-data speed/force cascade (cascade_pi) in its encoder form, with its gains
+   set at run time: the speed estimator (the filtered backward difference of the encoder's
+   angle, low-pass pole exp(-T_s / tau_w)) and the cascade (outer PI on the force error to a
+   speed command, plus the reference-rate feedforward; inner PI on the speed error to the
+   command). Fill a tsmdob_gains (tsmdob_default_gains gives the exported ones), call
+   tsmdob_tune, then tsmdob_step(&st, reference_N, force_N, motor_angle_rad) once every
+   T_s = TSMDOB_SAMPLE_TIME_S, the angle being count * TSMDOB_ENCODER_RAD_PER_COUNT. */
+#ifndef TSMDOB_TUNABLE_H
+#define TSMDOB_TUNABLE_H
+
+#define TSMDOB_TUNABLE 1
+#define TSMDOB_ENCODER 1
+#define TSMDOB_SAMPLE_TIME_S @TS@
+#define TSMDOB_ENCODER_RAD_PER_COUNT @RES@
+#define TSMDOB_MAX_ORDER 1
+
+typedef double tsmdob_real;
+
+typedef struct { double k_Pf, k_If, k_Pw, k_Iw, k_ff, tau_w, v_max; } tsmdob_gains;
+typedef struct {
+    int n;
+    double A[TSMDOB_MAX_ORDER * TSMDOB_MAX_ORDER], B[TSMDOB_MAX_ORDER], C[TSMDOB_MAX_ORDER], D;
+    double x[TSMDOB_MAX_ORDER];
+} tsmdob_block;
+typedef struct {
+    tsmdob_block co, ci;
+    double est_a, est_b, k_ff, v_max;
+    double theta_prev, w_hat, r_prev, d_hat;
+    int started;
+} tsmdob_state;
+
+void tsmdob_default_gains(tsmdob_gains *g);
+/* tsmdob_tune with the exported gains */
+void tsmdob_init(tsmdob_state *s);
+/* 0, or 1 (and *why) if a gain is out of range */
+int tsmdob_tune(tsmdob_state *s, const tsmdob_gains *g, const char **why);
+void tsmdob_reset(tsmdob_state *s);
+double tsmdob_step(tsmdob_state *s, double reference, double force_N, double motor_angle_rad);
+double tsmdob_speed_estimate(const tsmdob_state *s);
+double tsmdob_d_hat(const tsmdob_state *s);
+
+#endif
+"""
+
+_CASCADE_HEAD = r"""/* tsmdob_tunable.c: generated by tsmdob; do not edit. See tsmdob_tunable.h. */
+#include <math.h>
+#include <string.h>
+#include "tsmdob_tunable.h"
+
+#define NMAX TSMDOB_MAX_ORDER
+#define M1 (NMAX + 1)
+#define METHOD @METHOD@          /* 0 ZOH, 1 Tustin, 2 backward Euler */
+#define ANTI_WINDUP @AW@
+#define SIGN(x) (((x) > 0) - ((x) < 0))
+
+void tsmdob_default_gains(tsmdob_gains *g)
+{
+    g->k_Pf = @KPF@; g->k_If = @KIF@; g->k_Pw = @KPW@; g->k_Iw = @KIW@; g->k_ff = @KFF@;
+    g->tau_w = @TAUW@; g->v_max = @VMAX@;
+}
+"""
+
+_CASCADE_TAIL = r"""
+static int gain_ok(double x) { return isfinite(x) && x >= 0.0; }
+
+int tsmdob_tune(tsmdob_state *s, const tsmdob_gains *g, const char **why)
+{
+    const double T = TSMDOB_SAMPLE_TIME_S;
+    double num[2], den[2] = {1.0, 0.0};
+    memset(s, 0, sizeof *s);
+    if (!gain_ok(g->k_Pf)) { *why = "k_Pf_rad_per_Ns must be a finite number >= 0"; return 1; }
+    if (!gain_ok(g->k_If)) { *why = "k_If_rad_per_Ns2 must be a finite number >= 0"; return 1; }
+    if (!gain_ok(g->k_Pw)) { *why = "k_Pw_Vs_per_rad must be a finite number >= 0"; return 1; }
+    if (!gain_ok(g->k_Iw)) { *why = "k_Iw_V_per_rad must be a finite number >= 0"; return 1; }
+    if (!gain_ok(g->k_ff)) { *why = "k_ff_rad_per_N must be a finite number >= 0"; return 1; }
+    if (!gain_ok(g->tau_w)) { *why = "tau_w_s must be a finite number >= 0"; return 1; }
+    if (!(g->v_max > 0.0)) { *why = "v_max_V must be > 0"; return 1; }
+    num[0] = g->k_Pf; num[1] = g->k_If;
+    realise(num, 2, den, 2, T, &s->co);
+    num[0] = g->k_Pw; num[1] = g->k_Iw;
+    realise(num, 2, den, 2, T, &s->ci);
+    s->est_a = g->tau_w == 0.0 ? 0.0 : exp(-T / g->tau_w);   /* as tsmdob.control.sensors.SpeedEstimator */
+    s->est_b = 1.0 - s->est_a;
+    s->k_ff = g->k_ff;
+    s->v_max = g->v_max;
+    return 0;
+}
+
+void tsmdob_init(tsmdob_state *s)
+{
+    tsmdob_gains g;
+    const char *why;
+    tsmdob_default_gains(&g);
+    (void)tsmdob_tune(s, &g, &why);
+}
+
+void tsmdob_reset(tsmdob_state *s)
+{
+    memset(s->co.x, 0, sizeof s->co.x);
+    memset(s->ci.x, 0, sizeof s->ci.x);
+    s->theta_prev = s->w_hat = s->r_prev = s->d_hat = 0.0;
+    s->started = 0;
+}
+
+double tsmdob_speed_estimate(const tsmdob_state *s) { return s->w_hat; }
+
+double tsmdob_d_hat(const tsmdob_state *s) { return s->d_hat; }
+
+static double output(const tsmdob_block *b, double w)
+{
+    double acc = 0.0;
+    int i;
+    for (i = 0; i < b->n; ++i) acc += b->C[i] * b->x[i];
+    return acc + b->D * w;
+}
+
+static void update(tsmdob_block *b, double w)
+{
+    double nx[NMAX];
+    int i, j;
+    for (i = 0; i < b->n; ++i) {
+        double acc = 0.0;
+        for (j = 0; j < b->n; ++j) acc += b->A[i * NMAX + j] * b->x[j];
+        nx[i] = acc + b->B[i] * w;
+    }
+    for (i = 0; i < b->n; ++i) b->x[i] = nx[i];
+}
+
+/* what tsmdob.control.cascade.EncoderCascade.step does, in the same order */
+double tsmdob_step(tsmdob_state *s, double reference, double force_N, double motor_angle_rad)
+{
+    const double T = TSMDOB_SAMPLE_TIME_S;
+    double raw, w_ff, w_ref, e_f = reference - force_N, e_w, u_lin, u;
+    int saturated, push;
+    raw = s->started ? (motor_angle_rad - s->theta_prev) / T : 0.0;
+    s->theta_prev = motor_angle_rad;
+    s->w_hat = s->est_a * s->w_hat + s->est_b * raw;
+    w_ff = s->k_ff * (reference - (s->started ? s->r_prev : reference)) / T;
+    w_ref = output(&s->co, e_f) + w_ff;
+    e_w = w_ref - s->w_hat;
+    u_lin = output(&s->ci, e_w);
+    u = u_lin;
+    if (u > s->v_max) u = s->v_max;
+    if (u < -s->v_max) u = -s->v_max;
+    saturated = u != u_lin;
+    push = SIGN(u_lin - u);
+    if (!(ANTI_WINDUP && saturated && SIGN(e_w) == push)) update(&s->ci, e_w);
+    if (!(ANTI_WINDUP && saturated && SIGN(e_f) == push)) update(&s->co, e_f);
+    s->r_prev = reference;
+    s->started = 1;
+    s->d_hat = 0.0;
+    return u;
+}
+"""
+
+
+def _render_cascade(tc: TunableCascade) -> dict[str, str]:
+    vmax = dict((n, x) for n, x, _ in tc.parameters)["v_max_V"]
+    subs = {"TS": _lit(tc.sample_time_s), "RES": _lit(tc.encoder_resolution_rad), "METHOD": str(_METHOD[tc.method]),
+            "AW": "1" if tc.anti_windup else "0", "KPF": _lit(tc.k_Pf), "KIF": _lit(tc.k_If), "KPW": _lit(tc.k_Pw),
+            "KIW": _lit(tc.k_Iw), "KFF": _lit(tc.k_ff), "TAUW": _lit(tc.tau_w_s), "VMAX": _lit(vmax)}
+    hdr, src = _CASCADE_HEADER, _CASCADE_HEAD + _NUMERICS + _CASCADE_TAIL
     for key, val in subs.items():
         hdr = hdr.replace(f"@{key}@", val)
         src = src.replace(f"@{key}@", val)

@@ -92,7 +92,8 @@ def export_controller_fmu(path, out_dir, *, overwrite: bool = False, cc: str | N
     sampling = s.sampling or SampledSettings()
     check_measurable(s, ctrls, "export-fmu")
     built = {key: export_form(ctrl, sampling, s.params) for key, ctrl in ctrls.items()}
-    tunable = {key: tunable_controller(ctrls[key], sampling, dc.kind) for key, dc in built.items()}
+    tunable = {key: tunable_controller(ctrls[key], sampling, dc.kind, gear_ratio=s.params.motor.gear_ratio)
+               for key, dc in built.items()}
     with staged(out_dir, option="--out", overwrite=overwrite, command="export-fmu") as out:
         for key, dc in built.items():
             build_fmu(dc, out.path / f"tsmdob_{key}.fmu", tunable=tunable[key], cc=cc)
