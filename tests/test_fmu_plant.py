@@ -158,7 +158,13 @@ def test_cli_export_fmu_what_plant(tmp_path, capsys):
 @pytest.mark.parametrize("toml, words", [
     ('[simulation]\nplant = "lee2025-real"\nstep_s = 3e-6\n[sampling]\nsample_time_s = 1e-4\n',
      "simulation.step_s must divide sampling.sample_time_s"),
-    ('[simulation]\nplant = "lee2025-real"\n[sampling]\ndrive = "current"\n', "sampling.drive = 'current'"),
+    ('[simulation]\nplant = "lee2025-real"\nstep_s = 4e-6\n[sampling]\ndrive = "current"\n'
+     "sample_time_s = 1e-4\ncurrent_loop_sample_time_s = 1e-5\n",
+     "simulation.step_s must divide sampling.current_loop_sample_time_s (1e-05 s) for the plant FMU, got 4e-06 s"),
+    ('[simulation]\nplant = "lee2025-real"\n[sampling]\ndrive = "current"\nsample_time_s = 1e-4\n'
+     "current_loop_sample_time_s = 3e-5\n",
+     "sampling.current_loop_sample_time_s must divide sampling.sample_time_s (0.0001 s) for the plant FMU, "
+     "got 3e-05 s"),
 ])
 def test_cli_export_fmu_what_plant_refuses_what_it_does_not_cover(toml, words, tmp_path, capsys):
     cfg = tmp_path / "bad.toml"
@@ -224,3 +230,117 @@ def test_the_controller_and_plant_fmus_in_closed_loop_match_tsmdobs_sampled_loop
     peak = np.abs(want_f).max()
     assert np.abs(force - want_f).max() <= 1e-6 * peak
     np.testing.assert_allclose(volts, want_u, rtol=0, atol=1e-8)
+
+
+# ---- a current-mode drive: the servo amplifier in the plant FMU -------------------------------
+TA = 1e-5  # the current loop's period
+
+
+def current_mode_reference(model, commands, amp, limit, *, h=H, ts=TS):
+    """F_ext, i_a at t_k and the amplifier's voltage over each sample's last period, from the
+    engine with tsmdob's Python amplifier (tsmdob.control.amplifier) closing the current
+    loop every T_a: the command clipped at the limit, then per period v = amp.step(i* + i_0, i_a)
+    held over T_a / h engine steps, as simulate_sampled does with sampling.drive = "current";
+    and the largest abs(v) of any period."""
+    n_piece = round(TA / h)
+    prep = with_steps(prepare(model.params, zero_controller(), 0.0, TA, coupling=model, step_s=h, output_dt_s=h),
+                      n_piece, n_piece)
+    state = prep.initial_state()
+    held = np.zeros((n_piece + 1, len(INPUTS)))
+    lay = model.layout(prep.nc)
+    rows, volts, v_max = [], [], 0.0
+    for i_cmd in commands:
+        i_cmd = min(max(i_cmd, -limit), limit)
+        for j in range(round(ts / TA)):
+            v = amp.step(i_cmd + model.holding_current(), float(state[lay.i]))
+            held[:, INP.voltage] = v
+            v_max = max(v_max, abs(v))
+            raw = run(prep, 0, state=state, inputs=held)
+            assert raw.status == 0
+            if j == 0:
+                rows.append(raw.rec[0, [COL["force"], COL["current"]]])
+            state = raw.state
+        volts.append(v)
+    rows.append(raw.rec[1, [COL["force"], COL["current"]]])
+    return np.array(rows), np.array(volts), v_max
+
+
+def current_fmu_run(fmpy, path, commands, *, ts=TS, outputs=("force_N", "current_A", "voltage_V"), start_values=None):
+    n = len(commands)
+    t = np.arange(n + 1) * ts
+    sig = np.array(list(zip(t, np.append(commands, commands[-1]), strict=True)),
+                   dtype=[("time", float), ("current_command_A", float)])
+    res = fmpy.simulate_fmu(str(path), start_time=0.0, stop_time=n * ts, step_size=ts, output_interval=ts,
+                            input=sig, output=list(outputs), start_values=start_values or {})
+    return np.column_stack([res[name] for name in outputs])
+
+
+@pytest.mark.parametrize("coupling, supply", [("stall", 3.0), ("dynamic", 1.4)])
+def test_the_current_mode_plant_fmu_has_the_amplifier_and_matches_the_engine(coupling, supply, tmp_path):
+    """A current command beyond the drive's current limit, on a supply the amplifier
+    saturates against (its anti-windup acts), on a pretensioned tendon (the holding current)."""
+    fmpy = need()
+    from fmpy.validation import validate_fmu
+
+    from tsmdob.control.amplifier import CurrentAmplifier
+
+    params = REAL.replace(tendon=dataclasses.replace(REAL.tendon, pretension_N=0.5))
+    model = plant_model(params, coupling)
+    limit = 0.5
+    amp = CurrentAmplifier(params.motor.inductance_H, params.motor.resistance_ohm, 2000.0, TA, supply)
+    path = build_plant_fmu(model, tmp_path / "plant.fmu", H, TS, amplifier=amp, current_limit_A=limit)
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    causality = {v.name: v.causality for v in md.modelVariables}
+    assert causality == {"current_command_A": "input", "force_N": "output", "motor_angle_rad": "output",
+                         "motor_speed_rad_per_s": "output", "current_A": "output", "tension_in_N": "output",
+                         "voltage_V": "output", "holding_current_A": "parameter"}
+    k = np.arange(300)
+    commands = 0.3 + 0.5 * np.sin(2 * np.pi * k / 120.0)  # up to 0.8 A: clipped at 0.5 A
+    want, want_v, v_peak = current_mode_reference(model, commands, amp, limit)
+    got = current_fmu_run(fmpy, path, commands)
+    peak = np.abs(want[:, 0]).max()
+    assert peak > 1.0
+    assert np.abs(got[:, 0] - want[:, 0]).max() <= 1e-6 * peak
+    np.testing.assert_allclose(got[:, 1], want[:, 1], rtol=0, atol=1e-6 * np.abs(want[:, 1]).max())
+    np.testing.assert_allclose(got[1:, 2], want_v, rtol=0, atol=1e-9 * supply)
+    assert v_peak == supply  # the supply limits the amplifier
+    # the current limit acts: the same run with the limit lifted differs
+    amp.reset()
+    unlimited, _, _ = current_mode_reference(model, commands, amp, np.inf)
+    assert np.abs(unlimited[:, 1] - want[:, 1]).max() > 0.02
+
+
+def test_the_current_mode_plant_fmu_matches_a_cascades_sampled_loop(tmp_path):
+    """cascade_pi designed for a current-mode drive (as docs/make_rig_cascade_current.py) in
+    tsmdob's sampled loop on the dynamic coupling: its current commands, fed to the plant FMU
+    exported from the scenario by the CLI, give the loop's force and the amplifier's voltage."""
+    fmpy = need()
+    import math
+
+    from tsmdob.control.cascade import CascadePI
+    from tsmdob.scenario.config import load_scenario
+
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[simulation]\nplant = "lee2025-real"\ncoupling = "dynamic"\nduration_s = 0.03\n'
+                   '[sampling]\nsample_time_s = 1e-4\ndrive = "current"\nv_max_V = 24.0\n'
+                   "current_loop_sample_time_s = 1e-5\nspeed_filter_time_constant_s = 5e-4\n")
+    assert main(["export-fmu", str(cfg), "--what", "plant", "--out", str(tmp_path / "f")]) == 0
+    s = load_scenario(cfg)
+    zeta = 0.7
+    poles = [1000.0 * complex(-zeta, sgn * math.sqrt(1 - zeta ** 2)) for sgn in (1, -1)] + [-250.0]
+    ctrl = CascadePI.by_pole_placement(NOM, poles, "p_pi", drive="current")
+    res = simulate_sampled(s.params, ctrl, paper_demo_reference(), s.duration_s, settings=s.sampling,
+                           coupling="dynamic", step_s=s.step_s, output_dt_s=TS)
+    n = round(s.duration_s / TS)
+    rows = np.searchsorted(res.time, np.arange(n + 1) * TS - 1e-12)
+    assert np.allclose(res.time[rows], np.arange(n + 1) * TS)
+    commands = res.channels["current_command"][rows[:n]]
+    got = current_fmu_run(fmpy, tmp_path / "f" / "tsmdob_plant.fmu", commands)
+    want = res.channels["force"][rows]
+    peak = np.abs(want).max()
+    assert peak > 1.0
+    assert np.abs(got[:, 0] - want).max() <= 1e-6 * peak
+    # the voltage over each sample's last current-loop period
+    last = np.searchsorted(res.time, np.arange(1, n + 1) * TS - TA - 1e-12)
+    np.testing.assert_allclose(got[1:, 2], res.channels["voltage"][last], rtol=0, atol=1e-9)

@@ -7,7 +7,7 @@ from ..control.contract import capabilities_of
 from ..control.discrete import SampledSettings
 from .config import load_scenario
 
-__all__ = ["check_measurable", "export_controller_c",
+__all__ = ["check_measurable", "export_controller_c", "current_amplifier",
            "export_controller_fmu", "export_plant_fmu", "export_fmu", "exportable_controllers",
            "FMU_KINDS"]
 
@@ -114,7 +114,10 @@ def export_plant_fmu(path, out_dir, *, overwrite: bool = False, cc: str | None =
     coupling, advanced by the engine's fixed-step implicit trapezoid at
     ``simulation.step_s``; input the motor voltage, outputs F_ext, the motor angle and
     speed, the current and T_in). Its default communication step is the sampling's T_s,
-    which must be a whole number of steps. Returns the files written."""
+    which must be a whole number of steps. With a current-mode drive (``sampling.drive =
+    "current"``) the servo amplifier is in the FMU (:func:`current_amplifier`): the input
+    is the current command, clipped at ``sampling.current_limit_A``, and the amplifier's
+    voltage is an output. Returns the files written."""
     import math
 
     from ..codegen.fmu import build_plant_fmu
@@ -131,17 +134,36 @@ def export_plant_fmu(path, out_dir, *, overwrite: bool = False, cc: str | None =
     if n < 1 or not math.isclose(n * h, Ts, rel_tol=1e-9):
         raise ValueError(f"simulation.step_s must divide sampling.sample_time_s ({Ts:g} s) for the plant FMU, "
                          f"got {h:g} s")
-    if sampling.drive != "voltage":
-        raise ValueError("sampling.drive = 'current': the plant FMU's input is the motor voltage (the servo "
-                         "amplifier is not in it); use drive = 'voltage' for export-fmu --what plant")
+    amplifier, drive = None, "input voltage_V; outputs force_N"
+    if sampling.drive == "current":
+        amplifier = current_amplifier(s)
+        Ta = sampling.current_loop_sample_time_s
+        n_amp = round(Ts / Ta)
+        if n_amp < 1 or not math.isclose(n_amp * Ta, Ts, rel_tol=1e-9):
+            raise ValueError(f"sampling.current_loop_sample_time_s must divide sampling.sample_time_s ({Ts:g} s) for "
+                             f"the plant FMU, got {Ta:g} s")
+        drive = (f"current-mode drive, the servo amplifier in it ({sampling.current_loop_bandwidth_Hz:g} Hz current "
+                 f"loop every {Ta:g} s, tuned on {s.params.name}); input current_command_A; outputs voltage_V, "
+                 "force_N")
     with staged(out_dir, option="--out", overwrite=overwrite, command="export-fmu") as out:
-        build_plant_fmu(model, out.path / "tsmdob_plant.fmu", h, Ts, cc=cc)
+        build_plant_fmu(model, out.path / "tsmdob_plant.fmu", h, Ts, amplifier=amplifier,
+                        current_limit_A=sampling.current_limit_A, cc=cc)
     fixed = " (simulation.adaptive is ignored: the FMU takes fixed steps)" if s.adaptive else ""
     echo(f"wrote tsmdob_plant.fmu to {out.target} (FMI 2.0 co-simulation, {s.params.name} plant, {s.coupling} "
-         f"coupling, {model.f} segments, fixed step {h:g} s{fixed}, default communication step {Ts:g} s; input "
-         "voltage_V; outputs force_N, motor_angle_rad, motor_speed_rad_per_s, current_A, tension_in_N; sources "
-         "and a linux64 binary)")
+         f"coupling, {model.f} segments, fixed step {h:g} s{fixed}, default communication step {Ts:g} s; {drive}, "
+         "motor_angle_rad, motor_speed_rad_per_s, current_A, tension_in_N; sources and a linux64 binary)")
     return out.files
+
+
+def current_amplifier(s):
+    """The servo amplifier of a current-mode scenario (``sampling.drive = "current"``) as
+    ``tsmdob simulate`` runs it (:func:`tsmdob.sim.simulate_sampled` without a nominal
+    plant: tuned on the scenario's plant's L_a and R_a, the supply ``sampling.v_max_V``)."""
+    from ..control.amplifier import CurrentAmplifier
+
+    st = s.sampling
+    return CurrentAmplifier(s.params.motor.inductance_H, s.params.motor.resistance_ohm, st.current_loop_bandwidth_Hz,
+                            st.current_loop_sample_time_s, st.v_max_V)
 
 
 def export_fmu(path, out_dir, *, what: str = "controller", overwrite: bool = False, cc: str | None = None,
