@@ -106,11 +106,38 @@ def test_the_compiled_c_matches_the_sampled_loop_sample_by_sample(rig_run, tmp_p
     assert np.max(np.abs(dbl[:, 1] - w_ref)) <= 1e-12 * np.abs(w_ref).max()
     flt = run_c(render_c(ec, real="float"), rows, tmp_path / "float")
     # float32 on the same measurements: within 5e-5 of the largest |u| (measured: 1.2e-4 V of 6.6 V, 1.8e-5;
-    # the inner integrator's float rounding, which accumulates over the run)
+    # the reference's rounding to float at the input, see the next test)
     diff = np.max(np.abs(flt[:, 0] - u_ref))
     print(f"cascade_pi C against the sampled loop over {len(rows)} samples: double "
           f"{np.max(np.abs(dbl[:, 0] - u_ref)):.3g} V, float {diff:.3g} V (largest |u| {scale:.3g} V)")
     assert 0 < diff <= 5e-5 * scale
+
+
+def test_the_float_cs_difference_is_the_reference_rounded_to_float_not_its_arithmetic(rig_run, tmp_path):
+    """Where the float C's 1.8e-5 comes from. Fed inputs a float holds exactly (the loop's
+    measurements rounded to float32), the float C matches the Python cascade in double on
+    those inputs within 1e-5 of the largest |u|: its own arithmetic, the integrators'
+    accumulated rounding included. What is left is the rounding of the reference itself
+    (up to half a float step, 2.4e-7 N, just below 8 N), which the controller amplifies by
+    its gain on a change of r within one sample, K_Pw (K_ff / T_s + K_Pf) = 279 V/N (the
+    feedforward differences two such roundings): the Python controller in double, fed the
+    float-rounded reference alone, moves as much as the float C does."""
+    s, ctrl, rows = rig_run
+    u_loop = rows[:, 4]
+    scale = np.abs(u_loop).max()
+    as_float = rows[:, :3].astype(np.float32).astype(float)
+    py = export_form(ctrl, s.sampling, s.params)
+    u_py = np.array([py.step(r, (f, a))[0] for r, f, a in as_float])
+    flt = run_c(render_c(export_form(ctrl, s.sampling, s.params), real="float"), as_float, tmp_path / "float")
+    own = np.max(np.abs(flt[:, 0] - u_py))
+    inputs = np.max(np.abs(u_py - u_loop))
+    py = export_form(ctrl, s.sampling, s.params)
+    r_only = np.array([py.step(r, (f, a))[0] for r, (f, a) in zip(as_float[:, 0], rows[:, 1:3], strict=True)])
+    by_r = np.max(np.abs(r_only - u_loop))
+    print(f"cascade_pi float C over {len(rows)} samples: its own arithmetic {own:.3g} V ({own / scale:.2g}); "
+          f"the inputs' rounding to float {inputs:.3g} V, of which the reference's {by_r:.3g} V")
+    assert 0 < own <= 1e-5 * scale  # measured 4.5e-6 V, 6.9e-7
+    assert by_r >= 0.8 * inputs and inputs > 5 * own  # measured 1.19e-4 V, 1.19e-4 V
 
 
 def test_export_c_cli_writes_the_cascade_with_its_encoder_input(tmp_path, capsys):
