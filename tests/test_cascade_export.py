@@ -252,6 +252,8 @@ def test_the_cascade_fmus_gains_are_parameters_and_changed_ones_act_as_in_python
         want = np.array([(py.step(r, (f, a))[0], py.speed_estimate) for r, f, a in rows[:, :3]])
         got = np.column_stack([res["voltage_V"][1:], res["speed_estimate_rad_per_s"][1:]])
         scale = np.abs(want).max(axis=0)
+        print(f"cascade FMU, {method}, {label} gains: largest difference / largest value "
+              f"{np.abs(got - want).max(axis=0) / scale} (voltage, speed estimate)")
         assert np.all(np.abs(got - want).max(axis=0) <= 1e-9 * scale), (label, np.abs(got - want).max(axis=0))
         runs[label] = want
     assert np.abs(runs["changed"][:, 0] - runs["exported"][:, 0]).max() > 0.1  # the gains matter

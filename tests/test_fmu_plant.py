@@ -344,3 +344,83 @@ def test_the_current_mode_plant_fmu_matches_a_cascades_sampled_loop(tmp_path):
     # the voltage over each sample's last current-loop period
     last = np.searchsorted(res.time, np.arange(1, n + 1) * TS - TA - 1e-12)
     np.testing.assert_allclose(got[1:, 2], res.channels["voltage"][last], rtol=0, atol=1e-9)
+
+
+def test_a_current_mode_cascade_and_its_plant_as_fmus_in_closed_loop_match_the_sampled_loop(tmp_path):
+    """What a Simulink user of a current-mode rig builds: the cascade's FMU (its gains as
+    parameters, here retuned away from the exported ones) commanding the current of the
+    plant FMU with the amplifier inside, the encoder's angle floored to whole counts by the
+    master. Closed by a Gauss-Seidel master under fmpy, once per sample, against
+    simulate_sampled with the retuned cascade, over the paper's ramp."""
+    need()
+    import math
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from tsmdob.codegen.c import export_form
+    from tsmdob.codegen.fmu import build_fmu
+    from tsmdob.codegen.tunable_c import tunable_controller
+    from tsmdob.control.amplifier import CurrentAmplifier
+    from tsmdob.control.cascade import CascadePI
+    from tsmdob.control.sensors import encoder_resolution_rad, quantise_angle
+
+    zeta = 0.7
+    poles = [1000.0 * complex(-zeta, sgn * math.sqrt(1 - zeta ** 2)) for sgn in (1, -1)] + [-250.0]
+    exported = CascadePI.by_pole_placement(NOM, poles, "p_pi", drive="current")
+    retuned = CascadePI.by_pole_placement(NOM, [1.2 * p for p in poles], "p_pi", drive="current")
+    st = SampledSettings(sample_time_s=TS, drive="current", v_max_V=24.0, current_limit_A=1.0,
+                         speed_filter_time_constant_s=5e-4, current_loop_sample_time_s=TA)
+    model = plant_model(REAL, "dynamic")
+    dc = export_form(exported, st, REAL)
+    c_path = build_fmu(dc, tmp_path / "c.fmu", tunable=tunable_controller(exported, st, dc.kind,
+                                                                            gear_ratio=REAL.motor.gear_ratio))
+    amp = CurrentAmplifier(REAL.motor.inductance_H, REAL.motor.resistance_ohm, st.current_loop_bandwidth_Hz, TA,
+                           st.v_max_V)
+    p_path = build_plant_fmu(model, tmp_path / "p.fmu", H, TS, amplifier=amp, current_limit_A=st.current_limit_A)
+    new_gains = {"k_Pf_rad_per_Ns": retuned.force_kp_rad_per_Ns, "k_Pw_Vs_per_rad": retuned.speed_kp_Vs_per_rad,
+                 "k_Iw_V_per_rad": retuned.speed_ki_V_per_rad, "k_ff_rad_per_N": retuned.speed_feedforward_rad_per_N}
+
+    def open_fmu(path, name, values=None):
+        md = read_model_description(str(path))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        if values:
+            fmu.setReal([vr[k] for k in values], list(values.values()))
+        fmu.exitInitializationMode()
+        return fmu, vr
+
+    duration = 0.03
+    n = round(duration / TS)
+    ref = paper_demo_reference()
+    r = np.asarray(ref(np.arange(n) * TS), float)
+    ctrl, cv = open_fmu(c_path, "controller", new_gains)
+    plant, pv = open_fmu(p_path, "plant")
+    res_step = encoder_resolution_rad(st.encoder_counts_per_rev, REAL.motor.gear_ratio)
+    force, commands = np.empty(n + 1), np.empty(n)
+    for k in range(n):
+        force[k], theta = plant.getReal([pv["force_N"], pv["motor_angle_rad"]])
+        ctrl.setReal([cv["reference_N"], cv["force_N"], cv["motor_angle_rad"]],
+                     [r[k], force[k], quantise_angle(theta, res_step)])
+        commands[k] = ctrl.getReal([cv["voltage_V"]])[0]
+        plant.setReal([pv["current_command_A"]], [commands[k]])
+        ctrl.doStep(currentCommunicationPoint=k * TS, communicationStepSize=TS)
+        plant.doStep(currentCommunicationPoint=k * TS, communicationStepSize=TS)
+    force[n] = plant.getReal([pv["force_N"]])[0]
+    for fmu in (ctrl, plant):
+        fmu.terminate()
+        fmu.freeInstance()
+    res = simulate_sampled(REAL, retuned, ref, duration, settings=st, coupling="dynamic", step_s=H, output_dt_s=TS)
+    rows = np.searchsorted(res.time, np.arange(n + 1) * TS - 1e-12)
+    want_f, want_i = res.channels["force"][rows], res.channels["current_command"][rows[:n]]
+    peak = np.abs(want_f).max()
+    print(f"current-mode cascade and plant FMUs in closed loop over {n} samples: force within "
+          f"{np.abs(force - want_f).max():.3g} N of simulate_sampled (peak {peak:.3g} N), current command within "
+          f"{np.abs(commands - want_i).max():.3g} A")
+    assert peak > 1.0
+    assert np.abs(force - want_f).max() <= 1e-6 * peak
+    np.testing.assert_allclose(commands, want_i, rtol=0, atol=1e-8)
