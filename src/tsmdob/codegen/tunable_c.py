@@ -12,6 +12,11 @@ scipy's ``cont2discrete``: ZOH by the matrix exponential of [[A, B], [0, 0]] T_s
 bilinear transform (alpha 1/2, 1). The realisation differs from python-control's; the
 input-output map is the same up to rounding. ``tsmdob_step`` then does exactly what
 :meth:`tsmdob.control.discrete.DiscreteController.step` does.
+
+The velocity cascade (``cascade_pi``, :class:`TunableCascade`) is written in its encoder
+form: both PIs realised from K_Pf, K_If and K_Pw, K_Iw by the same code, the speed
+estimator's pole exp(-T_s / tau_w) computed from tau_w, and ``tsmdob_step(s, r, force,
+angle)`` doing what :meth:`tsmdob.control.cascade.EncoderCascade.step` does.
 """
 
 from __future__ import annotations
