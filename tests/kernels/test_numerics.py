@@ -10,9 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tsmdob
-from tsmdob.kernels.chain import segment_forces
+from tsmdob.kernels.chain import ChainWork, segment_forces
 from tsmdob.kernels.linalg import solve_bordered
-from tsmdob.kernels.trapezoid import step_jacobian, step_residual
+from tsmdob.kernels.newton import NewtonWork
+from tsmdob.kernels.pull_pull import PW, PairTemps, PullPullWork, pull_pull_jacobian, pull_pull_residual
+from tsmdob.kernels.trapezoid import SW, step_jacobian, step_residual
 from tsmdob.plant import plant_model
 from tsmdob.sim import PI, PIDOB, paper_demo_reference, simulate
 
@@ -41,6 +43,19 @@ def _dense(lo, di, up, kappa):
     J = np.diag(di) + np.diag(lo[1:], -1) + np.diag(up[:-1], 1)
     J[0, n - 1] += kappa
     return J
+
+
+def _central_differences(residual, x0, rel=1e-6):
+    """d residual / d x at x0 by central differences, column by column."""
+    n = x0.size
+    fd = np.empty((n, n))
+    for j in range(n):
+        e = rel * max(abs(x0[j]), 1e-12)
+        xp, xm = x0.copy(), x0.copy()
+        xp[j] += e
+        xm[j] -= e
+        fd[:, j] = (residual(xp) - residual(xm)) / (2 * e)
+    return fd
 
 
 def _variant(law, slack):
@@ -89,32 +104,89 @@ def test_newton_jacobian_matches_finite_differences(coupling, law, slack, joint)
     dq = np.concatenate([[H * om + 1e-9] if off else [], dq, [2e-7] if joint else []])
     n = dq.size
     thr, omr, H0r = (1e-6, 0.05, 0.002) if joint else (0.0, 0.0, 0.0)  # a joint in motion
-    work = [np.empty(f) for _ in range(8)]
+    cw = ChainWork(q, v, z, G0, np.empty(f), T0, np.empty(f), F0, np.empty(f), kt0, np.empty(f), np.empty(f),
+                   np.empty(f), np.empty(f), np.empty(f), np.zeros(f), np.zeros(f))
+    nw = NewtonWork(*(np.zeros(n) for _ in NewtonWork._fields))
+    sc = np.zeros(len(SW))
+    for name, val in dict(i_a=i_a, th=th, om=om, thr=thr, omr=omr, h=H, ic=ic, di_x=di_x, gi=gi, H0=H0,
+                          H0r=H0r).items():
+        sc[SW[name]] = val
 
     def residual(x):
-        res = np.empty(n)
-        out = step_residual(plant, phi, x, q, v, z, G0, H, ic, di_x, gi, th, om, H0, thr, omr, H0r, *work, res)
-        return res, out
+        nw.x[:] = x
+        step_residual(plant, phi, cw, nw, sc)
+        return nw.res.copy()
 
-    r0, (T_in1, dTin_x, dTin_q1, dTin_f, _, di_f, dF_th) = residual(dq)
-    lo, di, up = np.zeros(n), np.zeros(n), np.zeros(n)
-    q1, v1, z1, dz1, G1, T1, F1, kt1 = work
-    kappa = step_jacobian(plant, phi, H, T_in1, T1, z1, v1, dz1, kt1, dTin_x, dTin_q1, dTin_f, di_x, di_f, dF_th, lo,
-                          di, up)
+    residual(dq)
+    kappa = step_jacobian(plant, phi, cw, nw, sc)
     if slack:
-        assert (kt1 == 0).sum() >= 1 and (kt1 > 0).sum() >= f - 2  # the slack branch is exercised
-    J = _dense(lo, di, up, kappa)
-    fd = np.empty((n, n))
-    for j in range(n):
-        e = 1e-6 * max(abs(dq[j]), 1e-12)
-        xp, xm = dq.copy(), dq.copy()
-        xp[j] += e
-        xm[j] -= e
-        fd[:, j] = (residual(xp)[0] - residual(xm)[0]) / (2 * e)
+        assert (cw.kt1 == 0).sum() >= 1 and (cw.kt1 > 0).sum() >= f - 2  # the slack branch is exercised
+    J = _dense(nw.lo, nw.di, nw.up, kappa)
+    fd = _central_differences(residual, dq)
     scale = np.abs(J).max(axis=1, keepdims=True)
     # central differences at a relative step of 1e-6: accurate to about 1e-6 of a row's scale
     np.testing.assert_allclose(J / scale, fd / scale, atol=1e-6 if law == "dahl" and not (slack or joint) else 3e-6)
     assert kappa != 0.0  # the feedback corner is exercised
+
+
+@pytest.mark.parametrize("coupling,slack", [("stall", False), ("dynamic", False), ("dynamic", True)])
+def test_pull_pull_jacobian_matches_finite_differences(coupling, slack):
+    """The pull-pull pair's Newton matrix (both chains' tridiagonals, the pulley's row and its
+    border from the feedback path) against central differences of its residual, on a
+    state from a run in which both tendons move."""
+    from tsmdob.params import Drive
+
+    p = REAL.replace(drive=Drive("pull_pull"), tendon=dataclasses.replace(REAL.tendon, pretension_N=3.0, slack=slack))
+    model = plant_model(p, coupling)
+    pair, phi = model.kernel_plant(), model.phi
+    res = simulate(p, PI.from_params(NOM), paper_demo_reference(), 0.004, coupling=coupling, record_states=True)
+    fa, f = model.f_a, model.f
+    fb = f - fa
+    q, v, z = (np.array(a[-1]) for a in (res.position, res.velocity, res.dahl))
+    i_a, th, om = res.current[-1], res["theta"][-1], res["omega"][-1]
+    if slack:
+        q[fa + 8] += 1e-6  # one spring of tendon b slack, away from the kink
+    rng = np.random.default_rng(2)
+    Ta0, Tb0 = model.tensions_in_np(q[0], q[fa], th)
+
+    def chain(sl, plant, T_in):
+        qq, vv, zz = q[sl].copy(), v[sl].copy(), z[sl].copy()
+        m = qq.size
+        G0, T0, F0, kt0 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+        segment_forces(plant, qq, vv, zz, float(T_in), phi[sl], G0, T0, F0, kt0, 0.0, 0.0)
+        return ChainWork(qq, vv, zz, G0, np.empty(m), T0, np.empty(m), F0, np.empty(m), kt0, *(np.empty(m) for _ in
+                         range(5)), np.zeros(m), np.zeros(m))
+
+    a, b = chain(slice(0, fa), pair.a, Ta0), chain(slice(fa, f), pair.b, Tb0)
+    n = f + 1
+    nw = NewtonWork(*(np.zeros(n) for _ in NewtonWork._fields))
+    m = max(fa, fb)
+    tmp = PairTemps(np.empty(fa), np.empty(fb), np.empty(m), np.empty(m), np.empty(m), np.empty(n),
+                    *(np.empty(f) for _ in range(6)))
+    sc = np.zeros(len(PW))
+    for name, val in dict(i_a=i_a, th=th, om=om, h=H, ic=i_a, di_x=-2.0e3, gi=0.3, H0=0.01).items():
+        sc[PW[name]] = val
+    ws = PullPullWork(a, b, nw, tmp, sc)
+    # the unknowns [dq_a reversed, dtheta, dq_b] around the predictor, some segments reversing
+    x0 = np.concatenate([H * v[:fa][::-1], [H * om + 1e-9], H * v[fa:]])
+    x0 = x0 + 0.5 * H * np.abs(v).max() * rng.standard_normal(n)
+
+    def residual(x):
+        nw.x[:] = x
+        pull_pull_residual(pair, phi, ws)
+        return nw.res.copy()
+
+    residual(x0)
+    w0, wn = pull_pull_jacobian(pair, phi, ws)
+    J = _dense(nw.lo, nw.di, nw.up, 0.0)
+    J[fa, 0] += w0
+    J[fa, n - 1] += wn
+    fd = _central_differences(residual, x0)
+    scale = np.abs(J).max(axis=1, keepdims=True)
+    np.testing.assert_allclose(J / scale, fd / scale, atol=3e-6)
+    assert w0 != 0.0 and wn != 0.0  # the feedback border is exercised
+    if slack:
+        assert (b.kt1 == 0).sum() >= 1
 
 
 @settings(max_examples=40, deadline=None)

@@ -12,9 +12,12 @@ from the layers above is imported here; kernels compile on first call
   end (:func:`register_variant`, :func:`kernel_type`);
 * :mod:`.controller`: a linear controller inside the implicit step;
 * :mod:`.linalg`: the tridiagonal-plus-corner solve;
-* :mod:`.trapezoid`: the engine; :mod:`.batch`: many plants in parallel;
-  :mod:`.play`: the reduced plant's engine; :mod:`.pull_pull`: the pull-pull pair's engine;
-  :mod:`.rk4`: the explicit peer.
+* :mod:`.loop`: the engine's one step loop (health, recording, controller, adaptive
+  accept/reject, write-back), which every plant family runs through its hooks;
+  :mod:`.newton`: the one damped Newton iteration;
+* the plant families: :mod:`.trapezoid` (the segment plants), :mod:`.pull_pull` (the
+  pull-pull pair), :mod:`.play` (the reduced plant);
+* :mod:`.batch`: many plants in parallel, any family; :mod:`.rk4`: the explicit peer.
 
 Two rules keep the hot loop as fast as one hand-written function (measured: without
 them the engine ran 1.8x slower). Kernels use ``error_model="numpy"`` (a float division
@@ -36,19 +39,22 @@ from .layout import (  # noqa: E402
     DIAG,
     INP,
     NCOL_FIXED,
+    REC,
     SEG,
     SEGMENT_PARAMS,
+    STATUS,
     STATUS_MESSAGES,
     STEP,
     diag_size,
     record_width,
 )
+from .loop import run_engine, run_trapezoid  # noqa: E402
 from .registry import DRIVES, HOOKS, SPRINGS, kernel_type, register_variant  # noqa: E402
 from .spring import LINEAR, TENSION_ONLY  # noqa: E402
-from .trapezoid import run_adaptive, run_trapezoid  # noqa: E402
+from .trapezoid import run_adaptive  # noqa: E402
 
-__all__ = ["engine_cache_is_warm",
+__all__ = ["engine_cache_is_warm", "run_engine",
            "run_trapezoid", "run_adaptive", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
            "DynamicPlant", "register_variant", "kernel_type", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "DRIVES", "DAHL",
            "LUGRE", "COULOMB", "FRICTION_LAWS", "LINEAR", "TENSION_ONLY", "SPRINGS", "SEG", "SEGMENT_PARAMS",
-           "diag_size", "STEP", "INP", "DIAG", "COL", "NCOL_FIXED", "STATUS_MESSAGES", "record_width"]
+           "diag_size", "STEP", "INP", "DIAG", "COL", "REC", "NCOL_FIXED", "STATUS", "STATUS_MESSAGES", "record_width"]

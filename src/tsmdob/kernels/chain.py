@@ -16,10 +16,70 @@ last: v_{f+1} the distal end's).
 
 from __future__ import annotations
 
+from collections import namedtuple
+
+import numpy as np
 from numba import njit
 
 from .friction import friction_coefficient, friction_step
 from .spring import spring_tension
+
+#: One chain's arrays in an implicit step (f entries each): its state at the step start
+#: (q, v, z), the forces there (G0 net, T0 tensions, F0 frictions, kt0 tangent
+#: stiffnesses) and at the end (G1, T1, F1, kt1, from the last residual), the end state
+#: (q1, v1, z1, with dz1 = dz1/d dq), and the velocities of the step before (v_prev), with
+#: v_back the ones that make the Newton start's 0.5 h (3 v - v_back) extrapolate linearly
+#: over a step of another size.
+ChainWork = namedtuple("ChainWork", ("q", "v", "z", "G0", "G1", "T0", "T1", "F0", "F1", "kt0", "kt1", "q1", "v1",
+                                     "z1", "dz1", "v_prev", "v_back"))
+
+
+@njit(cache=True, error_model="numpy")
+def new_chain_work(q, v, z):
+    """A :class:`ChainWork` starting from copies of q, v, z (v_prev, v_back zeroed)."""
+    f = q.shape[0]
+    return ChainWork(q.copy(), v.copy(), z.copy(), np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f),
+                     np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f), np.empty(f),
+                     np.zeros(f), np.zeros(f))
+
+
+@njit(cache=True, error_model="numpy")
+def chain_accept(cw):
+    """The end state of a solved step becomes the start state (v_prev keeps the old v)."""
+    for j in range(cw.q.shape[0]):
+        cw.v_prev[j] = cw.v[j]
+        cw.z[j] = cw.z1[j]
+        cw.v[j] = cw.v1[j]
+        cw.q[j] = cw.q1[j]
+
+
+@njit(cache=True, error_model="numpy")
+def chain_reuse_end_forces(cw):
+    """The forces at the end of the last step as this step's start forces (the last
+    residual was evaluated at exactly the accepted state)."""
+    for j in range(cw.q.shape[0]):
+        cw.G0[j] = cw.G1[j]
+        cw.T0[j] = cw.T1[j]
+        cw.F0[j] = cw.F1[j]
+        cw.kt0[j] = cw.kt1[j]
+
+
+@njit(cache=True, error_model="numpy")
+def chain_predict(cw, x, off, h, h_prev, first, reverse):
+    """The Newton start for the chain's step displacements x[off + j] (x[off + f - 1 - j]
+    with ``reverse``): h v_j on the first step, else the Adams-Bashforth extrapolation
+    0.5 h (3 v_j - v_back_j), v_back taken so that it is linear across a change of step size."""
+    f = cw.q.shape[0]
+    if h == h_prev:
+        for j in range(f):
+            cw.v_back[j] = cw.v_prev[j]
+    else:
+        ratio = h / h_prev
+        for j in range(f):
+            cw.v_back[j] = cw.v[j] - (cw.v[j] - cw.v_prev[j]) * ratio
+    for j in range(f):
+        g = off + (f - 1 - j if reverse else j)
+        x[g] = 0.5 * h * (3.0 * cw.v[j] - cw.v_back[j]) if not first else h * cw.v[j]
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import DIAG, N_DIAG
+from .layout import DIAG, N_DIAG, STATUS
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -27,7 +27,8 @@ def reset_diagnostics(diag):
 @njit(cache=True, inline="always", error_model="numpy")
 def step_health(diag, t, T_in, T, i_a, y, u, t_lim):
     """Track the lowest tension (and when one first went negative) and return the step's
-    status: 0 fine, 1 non-finite state, 3 a tension beyond the divergence limit."""
+    status (:data:`~tsmdob.kernels.layout.STATUS`): ok, a non-finite state, or a tension beyond the
+    divergence limit."""
     tmin = T_in
     for j in range(T.shape[0]):
         if T[j] < tmin:
@@ -37,10 +38,10 @@ def step_health(diag, t, T_in, T, i_a, y, u, t_lim):
     if tmin < 0.0 and diag[DIAG.first_negative_tension_s] < 0.0:
         diag[DIAG.first_negative_tension_s] = t
     if not (math.isfinite(i_a) and math.isfinite(y) and math.isfinite(u)):
-        return 1
+        return STATUS.non_finite
     if abs(T_in) > t_lim or abs(T[T.shape[0] - 1]) > t_lim:
-        return 3
-    return 0
+        return STATUS.tension_limit
+    return STATUS.ok
 
 
 @njit(cache=True, inline="always", error_model="numpy")

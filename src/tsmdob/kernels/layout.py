@@ -6,6 +6,7 @@ reads a parameter by a literal position."""
 
 from __future__ import annotations
 
+from collections import namedtuple
 from enum import IntEnum
 
 
@@ -49,6 +50,8 @@ INP = index("Input", INPUTS)
 RECORD_COLUMNS = ("time", "reference", "force", "voltage", "d_hat", "current", "tension_in", "tension_in_b", "theta",
                   "omega", "proximal_displacement", "distal_displacement")
 COL = {name: j for j, name in enumerate(RECORD_COLUMNS)}
+#: the same columns as integer constants for njit code (``rec[row, REC.force]``)
+REC = index("RecordColumn", RECORD_COLUMNS)
 NCOL_FIXED = len(RECORD_COLUMNS)
 #: Per-segment blocks recorded at record_level 1 and 2.
 SEGMENT_BLOCKS = (("tension", "friction", "dahl"), ("position", "velocity"))
@@ -68,12 +71,26 @@ def diag_size(f: int) -> int:
     """Length of the diagnostics vector for f segments."""
     return N_DIAG + f
 
+#: What an engine run returns as its status, by name (``STATUS.newton``): a named tuple of
+#: plain ints, which njit code reads as constants and compares and takes the max of.
+STATUS = namedtuple("Status", ("ok", "non_finite", "newton", "tension_limit"))(0, 1, 2, 3)
 STATUS_MESSAGES = {
-    0: "ok",
-    1: "state became non-finite",
-    2: "Newton iteration did not converge",
-    3: "a tension exceeded the divergence limit",
+    STATUS.ok: "ok",
+    STATUS.non_finite: "state became non-finite",
+    STATUS.newton: "Newton iteration did not converge",
+    STATUS.tension_limit: "a tension exceeded the divergence limit",
 }
+
+#: The engine's state vector, the one definition every engine and
+#: :class:`tsmdob.plant.StateLayout` read: ``SEGMENT_STATES`` blocks of f entries (q [m],
+#: v [m/s], z [-] per segment), then ``DRIVE_STATE_NAMES`` (i_a [A], theta_l [rad],
+#: omega_l [rad/s]), then the controller's nc states, then the distal end's (theta_r,
+#: omega_r of a moving joint; none at an anchor). In njit code the controller's states
+#: start at ``SEGMENT_BLOCKS_IN_STATE * f + DRIVE_STATES``.
+SEGMENT_STATES = ("q", "v", "z")
+DRIVE_STATE_NAMES = ("i_a", "theta", "omega")
+SEGMENT_BLOCKS_IN_STATE = len(SEGMENT_STATES)
+DRIVE_STATES = len(DRIVE_STATE_NAMES)
 
 
 def record_width(f: int, record_level: int) -> int:

@@ -18,9 +18,14 @@ Over a step the trapezoidal rule for i, with the back-EMF's exact average
 (k_emf/k)(S(n+1) - S(n))/h and the controller's y(n+1) = c_y T_f(n+1), gives one
 monotone piecewise-linear equation for i(n+1), solved by a safeguarded Newton method.
 
-Same signature and state layout as :func:`~tsmdob.kernels.trapezoid.run_trapezoid`
-(v is zero, z_i = F_i/N_i the friction coefficient in use); ``plant`` is a
+It runs through the engine loop (:func:`tsmdob.kernels.loop.run_engine`: fixed or
+adaptive steps, batches) with the hooks below; the state layout is the segment plant's
+(v is zero, z_i = F_i/N_i the friction coefficient in use). ``plant`` is a
 :class:`PlayStallPlant` (the fields of ``SEGMENT_PARAMS``; m, b and sigma unused).
+
+Its adaptive step's error estimate is the trapezoidal rule's local error of the current,
+(h^3/12) |d^3 i/dt^3|, the derivative from the third divided difference of i over the
+last four step ends, taken to T_in (k_torque per A).
 """
 
 from __future__ import annotations
@@ -31,12 +36,26 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from .controller import controller_accept, controller_feedthrough, controller_outputs, controller_predict
-from .health import count_iterations, reset_diagnostics, step_health
-from .layout import DIAG, INP, SEGMENT_PARAMS, STEP
-from .trapezoid import record_row
+from .health import step_health
+from .layout import REC, SEGMENT_BLOCKS_IN_STATE, SEGMENT_PARAMS, index
+from .loop import LOOP_HOOKS, record_segments, run_engine
+
+__all__ = ["PlayStallPlant", "run_play_chain", "play_profile", "current_local_error", "PS"]
 
 PlayStallPlant = namedtuple("PlayStallPlant", SEGMENT_PARAMS)
+
+#: :func:`run_engine` is the reduced plant's engine too (kept under its earlier name)
+run_play_chain = run_engine
+
+#: The reduced plant's scalars: the current i_a, the tension sum S, the currents at the
+#: two step ends before (i_prev, i_prev2), the step between those (h_prev2), the last
+#: step's size (h_last), how many earlier step ends are known (0-2), and the solved
+#: step's i(n+1), T_f(n+1) and S(n+1).
+PS = index("PlayScalar", ("i_a", "S", "i_prev", "i_prev2", "h_prev2", "h_last", "history", "i1", "Tf1", "S1"))
+N_PS = len(PS)
+#: its workspace: tensions at the step start (T) and end (T1), frictions Fr, coefficients
+#: z, positions q and (zero) velocities v, the segments' bands lo, hi, the scalars :data:`PS`
+PlayWork = namedtuple("PlayWork", ("T", "T1", "Fr", "z", "q", "v", "lo", "hi", "s"))
 
 
 @njit(cache=True, error_model="numpy")
@@ -76,17 +95,18 @@ def play_profile(T_old, T_in, lo, hi, T_new):
 
 
 @njit(cache=True, error_model="numpy")
-def run_play_chain(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, record_every, rec, record_level,
-                   diag):
-    """Advance the reduced plant ``n_steps`` steps (see the module docstring); the state
-    (q from the tensions, z from the frictions, i_a, controller) is updated in place.
-    Returns (status, steps done)."""
+def _tension_positions(plant, ws):
+    """q from the tensions (the anchor fixed)."""
+    f = ws.T.shape[0]
+    for j in range(f - 1, -1, -1):
+        ws.q[j] = (ws.q[j + 1] if j < f - 1 else 0.0) - ws.T[j] / plant.k
+
+
+# ---- the engine loop's hooks for the reduced plant --------------------------------
+@njit(cache=True, error_model="numpy")
+def _create(plant, phi, state, nc):
     f = phi.shape[0]
-    nc = M1.shape[0]
-    k, c_y, L, R = plant.k, plant.c_y, plant.L, plant.R
-    k_tq, k_emf, mu = plant.k_torque, plant.k_emf, plant.mu_c
-    h, ftol, max_iter, t_lim = (settings[STEP.h], settings[STEP.force_tol], int(settings[STEP.max_iter]),
-                                settings[STEP.tension_limit])
+    k, mu = plant.k, plant.mu_c
     lo = np.empty(f)
     hi = np.empty(f)
     for j in range(f):
@@ -94,103 +114,141 @@ def run_play_chain(plant, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps,
         lo[j] = (1.0 - a) / (1.0 + a)
         hi[j] = (1.0 + a) / (1.0 - a)
     q = state[0:f].copy()
-    z = np.zeros(f)
-    v = np.zeros(f)
-    xc = state[3 * f + 3:3 * f + 3 + nc].copy()
-    i_a = state[3 * f]
     T = np.empty(f)
-    T1 = np.empty(f)
-    Fr = np.empty(f)
     for j in range(f - 1):
         T[j] = k * (q[j + 1] - q[j])
     T[f - 1] = -k * q[f - 1]
+    s = np.zeros(N_PS)
+    s[PS.i_a] = state[SEGMENT_BLOCKS_IN_STATE * f]
     S = 0.0
     for j in range(f):
         S += T[j]
-    xpred = np.empty(nc)
-    gu = controller_feedthrough(M1, M2, Cc, Dc)
-    K_b = k_emf / k  # back-EMF per unit rate of the tension sum
-    y = c_y * T[f - 1]
-    ym = y + inputs[0, INP.measurement]
-    r = inputs[0, INP.reference]
-    u, dh = controller_outputs(Cc, Dc, xc, r, ym)
-    u += inputs[0, INP.voltage]
-    reset_diagnostics(diag)
-    row = 0
-    status = 0
-    step = 0
-    for step in range(n_steps + 1):
-        t = step * h
-        T_in = k_tq * i_a
-        left = T_in
-        for j in range(f):
-            Fr[j] = T[j] - left  # massless balance: F_i = T_i - T_(i-1)
-            N = 0.5 * phi[j] * (left + T[j])
-            z[j] = Fr[j] / N if N != 0.0 else 0.0
-            left = T[j]
-        status = step_health(diag, t, T_in, T, i_a, y, u, t_lim)
-        if step % record_every == 0 or status != 0:
-            if row < rec.shape[0]:
-                for j in range(f - 1, -1, -1):  # positions from the tensions (anchor fixed)
-                    q[j] = (q[j + 1] if j < f - 1 else 0.0) - T[j] / k
-                record_row(rec, row, t, r, y, u, dh, i_a, T_in, 0.0, 0.0, 0.0, -q[0], 0.0, T, Fr, z, q, v,
-                           record_level)
-                row += 1
-        if status != 0:
-            diag[DIAG.failure_time_s] = t
-            break
-        if step == n_steps:
-            break
+    s[PS.S] = S
+    return PlayWork(T, np.empty(f), np.empty(f), np.zeros(f), q, np.zeros(f), lo, hi, s)
 
-        r1 = inputs[step + 1, INP.reference]
-        m1 = inputs[step + 1, INP.measurement]
-        u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, ym, xpred) + inputs[step + 1, INP.voltage] + gu * m1
-        # g(i1) = L (i1 - i)/h + R (i + i1)/2 + K_b (S(i1) - S)/h - (u + u0 + gu c_y T_f(i1))/2 = 0
-        c0 = -L * i_a / h + 0.5 * R * i_a - K_b * S / h - 0.5 * (u + u0)
-        i1 = i_a
-        lo_b, hi_b = -np.inf, np.inf
-        it = 0
-        converged = False
-        while it < max_iter:
-            it += 1
-            S1, Tf1, dS, dTf = play_profile(T, k_tq * i1, lo, hi, T1)
-            g = (L / h + 0.5 * R) * i1 + K_b * S1 / h - 0.5 * gu * c_y * Tf1 + c0
-            dg = L / h + 0.5 * R + K_b * k_tq * dS / h - 0.5 * gu * c_y * k_tq * dTf
-            if g > 0.0:
-                hi_b = min(hi_b, i1)
-            else:
-                lo_b = max(lo_b, i1)
-            # converged when the current's error is below what moves a force by ftol
-            if abs(g) <= ftol * dg / k_tq:
-                converged = True
-                break
-            nxt = i1 - g / dg
-            if not (lo_b < nxt < hi_b) and math.isfinite(lo_b) and math.isfinite(hi_b):
-                nxt = 0.5 * (lo_b + hi_b)  # a kink sent Newton out of the bracket: bisect
-            if nxt == i1:
-                converged = True
-                break
-            i1 = nxt
-        count_iterations(diag, it)
-        if not converged:
-            diag[DIAG.failure_time_s] = t
-            status = 2
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _force(plant, ws, h):
+    return plant.c_y * ws.T[ws.T.shape[0] - 1]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _begin(plant, ws, phi, fresh, diag, t, y, u, t_lim):
+    T_in = plant.k_torque * ws.s[PS.i_a]
+    left = T_in
+    for j in range(ws.T.shape[0]):
+        ws.Fr[j] = ws.T[j] - left  # massless balance: F_i = T_i - T_(i-1)
+        N = 0.5 * phi[j] * (left + ws.T[j])
+        ws.z[j] = ws.Fr[j] / N if N != 0.0 else 0.0
+        left = ws.T[j]
+    return step_health(diag, t, T_in, ws.T, ws.s[PS.i_a], y, u, t_lim)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _record(plant, ws, rec, row, record_level):
+    _tension_positions(plant, ws)
+    rec[row, REC.current] = ws.s[PS.i_a]
+    rec[row, REC.tension_in] = plant.k_torque * ws.s[PS.i_a]
+    rec[row, REC.tension_in_b] = 0.0
+    rec[row, REC.theta] = 0.0
+    rec[row, REC.omega] = 0.0
+    rec[row, REC.proximal_displacement] = -ws.q[0]
+    rec[row, REC.distal_displacement] = 0.0
+    record_segments(rec, row, ws.T, ws.Fr, ws.z, ws.q, ws.v, record_level)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _electrics(plant):
+    return plant.L, plant.R
+
+
+@njit(cache=True, error_model="numpy")
+def _solve(plant, ws, phi, h, h_prev, inv_a, gu, u_sum, y, first, ftol, it_cap):
+    """i(n+1) from g(i1) = L (i1 - i)/h + R (i + i1)/2 + K_b (S(i1) - S)/h
+    - (u + u0 + gu c_y T_f(i1))/2 = 0, a monotone piecewise-linear equation, by Newton's
+    method safeguarded by bisection inside the bracket it has found."""
+    k, c_y, L, R, k_tq = plant.k, plant.c_y, plant.L, plant.R, plant.k_torque
+    s = ws.s
+    i_a = s[PS.i_a]
+    K_b = plant.k_emf / k  # back-EMF per unit rate of the tension sum
+    c0 = -L * i_a / h + 0.5 * R * i_a - K_b * s[PS.S] / h - 0.5 * u_sum
+    i1 = i_a
+    lo_b, hi_b = -np.inf, np.inf
+    it = 0
+    converged = False
+    while it < it_cap:
+        it += 1
+        S1, Tf1, dS, dTf = play_profile(ws.T, k_tq * i1, ws.lo, ws.hi, ws.T1)
+        g = (L / h + 0.5 * R) * i1 + K_b * S1 / h - 0.5 * gu * c_y * Tf1 + c0
+        dg = L / h + 0.5 * R + K_b * k_tq * dS / h - 0.5 * gu * c_y * k_tq * dTf
+        if g > 0.0:
+            hi_b = min(hi_b, i1)
+        else:
+            lo_b = max(lo_b, i1)
+        # converged when the current's error is below what moves a force by ftol
+        if abs(g) <= ftol * dg / k_tq:
+            converged = True
             break
-        S, Tf1, _, _ = play_profile(T, k_tq * i1, lo, hi, T1)
-        for j in range(f):
-            T[j] = T1[j]
-        i_a = i1
-        y = c_y * Tf1
-        ym = y + m1
-        controller_accept(M2, xpred, ym, xc)
-        r = r1
-        u, dh = controller_outputs(Cc, Dc, xc, r, ym)
-        u += inputs[step + 1, INP.voltage]
-    for j in range(f - 1, -1, -1):
-        q[j] = (q[j + 1] if j < f - 1 else 0.0) - T[j] / k
-    state[0:f] = q
+        nxt = i1 - g / dg
+        if not (lo_b < nxt < hi_b) and math.isfinite(lo_b) and math.isfinite(hi_b):
+            nxt = 0.5 * (lo_b + hi_b)  # a kink sent Newton out of the bracket: bisect
+        if nxt == i1:
+            converged = True
+            break
+        i1 = nxt
+    if converged:
+        S1, Tf1, _, _ = play_profile(ws.T, k_tq * i1, ws.lo, ws.hi, ws.T1)
+        s[PS.i1], s[PS.Tf1], s[PS.S1] = i1, Tf1, S1
+    return converged, False, it
+
+
+@njit(cache=True, error_model="numpy")
+def current_local_error(k_tq, i_prev2, i_prev, i_0, i_1, h_2, h_1, h):
+    """The trapezoidal rule's local error of a step of the current, taken to T_in, N:
+    k_tq (h^3/12) |d^3 i/dt^3|, the derivative being 6 times the third divided difference
+    of the currents i_prev2, i_prev, i_0, i_1 at the step ends t_-2 .. t_1 (steps h_2, h_1,
+    h between them; exact for a cubic)."""
+    d1a = (i_prev - i_prev2) / h_2
+    d1b = (i_0 - i_prev) / h_1
+    d1c = (i_1 - i_0) / h
+    d3 = ((d1c - d1b) / (h_1 + h) - (d1b - d1a) / (h_2 + h_1)) / (h_2 + h_1 + h)
+    return k_tq * h * h * h / 12.0 * 6.0 * abs(d3)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _error(plant, ws, h_prev, h):
+    s = ws.s
+    if s[PS.history] < 2.0:
+        return np.inf
+    return current_local_error(plant.k_torque, s[PS.i_prev2], s[PS.i_prev], s[PS.i_a], s[PS.i1], s[PS.h_prev2],
+                               h_prev, h)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _accept(plant, ws, diag, h):
+    s = ws.s
+    for j in range(ws.T.shape[0]):
+        ws.T[j] = ws.T1[j]
+    s[PS.i_prev2], s[PS.i_prev] = s[PS.i_prev], s[PS.i_a]
+    s[PS.h_prev2], s[PS.h_last] = s[PS.h_last], h
+    s[PS.history] = min(s[PS.history] + 1.0, 2.0)
+    s[PS.i_a] = s[PS.i1]
+    s[PS.S] = s[PS.S1]
+    return plant.c_y * s[PS.Tf1]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _store(plant, ws, state, nc):
+    f = ws.T.shape[0]
+    _tension_positions(plant, ws)
+    state[0:f] = ws.q
     state[f:2 * f] = 0.0
-    state[2 * f:3 * f] = z
-    state[3 * f] = i_a
-    state[3 * f + 3:3 * f + 3 + nc] = xc
-    return status, step
+    state[2 * f:3 * f] = ws.z
+    state[SEGMENT_BLOCKS_IN_STATE * f] = ws.s[PS.i_a]
+
+
+PLAY_FAMILY = {"work_create": _create, "work_force": _force, "work_begin": _begin, "work_record": _record,
+               "work_electrics": _electrics, "work_solve": _solve, "work_error": _error, "work_accept": _accept,
+               "work_store": _store}
+for _name, _table in LOOP_HOOKS.items():
+    _table[PlayStallPlant] = PLAY_FAMILY[_name]

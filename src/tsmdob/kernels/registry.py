@@ -10,6 +10,7 @@ from .drives import DRIVE_HOOKS, DYNAMIC_HOOKS, STALL_HOOKS, DynamicPlant, Stall
 from .friction import FRICTION_HOOKS, FRICTION_LAWS
 from .layout import SEGMENT_PARAMS
 from .spring import LINEAR, SPRING_HOOKS, TENSION_ONLY
+from .trapezoid import register_segment_family
 
 __all__ = ["register_variant", "HOOKS", "kernel_type", "DRIVES", "SPRINGS", "DISTAL_ENDS"]
 
@@ -38,6 +39,7 @@ def register_variant(cls, drive: dict, friction: dict, spring: dict = LINEAR, di
                          f"unknown {unknown}")
     for name, table in HOOKS.items():
         table[cls] = impls[name]
+    register_segment_family(cls)
 
 
 _TYPES = {("stall", "dahl", "linear", "anchor"): StallPlant, ("dynamic", "dahl", "linear", "anchor"): DynamicPlant}

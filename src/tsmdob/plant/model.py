@@ -46,10 +46,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..kernels.batch import run_batch, run_batch_adaptive
-from ..kernels.layout import SEG, SEGMENT_PARAMS
+from ..kernels.batch import run_batch
+from ..kernels.layout import DRIVE_STATES, SEG, SEGMENT_BLOCKS_IN_STATE, SEGMENT_PARAMS
+from ..kernels.loop import run_engine, run_trapezoid
 from ..kernels.registry import kernel_type as make_kernel_type
-from ..kernels.trapezoid import run_adaptive, run_trapezoid
 from ..params.groups import TSMParams
 
 __all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
@@ -66,11 +66,16 @@ COMMON_CHANNELS = {"time": "s", "reference": "N", "force": "N", "voltage": "V", 
 class StateLayout:
     """Layout of the state vector y = [q, v, z, i_a, theta_l, omega_l, xc] (then
     theta_r, omega_r of a moving joint, ``joint``) that the engine, the explicit peer and
-    the numpy reference share."""
+    the numpy reference share, read from its one definition in
+    :mod:`tsmdob.kernels.layout` (``SEGMENT_STATES``, ``DRIVE_STATE_NAMES``)."""
 
     f: int
     nc: int
     joint: bool = False
+
+    @property
+    def _drive(self):
+        return SEGMENT_BLOCKS_IN_STATE * self.f
 
     @property
     def q(self):
@@ -85,42 +90,42 @@ class StateLayout:
     @property
     def z(self):
         """Slice of the friction states z_1..z_f (Dahl's mu_{d,i}, dimensionless)."""
-        return slice(2 * self.f, 3 * self.f)
+        return slice(2 * self.f, SEGMENT_BLOCKS_IN_STATE * self.f)
 
     @property
     def i(self):
         """Index of the armature current i_a (A)."""
-        return 3 * self.f
+        return self._drive
 
     @property
     def theta(self):
         """Index of the motor pulley angle theta_l (rad)."""
-        return 3 * self.f + 1
+        return self._drive + 1
 
     @property
     def omega(self):
         """Index of the motor pulley rate omega_l = dtheta_l/dt (rad/s)."""
-        return 3 * self.f + 2
+        return self._drive + 2
 
     @property
     def xc(self):
         """Slice of the controller states."""
-        return slice(3 * self.f + 3, 3 * self.f + 3 + self.nc)
+        return slice(self._drive + DRIVE_STATES, self._drive + DRIVE_STATES + self.nc)
 
     @property
     def theta_r(self):
         """Index of the joint angle theta_r (rad) of a moving joint, eq. (3)."""
-        return 3 * self.f + 3 + self.nc
+        return self._drive + DRIVE_STATES + self.nc
 
     @property
     def omega_r(self):
         """Index of the joint rate omega_r (rad/s) of a moving joint, eq. (3)."""
-        return 3 * self.f + 4 + self.nc
+        return self._drive + DRIVE_STATES + self.nc + 1
 
     @property
     def size(self):
         """Length of the state vector."""
-        return 3 * self.f + 3 + self.nc + (2 if self.joint else 0)
+        return self._drive + DRIVE_STATES + self.nc + (2 if self.joint else 0)
 
 
 def segment_forces_np(q, v, z, T_in, phi, k, b, *, T0=0.0, tension_only=False, qd=0.0, vd=0.0):
@@ -183,13 +188,13 @@ class PlantModel(ABC):
     #: for a reduced model, the name of the full model it stands for (``simulate(...,
     #: check_full=True)`` runs both)
     full_model: ClassVar = None
-    #: the engine entry point (the signature of ``kernels.run_trapezoid``) and its batch form
+    #: the engine entry point (``kernels.loop.run_trapezoid``, the engine loop at one step
+    #: size) and the batch form every model shares (``kernels.batch.run_batch``)
     kernel: ClassVar = staticmethod(run_trapezoid)
     batch_kernel: ClassVar = staticmethod(run_batch)
-    #: the adaptive-step entry point (``kernels.run_adaptive``) and its batch form; None
-    #: for a model without one
-    adaptive_kernel: ClassVar = staticmethod(run_adaptive)
-    adaptive_batch_kernel: ClassVar = staticmethod(run_batch_adaptive)
+    #: the adaptive-step entry point (``kernels.loop.run_engine``) and its batch form
+    adaptive_kernel: ClassVar = staticmethod(run_engine)
+    adaptive_batch_kernel: ClassVar = staticmethod(run_batch)
 
     def __init__(self, params: TSMParams):
         if not isinstance(params, TSMParams):

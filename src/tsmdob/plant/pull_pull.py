@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..kernels.pull_pull import run_pull_pull
+from ..kernels.pull_pull import PullPullPair
 from ..kernels.registry import kernel_type as make_kernel_type
 from .model import COMMON_CHANNELS, SegmentPlant, StallSegmentPlant, register_plant_model
 
@@ -27,10 +27,6 @@ class PullPullPlant(SegmentPlant):
     :attr:`params_b` (``params.tendon_b_params``)."""
 
     coupling: ClassVar[str]
-    kernel = staticmethod(run_pull_pull)
-    batch_kernel = None
-    adaptive_kernel = None
-    adaptive_batch_kernel = None
     channels = {**COMMON_CHANNELS, "tension_in_b": "N", "theta": "rad", "omega": "rad/s"}
 
     def __init__(self, params):
@@ -76,14 +72,15 @@ class PullPullPlant(SegmentPlant):
         return vals
 
     def kernel_plant(self):
-        """(plant a, plant b, f_a): the jitclass instances of both tendons for the pull-pull kernel."""
+        """The :class:`~tsmdob.kernels.pull_pull.PullPullPair` (plant a, plant b, f_a): both
+        tendons' kernel types for the pull-pull family of the engine loop."""
         cls = self.kernel_type
         a = cls(*(float(x) for x in self.par_vector))
         b_vals = dict(zip(self.param_names(), self.par_vector, strict=True))
         b_vals.update({k: v for k, v in self.tendon_b.param_values().items()
                        if k in ("m", "b", "k", "sigma", "mu_c", "T0", "mu_s", "v_s", "sigma_1", "sigma_2", "v_reg")})
         b = cls(*(float(b_vals[n]) for n in self.param_names()))
-        return (a, b, self.f_a)
+        return PullPullPair(a, b, self.f_a)
 
     def holding_current(self) -> float:
         """i_0 = rho_l (T_0,a - T_0,b) / (eta n_g K_t): equal pretensions need none."""

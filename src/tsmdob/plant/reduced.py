@@ -7,8 +7,7 @@ over the chain."""
 
 from __future__ import annotations
 
-from ..kernels.batch import run_batch_play
-from ..kernels.play import PlayStallPlant, run_play_chain
+from ..kernels.play import PlayStallPlant
 from .model import StallSegmentPlant, register_plant_model
 
 __all__ = ["ReducedStallPlant"]
@@ -21,10 +20,6 @@ class ReducedStallPlant(StallSegmentPlant):
     name = "stall_reduced"
     full_model = "stall"
     kernel_type = PlayStallPlant
-    kernel = staticmethod(run_play_chain)
-    batch_kernel = staticmethod(run_batch_play)
-    adaptive_kernel = None
-    adaptive_batch_kernel = None
 
     def __init__(self, params):
         super().__init__(params)

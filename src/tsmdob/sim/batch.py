@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kernels.batch import batch_prototype, plant_vector
 from .engine import DEFAULT_ERROR_TOL_N, DEFAULT_STEP_S, check_status, prepare, run, to_result
 from .metrics import DEFAULT_TAIL_FRACTION, limit_cycle
 from .result import SimulationError
@@ -158,9 +159,9 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
                 st[j], diag[j] = raw.status, raw.diag
         else:
             part[0].batch_kernel(
-                part[0].kernel_plant, np.array([pr.kernel_plant for pr in part], float),
-                np.stack([pr.phi for pr in part]), np.stack([c.M1 for c in kc]).reshape((nb,) + kc[0].M1.shape),
-                np.stack([c.M2 for c in kc]).reshape((nb,) + kc[0].M2.shape), np.stack([c.C for c in kc]),
+                batch_prototype(part[0].kernel_plant), np.stack([plant_vector(pr.kernel_plant) for pr in part]),
+                np.stack([pr.phi for pr in part]), np.stack([c.M1 for c in kc]).reshape((nb, -1, nc, nc)),
+                np.stack([c.M2 for c in kc]).reshape((nb, -1, nc, 2)), np.stack([c.C for c in kc]),
                 np.stack([c.D for c in kc]), part[0].inputs, np.stack([pr.initial_state() for pr in part]),
                 np.stack([pr.settings for pr in part]), part[0].n_steps, part[0].every, rec, level, st, done, diag)
         for j, pr in enumerate(part):

@@ -90,7 +90,8 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
         input jumps, large ones while the chain sticks or slides smoothly
         (:func:`tsmdob.kernels.run_adaptive`). ``meta`` gives ``steps`` and
         ``steps_rejected``; recorded samples that fall inside a step are interpolated
-        linearly between its ends. The segment plants ('stall', 'dynamic') have it.
+        linearly between its ends. Every plant model has it (the segment plants, the pull-pull
+        pair, the reduced plant: :func:`tsmdob.kernels.loop.run_engine`).
     error_tol_N : float, default 1e-3
         The adaptive step's local error tolerance per step, N.
     max_step_s : float, optional
