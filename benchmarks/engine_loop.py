@@ -46,7 +46,7 @@ def cases():
                                                     step_s=1e-6)),
         ("stall PI+DOB adaptive 1e-3 N", dict(params=REAL, controller=pidob, reference=ref, duration_s=0.3,
                                               adaptive=True, error_tol_N=1e-3)),
-        ("dynamic PI fixed 1 us", dict(params=REAL, controller=pi, reference=ref, duration_s=0.05, step_s=1e-6,
+        ("dynamic PI fixed 1 us", dict(params=REAL, controller=pi, reference=ref, duration_s=0.015, step_s=1e-6,
                                        coupling="dynamic")),
         ("reduced PI+DOB 100 us", dict(params=REAL, controller=pidob, reference=ref, duration_s=1.0, step_s=1e-4,
                                        coupling="stall_reduced")),

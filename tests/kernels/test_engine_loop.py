@@ -9,10 +9,14 @@ import numpy as np
 import pytest
 
 import tsmdob
+from tsmdob.kernels.loop import run_engine
 from tsmdob.kernels.play import current_local_error
+from tsmdob.kernels.trapezoid import run_segment_plant
 from tsmdob.params import Drive
+from tsmdob.plant import plant_model
 from tsmdob.robust import PhysicalUncertainty
 from tsmdob.sim import PI, PIDOB, paper_demo_reference, simulate, simulate_batch
+from tsmdob.sim.engine import prepare
 
 REAL = tsmdob.load_preset("lee2025-real")
 NOM = tsmdob.load_preset("lee2025-nominal")
@@ -102,3 +106,24 @@ def test_batches_of_every_family_equal_single_runs(kind, kw):
     for j, q in enumerate(plants):
         one = simulate(q, ctrl, REF, T, output_dt_s=1e-4, **kw)
         np.testing.assert_array_equal(b.channels["force"][j], one.force)
+
+
+@pytest.mark.parametrize("coupling,adaptive", [("stall", False), ("stall", True), ("dynamic", False)])
+def test_the_segment_plants_own_loop_is_the_engine_loop(coupling, adaptive):
+    """The segment plants run a written-out copy of the engine loop (numba's reference
+    counting made the shared loop 2.3x slower on them, benchmarks/engine_loop.py); the shared
+    loop with the segment family's hooks gives the same run, bit for bit."""
+    ctrl = PIDOB.from_params(NOM) if coupling == "stall" else PI.from_params(NOM)
+    prep = prepare(plant_model(REAL, coupling), ctrl, REF, 0.01, adaptive=adaptive)
+    kc = prep.kernel_controller
+    nc = kc.M1.shape[-1]
+    M1, M2 = kc.M1.reshape((-1, nc, nc)), kc.M2.reshape((-1, nc, 2))
+    out = []
+    for engine in (run_segment_plant, run_engine):
+        state, rec, diag = prep.initial_state(), prep.record_buffer(1), prep.diag_buffer()
+        status, done = engine(prep.kernel_plant, prep.phi, M1, M2, kc.C, kc.D, prep.inputs, state, prep.settings,
+                              prep.n_steps, prep.every, rec, 1, diag)
+        out.append((status, done, rec, diag, state))
+    assert out[0][0] == out[1][0] == 0 and out[0][1] == out[1][1] == prep.n_steps
+    for a, b in zip(out[0][2:], out[1][2:], strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -1,5 +1,5 @@
-"""Many plants at once: :func:`run_batch` runs the engine loop
-(:func:`~tsmdob.kernels.loop.run_engine`) for each, in parallel over plants, for every
+"""Many plants at once: :func:`run_batch` runs each plant's engine
+(:func:`~tsmdob.kernels.loop.run_plant`) in parallel over plants, for every
 plant family (the segment plants, the pull-pull pair, the reduced plant) and for fixed
 and adaptive steps alike."""
 
@@ -12,7 +12,7 @@ from numba import njit, prange
 from numba.extending import overload
 
 from .friction import FRICTION_LAWS
-from .loop import run_engine
+from .loop import run_plant
 from .pull_pull import PullPullPair
 from .registry import SPRINGS, kernel_type
 
@@ -87,7 +87,7 @@ def run_batch(proto, pars, phi, M1, M2, Cc, Dc, inputs, states, settings, n_step
     diag[b]. All plants share the input rows ``inputs``."""
     nb = pars.shape[0]
     for b in prange(nb):
-        st, done = run_engine(from_vector(proto, pars[b]), phi[b], M1[b], M2[b], Cc[b], Dc[b], inputs, states[b],
+        st, done = run_plant(from_vector(proto, pars[b]), phi[b], M1[b], M2[b], Cc[b], Dc[b], inputs, states[b],
                               settings[b], n_steps, record_every, rec[b], record_level, diag[b])
         status[b] = st
         steps_done[b] = done

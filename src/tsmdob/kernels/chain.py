@@ -43,43 +43,44 @@ def new_chain_work(q, v, z):
                      np.zeros(f), np.zeros(f))
 
 
-@njit(cache=True, error_model="numpy")
-def chain_accept(cw):
-    """The end state of a solved step becomes the start state (v_prev keeps the old v)."""
-    for j in range(cw.q.shape[0]):
-        cw.v_prev[j] = cw.v[j]
-        cw.z[j] = cw.z1[j]
-        cw.v[j] = cw.v1[j]
-        cw.q[j] = cw.q1[j]
+@njit(cache=True, inline="always", error_model="numpy")
+def chain_accept(q, v, z, q1, v1, z1, v_prev):
+    """The end state of a solved step (q1, v1, z1) becomes the start state (v_prev keeps
+    the old v). (Arrays, not a :class:`ChainWork`: see the architecture doc's kernel rules.)"""
+    for j in range(q.shape[0]):
+        v_prev[j] = v[j]
+        z[j] = z1[j]
+        v[j] = v1[j]
+        q[j] = q1[j]
 
 
-@njit(cache=True, error_model="numpy")
-def chain_reuse_end_forces(cw):
+@njit(cache=True, inline="always", error_model="numpy")
+def chain_reuse_end_forces(G0, T0, F0, kt0, G1, T1, F1, kt1):
     """The forces at the end of the last step as this step's start forces (the last
     residual was evaluated at exactly the accepted state)."""
-    for j in range(cw.q.shape[0]):
-        cw.G0[j] = cw.G1[j]
-        cw.T0[j] = cw.T1[j]
-        cw.F0[j] = cw.F1[j]
-        cw.kt0[j] = cw.kt1[j]
+    for j in range(G0.shape[0]):
+        G0[j] = G1[j]
+        T0[j] = T1[j]
+        F0[j] = F1[j]
+        kt0[j] = kt1[j]
 
 
-@njit(cache=True, error_model="numpy")
-def chain_predict(cw, x, off, h, h_prev, first, reverse):
+@njit(cache=True, inline="always", error_model="numpy")
+def chain_predict(v, v_prev, v_back, x, off, h, h_prev, first, reverse):
     """The Newton start for the chain's step displacements x[off + j] (x[off + f - 1 - j]
     with ``reverse``): h v_j on the first step, else the Adams-Bashforth extrapolation
     0.5 h (3 v_j - v_back_j), v_back taken so that it is linear across a change of step size."""
-    f = cw.q.shape[0]
+    f = v.shape[0]
     if h == h_prev:
         for j in range(f):
-            cw.v_back[j] = cw.v_prev[j]
+            v_back[j] = v_prev[j]
     else:
         ratio = h / h_prev
         for j in range(f):
-            cw.v_back[j] = cw.v[j] - (cw.v[j] - cw.v_prev[j]) * ratio
+            v_back[j] = v[j] - (v[j] - v_prev[j]) * ratio
     for j in range(f):
         g = off + (f - 1 - j if reverse else j)
-        x[g] = 0.5 * h * (3.0 * cw.v[j] - cw.v_back[j]) if not first else h * cw.v[j]
+        x[g] = 0.5 * h * (3.0 * v[j] - v_back[j]) if not first else h * v[j]
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -34,7 +34,8 @@ from .health import count_iterations, reset_diagnostics
 from .layout import DIAG, DRIVE_STATES, INP, NCOL_FIXED, REC, SEGMENT_BLOCKS_IN_STATE, STATUS, STEP
 from .variants import variant_hook
 
-__all__ = ["run_engine", "run_trapezoid", "LOOP_HOOKS", "record_signals", "record_segments"]
+__all__ = ["run_engine", "run_trapezoid", "run_plant", "run_plant_engine", "PLANT_ENGINES", "LOOP_HOOKS",
+           "record_signals", "record_segments"]
 
 _CREATE, _FORCE, _BEGIN, _RECORD, _ELECTRICS, _SOLVE, _ERROR, _ACCEPT, _STORE = ({} for _ in range(9))
 #: the family's workspace, loaded from ``state``: (system, phi, state, nc) -> ws
@@ -61,6 +62,12 @@ work_error = variant_hook("work_error", "system, ws, h_prev, h", _ERROR)
 work_accept = variant_hook("work_accept", "system, ws, diag, h", _ACCEPT)
 #: write the plant's part of the state back: (system, ws, state, nc)
 work_store = variant_hook("work_store", "system, ws, state, nc", _STORE)
+#: the engine a family runs (its kernel type -> an njit function with run_engine's
+#: signature): run_engine for the pull-pull pair and the reduced plant; the segment plants
+#: register their own written-out loop (:func:`tsmdob.kernels.trapezoid.run_segment_plant`)
+PLANT_ENGINES = {}
+run_plant = variant_hook("run_plant", "system, phi, M1s, M2s, Cc, Dc, inputs, state, settings, n_steps, record_every, "
+                         "rec, record_level, diag", PLANT_ENGINES)
 #: every hook a plant family implements, by name
 LOOP_HOOKS = {"work_create": _CREATE, "work_force": _FORCE, "work_begin": _BEGIN, "work_record": _RECORD,
               "work_electrics": _ELECTRICS, "work_solve": _SOLVE, "work_error": _ERROR, "work_accept": _ACCEPT,
@@ -95,15 +102,25 @@ def record_segments(rec, row, T, F, z, q, v, record_level):
 
 
 @njit(cache=True, error_model="numpy")
+def run_plant_engine(system, phi, M1s, M2s, Cc, Dc, inputs, state, settings, n_steps, record_every, rec,
+                     record_level, diag):
+    """The family's engine (:data:`PLANT_ENGINES`) with adaptive steps: :func:`run_engine`'s
+    signature and contract, callable from Python."""
+    return run_plant(system, phi, M1s, M2s, Cc, Dc, inputs, state, settings, n_steps, record_every, rec,
+                     record_level, diag)
+
+
+@njit(cache=True, error_model="numpy")
 def run_trapezoid(system, phi, M1, M2, Cc, Dc, inputs, state, settings, n_steps, record_every, rec, record_level,
                   diag):
-    """:func:`run_engine` with one step size, settings[STEP.h]; ``M1``, ``M2`` the controller's
-    matrices for it (settings[STEP.max_level] is ignored)."""
+    """The family's engine (:data:`PLANT_ENGINES`, e.g. :func:`run_engine`) with one step
+    size, settings[STEP.h]; ``M1``, ``M2`` the controller's matrices for it
+    (settings[STEP.max_level] is ignored)."""
     nc = M1.shape[0]
     fixed = settings.copy()
     fixed[STEP.max_level] = 0.0
-    return run_engine(system, phi, M1.reshape((1, nc, nc)), M2.reshape((1, nc, 2)), Cc, Dc, inputs, state, fixed,
-                      n_steps, record_every, rec, record_level, diag)
+    return run_plant(system, phi, M1.reshape((1, nc, nc)), M2.reshape((1, nc, 2)), Cc, Dc, inputs, state, fixed,
+                     n_steps, record_every, rec, record_level, diag)
 
 
 @njit(cache=True, error_model="numpy")
@@ -156,7 +173,7 @@ def loop_controller(system, M1s, M2s, Cc, Dc, xc, h0, max_level):
     return LoopController(M1s, M2s, Cc, Dc, gu, inv_a, xc, np.empty(xc.shape[0]))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def record_step(system, ws, rc, row, cur, inputs, idx, idx_last, h0, adaptive, due, t, r, y, u, dh):
     """Record the step start at base step idx (row ``row`` if ``due``) and, in an adaptive
     run, the record points the last step spanned; returns the next free row."""
@@ -175,7 +192,7 @@ def record_step(system, ws, rc, row, cur, inputs, idx, idx_last, h0, adaptive, d
     return row
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def attempt_step(system, ws, phi, ctl, inputs, settings, diag, idx, lv, r, ym, u, y, h_prev, have_prev):
     """The step from base step idx: the size h 2^lv, halved until it is accepted (its error
     estimate within settings[STEP.error_tol], or at the smallest size whatever its error)

@@ -38,7 +38,7 @@ from numba import njit
 
 from .health import step_health
 from .layout import REC, SEGMENT_BLOCKS_IN_STATE, SEGMENT_PARAMS, index
-from .loop import LOOP_HOOKS, record_segments, run_engine
+from .loop import LOOP_HOOKS, PLANT_ENGINES, record_segments, run_engine
 
 __all__ = ["PlayStallPlant", "run_play_chain", "play_profile", "current_local_error", "PS"]
 
@@ -252,3 +252,4 @@ PLAY_FAMILY = {"work_create": _create, "work_force": _force, "work_begin": _begi
                "work_store": _store}
 for _name, _table in LOOP_HOOKS.items():
     _table[PlayStallPlant] = PLAY_FAMILY[_name]
+PLANT_ENGINES[PlayStallPlant] = run_engine

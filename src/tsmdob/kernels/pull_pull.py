@@ -41,7 +41,7 @@ from .friction import friction_coefficient
 from .health import count_slack, step_health
 from .layout import REC, SEGMENT_BLOCKS_IN_STATE, index
 from .linalg import solve_tridiagonal2
-from .loop import LOOP_HOOKS, record_segments, run_engine
+from .loop import LOOP_HOOKS, PLANT_ENGINES, record_segments, run_engine
 from .newton import NEWTON_HOOKS, damped_newton, new_newton_work
 from .spring import spring_tension
 from .trapezoid import local_error
@@ -286,8 +286,8 @@ def _solve(system, ws, phi, h, h_prev, inv_a, gu, u_sum, y, first, ftol, it_cap)
     # Newton start: AB2 on the velocities (linear across a change of step size)
     om_b = s[PW.om_prev] if h == h_prev else om - (om - s[PW.om_prev]) * (h / h_prev)
     nw.x[fa] = h * om if first else 0.5 * h * (3.0 * om - om_b)
-    chain_predict(a, nw.x, 0, h, h_prev, first, True)
-    chain_predict(b, nw.x, fa + 1, h, h_prev, first, False)
+    chain_predict(a.v, a.v_prev, a.v_back, nw.x, 0, h, h_prev, first, True)
+    chain_predict(b.v, b.v_prev, b.v_back, nw.x, fa + 1, h, h_prev, first, False)
     converged, fresh, it = damped_newton(system, ws, phi, nw, ftol, it_cap)
     if converged and not fresh:  # the end state belongs to an earlier iterate
         pull_pull_residual(system, phi, ws)
@@ -309,8 +309,10 @@ def _accept(system, ws, diag, h):
     _gather(ws.a, ws.b, ws.tmp)
     count_slack(diag, ws.tmp.T_all, ws.tmp.kt_all, h)
     s[PW.om_prev] = s[PW.om]
-    chain_accept(ws.a)
-    chain_accept(ws.b)
+    a = ws.a
+    b = ws.b
+    chain_accept(a.q, a.v, a.z, a.q1, a.v1, a.z1, a.v_prev)
+    chain_accept(b.q, b.v, b.z, b.q1, b.v1, b.z1, b.v_prev)
     s[PW.th], s[PW.om] = s[PW.th] + dth, 2.0 * dth / h - s[PW.om]
     s[PW.i_a] = s[PW.i1]
     return s[PW.y1]
@@ -374,3 +376,4 @@ PULL_PULL_FAMILY = {"work_create": _create, "work_force": _force, "work_begin": 
                     "newton_scale": _newton_scale}
 for _name, _table in {**LOOP_HOOKS, **NEWTON_HOOKS}.items():
     _table[PullPullPair] = PULL_PULL_FAMILY[_name]
+PLANT_ENGINES[PullPullPair] = run_engine

@@ -27,6 +27,7 @@ arrays (:class:`~tsmdob.kernels.chain.ChainWork`), the Newton arrays and the sca
 
 from __future__ import annotations
 
+import math
 from collections import namedtuple
 
 import numpy as np
@@ -42,6 +43,7 @@ from .chain import (
     segment_jacobian,
     segment_step_state,
 )
+from .controller import controller_accept, controller_feedthrough, controller_outputs, controller_predict
 from .distal import (
     distal_accept,
     distal_force,
@@ -69,17 +71,15 @@ from .drives import (
     drive_unknowns,
 )
 from .friction import friction_coefficient
-from .health import count_slack, step_health
-from .layout import DRIVE_STATES, REC, SEGMENT_BLOCKS_IN_STATE, index
+from .health import count_iterations, count_slack, reset_diagnostics, step_health
+from .layout import DIAG, DRIVE_STATES, INP, REC, SEGMENT_BLOCKS_IN_STATE, STATUS, STEP, index
 from .linalg import solve_bordered
-from .loop import LOOP_HOOKS, record_segments, run_engine, run_trapezoid
+from .loop import LOOP_HOOKS, PLANT_ENGINES, record_segments, record_signals
 from .newton import NEWTON_HOOKS, damped_newton, new_newton_work
 
-__all__ = ["run_trapezoid", "run_adaptive", "register_segment_family", "SegmentWork", "SW", "local_error",
+__all__ = ["run_segment_plant", "run_adaptive", "register_segment_family", "SegmentWork", "SW", "local_error",
            "step_residual", "step_jacobian", "residual_norm"]
 
-#: the adaptive engine is the engine loop (kept under its earlier name)
-run_adaptive = run_engine
 
 #: The segment plant's scalars in its workspace: the drive's state (current i_a [A],
 #: shaft angle and speed th, om, om at the step before), the distal end's (thr, omr,
@@ -95,52 +95,50 @@ SegmentWork = namedtuple("SegmentWork", ("chain", "newton", "s"))
 
 
 @njit(cache=True, error_model="numpy")
-def step_residual(plant, phi, cw, nw, s):
-    """Residual of the trapezoidal step at the unknowns dq = nw.x into nw.res:
+def step_residual(plant, phi, dq, res, q, v, z, G0, q1, v1, z1, dz1, G1, T1, F1, kt1, s):
+    """Residual of the trapezoidal step at the unknowns dq into res (the chain's arrays of
+    :class:`~tsmdob.kernels.chain.ChainWork` passed one by one: a call per Newton iteration
+    that takes a named tuple of arrays costs numba a reference count per member, 3x the
+    engine's time):
     m (v1 - v)/h - (G0 + G1)/2 per segment, the drive's rows and the distal end's. The
     current is i(n+1) = ic + di_x dq[0] + gi F_ext(n+1) (the controller's feedthrough of
     the measured force). Fills the end-of-step state (q1, v1, z1 with dz1 = d c(n+1)/d dq,
     forces G1, T1, F1, tangent stiffness kt1) and, in ``s``, T_in(n+1) and the slopes
     the Jacobian needs."""
-    dq = nw.x
-    res = nw.res
-    f = cw.q.shape[0]
+    f = q.shape[0]
     off = drive_unknowns(plant)
     h = s[SW.h]
     inv_h = 1.0 / h
-    segment_step_state(plant, cw.q, cw.v, cw.z, dq, off, h, inv_h, cw.q1, cw.v1, cw.z1, cw.dz1)
+    segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1)
     thr1, omr1 = distal_accept(plant, dq, s[SW.thr], s[SW.omr], h)
     qd1, vd1 = distal_position(plant, thr1, omr1)
-    y1, dy_q, dy_th = distal_force(plant, cw.q1, thr1, omr1, h)
+    y1, dy_q, dy_th = distal_force(plant, q1, thr1, omr1, h)
     gi = s[SW.gi]
     di_x = s[SW.di_x]
     di_f = gi * (dy_q + dy_th)  # the last unknown is q_f (anchor) or the joint's angle
     i1 = s[SW.ic] + gi * y1 + di_x * dq[0]
-    T_in1, dTin_x, dTin_q1, dTin_f = drive_end_tension(plant, dq, cw.q1, i1, s[SW.th], di_x, di_f)
-    segment_forces_inline(plant, cw.q1, cw.v1, cw.z1, T_in1, phi, cw.G1, cw.T1, cw.F1, cw.kt1, qd1, vd1)
+    T_in1, dTin_x, dTin_q1, dTin_f = drive_end_tension(plant, dq, q1, i1, s[SW.th], di_x, di_f)
+    segment_forces_inline(plant, q1, v1, z1, T_in1, phi, G1, T1, F1, kt1, qd1, vd1)
     m_h = plant.m * inv_h
     for j in range(f):
-        res[off + j] = m_h * (cw.v1[j] - cw.v[j]) - 0.5 * (cw.G0[j] + cw.G1[j])
+        res[off + j] = m_h * (v1[j] - v[j]) - 0.5 * (G0[j] + G1[j])
     drive_residual(plant, dq, res, i1, T_in1, s[SW.om], s[SW.H0], h)
-    distal_residual(plant, dq, res, cw.T1[f - 1], y1, s[SW.thr], s[SW.omr], s[SW.H0r], h)
+    distal_residual(plant, dq, res, T1[f - 1], y1, s[SW.thr], s[SW.omr], s[SW.H0r], h)
     s[SW.T_in1], s[SW.dTin_x], s[SW.dTin_q1], s[SW.dTin_f] = T_in1, dTin_x, dTin_q1, dTin_f
     s[SW.di_f], s[SW.dF_th] = di_f, dy_th
 
 
 @njit(cache=True, error_model="numpy")
-def step_jacobian(plant, phi, cw, nw, s):
-    """d res / d dq at the last residual's state, as a tridiagonal (nw.lo, nw.di, nw.up) and
-    the corner kappa (returned) in row ``off``, column n-1."""
+def step_jacobian(plant, phi, lo, di, up, T1, z1, v1, dz1, kt1, s):
+    """d res / d dq at the last residual's state (its end-of-step arrays and ``s``), as a
+    tridiagonal (lo, di, up) and the corner kappa (returned) in row ``off``, column n-1."""
     off = drive_unknowns(plant)
-    f = cw.T1.shape[0]
+    f = T1.shape[0]
     h = s[SW.h]
-    lo = nw.lo
-    di = nw.di
-    up = nw.up
-    segment_jacobian(plant, h, phi, s[SW.T_in1], cw.T1, cw.z1, cw.v1, cw.dz1, cw.kt1, s[SW.dTin_q1], off, lo, di, up)
-    c_f = friction_coefficient(plant, cw.z1[f - 1], cw.v1[f - 1])
-    distal_jacobian(plant, lo, di, up, c_f, phi[f - 1], cw.kt1[f - 1], s[SW.dF_th], h)
-    c1 = friction_coefficient(plant, cw.z1[0], cw.v1[0])
+    segment_jacobian(plant, h, phi, s[SW.T_in1], T1, z1, v1, dz1, kt1, s[SW.dTin_q1], off, lo, di, up)
+    c_f = friction_coefficient(plant, z1[f - 1], v1[f - 1])
+    distal_jacobian(plant, lo, di, up, c_f, phi[f - 1], kt1[f - 1], s[SW.dF_th], h)
+    c1 = friction_coefficient(plant, z1[0], v1[0])
     return drive_jacobian(plant, phi[0], lo, di, up, c1, s[SW.di_x], s[SW.di_f], s[SW.dTin_x], s[SW.dTin_f], h)
 
 
@@ -177,6 +175,309 @@ def local_error(plant, v_prev, v, v1, h_prev, h):
     return worst
 
 
+@njit(cache=True, error_model="numpy")
+def segment_record_row(rec, row, t, r, y, u, dh, i_a, T_in, T_in_b, th, om, prox, dist, T0, F0, z, q, v,
+                       record_level):
+    """One recorded sample of :func:`run_segment_plant` into row ``row`` of ``rec``, by the
+    column names of :data:`~tsmdob.kernels.layout.REC`."""
+    record_signals(rec, row, t, r, y, u, dh)
+    rec[row, REC.current] = i_a
+    rec[row, REC.tension_in] = T_in
+    rec[row, REC.tension_in_b] = T_in_b
+    rec[row, REC.theta] = th
+    rec[row, REC.omega] = om
+    rec[row, REC.proximal_displacement] = prox
+    rec[row, REC.distal_displacement] = dist
+    record_segments(rec, row, T0, F0, z, q, v, record_level)
+
+
+@njit(cache=True, error_model="numpy")
+def run_segment_plant(plant, phi, M1s, M2s, Cc, Dc, inputs, state, settings, n_steps, record_every, rec, record_level,
+                 diag):
+    """The segment plants' own loop: :func:`tsmdob.kernels.loop.run_engine`'s algorithm
+    (the same steps, checks, records and results, bit for bit: the engine-loop tests
+    compare the two) written out for the segment chain with its arrays as local variables.
+    numba counts a reference on every array it takes out of a workspace tuple inside the
+    step loop (247 reference-count calls in run_engine's compiled loop against 38 here),
+    which made the shared loop 2.3x slower on this, the default engine
+    (``benchmarks/engine_loop.py``); until the workspace is laid out so that numba need
+    not count, the default engine keeps this loop.
+
+    Advance the run over ``n_steps`` base steps of settings[STEP.h] with steps of
+    h 2^l, l = 0 .. settings[STEP.max_level], chosen by the local error estimate
+    (:func:`local_error`, bounded by settings[STEP.error_tol] in N); ``M1s[l]``,
+    ``M2s[l]`` are the controller's trapezoidal matrices for the step h 2^l.
+
+    A step is rejected and retried at half the size when its error estimate exceeds the
+    tolerance, its Newton iteration fails (at l > 0 after 12 iterations), or an input
+    row is not linear across it (its midpoint row differs from the mean of its end rows
+    by more than the tolerance, in the inputs' own units: a step or a jump in r, the
+    voltage or the measured-force input); it is doubled after two steps below 1/16 of
+    the tolerance. ``inputs`` has one row per base step; rows of ``rec`` are written
+    every ``record_every`` base steps, linearly interpolated between the ends of a step
+    that spans them (the reference column is the input's own value). With max_level 0
+    every step is h and nothing is interpolated.
+    Returns (status, base steps done); status codes in ``layout.STATUS_MESSAGES``.
+    """
+    f = phi.shape[0]
+    nc = M1s.shape[1]
+    k = plant.k
+    L, R = plant.L, plant.R
+    h0, ftol, max_iter, t_lim = (settings[STEP.h], settings[STEP.force_tol], int(settings[STEP.max_iter]),
+                                 settings[STEP.tension_limit])
+    max_level = min(int(settings[STEP.max_level]), M1s.shape[0] - 1)
+    etol = settings[STEP.error_tol]
+    q = state[0:f].copy()
+    v = state[f:2 * f].copy()
+    z = state[2 * f:3 * f].copy()
+    xc = state[3 * f + DRIVE_STATES:3 * f + DRIVE_STATES + nc].copy()
+    i_a, th, om = state[3 * f], state[3 * f + 1], state[3 * f + 2]
+    joint_base = 3 * f + DRIVE_STATES + nc  # the distal end's state, if it has one
+    thr, omr = distal_load(plant, state, joint_base)
+    omr_prev = 0.0
+
+    off = drive_unknowns(plant)
+    nd = distal_unknowns(plant)
+    n = f + off + nd
+    G0 = np.empty(f)
+    G1 = np.empty(f)
+    T0 = np.empty(f)
+    T1 = np.empty(f)
+    F0 = np.empty(f)
+    F1 = np.empty(f)
+    kt0 = np.empty(f)
+    kt1 = np.empty(f)
+    z1 = np.empty(f)
+    dz1 = np.empty(f)
+    v1 = np.empty(f)
+    q1 = np.empty(f)
+    dq = np.empty(n)
+    dq_old = np.zeros(n)
+    v_prev = np.zeros(f)
+    v_back = np.zeros(f)  # v_prev as the predictor needs it for a step of another size
+    om_prev = 0.0
+    fresh = False
+    res = np.empty(n)
+    sc = np.zeros(N_SW)  # the step's scalars as step_residual and step_jacobian take them
+    lo = np.empty(n)
+    di = np.empty(n)
+    up = np.empty(n)
+    p_n = np.empty(n)
+    w = np.empty(n)
+    work = np.empty(n)
+    e_0 = np.zeros(n)
+    xpred = np.empty(nc)
+    # per level: the feedthrough from y(n+1) into u(n+1) and i(n+1), and 1 / (L/h + R/2)
+    gu_l = np.empty(max_level + 1)
+    inv_a_l = np.empty(max_level + 1)
+    for lv in range(max_level + 1):
+        gu_l[lv] = controller_feedthrough(M1s[lv], M2s[lv], Cc, Dc)
+        inv_a_l[lv] = 1.0 / (L / (h0 * 2.0**lv) + 0.5 * R)
+    adaptive = max_level > 0
+    width = rec.shape[1]
+    rows = np.empty((2, width))  # the record rows at the last two step ends (adaptive runs)
+
+    y = distal_force(plant, q, thr, omr, h0)[0]
+    ym = y + inputs[0, INP.measurement]  # what the controller sees
+    r = inputs[0, INP.reference]
+    u, dh = controller_outputs(Cc, Dc, xc, r, ym)
+    u += inputs[0, INP.voltage]
+
+    reset_diagnostics(diag)
+    row = 0
+    status = 0
+    idx = 0  # base steps done
+    idx_last = 0  # where the last step began
+    level = 0
+    calm = 0  # steps in a row far below the tolerance
+    h_prev = h0
+    have_prev = False
+    cur = 0
+    while True:
+        t = idx * h0
+        T_in = drive_tension(plant, q, i_a, th)
+        if fresh:
+            # the last Newton residual was evaluated at exactly this state: reuse its forces
+            G0, G1 = G1, G0
+            T0, T1 = T1, T0
+            F0, F1 = F1, F0
+            kt0, kt1 = kt1, kt0
+        else:
+            qd, vd = distal_position(plant, thr, omr)
+            segment_forces(plant, q, v, z, T_in, phi, G0, T0, F0, kt0, qd, vd)
+        status = step_health(diag, t, T_in, T0, i_a, y, u, t_lim)
+        if adaptive:
+            segment_record_row(rows, cur, t, r, y, u, dh, i_a, T_in, 0.0, th, om, drive_proximal(plant, q, th),
+                       -distal_position(plant, thr, omr)[0], T0, F0, z, q, v, record_level)
+            j_rec = (idx_last // record_every + 1) * record_every  # record points the last step spanned
+            while j_rec < idx and row < rec.shape[0]:
+                a = (j_rec - idx_last) / (idx - idx_last)
+                for c in range(width):
+                    rec[row, c] = (1.0 - a) * rows[1 - cur, c] + a * rows[cur, c]
+                rec[row, 0] = j_rec * h0
+                rec[row, 1] = inputs[j_rec, INP.reference]
+                row += 1
+                j_rec += record_every
+        if idx % record_every == 0 or status != 0:
+            if row < rec.shape[0]:
+                if adaptive:
+                    for c in range(width):
+                        rec[row, c] = rows[cur, c]
+                else:
+                    segment_record_row(rec, row, t, r, y, u, dh, i_a, T_in, 0.0, th, om, drive_proximal(plant, q, th),
+                               -distal_position(plant, thr, omr)[0], T0, F0, z, q, v, record_level)
+                row += 1
+        cur = 1 - cur
+        if status != 0:
+            diag[DIAG.failure_time_s] = t
+            break
+        if idx >= n_steps:
+            break
+
+        # ---- the step: the largest allowed size, halved until it is accepted -------
+        lv = level
+        while lv > 0 and (idx + (1 << lv) > n_steps):
+            lv -= 1
+        while True:
+            m = 1 << lv
+            if lv > 0:  # an input that is not linear across the step: take a smaller one
+                mid = idx + m // 2
+                jump = False
+                for c in range(inputs.shape[1]):
+                    if abs(inputs[mid, c] - 0.5 * (inputs[idx, c] + inputs[idx + m, c])) > etol:
+                        jump = True
+                if jump:
+                    lv -= 1
+                    diag[DIAG.steps_rejected] += 1
+                    continue
+            h = h0 * m
+            inv_h = 1.0 / h
+            M1 = M1s[lv]
+            M2 = M2s[lv]
+            gu = gu_l[lv]
+            inv_a = inv_a_l[lv]
+            gi = inv_a * 0.5 * gu  # from y(n+1) into i(n+1)
+            # ---- quantities at n that the step needs ---------------------------
+            r1 = inputs[idx + m, INP.reference]
+            m1 = inputs[idx + m, INP.measurement]
+            u0 = controller_predict(M1, M2, Cc, Dc, xc, r, r1, ym, xpred) + inputs[idx + m, INP.voltage] + gu * m1
+            ic, di_x, H0 = drive_begin(plant, v, i_a, om, T_in, inv_a, h, u + u0)
+            H0r = plant.rho_r * T0[f - 1] - plant.h_c * y - plant.B_r * omr  # the joint's torque (3), if any
+
+            # ---- Newton on the step displacements, from the extrapolated velocities --
+            first = not have_prev
+            if h == h_prev:
+                om_b, omr_b = om_prev, omr_prev
+                for j in range(f):
+                    v_back[j] = v_prev[j]
+            else:  # the previous velocities that make the hooks' 0.5 h (3 v - v_b) extrapolate linearly
+                ratio = h / h_prev
+                om_b = om - (om - om_prev) * ratio
+                omr_b = omr - (omr - omr_prev) * ratio
+                for j in range(f):
+                    v_back[j] = v[j] - (v[j] - v_prev[j]) * ratio
+            drive_predict(plant, dq, om, om_b, h, first)
+            distal_predict(plant, dq, omr, omr_b, h, first)
+            for j in range(f):
+                dq[off + j] = 0.5 * h * (3.0 * v[j] - v_back[j]) if not first else h * v[j]
+            sc[SW.h], sc[SW.ic], sc[SW.di_x], sc[SW.gi], sc[SW.H0], sc[SW.H0r] = h, ic, di_x, gi, H0, H0r
+            sc[SW.th], sc[SW.om], sc[SW.thr], sc[SW.omr] = th, om, thr, omr
+            it = 0
+            converged = False
+            fresh = False
+            norm_prev = np.inf
+            alpha = 1.0
+            it_cap = max_iter if lv == 0 else min(max_iter, 12)
+            while it < it_cap:
+                it += 1
+                step_residual(plant, phi, dq, res, q, v, z, G0, q1, v1, z1, dz1, G1, T1, F1, kt1, sc)
+                norm = residual_norm(plant, res)
+                if not math.isfinite(norm):
+                    break
+                if norm <= ftol:
+                    converged = True
+                    fresh = True
+                    break
+                if norm > norm_prev and alpha > 1.0 / 1024.0:
+                    # no decrease: back-track along the last Newton step
+                    alpha *= 0.5
+                    for j in range(n):
+                        dq[j] = dq_old[j] + alpha * p_n[j]
+                    continue
+                alpha = 1.0
+                norm_prev = norm
+                for j in range(n):
+                    dq_old[j] = dq[j]
+                kappa = step_jacobian(plant, phi, lo, di, up, T1, z1, v1, dz1, kt1, sc)
+                for j in range(n):
+                    res[j] = -res[j]
+                solve_bordered(lo, di, up, kappa, res, p_n, e_0, w, work)
+                big = 0.0
+                for j in range(n):
+                    dq[j] += p_n[j]
+                    scale = k * (distal_unknown_weight(plant) if j >= n - nd else drive_unknown_weight(plant, j))
+                    if abs(p_n[j]) * scale > big:
+                        big = abs(p_n[j]) * scale
+                if not math.isfinite(big):
+                    break
+                if big <= 1e-3 * ftol:
+                    converged = True  # the update is below what the residual can resolve
+                    break
+            count_iterations(diag, it)
+            if converged and not fresh:  # z1, v1, q1 belong to an earlier iterate: advance to the accepted dq
+                segment_step_state(plant, q, v, z, dq, off, h, inv_h, q1, v1, z1, dz1)
+            err = np.inf
+            if converged and adaptive and have_prev:
+                err = local_error(plant, v_prev, v, v1, h_prev, h)
+            if lv == 0 or (converged and err <= etol):  # accepted (at the smallest step, whatever its error)
+                calm = calm + 1 if err <= etol / 16.0 else 0
+                break
+            lv -= 1  # rejected: halve the step
+            calm = 0
+            fresh = False
+            diag[DIAG.steps_rejected] += 1
+        if not converged:
+            diag[DIAG.failure_time_s] = t
+            status = STATUS.newton
+            break
+        level = lv
+        if adaptive and calm >= 2 and level < max_level:
+            level += 1
+            calm = 0
+
+        # ---- accept the step --------------------------------------------------
+        om_prev = om
+        for j in range(f):
+            v_prev[j] = v[j]
+            z[j] = z1[j]
+            v[j] = v1[j]
+            q[j] = q1[j]
+        th, om = drive_accept(plant, dq, th, om, h)
+        omr_prev = omr
+        thr, omr = distal_accept(plant, dq, thr, omr, h)
+        y1 = distal_force(plant, q, thr, omr, h)[0]
+        i_a = ic + gi * y1 + di_x * dq[0]
+        ym = y1 + m1
+        controller_accept(M2, xpred, ym, xc)
+        r = r1
+        y = y1
+        u, dh = controller_outputs(Cc, Dc, xc, r, ym)
+        u += inputs[idx + m, INP.voltage]
+        count_slack(diag, T0, kt0, h)
+        diag[DIAG.steps] += 1
+        h_prev = h
+        have_prev = True
+        idx_last = idx
+        idx += m
+    state[0:f] = q
+    state[f:2 * f] = v
+    state[2 * f:3 * f] = z
+    state[3 * f], state[3 * f + 1], state[3 * f + 2] = i_a, th, om
+    state[3 * f + DRIVE_STATES:3 * f + DRIVE_STATES + nc] = xc
+    distal_store(plant, state, joint_base, thr, omr)
+    return status, idx
+
+
 # ---- the engine loop's hooks for a segment plant ------------------------------------
 @njit(cache=True, error_model="numpy")
 def _create(plant, phi, state, nc):
@@ -201,7 +502,7 @@ def _begin(plant, ws, phi, fresh, diag, t, y, u, t_lim):
     T_in = drive_tension(plant, cw.q, s[SW.i_a], s[SW.th])
     s[SW.T_in] = T_in
     if fresh:
-        chain_reuse_end_forces(cw)
+        chain_reuse_end_forces(cw.G0, cw.T0, cw.F0, cw.kt0, cw.G1, cw.T1, cw.F1, cw.kt1)
     else:
         qd, vd = distal_position(plant, s[SW.thr], s[SW.omr])
         segment_forces(plant, cw.q, cw.v, cw.z, T_in, phi, cw.G0, cw.T0, cw.F0, cw.kt0, qd, vd)
@@ -227,7 +528,7 @@ def _electrics(plant):
     return plant.L, plant.R
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _solve(plant, ws, phi, h, h_prev, inv_a, gu, u_sum, y, first, ftol, it_cap):
     cw = ws.chain
     nw = ws.newton
@@ -246,7 +547,7 @@ def _solve(plant, ws, phi, h, h_prev, inv_a, gu, u_sum, y, first, ftol, it_cap):
         omr_b = s[SW.omr] - (s[SW.omr] - s[SW.omr_prev]) * ratio
     drive_predict(plant, nw.x, s[SW.om], om_b, h, first)
     distal_predict(plant, nw.x, s[SW.omr], omr_b, h, first)
-    chain_predict(cw, nw.x, drive_unknowns(plant), h, h_prev, first, False)
+    chain_predict(cw.v, cw.v_prev, cw.v_back, nw.x, drive_unknowns(plant), h, h_prev, first, False)
     converged, fresh, it = damped_newton(plant, ws, phi, nw, ftol, it_cap)
     if converged and not fresh:  # z1, v1, q1 belong to an earlier iterate: advance to the accepted dq
         segment_step_state(plant, cw.q, cw.v, cw.z, nw.x, drive_unknowns(plant), h, 1.0 / h, cw.q1, cw.v1, cw.z1,
@@ -266,7 +567,7 @@ def _accept(plant, ws, diag, h):
     s = ws.s
     dq = ws.newton.x
     s[SW.om_prev] = s[SW.om]
-    chain_accept(cw)
+    chain_accept(cw.q, cw.v, cw.z, cw.q1, cw.v1, cw.z1, cw.v_prev)
     s[SW.th], s[SW.om] = drive_accept(plant, dq, s[SW.th], s[SW.om], h)
     s[SW.omr_prev] = s[SW.omr]
     s[SW.thr], s[SW.omr] = distal_accept(plant, dq, s[SW.thr], s[SW.omr], h)
@@ -292,14 +593,18 @@ def _store(plant, ws, state, nc):
 # ---- the damped Newton's hooks ---------------------------------------------------
 @njit(cache=True, inline="always", error_model="numpy")
 def _newton_residual(plant, ws, phi):
-    step_residual(plant, phi, ws.chain, ws.newton, ws.s)
-    return residual_norm(plant, ws.newton.res)
+    cw = ws.chain
+    nw = ws.newton
+    step_residual(plant, phi, nw.x, nw.res, cw.q, cw.v, cw.z, cw.G0, cw.q1, cw.v1, cw.z1, cw.dz1, cw.G1, cw.T1, cw.F1,
+                  cw.kt1, ws.s)
+    return residual_norm(plant, nw.res)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _newton_solve(plant, ws, phi):
     nw = ws.newton
-    kappa = step_jacobian(plant, phi, ws.chain, nw, ws.s)
+    cw = ws.chain
+    kappa = step_jacobian(plant, phi, nw.lo, nw.di, nw.up, cw.T1, cw.z1, cw.v1, cw.dz1, cw.kt1, ws.s)
     solve_bordered(nw.lo, nw.di, nw.up, kappa, nw.res, nw.p, nw.e, nw.w, nw.work)
 
 
@@ -322,3 +627,8 @@ def register_segment_family(cls):
     engine loop and the damped Newton."""
     for name, table in {**LOOP_HOOKS, **NEWTON_HOOKS}.items():
         table[cls] = SEGMENT_FAMILY[name]
+    PLANT_ENGINES[cls] = run_segment_plant
+
+
+#: the segment plants' engine under its earlier name
+run_adaptive = run_segment_plant

@@ -48,7 +48,7 @@ import numpy as np
 
 from ..kernels.batch import run_batch
 from ..kernels.layout import DRIVE_STATES, SEG, SEGMENT_BLOCKS_IN_STATE, SEGMENT_PARAMS
-from ..kernels.loop import run_engine, run_trapezoid
+from ..kernels.loop import run_plant_engine, run_trapezoid
 from ..kernels.registry import kernel_type as make_kernel_type
 from ..params.groups import TSMParams
 
@@ -192,8 +192,8 @@ class PlantModel(ABC):
     #: size) and the batch form every model shares (``kernels.batch.run_batch``)
     kernel: ClassVar = staticmethod(run_trapezoid)
     batch_kernel: ClassVar = staticmethod(run_batch)
-    #: the adaptive-step entry point (``kernels.loop.run_engine``) and its batch form
-    adaptive_kernel: ClassVar = staticmethod(run_engine)
+    #: the adaptive-step entry point (``kernels.loop.run_plant_engine``: the family's engine) and its batch form
+    adaptive_kernel: ClassVar = staticmethod(run_plant_engine)
     adaptive_batch_kernel: ClassVar = staticmethod(run_batch)
 
     def __init__(self, params: TSMParams):

@@ -256,8 +256,8 @@ def prepare(params, controller, reference, duration_s, *, coupling="stall", step
     max_level = 0
     if adaptive:
         if model.adaptive_kernel is None:
-            raise ValueError(f"adaptive: the plant model {model.name!r} has no adaptive engine (adaptive_kernel is None); "
-                             "use adaptive=False")
+            raise ValueError(f"adaptive: the plant model {model.name!r} has no adaptive engine "
+                             "(adaptive_kernel is None); use adaptive=False")
         error_tol_N = v.positive("error_tol_N", error_tol_N)
         max_step_s = DEFAULT_MAX_STEP_S if max_step_s is None else v.positive("max_step_s", max_step_s)
         if max_step_s < step_s:
