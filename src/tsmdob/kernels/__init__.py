@@ -30,7 +30,16 @@ invalidate_stale_cache()
 
 from .controller import LinearController  # noqa: E402
 from .drives import DYNAMIC_HOOKS, STALL_HOOKS, DynamicPlant, StallPlant  # noqa: E402
-from .friction import COULOMB, DAHL, FRICTION_LAWS, LUGRE, dahl_rate, dahl_step, dahl_update  # noqa: E402
+from .friction import (  # noqa: E402
+    COULOMB,
+    DAHL,
+    FRICTION_LAWS,
+    LUGRE,
+    dahl_rate,
+    dahl_step,
+    dahl_update,
+    register_friction_hooks,
+)
 from .layout import (  # noqa: E402
     COL,
     DIAG,
@@ -50,5 +59,6 @@ from .trapezoid import run_adaptive, run_trapezoid  # noqa: E402
 __all__ = ["engine_cache_is_warm",
            "run_trapezoid", "run_adaptive", "dahl_update", "dahl_step", "dahl_rate", "LinearController", "StallPlant",
            "DynamicPlant", "register_variant", "kernel_type", "HOOKS", "STALL_HOOKS", "DYNAMIC_HOOKS", "DRIVES", "DAHL",
-           "LUGRE", "COULOMB", "FRICTION_LAWS", "LINEAR", "TENSION_ONLY", "SPRINGS", "SEG", "SEGMENT_PARAMS",
+           "LUGRE", "COULOMB", "FRICTION_LAWS", "register_friction_hooks",
+           "LINEAR", "TENSION_ONLY", "SPRINGS", "SEG", "SEGMENT_PARAMS",
            "diag_size", "STEP", "INP", "DIAG", "COL", "NCOL_FIXED", "STATUS_MESSAGES", "record_width"]

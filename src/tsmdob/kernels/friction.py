@@ -11,8 +11,9 @@ A law is three hooks, dispatched on the plant's kernel type like the drive's
   derivative of the end-of-step coefficient c(z+, v1) with respect to dq;
 * ``friction_rate(plant, z, v) -> dz/dt`` for the explicit peer.
 
-:data:`DAHL`, :data:`LUGRE` and :data:`COULOMB` hold the implementations;
-:func:`~tsmdob.kernels.registry.register_variant` pairs a law with a drive.
+:data:`DAHL`, :data:`LUGRE` and :data:`COULOMB` hold the implementations, and
+:data:`FRICTION_LAWS` the hooks by the law's name (:func:`register_friction_hooks` adds
+one); :func:`~tsmdob.kernels.registry.register_variant` pairs a law with a drive.
 
 Dahl (the paper's law): z' = sigma (v - z |v| / mu_c), friction force F = z N with the
 segment's normal force N. It is rate-independent, dz/dq = sigma (1 - z sgn(dq)/mu_c),
@@ -235,5 +236,22 @@ def _no_rate(plant, z, v):
 COULOMB = {"friction_step": _coulomb_step_hook, "friction_rate": _no_rate,
            "friction_coefficient": _coulomb_coefficient_hook}
 
-#: the laws by name (``[friction] model``)
+#: the laws' hooks by name (``[friction] model``; the laws themselves, with their fields and
+#: numpy reference, are :data:`tsmdob.params.friction_laws.FRICTION_MODELS`)
 FRICTION_LAWS = {"dahl": DAHL, "lugre": LUGRE, "coulomb": COULOMB}
+
+
+def register_friction_hooks(name: str, hooks: dict) -> dict:
+    """Add the kernel hooks ``hooks`` (exactly the names of :data:`FRICTION_HOOKS`, njit
+    functions with ``inline="always"`` and ``error_model="numpy"``) of the friction law
+    ``name`` to :data:`FRICTION_LAWS`; the registry makes its kernel types when first asked
+    (:func:`tsmdob.kernels.kernel_type`). A name taken by other hooks raises."""
+    hooks = dict(hooks)
+    missing, unknown = sorted(set(FRICTION_HOOKS) - set(hooks)), sorted(set(hooks) - set(FRICTION_HOOKS))
+    if missing or unknown:
+        raise ValueError(f"the friction law {name!r} needs exactly the hooks {sorted(FRICTION_HOOKS)}; missing "
+                         f"{missing}, unknown {unknown}")
+    if name in FRICTION_LAWS and FRICTION_LAWS[name] != hooks:
+        raise ValueError(f"friction law {name!r} already has hooks (known laws: {', '.join(FRICTION_LAWS)})")
+    FRICTION_LAWS[name] = hooks
+    return hooks

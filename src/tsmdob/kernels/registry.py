@@ -47,25 +47,37 @@ def _camel(name: str) -> str:
     return "".join(part.capitalize() for part in name.split("_"))
 
 
+def _make_type(key: tuple) -> type:
+    """The kernel type of ``key`` = (drive, law, spring, distal end), made and registered
+    on first use (a law added after import gets its types here)."""
+    if key not in _TYPES:
+        drive, law, spring, end = key
+        name = f"{_camel(drive)}{_camel(law)}{_camel(spring)}{_camel(end)}Plant"
+        # module-level, so numba's cache finds the class again by its qualified name
+        _TYPES[key] = globals()[name] = namedtuple(name, SEGMENT_PARAMS)
+    if key not in _REGISTERED:
+        drive, law, spring, end = key
+        register_variant(_TYPES[key], DRIVES[drive], FRICTION_LAWS[law], SPRINGS[spring], DISTAL_ENDS[end])
+        _REGISTERED.add(key)
+    return _TYPES[key]
+
+
+_REGISTERED: set = set()
 for _drive in DRIVES:
     for _law in FRICTION_LAWS:
         for _spring in SPRINGS:
             for _end in DISTAL_ENDS:
-                _key = (_drive, _law, _spring, _end)
-                if _key not in _TYPES:
-                    _name = f"{_camel(_drive)}{_camel(_law)}{_camel(_spring)}{_camel(_end)}Plant"
-                    # module-level, so numba's cache finds the class again by its qualified name
-                    _TYPES[_key] = globals()[_name] = namedtuple(_name, SEGMENT_PARAMS)
-                register_variant(_TYPES[_key], DRIVES[_drive], FRICTION_LAWS[_law], SPRINGS[_spring],
-                                 DISTAL_ENDS[_end])
+                _make_type((_drive, _law, _spring, _end))
 
 
 def kernel_type(drive: str = "stall", friction: str = "dahl", spring: str = "linear", distal: str = "anchor") -> type:
     """The kernel type (named-tuple class) of a drive, a friction law, a spring law and a
-    distal end; ``("stall", "dahl", "linear", "anchor")`` is :class:`StallPlant`."""
-    key = (drive, friction, spring, distal)
-    if key not in _TYPES:
+    distal end; ``("stall", "dahl", "linear", "anchor")`` is :class:`StallPlant`. A friction
+    law whose hooks were added after import (``friction.register_friction_hooks``) gets
+    its kernel types here, on first use."""
+    known = drive in DRIVES and friction in FRICTION_LAWS and spring in SPRINGS and distal in DISTAL_ENDS
+    if not known:
         raise ValueError(f"no kernel type for drive {drive!r}, friction {friction!r}, spring {spring!r}, "
                          f"distal end {distal!r} (drives: {', '.join(DRIVES)}; friction: {', '.join(FRICTION_LAWS)}; "
                          f"springs: {', '.join(SPRINGS)}; distal ends: {', '.join(DISTAL_ENDS)})")
-    return _TYPES[key]
+    return _make_type((drive, friction, spring, distal))

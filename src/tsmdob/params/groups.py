@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from . import validate as v
+from .friction_laws import FRICTION_MODELS, friction_law
 
 __all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Environment", "Drive", "Controller",
            "TSMParams",
@@ -25,13 +26,6 @@ __all__ = ["Motor", "Tendon", "Arc", "SheathRoute", "Friction", "Link", "Environ
 MAX_MAGNITUDE = 1e30
 
 
-#: friction laws (``friction.model``) and the friction fields each one uses
-FRICTION_MODELS = {
-    "dahl": ("coulomb_coefficient", "dahl_stiffness_per_m"),
-    "lugre": ("coulomb_coefficient", "dahl_stiffness_per_m", "static_coefficient", "stribeck_velocity_m_per_s",
-              "microdamping_s_per_m", "viscous_coefficient_s_per_m"),
-    "coulomb": ("coulomb_coefficient", "viscous_coefficient_s_per_m", "regularization_velocity_m_per_s"),
-}
 #: what holds a pretensioned tendon at rest (``tendon.pretension_hold``)
 PRETENSION_HOLDS = ("motor_bias", "controller")
 
@@ -256,7 +250,9 @@ class Friction:
       ``viscous_coefficient_s_per_m`` sigma_2; steady sliding at v gives the coefficient
       mu_c + (mu_s - mu_c) exp(-(v/v_s)^2) + sigma_2 abs(v);
     * ``"coulomb"``, regularised: mu_c tanh(v / v_reg) + sigma_2 v with
-      ``regularization_velocity_m_per_s`` v_reg (``dahl_stiffness_per_m`` unused).
+      ``regularization_velocity_m_per_s`` v_reg (``dahl_stiffness_per_m`` unused);
+    * any law added later (:data:`tsmdob.params.friction_laws.FRICTION_MODELS`, the one
+      list of the laws, with the fields each one reads).
 
     A field the chosen law does not use must keep its default."""
 
@@ -283,12 +279,13 @@ class Friction:
         if self.mu_s < self.coulomb_coefficient:
             raise ValueError(f"friction.static_coefficient must be >= friction.coulomb_coefficient "
                              f"({self.coulomb_coefficient!r}), got {self.static_coefficient!r}")
-        used = FRICTION_MODELS[self.model]
+        used = friction_law(self.model).fields
         for f in fields(self):
             if f.name not in used and f.name != "model" and f.default is not dataclasses.MISSING \
                     and not is_default(self, f.name):
+                users = ", ".join(repr(m) for m, law in FRICTION_MODELS.items() if f.name in law.fields)
                 raise ValueError(f"friction.{f.name} is not used by friction.model = {self.model!r} (it is used "
-                                 f"by {', '.join(repr(m) for m, u in FRICTION_MODELS.items() if f.name in u)}); "
+                                 f"by {users}); "
                                  f"got {getattr(self, f.name)!r}, leave it out or change the model")
 
     @property

@@ -43,9 +43,10 @@ OPTIONAL_SECTIONS = {"environment": Environment, "drive": Drive, "tendon_b": Ten
 RENAMED = {"tendon.segment_mass_kg": "tendon.mass_kg, the whole tendon's mass (segment_mass_kg x segments)",
            "tendon.damping_Ns_per_m": "tendon.damping_Ns, the tendon's strain damping "
                                       "(damping_Ns_per_m x length_m / segments)"}
-#: optional fields written only when set (see :func:`params_to_dict`)
-LATER_FIELDS = frozenset({"slack", "pretension_hold", "model", "static_coefficient", "stribeck_velocity_m_per_s",
-                          "microdamping_s_per_m", "viscous_coefficient_s_per_m", "regularization_velocity_m_per_s",
+#: optional fields written only when set (see :func:`params_to_dict`): every optional
+#: friction field (the paper's Dahl law has none; each later law's parameters have defaults)
+LATER_FIELDS = frozenset({f.name for f in fields(Friction) if f.default is not MISSING} | {
+                          "slack", "pretension_hold",
                           "force_to_speed_proportional_gain_rad_per_Ns", "force_to_speed_integral_gain_rad_per_Ns2",
                           "speed_proportional_gain_Vs_per_rad", "speed_integral_gain_V_per_rad",
                           "speed_feedforward_rad_per_N"})

@@ -2,6 +2,7 @@
 (21)-(24) with the motor of (1)-(2) in its two couplings, the state layout, and a
 numpy right-hand side for reference runs under ``scipy.integrate.solve_ivp``."""
 
+from .friction import FRICTION_MODELS, FrictionLaw, friction_law, register_friction_law
 from .model import (
     PLANT_MODELS,
     DynamicSegmentPlant,
@@ -18,4 +19,5 @@ from .reduced import ReducedStallPlant
 
 __all__ = ["ReducedStallPlant", "PullPullStallPlant", "PullPullDynamicPlant",
            "PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant",
-           "StateLayout", "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np"]
+           "StateLayout", "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np",
+           "FrictionLaw", "FRICTION_MODELS", "friction_law", "register_friction_law"]

@@ -50,6 +50,7 @@ from ..kernels.batch import run_batch, run_batch_adaptive
 from ..kernels.layout import SEG, SEGMENT_PARAMS
 from ..kernels.registry import kernel_type as make_kernel_type
 from ..kernels.trapezoid import run_adaptive, run_trapezoid
+from ..params.friction_laws import friction_law
 from ..params.groups import TSMParams
 
 __all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
@@ -146,31 +147,15 @@ def segment_forces_np(q, v, z, T_in, phi, k, b, *, T0=0.0, tension_only=False, q
 
 def friction_coefficient_np(law: str, g: dict, z, v):
     """numpy reference of the kernels' ``friction_coefficient`` (law by name, parameters
-    ``g`` by the names of SEGMENT_PARAMS; equations in :mod:`tsmdob.kernels.friction`)."""
-    z, v = np.asarray(z, float), np.asarray(v, float)
-    if law == "dahl":
-        return z
-    if law == "coulomb":
-        return g["mu_c"] * np.tanh(v / g["v_reg"]) + g["sigma_2"] * v
-    gv = stribeck_np(g, v)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bristle = np.where(gv > 0, v - z * np.abs(v) / gv, 0.0)
-    return np.where(gv > 0, z + g["sigma_1"] * bristle, 0.0) + g["sigma_2"] * v
-
-
-def stribeck_np(g: dict, v):
-    """g(v) = mu_c + (mu_s - mu_c) exp(-(v/v_s)^2), the LuGre bound."""
-    return g["mu_c"] + (g["mu_s"] - g["mu_c"]) * np.exp(-(np.asarray(v, float) / g["v_s"]) ** 2)
+    ``g`` by the names of SEGMENT_PARAMS; the law's ``coefficient_np``,
+    :mod:`tsmdob.params.friction_laws`). An unknown law raises, naming the known ones."""
+    return friction_law(law).coefficient_np(g, z, v)
 
 
 def friction_rate_np(law: str, g: dict, z, v):
-    """numpy reference of the kernels' ``friction_rate``: dz/dt of the law's state."""
-    z, v = np.asarray(z, float), np.asarray(v, float)
-    if law == "coulomb":
-        return np.zeros_like(z)
-    bound = g["mu_c"] if law == "dahl" else stribeck_np(g, v)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(bound > 0, g["sigma"] * (v - z * np.abs(v) / bound), 0.0)
+    """numpy reference of the kernels' ``friction_rate``: dz/dt of the law's state (its
+    ``rate_np``). An unknown law raises, naming the known ones."""
+    return friction_law(law).rate_np(g, z, v)
 
 
 class PlantModel(ABC):

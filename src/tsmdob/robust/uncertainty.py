@@ -4,6 +4,7 @@ intervals, built from intervals of the physical parameters or given directly."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import control
@@ -11,6 +12,7 @@ import numpy as np
 
 from ..control.plant_tf import dynamic_model_polys  # re-exported: the model lives with the plant's transfer functions
 from ..params import validate as v
+from ..params.friction_laws import FRICTION_MODELS, friction_law
 from ..params.groups import TSMParams
 
 __all__ = ["Interval", "CoefficientUncertainty", "PhysicalUncertainty", "Assumption1",
@@ -171,18 +173,35 @@ PHYSICAL_PARAMETERS = {
     "inductance_H": ("motor", "inductance_H"),
     "resistance_ohm": ("motor", "resistance_ohm"),
 }
+class _PlantParameters(Mapping):
+    """The plant parameters a sweep may vary, name: (group, attribute): the pretension, then
+    every friction field some law lists in its ``sweep``
+    (:data:`tsmdob.params.friction_laws.FRICTION_MODELS`, read on each use, so a law added
+    later brings its own)."""
+
+    def _table(self) -> dict:
+        table = {"pretension_N": ("tendon", "pretension_N")}
+        for law in FRICTION_MODELS.values():
+            table.update({name: ("friction", name) for name in law.sweep if name not in table})
+        return table
+
+    def __getitem__(self, name):
+        return self._table()[name]
+
+    def __iter__(self):
+        return iter(self._table())
+
+    def __len__(self):
+        return len(self._table())
+
+    def __repr__(self):
+        return f"PLANT_PARAMETERS({self._table()!r})"
+
+
 #: Parameters of the segment plant that the first-order model does not see (the friction
 #: law's, the pretension). A sweep varies them when the plant and its nominal differ in
 #: them (write the other value in the scenario's ``[nominal]``); they may reach zero.
-PLANT_PARAMETERS = {
-    "pretension_N": ("tendon", "pretension_N"),
-    "dahl_stiffness_per_m": ("friction", "dahl_stiffness_per_m"),
-    "static_coefficient": ("friction", "static_coefficient"),
-    "stribeck_velocity_m_per_s": ("friction", "stribeck_velocity_m_per_s"),
-    "microdamping_s_per_m": ("friction", "microdamping_s_per_m"),
-    "viscous_coefficient_s_per_m": ("friction", "viscous_coefficient_s_per_m"),
-    "regularization_velocity_m_per_s": ("friction", "regularization_velocity_m_per_s"),
-}
+PLANT_PARAMETERS = _PlantParameters()
 # sign of d beta_0 / d parameter (beta_0 = eta n_g rho_r K_t exp(-mu l/r)/(rho_l h))
 _BETA_MONOTONE = {"efficiency": 1, "gear_ratio": 1, "torque_constant_Nm_per_A": 1,
                   "coulomb_coefficient": -1, "route_radius_m": 1, "motor_pulley_radius_m": -1,
@@ -203,10 +222,8 @@ def _value(p: TSMParams, name: str) -> float:
 def _varies(name: str, params) -> bool:
     """Whether the parameter sets differ in a plant parameter that the first one's
     friction law uses (mu_s only where some set gives it explicitly)."""
-    from ..params.groups import FRICTION_MODELS
-
     group, attr = PLANT_PARAMETERS[name]
-    if group == "friction" and attr not in FRICTION_MODELS[params[0].friction.model]:
+    if group == "friction" and attr not in friction_law(params[0].friction.model).fields:
         return False
     if name == "static_coefficient" and all(p.friction.static_coefficient is None for p in params):
         return False
