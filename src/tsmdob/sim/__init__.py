@@ -18,6 +18,7 @@ from ..control import (
 from .batch import BatchResult, simulate_batch
 from .disturbance import Disturbance, disturbance_from_dict
 from .engine import DEFAULT_OUTPUT_DT_S, DEFAULT_STEP_S
+from .options import Adaptive, FixedStep, Recording
 from .references import (
     Chirp,
     CsvReference,
@@ -38,4 +39,4 @@ __all__ = ["simulate", "simulate_batch", "Disturbance", "disturbance_from_dict",
            "DEFAULT_OUTPUT_DT_S", "SimulationResult", "SimulationError", "OpenLoop", "PI", "PIDOB", "PDOB",
            "controller_from_name", "as_state_space", "CONTROLLERS", "register_controller", "Reference", "Step", "Ramp",
            "Sine", "MultiSine", "Chirp", "PiecewiseLinear", "CsvReference", "Sum", "paper_demo_reference",
-           "reference_from_dict"]
+           "reference_from_dict", "FixedStep", "Adaptive", "Recording"]

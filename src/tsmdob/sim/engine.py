@@ -25,16 +25,14 @@ from ..params import validate as v
 from ..params.groups import TSMParams
 from ..plant.model import PlantModel, plant_model
 from .disturbance import Disturbance
+from .options import DEFAULT_ERROR_TOL_N, DEFAULT_STEP_S, engine_keywords, recording_keywords
 from .references import Reference, Step, paper_demo_reference
 from .result import SimulationError, SimulationResult
 
 __all__ = ["prepare", "run", "check_status", "to_result", "as_reference", "trapezoid_matrices", "PreparedRun",
            "RawRun", "DEFAULT_STEP_S", "DEFAULT_OUTPUT_DT_S", "DEFAULT_MAX_NEWTON_ITERATIONS"]
 
-#: Default engine step. Chosen from the convergence study in the tests and README:
-#: at 1 us the engine agrees with tight solve_ivp runs to about 0.3-0.4 % of the peak
-#: force on short windows (see README, "Numerical method").
-DEFAULT_STEP_S = 1e-6
+# DEFAULT_STEP_S and DEFAULT_ERROR_TOL_N live with the option objects (tsmdob.sim.options)
 #: Default spacing of recorded samples.
 DEFAULT_OUTPUT_DT_S = 5e-5
 #: Largest run the engine prepares (its input rows take 24 bytes a step) and the most rows
@@ -45,9 +43,7 @@ MAX_RECORDED_ROWS = 5_000_000
 DISTURBANCE_CHANNELS = {"input_disturbance": "V", "measurement": "N"}
 #: Newton iteration cap per step (the line search needs ~100 on rare steps at h = 100 us).
 DEFAULT_MAX_NEWTON_ITERATIONS = 200
-#: Adaptive stepping: the default local error tolerance per step (N, on every spring's
-#: tension) and the default largest step (s; the step sizes are step_s 2^l up to it).
-DEFAULT_ERROR_TOL_N = 1e-3
+#: Adaptive stepping: the default largest step (s; the step sizes are step_s 2^l up to it).
 DEFAULT_MAX_STEP_S = 5.12e-4
 
 
@@ -229,14 +225,21 @@ def check_memory(model, rows: float) -> None:
 def prepare(params, controller, reference, duration_s, *, coupling="stall", step_s=DEFAULT_STEP_S,
             output_dt_s=None, nominal=None, force_tol_N=1e-9, tension_limit_N=None,
             voltage=None, disturbance=None, inputs=None, adaptive=False, error_tol_N=DEFAULT_ERROR_TOL_N,
-            max_step_s=None) -> PreparedRun:
+            max_step_s=None, engine=None, recording=None) -> PreparedRun:
     """Validate the inputs and build the kernel arrays.
 
     ``params``: a TSMParams (with ``coupling`` naming the plant model) or a PlantModel;
     ``controller``: a registered name or any object of the controller contract;
     ``voltage``: optional array of one voltage per step (n_steps + 1) added at the plant
     input; ``adaptive``: choose the step between ``step_s`` and ``max_step_s`` (default
-    :data:`DEFAULT_MAX_STEP_S`) by the local error estimate, bounded by ``error_tol_N``."""
+    :data:`DEFAULT_MAX_STEP_S`) by the local error estimate, bounded by ``error_tol_N``.
+    ``engine``: instead of those four keywords, a :class:`~tsmdob.sim.options.FixedStep`
+    or :class:`~tsmdob.sim.options.Adaptive`; ``recording``: instead of ``output_dt_s``, a
+    :class:`~tsmdob.sim.options.Recording` (its ``every_s``; its level is
+    :func:`run`'s ``record_level``). An option object with a keyword it replaces raises."""
+    eng = engine_keywords(engine, step_s=step_s, adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
+    step_s, adaptive, error_tol_N, max_step_s = eng["step_s"], eng["adaptive"], eng["error_tol_N"], eng["max_step_s"]
+    output_dt_s, _ = recording_keywords(recording, output_dt_s)
     model = plant_model(params, coupling) if isinstance(params, TSMParams | PlantModel) else None
     if model is None:
         raise ValueError(f"params must be a TSMParams, got {type(params).__name__}")

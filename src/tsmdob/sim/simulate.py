@@ -14,6 +14,7 @@ from .engine import (
     prepare,
     simulate_prepared,
 )
+from .options import Adaptive, FixedStep, Recording, engine_keywords, recording_keywords
 from .result import SimulationResult
 
 __all__ = ["simulate", "DEFAULT_STEP_S", "DEFAULT_OUTPUT_DT_S"]
@@ -25,7 +26,8 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
              record_states: bool = False, error_estimate: bool = False,
              force_tol_N: float = 1e-9, tension_limit_N: float | None = None,
              disturbance=None, initial_state=None, check_full: bool = False, adaptive: bool = False,
-             error_tol_N: float = DEFAULT_ERROR_TOL_N, max_step_s: float | None = None) -> SimulationResult:
+             error_tol_N: float = DEFAULT_ERROR_TOL_N, max_step_s: float | None = None,
+             engine: FixedStep | Adaptive | None = None, recording: Recording | None = None) -> SimulationResult:
     """Simulate the motor-driven TSM of eqs. (1), (21)-(24) in closed loop.
 
     Parameters
@@ -95,6 +97,14 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
         The adaptive step's local error tolerance per step, N.
     max_step_s : float, optional
         The adaptive step's largest step, s (rounded down to ``step_s`` 2^l). Default 512 us.
+    engine : FixedStep or Adaptive, optional
+        The engine as one object (:mod:`tsmdob.sim.options`): ``FixedStep(step_s)`` or
+        ``Adaptive(step_s, error_tol_N, max_step_s)``, instead of the keywords ``step_s``,
+        ``adaptive``, ``error_tol_N`` and ``max_step_s`` (giving both raises).
+    recording : Recording, optional
+        What the run records as one object, ``Recording(every_s, level)``: instead of
+        ``output_dt_s`` and ``record_states`` (level 2 is ``record_states=True``; level 0
+        records the fixed channels only; giving both raises).
 
     Returns
     -------
@@ -121,11 +131,14 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     >>> res.time.shape
     (201,)
     """
+    eng = engine_keywords(engine, step_s=step_s, adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
+    step_s, adaptive, error_tol_N, max_step_s = eng["step_s"], eng["adaptive"], eng["error_tol_N"], eng["max_step_s"]
+    output_dt_s, record_level = recording_keywords(recording, output_dt_s, record_states)
     kw = dict(coupling=coupling, nominal=nominal, force_tol_N=force_tol_N, tension_limit_N=tension_limit_N,
               disturbance=disturbance, adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
     prep = prepare(params, controller, reference, duration_s, step_s=step_s, output_dt_s=output_dt_s, **kw)
     state = initial_state_for(prep, initial_state)
-    res = simulate_prepared(prep, 2 if record_states else 1, state=state, disturbance=disturbance)
+    res = simulate_prepared(prep, record_level, state=state, disturbance=disturbance)
     if check_full:
         res = _check_against_full(res, prep, params, controller, reference, duration_s, output_dt_s, kw)
     if not error_estimate:
