@@ -26,7 +26,8 @@ from tsmdob.plant.model import friction_coefficient_np, friction_rate_np
 from tsmdob.robust.uncertainty import PLANT_PARAMETERS, PhysicalUncertainty
 
 REAL = tsmdob.load_preset("lee2025-real")
-EXAMPLE = pathlib.Path(__file__).parents[2] / "docs" / "examples" / "add_a_friction_law.py"
+ROOT = pathlib.Path(__file__).parents[2]
+EXAMPLE = ROOT / "docs" / "examples" / "add_a_friction_law.py"
 
 
 @njit(inline="always", error_model="numpy")
@@ -154,3 +155,17 @@ def test_the_documented_friction_law_runs_in_the_engine_and_in_solve_ivp(tmp_pat
     # with mu_c > 0 the engine ran the new hooks, not Coulomb's tanh: the runs differ by
     # more than the engine's own error (the 5 N step's peak is about 5 N)
     assert apart > 5.0 * engine_vs_ivp * 5.0
+
+
+def _code_lines(text: str) -> list[str]:
+    """Non-blank lines without their comments, stripped."""
+    lines = (line.split("  # ")[0].strip() for line in text.splitlines())
+    return [line for line in lines if line and not line.startswith("#")]
+
+
+def test_the_architecture_doc_shows_the_example_as_it_is():
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    block = re.search(r"```python\n(@njit.*?register_friction_law\(.*?)```", doc, flags=re.S).group(1)
+    example = set(_code_lines(EXAMPLE.read_text()))
+    shown = _code_lines(block)
+    assert len(shown) >= 15 and [line for line in shown if line not in example] == []

@@ -56,8 +56,10 @@ import numpy as np
 from ..control.contract import capabilities_of
 from ..outputs import staged
 from ..params import validate as v
+from ..plant import plant_model
 from ..robust.certify import DESIGN_MODELS, Certificate
 from ..sim.chain_stability import chain_screen
+from ..sim.paths import reduced_coupling
 from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed
 from ..sweep.runner import scenario_and_options, sweep_spec
 from ..sweep.sampling import draw_samples, sample_plant
@@ -65,7 +67,8 @@ from ..sweep.summary import finite_stats
 from .gate import GATE_DEFAULTS, Verification, screen_plants, validate_gate, verification_plants, verify
 from .objectives import OBJECTIVES, WEIGHT_DEFAULTS, objective_values, pareto_front, parse_weights, weighted
 
-__all__ = ["Structure", "STRUCTURES", "DESIGN_DEFAULTS", "design", "DesignResult", "candidate_scenario",
+__all__ = ["Structure", "STRUCTURES", "DESIGN_DEFAULTS", "design", "DesignResult", "design_settings",
+           "SearchProblem", "Search", "GatePlants", "run_gate", "confirm", "verified_front", "candidate_scenario",
            "certify_scenario", "UNCERTIFIED", "PENALTY_PER_N",
            "format_design", "write_design", "design_figures", "constraint_checks"]
 
@@ -170,15 +173,300 @@ def peak_voltage(summ: dict) -> float:
 
 
 def _fast_coupling(scn) -> str:
-    if scn.coupling != "stall":
-        return scn.coupling
-    from ..plant import plant_model
-
+    """The plant the search scores on first: the reduced model that stands for the
+    scenario's (:func:`tsmdob.sim.paths.reduced_coupling`) where there is one and it takes
+    the scenario's parameters, else the scenario's own plant."""
     try:
-        plant_model(scn.params, "stall_reduced")
+        reduced = reduced_coupling(scn.coupling)
+        plant_model(scn.params, reduced)
     except ValueError:
-        return "stall"
-    return "stall_reduced"
+        return scn.coupling
+    return reduced
+
+
+#: the keyword arguments of :func:`design` that override ``[design]`` keys of the same name
+_OVERRIDES = ("objective", "model", "maxiter", "popsize", "local_maxfev", "screen_samples", "verify_samples",
+              "verify_step_s", "pareto")
+
+
+def design_settings(table: dict, overrides: dict, weights: str | None = None) -> tuple[dict, dict]:
+    """The validated ``[design]`` settings: :data:`DESIGN_DEFAULTS`, then ``table`` (the
+    scenario's ``[design]``), then the ``overrides`` that are not None; and the score's
+    weights by test (``weights`` as ``"tracking=1,disturbance=0.5"``). Errors name the
+    ``design.<key>``, its value and the rule."""
+    d = {**DESIGN_DEFAULTS, **table, **{k: val for k, val in overrides.items() if val is not None}}
+    d = validate_gate(d)
+    w = parse_weights(weights, d)
+    d.update({f"weight_{k}": x for k, x in w.items()})
+    d["pareto"] = v.flag("design.pareto", d["pareto"])
+    d["pareto_max"] = v.whole("design.pareto_max", d["pareto_max"], 1)
+    v.choice("design.objective", d["objective"], ("rms", "worst"))
+    v.choice("design.model", d["model"], DESIGN_MODELS)
+    for key in ("maxiter", "popsize", "local_maxfev", "screen_samples"):
+        d[key] = v.whole(f"design.{key}", d[key], 1)
+    for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "full_step_s",
+                "confirm_step_s"):
+        d[key] = v.positive(f"design.{key}", d[key], allow_inf=key.endswith("limit_V") or key.endswith("limit_A"))
+    return d, w
+
+
+@dataclass(frozen=True)
+class SearchProblem:
+    """What the search scores a candidate against, fixed before it starts: the scenario
+    and structure, the settings ``d`` and weights ``w``, the sweep spec of the search
+    plants, the three tests' settings, the search plants, the divergence screen's plants
+    (the scenario's plant and ``screen_samples`` more draws), the chain screen's plants,
+    the fast-path coupling, the tuned fields with their log10 bounds and the noise seed."""
+
+    scn: object
+    structure: str
+    d: dict
+    w: dict
+    spec: dict
+    settings: dict
+    plants: list
+    screen: list
+    chain_plants: list
+    fast: str
+    names: list
+    lo: np.ndarray
+    hi: np.ndarray
+    nseed: int
+
+    @classmethod
+    def build(cls, scn, opts: dict, compare_table: dict, structure: str, d: dict, w: dict, samples: int, seed: int,
+              margin) -> SearchProblem:
+        """Draw the plants and fix the bounds; refuses a structure that would tune a field
+        its controller does not declare tunable."""
+        base = candidate_scenario(scn, structure, {})
+        names = list(STRUCTURES[structure].bounds)
+        tunable = capabilities_of(base.controllers()[structure]).tunable  # the controller says what may be tuned
+        if set(names) - set(tunable):
+            raise ValueError(f"design.structure {structure!r} would tune {sorted(set(names) - set(tunable))}, "
+                             f"which its controller does not declare tunable (its tunable parameters: "
+                             f"{', '.join(tunable)})")
+        spec = sweep_spec(base, opts, samples, seed, margin=margin)
+        plants = [sample_plant(scn.params, vals) for _, vals, _ in draw_samples(spec, range(spec["samples"]))]
+        # the divergence screen: more draws from the same set, on which every new best must
+        # run the tracking test on the full plant without diverging (the first-order
+        # certificate does not see the chain's modes, which high gains can destabilise)
+        screen_spec = {**spec, "seed": spec["seed"] + 1, "samples": d["screen_samples"]}
+        screen = [scn.params, *(sample_plant(scn.params, vals) for _, vals, _ in
+                                draw_samples(screen_spec, range(d["screen_samples"])))]
+        bounds = dict(STRUCTURES[structure].bounds)
+        if _TAU in bounds:  # the engine must resolve the Q-filter: tau >= 4 steps of the search and the confirmation
+            t_min = 4.0 * max(d["design_step_s"], d["confirm_step_s"])
+            bounds[_TAU] = (max(bounds[_TAU][0], t_min), bounds[_TAU][1])
+        return cls(scn, structure, d, w, spec, compare_settings(compare_table, scn), plants, screen,
+                   [scn.params, *plants], _fast_coupling(scn), names, np.log10([bounds[n][0] for n in names]),
+                   np.log10([bounds[n][1] for n in names]), noise_seed(spec))
+
+    @property
+    def statistic(self) -> str:
+        """The statistic over the plants the objective reads: ``"median"`` or ``"worst"``."""
+        return "median" if self.d["objective"] == "rms" else "worst"
+
+    def describe(self) -> str:
+        """The line ``design`` prints before the search."""
+        d, scn = self.d, self.scn
+        return (f"design: {self.structure} on {len(self.plants)} plants of the uncertainty set (margin "
+                f"{self.spec['margin']}), objective {d['objective']} rms error, certificate on the {d['model']} "
+                f"model; search on the {self.fast} plant at {d['design_step_s']:g} s, re-scores of new bests and "
+                f"the divergence screen on the {scn.coupling} plant at {d['full_step_s']:g} s, confirmation on it "
+                f"at {d['confirm_step_s']:g} s")
+
+    def values_at(self, x) -> dict:
+        """The ``[controller]`` values at the search point x (log10 of each)."""
+        return {n: float(10.0 ** xi) for n, xi in zip(self.names, x, strict=True)}
+
+    def candidate(self, values: dict):
+        """The scenario with the structure's controller at ``values``."""
+        return candidate_scenario(self.scn, self.structure, values)
+
+    def start(self) -> np.ndarray:
+        """The search's first member: the scenario's own gains (clipped to the bounds), so
+        the design is never worse than them."""
+        ctl = self.scn.params.controller
+        return np.clip(np.log10([max(getattr(ctl, n), 10.0 ** self.lo[k]) for k, n in enumerate(self.names)]),
+                       self.lo, self.hi)
+
+    def evaluate(self, cand, coupling: str, step: float) -> tuple[float, dict]:
+        """(score, summary) of a candidate in the three tests on the search plants, on the
+        ``coupling`` plant at ``step``: the weighted objective plus the penalties
+        (:data:`UNCERTIFIED` if any run diverged)."""
+        d = self.d
+        ev = evaluate_controller(cand, cand.controllers()[self.structure], self.plants, self.settings,
+                                 engine={"coupling": coupling, "step_s": step}, noise_seed=self.nseed)
+        summ = _summary(ev)
+        if summ["diverged"]:
+            return UNCERTIFIED, summ
+        J = weighted(objective_values(summ, self.statistic), self.w)
+        J += PENALTY_PER_N * max(0.0, summ["disturbance.limit_cycle_amplitude_N.worst"] - d["limit_cycle_N"])
+        J += PENALTY_PER_N * max(0.0, peak_voltage(summ) / d["voltage_limit_V"] - 1.0)
+        J += PENALTY_PER_N * max(0.0, summ["tracking.peak_current_A.worst"] / d["current_limit_A"] - 1.0)
+        return J, summ
+
+    def screen_diverged(self, cand) -> int:
+        """How many of the divergence screen's plants diverge in the tracking test (full plant)."""
+        ev = evaluate_controller(cand, cand.controllers()[self.structure], self.screen, self.settings,
+                                 engine={"coupling": self.scn.coupling, "step_s": self.d["full_step_s"]},
+                                 noise_seed=self.nseed, tests=("tracking",))
+        return int(np.sum(ev["tracking"][0] != 0))
+
+    def chain(self, cand) -> dict | None:
+        """The chain screen of a candidate on the search plants (None when
+        ``chain_screen = "none"``): a gain that destabilises the tendon's modes is
+        rejected before any simulation (:mod:`tsmdob.sim.chain_stability`)."""
+        if self.d["chain_screen"] == "none":
+            return None
+        return chain_screen(self.chain_plants, cand.controllers()[self.structure], chain=self.d["chain_screen"],
+                            coupling=self.scn.coupling, operating_point_N=self.settings["hold_N"],
+                            nominal=cand.nominal, growth_limit_per_s=self.d["chain_growth_limit_per_s"])
+
+
+class Search:
+    """The search's record, kept on the object rather than in closures: every scored
+    candidate (:attr:`history`, in order), the scores by search point (:attr:`scores`)
+    and the best score confirmed on the full plant so far (:attr:`best_full`), which a
+    new best on the fast path must beat to be re-scored."""
+
+    def __init__(self, problem: SearchProblem, progress="stderr"):
+        self.problem = problem
+        self.progress = progress
+        self.history: list = []
+        self.scores: dict = {}
+        self.best_full = math.inf
+
+    def score(self, x) -> float:
+        """The score at search point x (see the module docstring, step 2); scored once per point."""
+        key = tuple(np.round(np.asarray(x, float), 12))
+        if key not in self.scores:
+            self.scores[key] = self._score(self.problem.values_at(x))
+        return self.scores[key]
+
+    def _score(self, vals: dict) -> float:
+        pb = self.problem
+        full = pb.scn.coupling
+        cand = pb.candidate(vals)
+        cert = certify_scenario(cand, pb.structure, pb.d["model"], pb.spec["margin"])
+        chain = pb.chain(cand) if cert.ok else None
+        J, summ, path, screened = UNCERTIFIED, {}, None, None
+        if cert.ok and (chain is None or chain["ok"]):
+            J, summ = pb.evaluate(cand, pb.fast, pb.d["design_step_s"])
+            path = pb.fast
+            if path != full and J < self.best_full:
+                # a new best on the fast path is scored again on the full plant: the reduced
+                # plant misses the chain's dynamics, which matter at high gains
+                J, summ = pb.evaluate(cand, full, pb.d["full_step_s"])
+                path = full
+            if path == full and J < self.best_full:
+                screened = pb.screen_diverged(cand)
+                if screened:
+                    J = UNCERTIFIED
+                else:
+                    self.best_full = J
+        self.history.append({"values": vals, "certified": cert.ok, "screen_diverged": screened, "score": J,
+                             "scored_on": path,
+                             "chain_growth_per_s": None if chain is None else chain["worst_growth_per_s"], **summ})
+        return J
+
+    def report_progress(self, xk, convergence=None):
+        """differential_evolution's callback: one progress line."""
+        best = min(h["score"] for h in self.history)
+        stream = sys.stderr if self.progress == "stderr" else self.progress  # looked up now, not at import
+        if stream is not None:
+            stream.write(f"  {len(self.history)} evaluations, best score {best:.5g}\n")
+            stream.flush()
+
+    def run(self, seed: int) -> tuple[dict, float]:
+        """Differential evolution (seeded, from :meth:`SearchProblem.start`), then
+        Nelder-Mead from its result: the best values (within the bounds) and their score."""
+        from scipy.optimize import differential_evolution, minimize
+
+        pb, d = self.problem, self.problem.d
+        de = differential_evolution(self.score, list(zip(pb.lo, pb.hi, strict=True)), seed=seed,
+                                    maxiter=d["maxiter"], popsize=d["popsize"], polish=False,
+                                    init="latinhypercube", tol=1e-3, callback=self.report_progress, x0=pb.start())
+        loc = minimize(self.score, de.x, method="Nelder-Mead",
+                       options={"maxfev": d["local_maxfev"], "xatol": 1e-3, "fatol": 1e-6})
+        x_best = loc.x if loc.fun <= de.fun else de.x
+        x_best = np.clip(x_best, pb.lo, pb.hi)  # the search's bounds hold for the local step too
+        return pb.values_at(x_best), self.score(x_best)
+
+    def score_of(self, vals: dict) -> float:
+        """The score the search gave ``vals`` (scored now if it never did)."""
+        J = next((h["score"] for h in self.history if h["values"] == vals), None)
+        return self.score(np.log10([vals[n] for n in self.problem.names])) if J is None else J
+
+
+@dataclass(frozen=True)
+class GatePlants:
+    """The verification gate's plants (drawn apart from the search), their sampled values,
+    its chain screen on the box's vertices, and the limits it checks."""
+
+    plants: list
+    values: list
+    chain: object
+    limits: dict
+
+    @classmethod
+    def build(cls, problem: SearchProblem) -> GatePlants:
+        """The gate's plants for ``problem`` (``verify_samples`` draws apart from the search)."""
+        scn, d = problem.scn, problem.d
+        vplants, vvalues = verification_plants(scn, problem.spec, d["verify_samples"])
+        vchain = screen_plants(scn, scn.uncertainty_set(problem.spec["margin"]), vplants)
+        return cls(vplants, vvalues, vchain, {k: d[k] for k in ("limit_cycle_N", "voltage_limit_V",
+                                                               "current_limit_A")})
+
+    def verify(self, problem: SearchProblem, vals: dict) -> Verification:
+        """The gate's verdict on the structure at ``vals``."""
+        return verify(problem.candidate(vals), problem.structure, self.plants, self.values, problem.settings,
+                      self.limits, problem.d, problem.nseed, _summary, self.chain)
+
+
+def run_gate(problem: SearchProblem, gate: GatePlants, best: dict, history: list, echo) -> tuple:
+    """The gate on the best candidates (:func:`gate_candidates`, best first): (values,
+    verification, rejected) of the first that passes, or of the best with its failing
+    verification when none does (then ``rejected`` holds the others)."""
+    rejected = []
+    for vals in gate_candidates(best, history, problem.d["gate_candidates"]):
+        echo(f"gate: verifying {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())} on {len(gate.plants)} "
+             f"plants (full {problem.scn.coupling} plant, step from {problem.d['verify_step_s']:g} s, converged "
+             f"by halving)")
+        ver = gate.verify(problem, vals)
+        echo(ver.message())
+        if ver.passed:
+            return vals, ver, rejected
+        rejected.append((vals, ver))
+    (vals, ver), rejected = rejected[0], rejected[1:]  # none passed: the best candidate, reported as failing
+    return vals, ver, rejected
+
+
+def confirm(problem: SearchProblem, tuned) -> dict:
+    """Table 4's PI (the scenario's gains) and the ``tuned`` scenario in the three tests on
+    the search plants, full plant at ``confirm_step_s``: their summaries by label."""
+    confirmation = {}
+    pi_base = candidate_scenario(problem.scn, "pi", {})
+    for label, sc, name in (("table4_pi", pi_base, "pi"), ("tuned", tuned, problem.structure)):
+        ev = evaluate_controller(sc, sc.controllers()[name], problem.plants, problem.settings,
+                                 engine={"coupling": sc.coupling, "step_s": problem.d["confirm_step_s"]},
+                                 noise_seed=problem.nseed)
+        confirmation[label] = _summary(ev)
+    return confirmation
+
+
+def verified_front(problem: SearchProblem, gate: GatePlants, history: list, echo) -> list:
+    """With ``pareto``, the search's Pareto front (:func:`pareto_designs`), each member
+    through the gate; else []."""
+    d = problem.d
+    front = pareto_designs(history, problem.scn.coupling, problem.statistic, d["pareto_max"]) if d["pareto"] else []
+    for member in front:
+        ver = gate.verify(problem, member["values"])
+        member.update(verified=ver.passed, verification=ver.short() if not ver.passed else "passed",
+                      **{f"verified_{k}": (x if ver.passed else math.nan) for k, x in
+                         (objective_values(ver.summary, problem.statistic).items() if ver.summary else {})})
+        echo(f"pareto: {', '.join(f'{k} = {x:.5g}' for k, x in member['values'].items())}: {ver.message(3)}")
+    return front
 
 
 def design(config=None, structure: str = "p_dob", *, objective: str | None = None, samples: int = 16,
@@ -207,31 +495,18 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     ``"tracking=1,disturbance=0.5"`` over the table's ``weight_*`` keys; tracking alone by
     default). With ``pareto`` the designs the search scored on the full plant that no other
     beats in tracking, disturbance and noise at once (at most ``pareto_max``, best tracking
-    first) also go through the gate, and ``pareto.csv`` and ``pareto.png`` are written."""
-    from scipy.optimize import differential_evolution, minimize
+    first) also go through the gate, and ``pareto.csv`` and ``pareto.png`` are written.
 
+    The steps, in order: :func:`design_settings`, :meth:`SearchProblem.build` (the
+    plants), :meth:`Search.run` (the search), :func:`run_gate` (the verification gate),
+    :func:`confirm` (Table 4's PI and the design on the full plant) and
+    :func:`verified_front` (the Pareto front)."""
     t_start = time.perf_counter()
     v.choice("design.structure", structure, tuple(STRUCTURES))
     scn, opts, tables = scenario_and_options(config, {"compare": COMPARE_DEFAULTS, "design": DESIGN_DEFAULTS})
-    d = dict(DESIGN_DEFAULTS)
-    d.update(tables["design"])
-    for key, val in (("objective", objective), ("model", model), ("maxiter", maxiter), ("popsize", popsize),
-                     ("local_maxfev", local_maxfev), ("screen_samples", screen_samples),
-                     ("verify_samples", verify_samples), ("verify_step_s", verify_step_s), ("pareto", pareto)):
-        if val is not None:
-            d[key] = val
-    d = validate_gate(d)
-    w = parse_weights(weights, d)
-    d.update({f"weight_{k}": x for k, x in w.items()})
-    d["pareto"] = v.flag("design.pareto", d["pareto"])
-    d["pareto_max"] = v.whole("design.pareto_max", d["pareto_max"], 1)
-    v.choice("design.objective", d["objective"], ("rms", "worst"))
-    v.choice("design.model", d["model"], DESIGN_MODELS)
-    for key in ("maxiter", "popsize", "local_maxfev", "screen_samples"):
-        d[key] = v.whole(f"design.{key}", d[key], 1)
-    for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "full_step_s",
-                "confirm_step_s"):
-        d[key] = v.positive(f"design.{key}", d[key], allow_inf=key.endswith("limit_V") or key.endswith("limit_A"))
+    overrides = dict(zip(_OVERRIDES, (objective, model, maxiter, popsize, local_maxfev, screen_samples,
+                                      verify_samples, verify_step_s, pareto), strict=True))
+    d, w = design_settings(tables["design"], overrides, weights)
     if out_dir is not None:  # checked before the work, written at its end (tsmdob.outputs)
         with staged(out_dir, option="out_dir", overwrite=overwrite, command="design") as out:
             res = design(config, structure, objective=objective, samples=samples, seed=seed, model=model,
@@ -240,167 +515,32 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                          keep_failing=keep_failing, weights=weights, pareto=pareto, echo=echo, progress=progress)
             write_design(res, out.path)
         return res
-    st = STRUCTURES[structure]
-    base = candidate_scenario(scn, structure, {})
-    spec = sweep_spec(base, opts, samples, seed, margin=margin)
-    settings = compare_settings(tables["compare"], scn)
-    plants = [sample_plant(scn.params, vals) for _, vals, _ in draw_samples(spec, range(spec["samples"]))]
-    # the divergence screen: more draws from the same set, on which every new best must
-    # run the tracking test on the full plant without diverging (the first-order
-    # certificate does not see the chain's modes, which high gains can destabilise)
-    screen_spec = {**spec, "seed": spec["seed"] + 1, "samples": d["screen_samples"]}
-    screen = [scn.params, *(sample_plant(scn.params, vals) for _, vals, _ in
-                            draw_samples(screen_spec, range(d["screen_samples"])))]
 
-    def screen_diverged(cand) -> int:
-        ev = evaluate_controller(cand, cand.controllers()[structure], screen, settings,
-                                 engine={"coupling": scn.coupling, "step_s": d["full_step_s"]}, noise_seed=nseed,
-                                 tests=("tracking",))
-        return int(np.sum(ev["tracking"][0] != 0))
-    fast = _fast_coupling(scn)
-    echo(f"design: {structure} on {len(plants)} plants of the uncertainty set (margin {spec['margin']}), "
-         f"objective {d['objective']} rms error, certificate on the {d['model']} model; search on the "
-         f"{fast} plant at {d['design_step_s']:g} s, re-scores of new bests and the divergence screen on the "
-         f"{scn.coupling} plant at {d['full_step_s']:g} s, confirmation on it at {d['confirm_step_s']:g} s")
-    names = list(st.bounds)
-    tunable = capabilities_of(base.controllers()[structure]).tunable  # the controller says what may be tuned
-    if set(names) - set(tunable):
-        raise ValueError(f"design.structure {structure!r} would tune {sorted(set(names) - set(tunable))}, which "
-                         f"its controller does not declare tunable (its tunable parameters: {', '.join(tunable)})")
-    bounds = dict(st.bounds)
-    if _TAU in bounds:  # the engine must resolve the Q-filter: tau >= 4 steps of the search and the confirmation
-        t_min = 4.0 * max(d["design_step_s"], d["confirm_step_s"])
-        bounds[_TAU] = (max(bounds[_TAU][0], t_min), bounds[_TAU][1])
-    lo = np.log10([bounds[n][0] for n in names])
-    hi = np.log10([bounds[n][1] for n in names])
-    history, cache = [], {}
-    nseed = noise_seed(spec)
-    chain_plants = [scn.params, *plants]
-
-    def values_at(x):
-        return {n: float(10.0 ** xi) for n, xi in zip(names, x, strict=True)}
-
-    def scored(cand, coupling, step):
-        ev = evaluate_controller(cand, cand.controllers()[structure], plants, settings,
-                                 engine={"coupling": coupling, "step_s": step}, noise_seed=nseed)
-        summ = _summary(ev)
-        if summ["diverged"]:
-            return UNCERTIFIED, summ
-        J = weighted(objective_values(summ, "median" if d["objective"] == "rms" else "worst"), w)
-        J += PENALTY_PER_N * max(0.0, summ["disturbance.limit_cycle_amplitude_N.worst"] - d["limit_cycle_N"])
-        J += PENALTY_PER_N * max(0.0, peak_voltage(summ) / d["voltage_limit_V"] - 1.0)
-        J += PENALTY_PER_N * max(0.0, summ["tracking.peak_current_A.worst"] / d["current_limit_A"] - 1.0)
-        return J, summ
-
-    best_checked = [math.inf]
-
-    def score(x):
-        key = tuple(np.round(np.asarray(x, float), 12))
-        if key in cache:
-            return cache[key]
-        vals = values_at(x)
-        cand = candidate_scenario(scn, structure, vals)
-        cert = certify_scenario(cand, structure, d["model"], spec["margin"])
-        J, summ, path = UNCERTIFIED, {}, None
-        screened, chain = None, None
-        if cert.ok and d["chain_screen"] != "none":
-            # the linear chain on the search plants: a gain that destabilises the tendon's
-            # modes is rejected before any simulation (tsmdob.sim.chain_stability)
-            chain = chain_screen(chain_plants, cand.controllers()[structure], chain=d["chain_screen"],
-                                 coupling=scn.coupling, operating_point_N=settings["hold_N"], nominal=cand.nominal,
-                                 growth_limit_per_s=d["chain_growth_limit_per_s"])
-        if cert.ok and (chain is None or chain["ok"]):
-            J, summ = scored(cand, fast, d["design_step_s"])
-            path = fast
-            if fast != scn.coupling and J < best_checked[0]:
-                # a new best on the fast path is scored again on the full plant: the reduced
-                # plant misses the chain's dynamics, which matter at high gains
-                J, summ = scored(cand, scn.coupling, d["full_step_s"])
-                path = scn.coupling
-            if path == scn.coupling and J < best_checked[0]:
-                screened = screen_diverged(cand)
-                if screened:
-                    J = UNCERTIFIED
-                else:
-                    best_checked[0] = J
-        cache[key] = J
-        history.append({"values": vals, "certified": cert.ok, "screen_diverged": screened, "score": J,
-                        "scored_on": path, "chain_growth_per_s": None if chain is None else chain["worst_growth_per_s"],
-                        **summ})
-        return J
-
-    def report_progress(xk, convergence=None):
-        best = min(h["score"] for h in history)
-        stream = sys.stderr if progress == "stderr" else progress  # looked up now, not at import
-        if stream is not None:
-            stream.write(f"  {len(history)} evaluations, best score {best:.5g}\n")
-            stream.flush()
-
-    # the scenario's own gains start the search, so the design is never worse than them
-    x0 = np.clip(np.log10([max(getattr(scn.params.controller, n), 10.0 ** lo[k]) for k, n in enumerate(names)]),
-                 lo, hi)
-    de = differential_evolution(score, list(zip(lo, hi, strict=True)), seed=seed, maxiter=d["maxiter"],
-                                popsize=d["popsize"], polish=False, init="latinhypercube", tol=1e-3,
-                                callback=report_progress, x0=x0)
-    loc = minimize(score, de.x, method="Nelder-Mead",
-                   options={"maxfev": d["local_maxfev"], "xatol": 1e-3, "fatol": 1e-6})
-    x_best = loc.x if loc.fun <= de.fun else de.x
-    # the search's bounds hold for the local step too
-    x_best = np.clip(x_best, lo, hi)
-    J_best = score(x_best)
+    problem = SearchProblem.build(scn, opts, tables["compare"], structure, d, w, samples, seed, margin)
+    echo(problem.describe())
+    search = Search(problem, progress)
+    best, J_best = search.run(seed)
     if J_best >= UNCERTIFIED:
         raise ValueError(f"design: no certified, non-diverging {structure} design was found within the bounds "
-                         f"{st.bounds} on the {d['model']} model; widen the search or choose another structure")
-    echo(f"search: best score {J_best:.5g} after {len(history)} evaluations")
-    limits = {k: d[k] for k in ("limit_cycle_N", "voltage_limit_V", "current_limit_A")}
-    vplants, vvalues = verification_plants(scn, spec, d["verify_samples"])
-    vchain = screen_plants(scn, scn.uncertainty_set(spec["margin"]), vplants)
-    rejected, verification = [], None
-    for vals in gate_candidates(values_at(x_best), history, d["gate_candidates"]):
-        echo(f"gate: verifying {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())} on {len(vplants)} "
-             f"plants (full {scn.coupling} plant, step from {d['verify_step_s']:g} s, converged by halving)")
-        ver = verify(candidate_scenario(scn, structure, vals), structure, vplants, vvalues, settings, limits, d,
-                     nseed, _summary, vchain)
-        echo(ver.message())
-        if ver.passed:
-            verification = ver
-            break
-        rejected.append((vals, ver))
-    if verification is None:  # none passed: the best candidate, reported as failing
-        vals, verification = rejected[0]
-        rejected = rejected[1:]
-    tuned = candidate_scenario(scn, structure, vals)
-    cert = certify_scenario(tuned, structure, d["model"], spec["margin"])
+                         f"{STRUCTURES[structure].bounds} on the {d['model']} model; widen the search or choose "
+                         f"another structure")
+    echo(f"search: best score {J_best:.5g} after {len(search.history)} evaluations")
+
+    gate = GatePlants.build(problem)
+    vals, verification, rejected = run_gate(problem, gate, best, search.history, echo)
+    tuned = problem.candidate(vals)
+    cert = certify_scenario(tuned, structure, d["model"], problem.spec["margin"])
     echo(f"{'best' if verification.passed else 'best (FAILED verification)'}: "
          f"{', '.join(f'{k} = {val:.5g}' for k, val in vals.items())}; certificate: {cert.message}")
-    # confirmation on the full plant: Table 4's PI (the scenario's gains) and the tuned design
-    confirmation = {}
-    pi_base = candidate_scenario(scn, "pi", {})
-    for label, sc, name in (("table4_pi", pi_base, "pi"), ("tuned", tuned, structure)):
-        ev = evaluate_controller(sc, sc.controllers()[name], plants, settings,
-                                 engine={"coupling": sc.coupling, "step_s": d["confirm_step_s"]}, noise_seed=nseed)
-        confirmation[label] = _summary(ev)
-    front = (pareto_designs(history, scn.coupling, "median" if d["objective"] == "rms" else "worst", d["pareto_max"])
-             if d["pareto"] else [])
-    if front:
-        for member in front:
-            ver = verify(candidate_scenario(scn, structure, member["values"]), structure, vplants, vvalues, settings,
-                         limits, d, nseed, _summary, vchain)
-            member.update(verified=ver.passed, verification=ver.short() if not ver.passed else "passed",
-                          **{f"verified_{k}": (x if ver.passed else math.nan) for k, x in
-                             (objective_values(ver.summary, "median" if d["objective"] == "rms" else "worst").items()
-                              if ver.summary else {})})
-            echo(f"pareto: {', '.join(f'{k} = {x:.5g}' for k, x in member['values'].items())}: {ver.message(3)}")
-    J_chosen = next((h["score"] for h in history if h["values"] == vals), None)
-    if J_chosen is None:  # a candidate the search did not score itself
-        J_chosen = score(np.log10([vals[n] for n in names]))
-    res = DesignResult(structure, vals, tuned, cert, J_chosen, confirmation, history,
-                       {**d, "samples": spec["samples"], "seed": seed, "margin": spec["margin"],
-                        "fast_coupling": fast, "confirm_coupling": scn.coupling, "compare": settings,
-                        "baseline_controller": scn.params.controller, "screen_plants": len(screen),
-                        "screen_diverged": screen_diverged(tuned), "keep_failing": bool(keep_failing)},
-                       time.perf_counter() - t_start, verification, rejected, front)
-    return res
+    confirmation = confirm(problem, tuned)
+    front = verified_front(problem, gate, search.history, echo)
+    J_chosen = search.score_of(vals)
+    settings = {**d, "samples": problem.spec["samples"], "seed": seed, "margin": problem.spec["margin"],
+                "fast_coupling": problem.fast, "confirm_coupling": scn.coupling, "compare": problem.settings,
+                "baseline_controller": scn.params.controller, "screen_plants": len(problem.screen),
+                "screen_diverged": problem.screen_diverged(tuned), "keep_failing": bool(keep_failing)}
+    return DesignResult(structure, vals, tuned, cert, J_chosen, confirmation, search.history, settings,
+                        time.perf_counter() - t_start, verification, rejected, front)
 
 
 def pareto_designs(history: list, coupling: str, statistic: str, n: int) -> list[dict]:
