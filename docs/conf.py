@@ -6,7 +6,7 @@ numpy-style docstrings, MyST for the Markdown pages, sphinx-gallery for the exam
 scripts (run during the build) and intersphinx, so that ``numpy.ndarray`` or
 ``control.TransferFunction`` in a signature links to those projects' pages.
 
-Build (also run by ``tests/test_docs.py``)::
+Build (also run by ``tests/docs/test_docs.py``)::
 
     python -m sphinx -W -b html docs site
 

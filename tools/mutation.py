@@ -2,11 +2,11 @@
 
     python tools/mutation.py capstan            # src/tsmdob/capstan.py
     python tools/mutation.py sim/metrics        # src/tsmdob/sim/metrics.py
-    python tools/mutation.py capstan --tests tests/test_capstan.py tests/test_params.py
+    python tools/mutation.py capstan --tests tests/capstan/test_capstan.py tests/params/test_params.py
     python tools/mutation.py capstan --record    # a fresh full run, its score into tools/mutation_scores.toml
     python tools/mutation.py capstan --no-run --record   # rescore the kept copy after listing equivalents
 
-The core modules (:data:`CORE_MODULES`) keep their recorded score: tests/test_mutation_scores.py,
+The core modules (:data:`CORE_MODULES`) keep their recorded score: tests/project/test_mutation_scores.py,
 in the fast tier and without mutmut, fails when one's code changed since its score was
 recorded (:func:`fingerprint`) or its score is below :data:`TARGET` without a ``reason``.
 
@@ -49,26 +49,26 @@ EQUIVALENTS = ROOT / "tools" / "mutation_equivalents.toml"
 SCORES = ROOT / "tools" / "mutation_scores.toml"
 
 #: the core modules of issue 29, whose scores tools/mutation_scores.toml records and
-#: tests/test_mutation_scores.py checks in the fast tier
+#: tests/project/test_mutation_scores.py checks in the fast tier
 CORE_MODULES = ("capstan", "control/qfilter", "control/loop", "robust/polynomials", "robust/theorem1",
                 "robust/certify", "params/validate", "sim/metrics")
 #: the share of the non-equivalent mutants a core module's tests must kill
 TARGET = 0.90
 
-#: the fast tests of tests/test_design.py that call robust.certify
+#: the fast tests of tests/design/test_design.py that call robust.certify
 CERTIFY_IN_DESIGN = [
-    "tests/test_design.py::test_pi_certificate_on_the_dynamic_model_agrees_with_python_control",
-    "tests/test_design.py::test_pi_certificate_on_the_first_order_box_is_the_closed_form",
-    "tests/test_design.py::test_dob_certificate_needs_q_of_the_plants_relative_degree",
+    "tests/design/test_design.py::test_pi_certificate_on_the_dynamic_model_agrees_with_python_control",
+    "tests/design/test_design.py::test_pi_certificate_on_the_first_order_box_is_the_closed_form",
+    "tests/design/test_design.py::test_dob_certificate_needs_q_of_the_plants_relative_degree",
 ]
 
 #: module (under src/tsmdob, without .py) -> the test files that cover it
 COVERING_TESTS = {
-    # stall_check and required_motor_torque are exercised by tests/test_params.py
-    "capstan": ["tests/test_capstan.py", "tests/test_capstan_closed_forms.py", "tests/test_capstan_edges.py",
-                "tests/test_params.py"],
+    # stall_check and required_motor_torque are exercised by tests/params/test_params.py
+    "capstan": ["tests/capstan/test_capstan.py", "tests/capstan/test_capstan_closed_forms.py", "tests/capstan/test_capstan_edges.py",
+                "tests/params/test_params.py"],
     "sim/metrics": ["tests/sim/test_metrics.py", "tests/sim/test_metrics_values.py"],
-    "params/validate": ["tests/test_params.py", "tests/test_validate.py"],
+    "params/validate": ["tests/params/test_params.py", "tests/params/test_validate.py"],
     # the Q-filter and PI closed forms; tests/control's cascade and sensor tests (the before
     # run's) reach QFilter too but take minutes per mutant and add no kill
     "control/qfilter": ["tests/control/test_qfilter_loop.py", "tests/robust/test_theorem1.py",
@@ -77,8 +77,8 @@ COVERING_TESTS = {
     "robust/certify": ["tests/robust/test_certify.py", *CERTIFY_IN_DESIGN],
     "robust/polynomials": ["tests/robust/test_polynomials.py", "tests/robust/test_polynomial_values.py"],
     "robust/theorem1": ["tests/robust/test_theorem1.py", "tests/robust/test_theorem1_values.py"],
-    "design/objectives": ["tests/test_design_objectives.py::test_pareto_front_is_the_brute_force_front",
-                          "tests/test_design_objectives.py::test_weights_by_name_and_the_default_score_is_the_tracking_error"],
+    "design/objectives": ["tests/design/test_design_objectives.py::test_pareto_front_is_the_brute_force_front",
+                          "tests/design/test_design_objectives.py::test_weights_by_name_and_the_default_score_is_the_tracking_error"],
 }
 
 
@@ -134,7 +134,7 @@ SCORES_HEADER = """\
 # score = killed / (mutants - equivalent), the equivalent mutants being those listed in
 # tools/mutation_equivalents.toml; `before` is the score before issue 29's tests.
 # fingerprint: the module's code (docstrings and comments left out) the score was measured
-# on; tests/test_mutation_scores.py fails when it no longer matches, or a score is below
+# on; tests/project/test_mutation_scores.py fails when it no longer matches, or a score is below
 # the target without a stated `reason`.
 """
 

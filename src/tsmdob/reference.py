@@ -6,7 +6,7 @@ Each table's keys are taken from what its reader accepts: the dataclass a table 
 sets the readers check (``[simulation]``, ``[pil]``, ``[analysis]``) and the default
 tables of the commands (``[sweep]``, ``[compare]``, ``[design]``). Defaults are those
 objects' own; the meaning of a key is its source comment or its docstring entry, and its
-unit is in its name (SI: ``_s``, ``_N``, ``_V``, ``_m``, ...). ``tests/test_reference.py``
+unit is in its name (SI: ``_s``, ``_N``, ``_V``, ``_m``, ...). ``tests/reference/test_reference.py``
 checks that every key listed here is accepted and that a key not listed is refused.
 """
 

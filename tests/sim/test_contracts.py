@@ -25,7 +25,7 @@ from tsmdob.sim.sampled import SampledSettings, simulate_sampled
 
 REAL = tsmdob.load_preset("lee2025-real")
 NOM = tsmdob.load_preset("lee2025-nominal")
-EXAMPLE = pathlib.Path(__file__).parents[1] / "docs" / "examples" / "add_a_plant_variant.py"
+EXAMPLE = pathlib.Path(__file__).parents[2] / "docs" / "examples" / "add_a_plant_variant.py"
 
 
 @pytest.mark.slow

@@ -251,7 +251,7 @@ def test_the_dynamic_coupling_example_is_a_valid_design_scenario():
     from tsmdob.sweep.compare import COMPARE_DEFAULTS
     from tsmdob.sweep.runner import scenario_and_options
 
-    path = Path(__file__).parents[1] / "docs" / "examples" / "dynamic_coupling_design.toml"
+    path = Path(__file__).parents[2] / "docs" / "examples" / "dynamic_coupling_design.toml"
     s, _, tables = scenario_and_options(path, {"design": DESIGN_DEFAULTS, "compare": COMPARE_DEFAULTS})
     assert s.coupling == "dynamic" and s.nominal_model == "dynamic" and s.q_relative_degree == 3
     assert tables["design"]["model"] == "dynamic"
@@ -263,7 +263,7 @@ def test_the_shipped_designs_reload_with_their_certificate(name):
     import re
     from pathlib import Path
 
-    folder = Path(__file__).parents[1] / "docs" / "designs" / name
+    folder = Path(__file__).parents[2] / "docs" / "designs" / name
     s = load_scenario(folder / "tuned.toml")
     model = re.search(r"certificate \((\w+) model", (folder / "report.md").read_text()).group(1)
     structure = s.controller_names[0]

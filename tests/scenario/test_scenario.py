@@ -1,4 +1,4 @@
-"""tsmdob reproduce and tsmdob simulate from the command line."""
+"""tsmdob reproduce and tsmdob simulate from the command line; a misspelt table is refused even with a preset plant."""
 
 import json
 
@@ -86,3 +86,10 @@ def test_params_only_file_is_a_scenario_with_defaults(tmp_path):
     path.write_text(dumps_toml(params_to_dict(tsmdob.load_preset("lee2025-nominal"))))
     s = load_scenario(path)
     assert s.controller == "compare" and s.duration_s == 1.0
+
+
+def test_a_misspelt_table_is_refused_with_a_preset_plant(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('[simulation]\nplant = "lee2025-real"\n[refrence]\nkind = "step"\namplitude = 1.0\n')
+    with pytest.raises(ConfigError, match=r"unknown table \[refrence\]"):
+        load_scenario(path)

@@ -7,7 +7,7 @@ import pytest
 
 from tsmdob.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SWEEP_CFG = ('[simulation]\nplant = "lee2025-real"\nnominal = "lee2025-nominal"\nduration_s = 0.002\n'
              '[reference]\nkind = "step"\namplitude = 5.0\n[sweep]\nchunk_size = 1\n')
 

@@ -95,7 +95,7 @@ def test_version_and_help_tell_a_newcomer_what_this_is(capsys):
 def test_packaging_files_exist():
     import pathlib
 
-    root = pathlib.Path(__file__).parents[1]
+    root = pathlib.Path(__file__).parents[2]
     for name in ("LICENSE", "CITATION.cff", "CHANGELOG.md", "src/tsmdob/py.typed"):
         assert (root / name).is_file(), name
     assert "tsmdob-reproduce/" in (root / "README.md").read_text()

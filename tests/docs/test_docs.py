@@ -11,7 +11,7 @@ from urllib.parse import unquote, urldefrag
 
 import pytest
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 #: a Sphinx role left as text: what mkdocstrings showed on about 250 places (issue 28)
 RAW_ROLE = re.compile(r":(?:mod|func|class|meth|data|attr|obj|exc):`")
 

@@ -18,7 +18,7 @@ from tsmdob.control.contract import Capabilities
 from tsmdob.scenario.config import load_scenario
 from tsmdob.sim.sampled import simulate_sampled
 
-RIG = Path(__file__).resolve().parents[1] / "docs" / "examples" / "rig_cascade.toml"
+RIG = Path(__file__).resolve().parents[2] / "docs" / "examples" / "rig_cascade.toml"
 DURATION_S = 0.25  # the ramp to 5 N, the hold and the start of the sine
 
 DRIVER = r"""#include <stdio.h>

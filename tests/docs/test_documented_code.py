@@ -25,7 +25,7 @@ import pytest
 
 from tsmdob.cli import build_parser
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 PAGES = [ROOT / "README.md", ROOT / "docs" / "index.md", *sorted((ROOT / "docs" / "tutorials").glob("*.md"))]
 FENCE = re.compile(r"^```(\w+)\n(.*?)^```", flags=re.S | re.M)
 #: page -> commands (argv of tsmdob.cli.main) that make the files its python blocks read

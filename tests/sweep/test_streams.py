@@ -1,7 +1,7 @@
 """Progress output goes to the process's stderr at the time it is written: a default bound
 at import kept the stream of whichever test first imported the module (a capture closed
 after that test), and a later sweep failed with 'I/O operation on closed file' when
-tests/test_cli.py ran before tests/test_issue28.py."""
+tests/cli/test_cli.py ran before tests/cli/test_outputs_and_options.py."""
 
 import io
 import sys

@@ -73,7 +73,7 @@ def exportable_controllers():
             and capabilities_of(s.replace_controller(n).controllers()[n]).exportable]
 
 
-RIG = Path(__file__).resolve().parents[1] / "docs" / "examples" / "rig_cascade.toml"
+RIG = Path(__file__).resolve().parents[2] / "docs" / "examples" / "rig_cascade.toml"
 
 
 def test_every_exportable_controller_runs_on_the_target(scenario):

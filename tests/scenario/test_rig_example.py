@@ -11,7 +11,7 @@ import pytest
 from tsmdob.scenario import load_scenario
 from tsmdob.scenario.runner import run_controllers
 
-EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "rig_cascade.toml"
+EXAMPLE = Path(__file__).parents[2] / "docs" / "examples" / "rig_cascade.toml"
 
 
 def test_the_rig_scenario_runs_the_cascade_with_its_encoder():

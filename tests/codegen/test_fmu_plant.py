@@ -206,7 +206,7 @@ def test_the_controller_and_plant_fmus_in_closed_loop_match_tsmdobs_sampled_loop
     import sys
     from pathlib import Path
 
-    docs = Path(__file__).resolve().parents[1] / "docs"
+    docs = Path(__file__).resolve().parents[2] / "docs"
     sys.path.insert(0, str(docs))
     try:
         from make_fmu_closed_loop import closed_loop
