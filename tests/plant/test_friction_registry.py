@@ -4,6 +4,7 @@ parameters all read :data:`tsmdob.params.friction_laws.FRICTION_MODELS`; an unkn
 is an error naming the known ones; docs/examples/add_a_friction_law.py adds a law from
 outside and is run here."""
 
+import contextlib
 import dataclasses
 import os
 import pathlib
@@ -56,15 +57,24 @@ def _zero_rate(g, z, v):
     return np.zeros_like(np.asarray(z, float))
 
 
-@pytest.fixture
-def toy_law():
-    """A viscous-only law ("toy_viscous", c = sigma_2 v) registered for one test and taken
-    out of both registries after it."""
+@contextlib.contextmanager
+def _toy_registered():
+    """A viscous-only law ("toy_viscous", c = sigma_2 v) registered inside the block and
+    taken out of both registries after it."""
     law = FrictionLaw("toy_viscous", ("coulomb_coefficient", "viscous_coefficient_s_per_m"), _viscous_np,
                       _zero_rate, sweep=("viscous_coefficient_s_per_m",))
-    yield register_friction_law(law, TOY_HOOKS)
-    laws.FRICTION_MODELS.pop("toy_viscous")
-    kfriction.FRICTION_LAWS.pop("toy_viscous")
+    try:
+        yield register_friction_law(law, TOY_HOOKS)
+    finally:
+        laws.FRICTION_MODELS.pop("toy_viscous")
+        kfriction.FRICTION_LAWS.pop("toy_viscous")
+
+
+@pytest.fixture
+def toy_law():
+    """:func:`_toy_registered` for one test."""
+    with _toy_registered() as law:
+        yield law
 
 
 def test_the_built_in_laws_are_one_list_with_hooks_for_each():
@@ -133,9 +143,19 @@ def test_a_registered_law_reaches_every_layer_without_other_edits(toy_law):
     assert "dahl_stiffness_per_m" not in box.intervals  # not a field of this law
 
 
-def test_the_toy_law_is_removed_after_its_test():
-    # the fixture takes it out of both registries again (this runs after the test above)
-    assert "toy_viscous" not in laws.FRICTION_MODELS and "toy_viscous" not in kfriction.FRICTION_LAWS
+def test_the_registry_is_the_one_list_a_law_taken_out_is_unknown_everywhere():
+    with _toy_registered():
+        Friction(0.1, 1e4, model="toy_viscous")
+        kernel_type("stall", "toy_viscous")
+        with pytest.raises(ValueError, match=r"\(it is used by 'lugre', 'coulomb', 'toy_viscous'\)"):
+            Friction(0.1, 1e4, model="dahl", viscous_coefficient_s_per_m=0.5)
+    with pytest.raises(ValueError, match=r"\(it is used by 'lugre', 'coulomb'\); got 0.5"):
+        Friction(0.1, 1e4, model="dahl", viscous_coefficient_s_per_m=0.5)
+    with pytest.raises(ValueError, match="friction.model must be one of 'dahl', 'lugre', 'coulomb', got 'toy_viscous'"):
+        Friction(0.1, 1e4, model="toy_viscous")
+    with pytest.raises(ValueError, match="friction 'toy_viscous'"):
+        kernel_type("stall", "toy_viscous")
+    check_friction_laws()
 
 
 @pytest.mark.slow
