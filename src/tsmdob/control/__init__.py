@@ -21,6 +21,7 @@ from .dob import (
     pi_controller_ss,
 )
 from .feedforward import CapstanFeedforward, HysteresisInverse, branch_state
+from .lqg import LQGServo
 from .plant_tf import (
     FirstOrderCoefficients,
     compliance_aware_coefficients,
@@ -49,4 +50,5 @@ __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_pl
            "branch_state", "CONTROLLERS", "ControllerEntry", "register_controller", "controller_label",
            "controller_from_name", "resolve_controller", "as_state_space",
            "SampledSettings", "DiscreteController", "METHODS", "discretise", "sampled_controller",
-           "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of"]
+           "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of",
+           "LQGServo"]

@@ -34,6 +34,7 @@ from .contract import Capabilities, LoopParts
 from .discrete import discretise, dob_blocks
 from .dob import ControllerSS, dob_controller, dob_equivalent, open_loop_controller, pi_controller_ss
 from .feedforward import CapstanFeedforward, HysteresisInverse
+from .lqg import LQGServo
 from .plant_tf import compliance_aware_coefficients, dynamic_model_polys, first_order_coefficients
 from .qfilter import QFilter, pi_controller
 from .registry import check_options, register_controller
@@ -395,3 +396,6 @@ register_controller("pi_hysteresis_ff",
 register_controller("cascade_pi", CascadePI.from_params, label="speed/force cascade",
                     description="inner PI on the encoder's speed estimate, outer PI on the force (dynamic coupling, "
                                 "sampled loop only)")
+register_controller("lqg", LQGServo.from_params, label="LQG servo",
+                    description="state feedback with a Kalman observer (force and encoder angle) and integral action "
+                                "on the force error, dlqr/dlqe on the reduced dynamic model (sampled loop only)")

@@ -358,7 +358,8 @@ class Drive:
 class Controller:
     """PI gains (18) and Q-filter time constant (20), Table 4; the velocity cascade's four
     gains (``cascade_pi``, :mod:`tsmdob.control.cascade`; 0 unless set, written to TOML
-    only when set)."""
+    only when set); the LQG servo's weights (``lqg``, :mod:`tsmdob.control.lqg`; 0: the
+    module's default, written to TOML only when set)."""
 
     proportional_gain_V_per_N: float  # k_P
     integral_gain_V_per_Ns: float  # k_I
@@ -368,6 +369,9 @@ class Controller:
     speed_proportional_gain_Vs_per_rad: float = 0.0  # K_Pw, V per rad/s of speed error
     speed_integral_gain_V_per_rad: float = 0.0  # K_Iw
     speed_feedforward_rad_per_N: float = 0.0  # K_ff, speed command per N/s of reference rate
+    lqg_integral_weight_per_N2s2: float = 0.0  # q_I of the LQG cost (0: the default)
+    lqg_voltage_weight_per_V2: float = 0.0  # rho of the LQG cost (0: the default)
+    lqg_process_noise_V: float = 0.0  # the Kalman filter's process noise std at the voltage (0: the default)
 
     def __post_init__(self):
         _coerce(self, "controller", {
@@ -379,6 +383,9 @@ class Controller:
             "speed_proportional_gain_Vs_per_rad": v.nonnegative,
             "speed_integral_gain_V_per_rad": v.nonnegative,
             "speed_feedforward_rad_per_N": v.nonnegative,
+            "lqg_integral_weight_per_N2s2": v.nonnegative,
+            "lqg_voltage_weight_per_V2": v.nonnegative,
+            "lqg_process_noise_V": v.nonnegative,
         })
 
 

@@ -48,7 +48,8 @@ LATER_FIELDS = frozenset({"slack", "pretension_hold", "model", "static_coefficie
                           "microdamping_s_per_m", "viscous_coefficient_s_per_m", "regularization_velocity_m_per_s",
                           "force_to_speed_proportional_gain_rad_per_Ns", "force_to_speed_integral_gain_rad_per_Ns2",
                           "speed_proportional_gain_Vs_per_rad", "speed_integral_gain_V_per_rad",
-                          "speed_feedforward_rad_per_N"})
+                          "speed_feedforward_rad_per_N", "lqg_integral_weight_per_N2s2", "lqg_voltage_weight_per_V2",
+                          "lqg_process_noise_V"})
 
 
 class ConfigError(ValueError):
