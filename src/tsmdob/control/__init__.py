@@ -9,6 +9,7 @@ re-exports the controllers under their old names.
 """
 
 from .cascade import CascadePI
+from .cascade_dob import CascadePIDOB
 from .contract import MEASUREMENTS, Capabilities, Controller, LoopParts, capabilities_of, loop_of
 from .controllers import NOMINAL_MODELS, PDOB, PI, PIDOB, OpenLoop
 from .discrete import METHODS, DiscreteController, SampledSettings, discretise, sampled_controller
@@ -51,4 +52,4 @@ __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_pl
            "controller_from_name", "resolve_controller", "as_state_space",
            "SampledSettings", "DiscreteController", "METHODS", "discretise", "sampled_controller",
            "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of",
-           "LQGServo"]
+           "LQGServo", "CascadePIDOB"]

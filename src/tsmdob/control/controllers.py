@@ -30,6 +30,7 @@ import numpy as np
 from ..params import validate as v
 from ..params.groups import TSMParams
 from .cascade import CascadePI
+from .cascade_dob import CascadePIDOB
 from .contract import Capabilities, LoopParts
 from .discrete import discretise, dob_blocks
 from .dob import ControllerSS, dob_controller, dob_equivalent, open_loop_controller, pi_controller_ss
@@ -399,3 +400,6 @@ register_controller("cascade_pi", CascadePI.from_params, label="speed/force casc
 register_controller("lqg", LQGServo.from_params, label="LQG servo",
                     description="state feedback with a Kalman observer (force and encoder angle) and integral action "
                                 "on the force error, dlqr/dlqe on the reduced dynamic model (sampled loop only)")
+register_controller("cascade_pi_dob", CascadePIDOB.from_params, label="cascade+DOB",
+                    description="the speed/force cascade with a DOB on the inner closed loop's nominal model "
+                                "(sampled loop only)")

@@ -1,0 +1,244 @@
+"""The velocity cascade with a disturbance observer on the inner closed loop's nominal
+model (``cascade_pi_dob``).
+
+The cascade of :mod:`tsmdob.control.cascade` (inner PI on the encoder's speed estimate,
+outer loop on the force) with the DOB of Figure 2 moved one level out: the outer loop's
+"plant" is the inner closed loop, from the speed command omega_ref [rad/s] to the force F
+[N], and the DOB estimates what the real inner loop and tendon do differently from its
+nominal model P_n (the capstan's friction, the gain errors) as a speed-command disturbance:
+
+    omega_c   = C_o(s) e_F + K_ff dr/dt,              e_F = r - F,
+    d_hat     = Q P_n^-1 F - Q omega_ref,             omega_ref = omega_c - d_hat,
+    v_m       = K_Pw e_w + K_Iw int e_w,              e_w = omega_ref - omega_hat.
+
+The cascade-and-DOB arrangement is the motion-control DOB of Ohnishi, Shibata and Murakami
+(IEEE/ASME Trans. Mechatronics 1(1), 1996) on a force loop, as in the series-elastic
+actuators' force control of Kong, Bae and Tomizuka (IEEE/ASME Trans. Mechatronics 14(1),
+2009: a DOB around an inner motion loop with its nominal model); the Q-filter is the
+binomial one of :class:`tsmdob.control.qfilter.QFilter` and the DOB's blocks are
+:func:`tsmdob.control.discrete.dob_blocks`.
+
+**The nominal model** (:func:`inner_nominal_model`), low-order: the inner closed loop on the
+shaft model of :func:`tsmdob.control.cascade.reduced_shaft_model` (J theta'' + c theta' +
+K_th theta = b v_m, F = g theta) is
+
+    F / omega_ref = g b (K_Pw s + K_Iw) / (s (J s^2 + (c + b K_Pw) s + K_th + b K_Iw));
+
+with the shaft's inertia J neglected (the inner loop's fast pair, above the DOB's band) it is
+
+    P_n(s) = g b (K_Pw s + K_Iw) / (s ((c + b K_Pw) s + K_th + b K_Iw))
+
+(relative degree 1; for K_Iw = 0 the common s cancels: g b K_Pw / ((c + b K_Pw) s + K_th)).
+Any Q of relative degree >= 1 makes Q P_n^-1 proper; its zero -K_Iw/K_Pw is in the left
+half plane, so P_n^-1 is stable.
+
+The DOB with a unity-DC Q gives the loop an integrator (1/(1 - Q)); the outer loop is best
+proportional (K_If = 0, the ``p_pi`` structure), as for ``p_dob``. The controller reads
+(``force_N``, ``motor_speed_rad_per_s``) and runs in the sampled-data loop only; it is not
+exportable (``export-c``'s encoder template is the plain cascade's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..params.groups import TSMParams
+from .cascade import CascadePI, reduced_shaft_model
+from .contract import Capabilities, LoopParts
+from .discrete import discretise, dob_blocks
+from .qfilter import QFilter
+from .registry import check_options
+
+__all__ = ["CascadePIDOB", "CascadeDOBSampled", "inner_nominal_model", "cascade_dob_closed_loop"]
+
+
+def inner_nominal_model(nominal: TSMParams, gains, drive: str = "voltage") -> tuple[np.ndarray, np.ndarray]:
+    """(N_n, D_n) of the module's P_n (highest power first) for the cascade ``gains`` =
+    (K_Pf, K_If, K_Pw, K_Iw) on the shaft model of ``nominal``."""
+    M = reduced_shaft_model(nominal, drive)
+    _, _, kpw, kiw = gains
+    if kpw <= 0 and kiw <= 0:
+        raise ValueError(f"the inner loop needs K_Pw > 0 or K_Iw > 0 for a nominal model, got {kpw}, {kiw}")
+    if kiw == 0.0:
+        return np.array([M.g * M.b * kpw]), np.array([M.c + M.b * kpw, M.K_th])
+    return (np.array([M.g * M.b * kpw, M.g * M.b * kiw]),
+            np.array([M.c + M.b * kpw, M.K_th + M.b * kiw, 0.0]))
+
+
+def cascade_dob_closed_loop(plant, gains, polys, q: QFilter, speed_filter_time_constant_s: float = 0.0):
+    """The continuous closed loop (python-control ``interconnect``) of ``plant`` (a state
+    space with input v_m and outputs F_ext and omega_l, in that order) with the cascade
+    ``gains`` = (K_Pf, K_If, K_Pw, K_Iw) and the DOB of P_n = ``polys`` and ``q``; the speed
+    through 1/(tau_w s + 1) (none for tau_w = 0); input r (N), outputs F_ext, v_m and d_hat."""
+    import control
+
+    kpf, kif, kpw, kiw = gains
+    Nn, Dn = polys
+    NQ, DQ = q.polynomials()
+    P = control.ss(plant.A, plant.B, plant.C, plant.D, inputs=["v_m"], outputs=["F_ext", "omega_l"], name="P")
+
+    def block(num, den, u, y, name):
+        s = control.tf2ss(control.tf(num, den))
+        return control.ss(s.A, s.B, s.C, s.D, inputs=[u], outputs=[y], name=name)
+
+    tau = float(speed_filter_time_constant_s)
+    blocks = [P,
+              block([kpf, kif], [1.0, 0.0], "e_F", "w_c", "Co") if kif else
+              control.ss([], [], [], [[kpf]], inputs=["e_F"], outputs=["w_c"], name="Co"),
+              block([kpw, kiw], [1.0, 0.0], "e_w", "v_m", "Ci"),
+              block(np.polymul(NQ, Dn), np.polymul(DQ, Nn), "F_ext", "a", "F1"),
+              block(NQ, DQ, "w_ref", "b", "F2"),
+              block([1.0], [tau, 1.0], "omega_l", "w_hat", "Fw") if tau > 0 else
+              control.ss([], [], [], [[1.0]], inputs=["omega_l"], outputs=["w_hat"], name="Fw"),
+              control.summing_junction(inputs=["r", "-F_ext"], output="e_F", name="sF"),
+              control.summing_junction(inputs=["a", "-b"], output="d_hat", name="sd"),
+              control.summing_junction(inputs=["w_c", "-d_hat"], output="w_ref", name="sr"),
+              control.summing_junction(inputs=["w_ref", "-w_hat"], output="e_w", name="sw")]
+    return control.interconnect(blocks, inputs=["r"], outputs=["F_ext", "v_m", "d_hat"])
+
+
+@dataclass(frozen=True)
+class CascadePIDOB:
+    """The cascade with the DOB of the module's docstring (registered as ``cascade_pi_dob``).
+
+    Parameters
+    ----------
+    cascade : CascadePI
+        The cascade's gains and reference-rate feedforward.
+    nominal : TSMParams
+        The plant of the shaft model P_n is built from.
+    q : QFilter, optional
+        The DOB's Q-filter (relative degree >= 1). Default: Q of (20) with the nominal's tau.
+
+    Raises
+    ------
+    ValueError
+        If ``cascade`` is not a CascadePI, ``nominal`` not a TSMParams or ``q`` not a QFilter.
+
+    Examples
+    --------
+    >>> from tsmdob.params import load_preset
+    >>> c = CascadePIDOB(CascadePI(0.2, 0.0, 40.0, 2e4), load_preset("lee2025-nominal"))
+    >>> c.capabilities.measurements, c.q.tau_s
+    (('force_N', 'motor_speed_rad_per_s'), 0.001)
+    """
+
+    cascade: CascadePI
+    nominal: TSMParams
+    q: QFilter = field(default=None)
+    kind = "cascade_pi_dob"
+    #: the sampled loop only (it reads the estimated speed); a DOB loop, but its certificate
+    #: (Theorem 1 on the inner closed loop's family) is not built; not exportable; design may
+    #: tune the outer gain, the inner gains and Q's tau
+    capabilities = Capabilities(continuous=False, sampled=True, dob=True, exportable=False,
+                                measurements=("force_N", "motor_speed_rad_per_s"),
+                                tunable=("force_to_speed_proportional_gain_rad_per_Ns",
+                                         "speed_proportional_gain_Vs_per_rad", "speed_integral_gain_V_per_rad",
+                                         "q_time_constant_s"))
+
+    def __post_init__(self):
+        if not isinstance(self.cascade, CascadePI):
+            raise ValueError(f"controller.cascade must be a CascadePI, got {self.cascade!r}")
+        if not isinstance(self.nominal, TSMParams):
+            raise ValueError(f"controller.nominal must be a TSMParams (the plant of P_n), got {self.nominal!r}")
+        if self.q is None:
+            object.__setattr__(self, "q", QFilter.first_order(self.nominal.controller.q_time_constant_s))
+        if not isinstance(self.q, QFilter):
+            raise ValueError(f"controller.q must be a QFilter, got {self.q!r}")
+
+    @classmethod
+    def from_params(cls, p: TSMParams, q: QFilter | None = None, **options) -> CascadePIDOB:
+        """The cascade's gains of ``p.controller`` (as ``cascade_pi``), P_n from ``p`` and the
+        scenario's Q (``q``; default Q of (20) with ``p.controller.q_time_constant_s``); no options."""
+        check_options("cascade_pi_dob", options, ())
+        if not isinstance(p, TSMParams):
+            raise ValueError(f"params must be a TSMParams, got {p!r}")
+        return cls(CascadePI.from_params(p), p, q)
+
+    def nominal_polys(self) -> tuple[np.ndarray, np.ndarray]:
+        """(N_n, D_n) of :func:`inner_nominal_model`."""
+        return inner_nominal_model(self.nominal, self.cascade.gains)
+
+    def loop(self) -> LoopParts:
+        """The DOB's parts: the outer C(s) (rad/(N s)), Q and P_n of the inner closed loop."""
+        import control
+
+        kpf, kif, _, _ = self.cascade.gains
+        C = control.tf([kpf, kif], [1.0, 0.0]) if kif else control.tf([kpf], [1.0])
+        return LoopParts(C, self.q, control.tf(*self.nominal_polys()))
+
+    def state_space(self):
+        """None: the controller reads the estimated speed, which the continuous engine does not pass."""
+        raise ValueError("cascade_pi_dob reads the motor speed estimated from the encoder: it has no state-space "
+                         "form on (r, F_ext) and runs in the sampled-data loop only (give a [sampling] table, "
+                         "or call tsmdob.sim.simulate_sampled)")
+
+    def sampled_controller(self, settings) -> CascadeDOBSampled:
+        """The cascade's PIs and the DOB's blocks discretised at ``settings.sample_time_s``."""
+        kpf, kif, kpw, kiw = self.cascade.gains
+        Ts, method = settings.sample_time_s, settings.method
+        blocks = dob_blocks(self.nominal_polys(), self.q, Ts, method)
+        outer = discretise([kpf, kif], [1.0, 0.0], Ts, method) if kif else discretise([kpf], [1.0], Ts, method)
+        return CascadeDOBSampled(outer, discretise([kpw, kiw], [1.0, 0.0], Ts, method), blocks["F1"], blocks["F2"],
+                                 settings.v_max_V, settings.anti_windup, self.kind,
+                                 self.cascade.speed_feedforward_rad_per_N, Ts)
+
+
+@dataclass
+class CascadeDOBSampled:
+    """The sampled cascade with the DOB: ``step(r, [F, omega_hat]) -> (u, d_hat)`` (d_hat in
+    rad/s of speed command). Each block (A, B, C, D) as the discrete runtime's; the loop
+    omega_ref = omega_c - d_hat(omega_ref) is solved exactly when Q has a feedthrough
+    (Tustin). Anti-windup as :class:`tsmdob.control.cascade.CascadeSampled`'s (the PIs'
+    integrators held while the voltage saturates and their error pushes further)."""
+
+    outer: tuple
+    inner: tuple
+    F1: tuple
+    F2: tuple
+    v_max_V: float
+    anti_windup: bool
+    kind: str
+    feedforward: float = 0.0
+    sample_time_s: float = 1.0
+    state: dict = field(default_factory=dict)
+    previous_reference: float | None = None
+
+    def __post_init__(self):
+        self.reset()
+
+    def reset(self):
+        """Every block's state to zero, no previous reference."""
+        self.previous_reference = None
+        self.state = {k: np.zeros(getattr(self, k)[0].shape[0]) for k in ("outer", "inner", "F1", "F2")}
+
+    def step(self, r: float, y) -> tuple[float, float]:
+        """One sample: (applied voltage, d_hat) from r and y = (F_ext, omega_hat)."""
+        F, w_hat = float(y[0]), float(y[1])
+        r_prev = r if self.previous_reference is None else self.previous_reference
+        self.previous_reference = r
+        st = self.state
+        Ao, Bo, Co, Do = self.outer
+        Ai, Bi, Ci, Di = self.inner
+        A1, B1, C1, D1 = self.F1
+        A2, B2, C2, D2 = self.F2
+        e_f = r - F
+        w_c = float((Co @ st["outer"])[0] + Do[0, 0] * e_f) + self.feedforward * (r - r_prev) / self.sample_time_s
+        a = float((C1 @ st["F1"])[0] + D1[0, 0] * F)
+        c2x = float((C2 @ st["F2"])[0])
+        w_ref = (w_c - a + c2x) / (1.0 - D2[0, 0])
+        d_hat = a - c2x - D2[0, 0] * w_ref
+        e_w = w_ref - w_hat
+        u_lin = float((Ci @ st["inner"])[0] + Di[0, 0] * e_w)
+        u = min(max(u_lin, -self.v_max_V), self.v_max_V)
+        push = np.sign(u_lin - u)
+        saturated = u != u_lin
+        if not (self.anti_windup and saturated and np.sign(e_w) == push):
+            st["inner"] = Ai @ st["inner"] + Bi[:, 0] * e_w
+        if not (self.anti_windup and saturated and np.sign(e_f) == push):
+            st["outer"] = Ao @ st["outer"] + Bo[:, 0] * e_f
+        st["F1"] = A1 @ st["F1"] + B1[:, 0] * F
+        st["F2"] = A2 @ st["F2"] + B2[:, 0] * w_ref
+        return u, d_hat
