@@ -39,6 +39,10 @@ def test_modal_truncation_keeps_the_slow_modes_of_a_known_system():
     assert red.nstates == 2
     for s in (0.0, 1j, 3.0 + 5j, 40j):
         assert complex(red(s)) == pytest.approx(1 / (s + 1) + 2 / (s + 2), rel=1e-9)
+    # residualised: the fast mode's DC gain 3/1000 becomes a feedthrough
+    res = modal_truncation(sys, 100.0, residualise=True)
+    for s in (0.0, 1j, 3.0 + 5j, 40j):
+        assert complex(res(s)) == pytest.approx(1 / (s + 1) + 2 / (s + 2) + 3 / 1000, rel=1e-9)
     with pytest.raises(ValueError, match="cutoff_rad_s = 0.5 keeps 0 of the 3 modes"):
         modal_truncation(sys, 0.5)
     with pytest.raises(ValueError, match="cutoff_rad_s"):

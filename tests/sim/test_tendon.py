@@ -106,8 +106,14 @@ def test_a_slack_tendon_releases_to_zero_without_negative_tension(ctrl, release)
 
     p = _with(slack=True)
     from tsmdob.control.contract import capabilities_of
+    from tsmdob.control.hinf import slycot_available
 
     caps = capabilities_of(CONTROLLERS[ctrl].factory(NOM))
+    if ctrl == "hinf":
+        # designed on the dynamic coupling's model (its 34 V/N high-frequency gain diverges
+        # on this stall-coupling plant within 4 ms; docs/rig_structures_table.md)
+        pytest.skip("hinf is a dynamic-coupling design" if slycot_available()
+                    else "hinf needs slycot (the [hinf] extra: pip install 'tsmdob[hinf]')")
     if {"motor_angle_rad", "motor_speed_rad_per_s"} & set(caps.measurements):
         # the stall coupling's motor shaft does not move: the sampled loop refuses a
         # controller that reads it, naming the coupling (tests/sim/test_sampled_measurements.py)

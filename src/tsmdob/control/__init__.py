@@ -22,6 +22,7 @@ from .dob import (
     pi_controller_ss,
 )
 from .feedforward import CapstanFeedforward, HysteresisInverse, branch_state
+from .hinf import HinfMixsyn
 from .lqg import LQGServo
 from .plant_tf import (
     FirstOrderCoefficients,
@@ -52,4 +53,4 @@ __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_pl
            "controller_from_name", "resolve_controller", "as_state_space",
            "SampledSettings", "DiscreteController", "METHODS", "discretise", "sampled_controller",
            "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of",
-           "LQGServo", "CascadePIDOB"]
+           "LQGServo", "CascadePIDOB", "HinfMixsyn"]

@@ -35,6 +35,7 @@ from .contract import Capabilities, LoopParts
 from .discrete import discretise, dob_blocks
 from .dob import ControllerSS, dob_controller, dob_equivalent, open_loop_controller, pi_controller_ss
 from .feedforward import CapstanFeedforward, HysteresisInverse
+from .hinf import HinfMixsyn
 from .lqg import LQGServo
 from .plant_tf import compliance_aware_coefficients, dynamic_model_polys, first_order_coefficients
 from .qfilter import QFilter, pi_controller
@@ -403,3 +404,6 @@ register_controller("lqg", LQGServo.from_params, label="LQG servo",
 register_controller("cascade_pi_dob", CascadePIDOB.from_params, label="cascade+DOB",
                     description="the speed/force cascade with a DOB on the inner closed loop's nominal model "
                                 "(sampled loop only)")
+register_controller("hinf", HinfMixsyn.from_params, label="H-infinity",
+                    description="mixed-sensitivity H-infinity force controller (control.mixsyn on the reduced dynamic "
+                                "model; needs the [hinf] extra, slycot)")

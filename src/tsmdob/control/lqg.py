@@ -76,10 +76,12 @@ LQG_FIELDS = {"integral_weight_per_N2s2": "lqg_integral_weight_per_N2s2",
 _IDEAL_ANGLE_NOISE_RAD = 1e-7
 
 
-def modal_truncation(sys, cutoff_rad_s: float):
+def modal_truncation(sys, cutoff_rad_s: float, residualise: bool = False):
     """The continuous state space ``sys`` (python-control) restricted to its modes with
     abs(s) < ``cutoff_rad_s``: the real Schur form ordered slow-first, block-diagonalised
-    by a Sylvester equation, the fast block dropped (no feedthrough added).
+    by a Sylvester equation, the fast block dropped (no feedthrough added), or with
+    ``residualise`` replaced by its DC gain (D_r = D - C_2 A_22^-1 B_2: the singular
+    perturbation of the fast modes, which keeps the DC gain exact).
 
     Raises
     ------
@@ -104,8 +106,11 @@ def modal_truncation(sys, cutoff_rad_s: float):
     Ar = T[:k, :k]
     Br = (W @ Z.T @ B)[:k]
     Cr = (C @ Z)[:, :k]
-    return control.ss(Ar, Br, Cr, np.zeros((C.shape[0], B.shape[1])), inputs=sys.input_labels,
-                      outputs=sys.output_labels)
+    Dr = np.zeros((C.shape[0], B.shape[1]))
+    if residualise:
+        Cf = (C @ Z)[:, :k] @ X + (C @ Z)[:, k:]  # C Z [[I, X], [0, I]], the fast columns
+        Dr = np.asarray(sys.D, float) - Cf @ np.linalg.solve(T[k:, k:], (W @ Z.T @ B)[k:])
+    return control.ss(Ar, Br, Cr, Dr, inputs=sys.input_labels, outputs=sys.output_labels)
 
 
 def lqg_design_model(nominal: TSMParams, cutoff_rad_s: float = 3e4):
