@@ -28,8 +28,6 @@ import argparse
 import importlib.util
 from pathlib import Path
 
-import numpy as np
-
 from tsmdob.control.cascade_dob import CascadePIDOB
 from tsmdob.control.lqg import LQGServo
 from tsmdob.control.qfilter import QFilter
@@ -40,7 +38,6 @@ rig = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(rig)
 REAL, NOM = rig.REAL, rig.NOM
 TAU_W = rig.DESIGN["speed_filter_time_constant_s"]
-KEYS = ("rms_N", "limit_cycle_N", "voltage_noise_V")
 
 
 def structures() -> dict:
