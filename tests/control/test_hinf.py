@@ -118,3 +118,42 @@ def test_bad_weights_are_named_and_without_slycot_the_extra_is(monkeypatch):
     monkeypatch.setattr(hinf_module, "slycot_available", lambda: False)
     with pytest.raises(ImportError, match=r"needs slycot.*tsmdob\[hinf\]"):
         HinfMixsyn.from_params(NOM).design()
+
+
+C_DRIVER = r"""#include <stdio.h>
+#include "tsmdob_controller.h"
+int main(void)
+{
+    tsmdob_state st;
+    double r, y;
+    tsmdob_init(&st);
+    while (scanf("%la %la", &r, &y) == 2) printf("%a\n", (double)tsmdob_step(&st, (tsmdob_real)r, (tsmdob_real)y));
+    return 0;
+}
+"""
+
+
+@needs_slycot
+def test_the_exported_c_is_the_sampled_controller(tmp_path):
+    import shutil
+    import subprocess
+
+    from tsmdob.codegen.c import render_c
+    from tsmdob.control.discrete import DiscreteController
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no host C compiler (cc or gcc) on PATH: apt-get install gcc")
+    ctrl = DiscreteController.build(HinfMixsyn.from_params(NOM), SampledSettings())
+    for name, text in {**render_c(ctrl), "driver.c": C_DRIVER}.items():
+        (tmp_path / name).write_text(text)
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "driver.c", "tsmdob_controller.c",
+                    "-o", "driver", "-lm"], cwd=tmp_path, check=True)
+    rng = np.random.default_rng(5)
+    rows = np.column_stack([np.linspace(0.0, 5.0, 300), rng.normal(2.0, 0.5, 300)])
+    text = "".join(f"{r.hex()} {y.hex()}\n" for r, y in rows)
+    out = subprocess.run(["./driver"], cwd=tmp_path, input=text, capture_output=True, text=True, check=True).stdout
+    got = np.array([float.fromhex(x) for x in out.split()])
+    ctrl.reset()
+    want = np.array([ctrl.step(r, y)[0] for r, y in rows])
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
