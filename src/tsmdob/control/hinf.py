@@ -20,9 +20,11 @@ force sensor's noise is). Defaults :data:`HINF_DEFAULTS`.
 The controller K(s) is on the force error: u = K (r - F). ``mixsyn``'s K has a pole far
 above the sampling rate (the constant W_2 on a strictly proper plant); the modes of K above
 ``cutoff_rad_s`` are replaced by their DC gain (:func:`tsmdob.control.lqg.modal_truncation`
-with ``residualise``). K is a linear force-only controller, so it runs in the continuous
-engine (``state_space``), in the sampled-data loop (``discrete_blocks``: K discretised by
-the method of ``[sampling]``) and in ``export-c`` (its one block "C").
+with ``residualise``). K is a linear force-only controller: it runs in the sampled-data
+loop (``discrete_blocks``: K discretised by the method of ``[sampling]``), in ``export-c``
+(its one block "C") and, through ``state_space``, in ``tsmdob.sim.simulate``; it does not
+declare ``continuous``, so that ``tsmdob compare``'s and the sweeps' default set (every
+continuous controller, on the paper's stall coupling) leaves this dynamic-coupling design out.
 
 The design's values at the defaults and its loop's poles are checked in
 tests/control/test_hinf.py against python-control.
@@ -102,9 +104,14 @@ class HinfMixsyn:
     gain_limit_V_per_N: float = HINF_DEFAULTS["gain_limit_V_per_N"]
     cutoff_rad_s: float = 1e6
     kind = "hinf"
-    #: continuous and discrete (a linear force-only K), exportable (its block "C"); its
-    #: weights are not [controller] fields (the Python constructor sets them)
-    capabilities = Capabilities(discrete=True, exportable=True)
+    #: discrete (a linear force-only K) and exportable (its block "C"). ``state_space()``
+    #: works, but ``continuous`` is not declared: ``tsmdob compare`` and sweeps default to
+    #: every continuous controller on the paper's stall coupling, where this
+    #: dynamic-coupling design diverges (and without slycot cannot be built). Its weights are
+    #: not [controller] fields (the Python constructor sets them). Exportable only where
+    #: slycot is installed (without it there is no K to write, and the tools that export
+    #: every exportable controller would stop on the ImportError).
+    capabilities = Capabilities(continuous=False, discrete=True, exportable=slycot_available())
 
     def __post_init__(self):
         if not isinstance(self.nominal, TSMParams):
