@@ -161,7 +161,9 @@ def test_the_readme_design_is_stable_in_the_discrete_linear_loop_of_both_presets
     for p in (REAL, NOM):
         plant = p.replace(friction=dataclasses.replace(p.friction, coulomb_coefficient=0.0))
         z_cl = control.poles(_discrete_loop(1e-4, gains, plant, 5e-4))
-        assert np.sum(np.abs(z_cl - 1.0) < 1e-9) == 1
+        # the unused integrator's z = 1 is there unless python-control realises the outer PI
+        # minimally (it does with slycot installed, the [hinf] extra)
+        assert np.sum(np.abs(z_cl - 1.0) < 1e-9) <= 1
         assert np.max(np.abs(z_cl[np.abs(z_cl - 1.0) > 1e-9])) < 1.0
     kpf, kif, kpw, kiw = gains
     assert np.max(np.abs(control.poles(_discrete_loop(1e-4, (kpf, kif, 5 * kpw, kiw), FRICTIONLESS, 5e-4)))) > 1.0

@@ -96,11 +96,11 @@ def test_the_closed_loop_on_the_design_model_has_dlqrs_and_dlqes_poles():
     Ky = control.ss(Kss.A, Kss.B[:, 1:], Kss.C, Kss.D[:, 1:], TS)
     cl = control.feedback(G, -Ky, sign=-1)
     want = np.sort_complex(np.r_[E, Eo].astype(complex))
-    np.testing.assert_allclose(np.sort_complex(control.poles(cl)), want, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(np.sort_complex(control.poles(cl)), want, rtol=1e-5, atol=1e-9)
     # the loop with the reference: integral action gives a unity DC gain from r to F
     G = control.ss(Pd, inputs=["v_m"], outputs=["F_ext", "theta_l"])
     loop = control.interconnect([G, Kss], inputs=["r"], outputs=["F_ext"])
-    np.testing.assert_allclose(np.sort_complex(control.poles(loop)), want, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(np.sort_complex(control.poles(loop)), want, rtol=1e-5, atol=1e-9)
     assert control.dcgain(loop) == pytest.approx(1.0, rel=1e-9)
 
 

@@ -129,10 +129,11 @@ class CascadePIDOB:
     nominal: TSMParams
     q: QFilter = field(default=None)
     kind = "cascade_pi_dob"
-    #: the sampled loop only (it reads the estimated speed); a DOB loop, but its certificate
-    #: (Theorem 1 on the inner closed loop's family) is not built; not exportable; design may
-    #: tune the outer gain, the inner gains and Q's tau
-    capabilities = Capabilities(continuous=False, sampled=True, dob=True, exportable=False,
+    #: the sampled loop only (it reads the estimated speed); not exportable; no certificate
+    #: (``dob`` is not declared: Theorem 1 would need the inner closed loop's family, which is
+    #: not built, and the certificates of tsmdob.robust take the voltage-to-force plant);
+    #: design may tune the outer gain, the inner gains and Q's tau
+    capabilities = Capabilities(continuous=False, sampled=True, exportable=False,
                                 measurements=("force_N", "motor_speed_rad_per_s"),
                                 tunable=("force_to_speed_proportional_gain_rad_per_Ns",
                                          "speed_proportional_gain_Vs_per_rad", "speed_integral_gain_V_per_rad",
@@ -161,7 +162,11 @@ class CascadePIDOB:
         """(N_n, D_n) of :func:`inner_nominal_model`."""
         return inner_nominal_model(self.nominal, self.cascade.gains)
 
-    def loop(self) -> LoopParts:
+    def loop(self) -> None:
+        """None: no certificate yet (see ``capabilities``); :meth:`dob_parts` gives the DOB's parts."""
+        return None
+
+    def dob_parts(self) -> LoopParts:
         """The DOB's parts: the outer C(s) (rad/(N s)), Q and P_n of the inner closed loop."""
         import control
 
