@@ -47,7 +47,7 @@ from .registry import check_options
 
 __all__ = ["HinfMixsyn", "HINF_DEFAULTS", "hinf_weights", "slycot_available"]
 
-#: the weights' defaults: w_b [rad/s], M_s, A, k_max [V/N]: of eight (w_b, k_max) pairs
+#: the weights' defaults: w_b [rad/s], M_s, A, k_max [V/N]: of seven (w_b, k_max) pairs
 #: from (60, 50) to (1500, 20) tried on the *nominal* preset with docs/make_rig_structures.py's
 #: tests, the lowest rms tracking error plus hold limit cycle with a voltage noise std of at
 #: most 1 V

@@ -65,7 +65,7 @@ __all__ = ["LQGServo", "LQGDesign", "LQGSampled", "lqg_design_model", "modal_tru
            "LQG_DEFAULTS"]
 
 #: the defaults of the design's weights (a [controller] field left at 0 takes these)
-#: (a search of nine weight sets on the *nominal* preset, the tests of docs/make_rig_structures.py:
+#: (a search of ten weight sets on the *nominal* preset, the tests of docs/make_rig_structures.py:
 #: the lowest rms tracking error plus hold limit cycle with a voltage noise std of at most 1 V)
 LQG_DEFAULTS = {"integral_weight_per_N2s2": 1e7, "voltage_weight_per_V2": 1e-3, "process_noise_V": 0.1,
                 "force_noise_N": 0.02}
