@@ -9,6 +9,7 @@ re-exports the controllers under their old names.
 """
 
 from .cascade import CascadePI
+from .cascade_dob import CascadePIDOB
 from .contract import MEASUREMENTS, Capabilities, Controller, LoopParts, capabilities_of, loop_of
 from .controllers import NOMINAL_MODELS, PDOB, PI, PIDOB, OpenLoop
 from .discrete import METHODS, DiscreteController, SampledSettings, discretise, sampled_controller
@@ -21,6 +22,8 @@ from .dob import (
     pi_controller_ss,
 )
 from .feedforward import CapstanFeedforward, HysteresisInverse, branch_state
+from .hinf import HinfMixsyn
+from .lqg import LQGServo
 from .plant_tf import (
     FirstOrderCoefficients,
     compliance_aware_coefficients,
@@ -49,4 +52,5 @@ __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_pl
            "branch_state", "CONTROLLERS", "ControllerEntry", "register_controller", "controller_label",
            "controller_from_name", "resolve_controller", "as_state_space",
            "SampledSettings", "DiscreteController", "METHODS", "discretise", "sampled_controller",
-           "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of"]
+           "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of",
+           "LQGServo", "CascadePIDOB", "HinfMixsyn"]

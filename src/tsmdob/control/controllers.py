@@ -30,10 +30,13 @@ import numpy as np
 from ..params import validate as v
 from ..params.groups import TSMParams
 from .cascade import CascadePI
+from .cascade_dob import CascadePIDOB
 from .contract import Capabilities, LoopParts
 from .discrete import discretise, dob_blocks
 from .dob import ControllerSS, dob_controller, dob_equivalent, open_loop_controller, pi_controller_ss
 from .feedforward import CapstanFeedforward, HysteresisInverse
+from .hinf import HinfMixsyn
+from .lqg import LQGServo
 from .plant_tf import compliance_aware_coefficients, dynamic_model_polys, first_order_coefficients
 from .qfilter import QFilter, pi_controller
 from .registry import check_options, register_controller
@@ -395,3 +398,12 @@ register_controller("pi_hysteresis_ff",
 register_controller("cascade_pi", CascadePI.from_params, label="speed/force cascade",
                     description="inner PI on the encoder's speed estimate, outer PI on the force (dynamic coupling, "
                                 "sampled loop only)")
+register_controller("lqg", LQGServo.from_params, label="LQG servo",
+                    description="state feedback with a Kalman observer (force and encoder angle) and integral action "
+                                "on the force error, dlqr/dlqe on the reduced dynamic model (sampled loop only)")
+register_controller("cascade_pi_dob", CascadePIDOB.from_params, label="cascade+DOB",
+                    description="the speed/force cascade with a DOB on the inner closed loop's nominal model "
+                                "(sampled loop only)")
+register_controller("hinf", HinfMixsyn.from_params, label="H-infinity",
+                    description="mixed-sensitivity H-infinity force controller (control.mixsyn on the reduced dynamic "
+                                "model; needs the [hinf] extra, slycot)")
