@@ -13,7 +13,6 @@ from tsmdob.kernels.loop import run_engine
 from tsmdob.kernels.play import current_local_error
 from tsmdob.kernels.trapezoid import run_segment_plant
 from tsmdob.params import Drive
-from tsmdob.plant import plant_model
 from tsmdob.robust import PhysicalUncertainty
 from tsmdob.sim import PI, PIDOB, paper_demo_reference, simulate, simulate_batch
 from tsmdob.sim.engine import prepare
@@ -114,7 +113,7 @@ def test_the_segment_plants_own_loop_is_the_engine_loop(coupling, adaptive):
     counting made the shared loop 2.3x slower on them, benchmarks/engine_loop.py); the shared
     loop with the segment family's hooks gives the same run, bit for bit."""
     ctrl = PIDOB.from_params(NOM) if coupling == "stall" else PI.from_params(NOM)
-    prep = prepare(plant_model(REAL, coupling), ctrl, REF, 0.01, adaptive=adaptive)
+    prep = prepare(REAL, ctrl, REF, 0.01, coupling=coupling, adaptive=adaptive)
     kc = prep.kernel_controller
     nc = kc.M1.shape[-1]
     M1, M2 = kc.M1.reshape((-1, nc, nc)), kc.M2.reshape((-1, nc, 2))

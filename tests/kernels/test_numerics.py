@@ -114,11 +114,12 @@ def test_newton_jacobian_matches_finite_differences(coupling, law, slack, joint)
 
     def residual(x):
         nw.x[:] = x
-        step_residual(plant, phi, cw, nw, sc)
+        step_residual(plant, phi, nw.x, nw.res, cw.q, cw.v, cw.z, cw.G0, cw.q1, cw.v1, cw.z1, cw.dz1, cw.G1, cw.T1,
+                      cw.F1, cw.kt1, sc)
         return nw.res.copy()
 
     residual(dq)
-    kappa = step_jacobian(plant, phi, cw, nw, sc)
+    kappa = step_jacobian(plant, phi, nw.lo, nw.di, nw.up, cw.T1, cw.z1, cw.v1, cw.dz1, cw.kt1, sc)
     if slack:
         assert (cw.kt1 == 0).sum() >= 1 and (cw.kt1 > 0).sum() >= f - 2  # the slack branch is exercised
     J = _dense(nw.lo, nw.di, nw.up, kappa)

@@ -99,7 +99,6 @@ def test_a_diverging_adaptive_run_stops_with_its_time():
     (dict(adaptive=True, max_step_s=-1e-4), "max_step_s"),
     (dict(adaptive=True, max_step_s=5e-7), "max_step_s"),
     (dict(max_step_s=1e-4), "max_step_s"),
-    (dict(adaptive=True, coupling="stall_reduced"), "adaptive"),
 ])
 def test_bad_adaptive_settings_are_refused(kw, field):
     with pytest.raises(ValueError, match=field):

@@ -173,7 +173,7 @@ def loop_controller(system, M1s, M2s, Cc, Dc, xc, h0, max_level):
     return LoopController(M1s, M2s, Cc, Dc, gu, inv_a, xc, np.empty(xc.shape[0]))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def record_step(system, ws, rc, row, cur, inputs, idx, idx_last, h0, adaptive, due, t, r, y, u, dh):
     """Record the step start at base step idx (row ``row`` if ``due``) and, in an adaptive
     run, the record points the last step spanned; returns the next free row."""
@@ -192,7 +192,7 @@ def record_step(system, ws, rc, row, cur, inputs, idx, idx_last, h0, adaptive, d
     return row
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def attempt_step(system, ws, phi, ctl, inputs, settings, diag, idx, lv, r, ym, u, y, h_prev, have_prev):
     """The step from base step idx: the size h 2^lv, halved until it is accepted (its error
     estimate within settings[STEP.error_tol], or at the smallest size whatever its error)

@@ -528,7 +528,7 @@ def _electrics(plant):
     return plant.L, plant.R
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _solve(plant, ws, phi, h, h_prev, inv_a, gu, u_sum, y, first, ftol, it_cap):
     cw = ws.chain
     nw = ws.newton
