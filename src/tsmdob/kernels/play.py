@@ -95,11 +95,11 @@ def play_profile(T_old, T_in, lo, hi, T_new):
 
 
 @njit(cache=True, error_model="numpy")
-def _tension_positions(plant, ws):
-    """q from the tensions (the anchor fixed)."""
-    f = ws.T.shape[0]
+def tension_positions(k, T, q):
+    """q from the tensions T (the anchor fixed, springs of stiffness k), into q."""
+    f = T.shape[0]
     for j in range(f - 1, -1, -1):
-        ws.q[j] = (ws.q[j + 1] if j < f - 1 else 0.0) - ws.T[j] / plant.k
+        q[j] = (q[j + 1] if j < f - 1 else 0.0) - T[j] / k
 
 
 # ---- the engine loop's hooks for the reduced plant --------------------------------
@@ -132,21 +132,31 @@ def _force(plant, ws, h):
     return plant.c_y * ws.T[ws.T.shape[0] - 1]
 
 
+@njit(cache=True, error_model="numpy")
+def play_frictions(phi, T, T_in, Fr, z):
+    """The massless balance's frictions F_i = T_i - T_(i-1) and the coefficients in use
+    z_i = F_i / N_i, N_i = phi_i (T_(i-1) + T_i)/2, into Fr and z (arrays, called: see the
+    kernel rules on workspace tuples)."""
+    left = T_in
+    for j in range(T.shape[0]):
+        Fr[j] = T[j] - left
+        N = 0.5 * phi[j] * (left + T[j])
+        z[j] = Fr[j] / N if N != 0.0 else 0.0
+        left = T[j]
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _begin(plant, ws, phi, fresh, diag, t, y, u, t_lim):
-    T_in = plant.k_torque * ws.s[PS.i_a]
-    left = T_in
-    for j in range(ws.T.shape[0]):
-        ws.Fr[j] = ws.T[j] - left  # massless balance: F_i = T_i - T_(i-1)
-        N = 0.5 * phi[j] * (left + ws.T[j])
-        ws.z[j] = ws.Fr[j] / N if N != 0.0 else 0.0
-        left = ws.T[j]
-    return step_health(diag, t, T_in, ws.T, ws.s[PS.i_a], y, u, t_lim)
+    s = ws.s
+    T = ws.T
+    T_in = plant.k_torque * s[PS.i_a]
+    play_frictions(phi, T, T_in, ws.Fr, ws.z)
+    return step_health(diag, t, T_in, T, s[PS.i_a], y, u, t_lim)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _record(plant, ws, rec, row, record_level):
-    _tension_positions(plant, ws)
+    tension_positions(plant.k, ws.T, ws.q)
     rec[row, REC.current] = ws.s[PS.i_a]
     rec[row, REC.tension_in] = plant.k_torque * ws.s[PS.i_a]
     rec[row, REC.tension_in_b] = 0.0
@@ -227,8 +237,10 @@ def _error(plant, ws, h_prev, h):
 @njit(cache=True, inline="always", error_model="numpy")
 def _accept(plant, ws, diag, h):
     s = ws.s
-    for j in range(ws.T.shape[0]):
-        ws.T[j] = ws.T1[j]
+    T = ws.T
+    T1 = ws.T1
+    for j in range(T.shape[0]):
+        T[j] = T1[j]
     s[PS.i_prev2], s[PS.i_prev] = s[PS.i_prev], s[PS.i_a]
     s[PS.h_prev2], s[PS.h_last] = s[PS.h_last], h
     s[PS.history] = min(s[PS.history] + 1.0, 2.0)
@@ -240,7 +252,7 @@ def _accept(plant, ws, diag, h):
 @njit(cache=True, inline="always", error_model="numpy")
 def _store(plant, ws, state, nc):
     f = ws.T.shape[0]
-    _tension_positions(plant, ws)
+    tension_positions(plant.k, ws.T, ws.q)
     state[0:f] = ws.q
     state[f:2 * f] = 0.0
     state[2 * f:3 * f] = ws.z

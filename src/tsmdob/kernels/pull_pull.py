@@ -239,12 +239,12 @@ def _begin(system, ws, phi, fresh, diag, t, y, u, t_lim):
 def _gather(a, b, tmp):
     """Both chains' start-of-step blocks, a's then b's, into the temporaries."""
     fa = a.q.shape[0]
-    for j in range(fa):
-        tmp.T_all[j], tmp.F_all[j], tmp.z_all[j] = a.T0[j], a.F0[j], a.z[j]
-        tmp.q_all[j], tmp.v_all[j], tmp.kt_all[j] = a.q[j], a.v[j], a.kt0[j]
-    for j in range(b.q.shape[0]):
-        tmp.T_all[fa + j], tmp.F_all[fa + j], tmp.z_all[fa + j] = b.T0[j], b.F0[j], b.z[j]
-        tmp.q_all[fa + j], tmp.v_all[fa + j], tmp.kt_all[fa + j] = b.q[j], b.v[j], b.kt0[j]
+    for src, dst in ((a.T0, tmp.T_all), (a.F0, tmp.F_all), (a.z, tmp.z_all), (a.q, tmp.q_all), (a.v, tmp.v_all),
+                     (a.kt0, tmp.kt_all)):
+        dst[:fa] = src
+    for src, dst in ((b.T0, tmp.T_all), (b.F0, tmp.F_all), (b.z, tmp.z_all), (b.q, tmp.q_all), (b.v, tmp.v_all),
+                     (b.kt0, tmp.kt_all)):
+        dst[fa:] = src
 
 
 @njit(cache=True, inline="always", error_model="numpy")
