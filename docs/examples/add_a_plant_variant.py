@@ -15,7 +15,7 @@ from numba import njit
 
 import tsmdob
 from tsmdob.kernels import DAHL, SEGMENT_PARAMS, STALL_HOOKS, register_variant
-from tsmdob.plant import StallSegmentPlant, register_plant_model
+from tsmdob.plant import COMMON_CHANNELS, SingleTendonODE, SingleTendonPlant, StallDrive, register_plant_model
 from tsmdob.sim import simulate
 
 # 1. the kernel type: a named tuple of the plant's parameters
@@ -38,12 +38,13 @@ def begin_without_emf(plant, v, i_a, om, T_in, inv_a, h, u_sum):
 register_variant(NoEmfPlant, {**STALL_HOOKS, "back_emf": no_back_emf, "begin": begin_without_emf}, DAHL)
 
 
-# 3. the plant model: the stall plant's parameters and channels, the new kernel type
+# 3. the plant model: the stall drive, one tendon with its numpy reference, the new kernel type
 @register_plant_model
-class CurrentDrivenStallPlant(StallSegmentPlant):
+class CurrentDrivenStallPlant(StallDrive, SingleTendonODE, SingleTendonPlant):
     """Stall coupling with the back-EMF removed (a current-mode amplifier)."""
 
     name = "stall_no_emf"
+    channels = COMMON_CHANNELS
     kernel_type = NoEmfPlant
 
     def _back_emf(self, g, v1, om):

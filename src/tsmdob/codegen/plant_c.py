@@ -44,8 +44,7 @@ def _lit(x: float) -> str:
 def plant_c_support(model: PlantModel) -> None:
     """Raise a one-line ValueError if ``model`` is a plant the generated C does not cover."""
     p = model.params
-    coupling = getattr(model, "coupling", None)
-    if getattr(p, "pull_pull", False) or coupling not in ("stall", "dynamic"):
+    if getattr(p, "pull_pull", False) or model.name not in ("stall", "dynamic"):
         raise ValueError(f"export-fmu --what plant covers simulation.coupling 'stall' and 'dynamic' of a single "
                          f"tendon, got {model.name!r}")
     if p.friction.model != "dahl":
@@ -403,7 +402,7 @@ double tsmdob_plant_motor_speed(const tsmdob_plant *p);
 def describe_plant(model: PlantModel) -> str:
     """One line naming what the generated plant is."""
     p = model.params
-    return (f"{p.name}, {model.coupling} coupling, {p.tendon.segments} segments, Dahl friction, "
+    return (f"{p.name}, {model.name} coupling, {p.tendon.segments} segments, Dahl friction, "
             f"{'tension-only' if p.tendon.slack else 'linear'} springs, fixed distal anchor")
 
 
@@ -423,7 +422,7 @@ def render_plant_c(model: PlantModel, step_s: float) -> dict[str, str]:
     p = model.params
     subs = {name: _lit(vals[name]) for name in ("m", "b", "k", "sigma", "mu_c", "L", "R", "k_emf", "k_torque",
                                                  "rho_l", "J", "B", "c_y", "T0")}
-    subs.update(OFF="1" if model.coupling == "dynamic" else "0", DYNAMIC="1" if model.coupling == "dynamic" else "0",
+    subs.update(OFF="1" if model.shaft_inertia else "0", DYNAMIC="1" if model.shaft_inertia else "0",
                 TENSION_ONLY="1" if p.tendon.slack else "0", MAX_ITER=str(DEFAULT_MAX_NEWTON_ITERATIONS),
                 PHI=", ".join(_lit(x) for x in model.phi), FTOL=_lit(FORCE_TOL_N),
                 TLIM=_lit(TENSION_LIMIT_SHARE * p.tendon.axial_stiffness_N), F=str(model.f), STEP=_lit(step_s),

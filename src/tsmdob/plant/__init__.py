@@ -4,10 +4,16 @@ numpy right-hand side for reference runs under ``scipy.integrate.solve_ivp``."""
 
 from .friction import FRICTION_MODELS, FrictionLaw, friction_law, register_friction_law
 from .model import (
+    COMMON_CHANNELS,
     PLANT_MODELS,
+    DynamicDrive,
     DynamicSegmentPlant,
+    ODEReference,
     PlantModel,
     SegmentPlant,
+    SingleTendonODE,
+    SingleTendonPlant,
+    StallDrive,
     StallSegmentPlant,
     StateLayout,
     plant_model,
@@ -18,6 +24,7 @@ from .pull_pull import PullPullDynamicPlant, PullPullStallPlant
 from .reduced import ReducedStallPlant
 
 __all__ = ["ReducedStallPlant", "PullPullStallPlant", "PullPullDynamicPlant",
-           "PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant",
+           "PlantModel", "SegmentPlant", "SingleTendonPlant", "ODEReference", "SingleTendonODE", "StallDrive",
+           "DynamicDrive", "COMMON_CHANNELS", "StallSegmentPlant", "DynamicSegmentPlant",
            "StateLayout", "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np",
            "FrictionLaw", "FRICTION_MODELS", "friction_law", "register_friction_law"]

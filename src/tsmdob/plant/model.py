@@ -42,7 +42,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from functools import cached_property
-from typing import ClassVar
+from typing import ClassVar, final
 
 import numpy as np
 
@@ -53,7 +53,8 @@ from ..kernels.registry import kernel_type as make_kernel_type
 from ..params.friction_laws import friction_law
 from ..params.groups import TSMParams
 
-__all__ = ["PlantModel", "SegmentPlant", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
+__all__ = ["PlantModel", "SegmentPlant", "SingleTendonPlant", "ODEReference", "SingleTendonODE", "StallDrive",
+           "DynamicDrive", "StallSegmentPlant", "DynamicSegmentPlant", "StateLayout",
            "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np", "friction_coefficient_np",
            "friction_rate_np"]
 
@@ -173,6 +174,9 @@ class PlantModel(ABC):
     #: for a reduced model, the name of the full model it stands for (``simulate(...,
     #: check_full=True)`` runs both)
     full_model: ClassVar = None
+    #: whether it has the linear chain models (``linear_frictionless``, ``linear_sticking``,
+    #: ``mass_damping_stiffness``: one tendon, :class:`SingleTendonPlant`)
+    linear_chain: ClassVar[bool] = False
     #: the engine entry point (``kernels.loop.run_trapezoid``, the engine loop at one step
     #: size) and the batch form every model shares (``kernels.batch.run_batch``)
     kernel: ClassVar = staticmethod(run_trapezoid)
@@ -188,6 +192,12 @@ class PlantModel(ABC):
 
     def __repr__(self):
         return f"{type(self).__name__}({self.params.name!r})"
+
+    @property
+    def ode_reference(self) -> bool:
+        """Whether it has a numpy reference right-hand side for ``simulate_ivp``
+        (:class:`ODEReference`: ``rhs_factory``, ``jac_sparsity``)."""
+        return isinstance(self, ODEReference)
 
     @property
     def f(self) -> int:
@@ -233,13 +243,9 @@ class PlantModel(ABC):
         return self.kernel_type(*(float(x) for x in self.par_vector))
 
     @abstractmethod
-    def tension_in(self, q1, i_a, theta):
-        """T_in from q_1, the current and the shaft angle (numpy, any shape)."""
-
     def tension_in_states(self, q, i_a, theta):
-        """T_in at states q (shape (..., f)): :meth:`tension_in` of q_1 (a pull-pull drive
-        gives the pair (T_in,a, T_in,b))."""
-        return self.tension_in(np.asarray(q)[..., 0], i_a, theta)
+        """T_in at states q (shape (..., f)), the current and the shaft angle (numpy; a
+        pull-pull drive gives the pair (T_in,a, T_in,b))."""
 
     def holding_current(self) -> float:
         """i_0, the current whose torque holds the pretension T_0 at rest, A:
@@ -261,6 +267,14 @@ class PlantModel(ABC):
         y[self.layout(nc).i] = self.holding_current()
         return y
 
+
+
+class ODEReference(ABC):
+    """A plant model with a numpy reference right-hand side for ``solve_ivp``
+    (:func:`tsmdob.sim.ivp.simulate_ivp`); models without one (a quasi-static reduced
+    plant, a massless pulley's algebraic torque balance) do not derive from it and say so
+    by :attr:`PlantModel.ode_reference`."""
+
     @abstractmethod
     def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
         """(f(t, y), layout) for solve_ivp under a continuous controller."""
@@ -271,11 +285,20 @@ class PlantModel(ABC):
 
 
 class SegmentPlant(PlantModel):
-    """The segment plant (21)-(24) with the motor (1)-(2); the coupling variants below.
-    Its kernel type follows the parameters: the coupling, ``friction.model`` and
-    ``tendon.slack`` (:func:`tsmdob.kernels.kernel_type`)."""
+    """The segment chain (21)-(24) with the motor (1)-(2), abstract: what every plant made
+    of segment chains shares (its kernel type, parameters, forces and friction). Its kernel
+    type follows the parameters: the drive's kernel variant (``coupling``),
+    ``friction.model`` and ``tendon.slack`` (:func:`tsmdob.kernels.kernel_type`)."""
 
+    #: the kernels' drive variant of this plant ("stall" or "dynamic",
+    #: :data:`tsmdob.kernels.DRIVES`)
     coupling: ClassVar[str]
+    @property
+    @abstractmethod
+    def shaft_inertia(self) -> bool:
+        """Whether the motor shaft is a state with its inertia (the dynamic coupling's
+        eq. (2)) rather than the stall reading's torque balance (a class attribute of each
+        concrete model or its drive mixin)."""
 
     @property
     def kernel_type(self) -> type:
@@ -303,7 +326,7 @@ class SegmentPlant(PlantModel):
         """The kernel parameter vector's values by name (SI units; ``k_emf`` per rad/s or per m/s of v_1)."""
         p = self.params
         m, t, fr, ln = p.motor, p.tendon, p.friction, p.link
-        per = 1.0 if self.coupling == "dynamic" else ln.motor_pulley_radius_m
+        per = 1.0 if self.shaft_inertia else ln.motor_pulley_radius_m
         return {
             "m": t.segment_mass_kg, "b": t.segment_damping_Ns_per_m, "k": t.segment_stiffness_N_per_m,
             "sigma": fr.dahl_stiffness_per_m, "mu_c": fr.coulomb_coefficient,
@@ -343,6 +366,96 @@ class SegmentPlant(PlantModel):
         """dz/dt of the friction law (numpy reference of the kernel's ``friction_rate``);
         Dahl: z' = sigma (v - z abs(v) / mu_c)."""
         return friction_rate_np(self.friction_law, g, z, v)
+
+
+
+class SingleTendonPlant(SegmentPlant):
+    """One tendon between the motor and the distal end, abstract: T_in from its drive
+    (:meth:`tension_in`, by a drive mixin such as :class:`StallDrive`) and the linear chain
+    models; :class:`SingleTendonODE` adds the numpy reference right-hand side."""
+
+    linear_chain: ClassVar[bool] = True
+
+    @abstractmethod
+    def tension_in(self, q1, i_a, theta):
+        """T_in from q_1, the current and the shaft angle (numpy, any shape)."""
+
+    def tension_in_states(self, q, i_a, theta):
+        """T_in at states q (shape (..., f)): :meth:`tension_in` of q_1."""
+        return self.tension_in(np.asarray(q)[..., 0], i_a, theta)
+
+    def mass_damping_stiffness(self):
+        """(M, D, K) of the chain, M q'' + D q' + K q = -T_in e_1 (SI units): segment mass,
+        the dampers b between neighbours (first segment: b (v_2 - v_1); the anchor's
+        v_{f+1} = 0), the springs k between neighbours and to the anchor."""
+        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        f = self.f
+        ring = 2.0 * np.eye(f) - np.eye(f, k=1) - np.eye(f, k=-1)
+        ring[0, 0] = 1.0  # the first segment has no spring or damper on its motor side
+        return g["m"] * np.eye(f), g["b"] * ring, g["k"] * ring
+
+    def linear_sticking(self, tension_N: float):
+        """The segment plant linearised while every segment sticks, at a uniform
+        operating tension ``tension_N``: Dahl's pre-sliding makes each segment's friction
+        a spring of stiffness sigma N_i = sigma phi_i T to the sheath (dz/dq = sigma at
+        z = 0), so M q'' + D q' + (K + diag(sigma phi_i T)) q = -T_in e_1. Same form and
+        states as :meth:`linear_frictionless`."""
+        import control
+
+        P = self.linear_frictionless()
+        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        f = self.f
+        A = np.array(P.A)
+        A[f:2 * f, :f] -= np.diag(g["sigma"] * self.phi * float(tension_N)) / g["m"]
+        return control.ss(A, P.B, P.C, P.D, inputs=["v_m"], outputs=["F_ext"],
+                          name=f"segment plant [{self.name}, sticking at {1e3 * float(tension_N):.0f} mN]")
+
+    def linear_frictionless(self):
+        """The segment plant without friction (mu_c = 0, so z drops out) as a
+        ``control.StateSpace`` from the motor voltage v_m [V] to F_ext [N], for the
+        model's coupling. States: q (f), v (f), i_a, and for the dynamic coupling
+        theta_l, omega_l. The chain's modes, and with the dynamic coupling the
+        motor-tendon mode, are its poles."""
+        import control
+
+        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        f = self.f
+        M, D, K = self.mass_damping_stiffness()
+        dyn = self.shaft_inertia
+        n = 2 * f + (3 if dyn else 1)
+        ii = 2 * f  # current
+        A = np.zeros((n, n))
+        A[:f, f:2 * f] = np.eye(f)
+        A[f:2 * f, :f] = -K / g["m"]
+        A[f:2 * f, f:2 * f] = -D / g["m"]
+        # T_in as a row over the states, and the back-EMF row
+        t_in = np.zeros(n)
+        emf = np.zeros(n)
+        if dyn:
+            th, om = 2 * f + 1, 2 * f + 2
+            t_in[0], t_in[th] = g["k"], g["k"] * g["rho_l"]
+            emf[om] = g["k_emf"]
+            A[th, om] = 1.0
+            A[om, :] = -g["rho_l"] * t_in / g["J"]
+            A[om, ii] += g["k_torque"] / g["J"]
+            A[om, om] -= g["B"] / g["J"]
+        else:
+            t_in[ii] = g["k_torque"]
+            emf[f] = -g["k_emf"]
+        A[f, :] -= t_in / g["m"]  # the first segment is pulled by T_in
+        A[ii, :] -= emf / g["L"]
+        A[ii, ii] -= g["R"] / g["L"]
+        B = np.zeros((n, 1))
+        B[ii, 0] = 1.0 / g["L"]
+        C = np.zeros((1, n))
+        C[0, f - 1] = -g["c_y"] * g["k"]
+        return control.ss(A, B, C, np.zeros((1, 1)), inputs=["v_m"], outputs=["F_ext"],
+                          name=f"segment plant [{self.name}, frictionless]")
+
+class SingleTendonODE(ODEReference):
+    """The numpy reference right-hand side of one segment chain with its drive (a mixin
+    for a :class:`SingleTendonPlant` with a drive mixin): ``rhs_factory`` and
+    ``jac_sparsity`` for ``solve_ivp``."""
 
     @abstractmethod
     def _shaft_rates(self, g, i_a, om, T_in):
@@ -385,74 +498,6 @@ class SegmentPlant(PlantModel):
 
         return rhs, lay
 
-    def mass_damping_stiffness(self):
-        """(M, D, K) of the chain, M q'' + D q' + K q = -T_in e_1 (SI units): segment mass,
-        the dampers b between neighbours (first segment: b (v_2 - v_1); the anchor's
-        v_{f+1} = 0), the springs k between neighbours and to the anchor."""
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
-        f = self.f
-        ring = 2.0 * np.eye(f) - np.eye(f, k=1) - np.eye(f, k=-1)
-        ring[0, 0] = 1.0  # the first segment has no spring or damper on its motor side
-        return g["m"] * np.eye(f), g["b"] * ring, g["k"] * ring
-
-    def linear_sticking(self, tension_N: float):
-        """The segment plant linearised while every segment sticks, at a uniform
-        operating tension ``tension_N``: Dahl's pre-sliding makes each segment's friction
-        a spring of stiffness sigma N_i = sigma phi_i T to the sheath (dz/dq = sigma at
-        z = 0), so M q'' + D q' + (K + diag(sigma phi_i T)) q = -T_in e_1. Same form and
-        states as :meth:`linear_frictionless`."""
-        import control
-
-        P = self.linear_frictionless()
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
-        f = self.f
-        A = np.array(P.A)
-        A[f:2 * f, :f] -= np.diag(g["sigma"] * self.phi * float(tension_N)) / g["m"]
-        return control.ss(A, P.B, P.C, P.D, inputs=["v_m"], outputs=["F_ext"],
-                          name=f"segment plant [{self.name}, sticking at {1e3 * float(tension_N):.0f} mN]")
-
-    def linear_frictionless(self):
-        """The segment plant without friction (mu_c = 0, so z drops out) as a
-        ``control.StateSpace`` from the motor voltage v_m [V] to F_ext [N], for the
-        model's coupling. States: q (f), v (f), i_a, and for the dynamic coupling
-        theta_l, omega_l. The chain's modes, and with the dynamic coupling the
-        motor-tendon mode, are its poles."""
-        import control
-
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
-        f = self.f
-        M, D, K = self.mass_damping_stiffness()
-        dyn = self.coupling == "dynamic"
-        n = 2 * f + (3 if dyn else 1)
-        ii = 2 * f  # current
-        A = np.zeros((n, n))
-        A[:f, f:2 * f] = np.eye(f)
-        A[f:2 * f, :f] = -K / g["m"]
-        A[f:2 * f, f:2 * f] = -D / g["m"]
-        # T_in as a row over the states, and the back-EMF row
-        t_in = np.zeros(n)
-        emf = np.zeros(n)
-        if dyn:
-            th, om = 2 * f + 1, 2 * f + 2
-            t_in[0], t_in[th] = g["k"], g["k"] * g["rho_l"]
-            emf[om] = g["k_emf"]
-            A[th, om] = 1.0
-            A[om, :] = -g["rho_l"] * t_in / g["J"]
-            A[om, ii] += g["k_torque"] / g["J"]
-            A[om, om] -= g["B"] / g["J"]
-        else:
-            t_in[ii] = g["k_torque"]
-            emf[f] = -g["k_emf"]
-        A[f, :] -= t_in / g["m"]  # the first segment is pulled by T_in
-        A[ii, :] -= emf / g["L"]
-        A[ii, ii] -= g["R"] / g["L"]
-        B = np.zeros((n, 1))
-        B[ii, 0] = 1.0 / g["L"]
-        C = np.zeros((1, n))
-        C[0, f - 1] = -g["c_y"] * g["k"]
-        return control.ss(A, B, C, np.zeros((1, 1)), inputs=["v_m"], outputs=["F_ext"],
-                          name=f"segment plant [{self.name}, frictionless]")
-
     def jac_sparsity(self, nc: int) -> np.ndarray:
         """Boolean sparsity pattern of the right-hand side's Jacobian with ``nc`` controller states,
         for ``solve_ivp``."""
@@ -479,11 +524,12 @@ class SegmentPlant(PlantModel):
         return S
 
 
-class StallSegmentPlant(SegmentPlant):
-    """The paper's stall coupling: T_in = eta n_g K_t i_a / rho_l."""
+class StallDrive:
+    """The paper's stall coupling, as a drive mixin: T_in = eta n_g K_t i_a / rho_l, the
+    back-EMF from theta_l' = -v_1/rho_l, no shaft state."""
 
-    name = coupling = "stall"
-    channels = COMMON_CHANNELS
+    coupling: ClassVar[str] = "stall"
+    shaft_inertia: ClassVar[bool] = False
 
     def tension_in(self, q1, i_a, theta):
         """T_in = eta n_g K_t i_a / rho_l, N: the stall reading's torque balance (zero floor for a slack tendon)."""
@@ -501,11 +547,12 @@ class StallSegmentPlant(SegmentPlant):
         return 0.0, 0.0
 
 
-class DynamicSegmentPlant(SegmentPlant):
-    """The shaft of eq. (2)/(4) pulls segment 1 through one more tendon spring."""
+class DynamicDrive:
+    """The dynamic coupling, as a drive mixin: the shaft of eq. (2)/(4) pulls segment 1
+    through one more tendon spring, T_in = T_0 + k (q_1 + rho_l theta_l)."""
 
-    name = coupling = "dynamic"
-    channels = {**COMMON_CHANNELS, "theta": "rad", "omega": "rad/s"}
+    coupling: ClassVar[str] = "dynamic"
+    shaft_inertia: ClassVar[bool] = True
 
     def tension_in(self, q1, i_a, theta):
         """T_in = T_0 + k (q_1 + rho_l theta_l), N: the dynamic reading's tendon spring to the pulley."""
@@ -522,6 +569,23 @@ class DynamicSegmentPlant(SegmentPlant):
 
     def _shaft_rates(self, g, i_a, om, T_in):
         return om, (g["k_torque"] * i_a - g["rho_l"] * T_in - g["B"] * om) / g["J"]
+
+
+@final
+class StallSegmentPlant(StallDrive, SingleTendonODE, SingleTendonPlant):
+    """The segment plant under the paper's stall coupling (final: build another plant from
+    :class:`StallDrive`, :class:`SingleTendonODE` and :class:`SingleTendonPlant`)."""
+
+    name = "stall"
+    channels = COMMON_CHANNELS
+
+
+@final
+class DynamicSegmentPlant(DynamicDrive, SingleTendonODE, SingleTendonPlant):
+    """The segment plant under the dynamic coupling (final)."""
+
+    name = "dynamic"
+    channels = {**COMMON_CHANNELS, "theta": "rad", "omega": "rad/s"}
 
 
 #: Plant models by name (the ``coupling`` of simulate, TOML and the CLI).

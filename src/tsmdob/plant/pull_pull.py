@@ -11,22 +11,23 @@ F_ext = (rho_r / h)(T_out,a - T_out,b). ``plant_model(params, "stall")`` picks
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, final
 
 import numpy as np
 
 from ..kernels.pull_pull import PullPullPair
 from ..kernels.registry import kernel_type as make_kernel_type
-from .model import COMMON_CHANNELS, SegmentPlant, StallSegmentPlant, register_plant_model
+from .model import COMMON_CHANNELS, ODEReference, SegmentPlant, StallSegmentPlant, register_plant_model
 
 __all__ = ["PullPullStallPlant", "PullPullDynamicPlant"]
 
 
 class PullPullPlant(SegmentPlant):
-    """Two tendons on one pulley; tendon a's parameters in :attr:`params`, tendon b's in
-    :attr:`params_b` (``params.tendon_b_params``)."""
+    """Two tendons on one pulley, abstract; tendon a's parameters in :attr:`params`,
+    tendon b's in :attr:`params_b` (``params.tendon_b_params``). The kernels run both
+    tendons as the stall variant; the pulley is the pull-pull family's own."""
 
-    coupling: ClassVar[str]
+    coupling: ClassVar[str] = "stall"
     channels = {**COMMON_CHANNELS, "tension_in_b": "N", "theta": "rad", "omega": "rad/s"}
 
     def __init__(self, params):
@@ -67,7 +68,7 @@ class PullPullPlant(SegmentPlant):
         vals["k_emf"] = m.back_emf_constant_Vs_per_rad * m.gear_ratio
         vals["k_torque"] = m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A
         vals["rho_l"] = ln.motor_pulley_radius_m
-        if self.coupling == "stall":
+        if not self.shaft_inertia:  # the stall reading: a massless pulley in torque balance
             vals["J"], vals["B"] = 0.0, 0.0
         return vals
 
@@ -105,10 +106,6 @@ class PullPullPlant(SegmentPlant):
             Ta, Tb = np.maximum(Ta, 0.0), np.maximum(Tb, 0.0)
         return Ta, Tb
 
-    def tension_in(self, q1, i_a, theta):
-        """Not available for two tendons: always raises ``ValueError`` (use :meth:`tension_in_states`)."""
-        raise ValueError("a pull-pull drive has two T_in: use tension_in_states(q, i_a, theta)")
-
     def tension_in_states(self, q, i_a, theta):
         """(T_in,a, T_in,b), N, from the states ``q`` (shape (..., f)), i_a and theta_l."""
         q = np.asarray(q, float)
@@ -133,12 +130,28 @@ class PullPullPlant(SegmentPlant):
         qa, qb = self._split(q)
         return self.tendon_a.distal_force_np(qa) - self.tendon_b.distal_force_np(qb)
 
+@register_plant_model
+@final
+class PullPullStallPlant(PullPullPlant):
+    """Pull-pull, the stall reading: a massless pulley in torque balance (an algebraic
+    balance: no ODE right-hand side; check its engine against pull_pull_dynamic with a
+    small J)."""
+
+    name = "pull_pull_stall"
+    shaft_inertia = False
+
+
+@register_plant_model
+@final
+class PullPullDynamicPlant(PullPullPlant, ODEReference):
+    """Pull-pull with the pulley's J_tot and B_tot of eq. (2)."""
+
+    name = "pull_pull_dynamic"
+    shaft_inertia = True
+
     def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
-        """f(t, y) for solve_ivp; the dynamic coupling only (the stall reading's massless
-        pulley makes the torque balance algebraic)."""
-        if self.coupling != "dynamic":
-            raise ValueError("the pull-pull stall reading has a massless pulley (an algebraic torque balance) and "
-                             "no ODE right-hand side; check its engine against pull_pull_dynamic with a small J")
+        """f(t, y) for solve_ivp (the stall reading's massless pulley makes the torque
+        balance algebraic, so only this coupling has one)."""
         g = dict(zip(self.param_names(), self.par_vector, strict=True))
         lay = self.layout(ctrl_A.shape[0])
         fa = self.f_a
@@ -173,34 +186,8 @@ class PullPullPlant(SegmentPlant):
 
         return rhs, lay
 
-    def _back_emf(self, g, v1, om):
-        return g["k_emf"] * om
-
-    def _shaft_rates(self, g, i_a, om, T_in):
-        raise ValueError("the pull-pull pulley's rates need both tensions: see rhs_factory")
-
     def jac_sparsity(self, nc: int) -> np.ndarray:
         """A full (dense) Jacobian pattern: the pulley couples both chains."""
         size = self.layout(nc).size
         return np.ones((size, size), dtype=bool)
-
-    def mass_damping_stiffness(self):
-        """Not available for two tendons: always raises ``ValueError``."""
-        raise ValueError("the linear chain models are for one tendon; the pull-pull drive has two")
-
-
-@register_plant_model
-class PullPullStallPlant(PullPullPlant):
-    """Pull-pull, the stall reading: a massless pulley in torque balance."""
-
-    name = "pull_pull_stall"
-    coupling = "stall"
-
-
-@register_plant_model
-class PullPullDynamicPlant(PullPullPlant):
-    """Pull-pull with the pulley's J_tot and B_tot of eq. (2)."""
-
-    name = "pull_pull_dynamic"
-    coupling = "dynamic"
 

@@ -7,17 +7,23 @@ over the chain."""
 
 from __future__ import annotations
 
+from typing import final
+
 from ..kernels.play import PlayStallPlant
-from .model import StallSegmentPlant, register_plant_model
+from .model import COMMON_CHANNELS, SingleTendonPlant, StallDrive, register_plant_model
 
 __all__ = ["ReducedStallPlant"]
 
 
 @register_plant_model
-class ReducedStallPlant(StallSegmentPlant):
-    """Stall coupling, massless segments, pure-play friction: the fast reduced plant."""
+@final
+class ReducedStallPlant(StallDrive, SingleTendonPlant):
+    """Stall coupling, massless segments, pure-play friction: the fast reduced plant. It is
+    quasi-static, with play elements, so it has no smooth right-hand side
+    (``ode_reference`` is False): check it against the full plant, coupling 'stall'."""
 
     name = "stall_reduced"
+    channels = COMMON_CHANNELS
     full_model = "stall"
     kernel_type = PlayStallPlant
 
@@ -30,8 +36,3 @@ class ReducedStallPlant(StallSegmentPlant):
             if value != want:
                 raise ValueError(f"the reduced plant (coupling 'stall_reduced') models the paper's tendon only: "
                                  f"{field} must be {want!r}, got {value!r}; use coupling = 'stall'")
-
-    def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
-        """Not available (the reduced plant is quasi-static): always raises ``ValueError``."""
-        raise ValueError("the reduced plant is quasi-static with play elements and has no smooth right-hand side; "
-                         "check it against the full plant (coupling='stall') instead")

@@ -71,6 +71,9 @@ def _linear_chain(params, chain, coupling, operating_point_N):
     if chain not in CHAIN_MODELS:
         raise ValueError(f"chain must be one of {', '.join(CHAIN_MODELS)}, got {chain!r}")
     model = plant_model(params, coupling)
+    if not model.linear_chain:
+        raise ValueError(f"coupling {model.name!r} has no linear chain model (linear_frictionless and "
+                         f"linear_sticking are for one tendon, a SingleTendonPlant)")
     if chain == "frictionless":
         return model.linear_frictionless()
     return model.linear_sticking(operating_point_N / model.params.link.force_per_tension)

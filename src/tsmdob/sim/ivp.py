@@ -70,6 +70,10 @@ def simulate_ivp(params: TSMParams, controller="pi", reference=None, duration_s:
         models).
     """
     model = plant_model(params, coupling)
+    if not model.ode_reference:
+        instead = f"coupling = {model.full_model!r}" if model.full_model else "a plant model that has one"
+        raise ValueError(f"coupling {model.name!r} has no smooth right-hand side for solve_ivp (its plant model "
+                         f"{type(model).__name__} is not an ODEReference); check its engine against {instead}")
     ctrl = as_state_space(controller, model.params, nominal)
     ref = as_reference(reference)
     rhs, lay = model.rhs_factory(ctrl.A, ctrl.B, ctrl.C, ctrl.D, lambda t: float(ref(t)))

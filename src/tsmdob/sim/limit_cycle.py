@@ -196,7 +196,11 @@ def linear_stability(params, controller, coupling: str = "dynamic", *, nominal=N
     the controller's y -> u block? The unstable modes, if any, as frequency and growth rate."""
     import control
 
-    P = plant_model(params, coupling).linear_frictionless()
+    model = plant_model(params, coupling)
+    if not model.linear_chain:
+        raise ValueError(f"coupling {model.name!r} has no linear chain model (linear_frictionless is for one "
+                         f"tendon, a SingleTendonPlant)")
+    P = model.linear_frictionless()
     loop = control.feedback(P, as_state_space(controller, params, nominal).ss()[0, 1], sign=1)
     poles = np.asarray(loop.poles())
     bad = poles[(poles.real > 0) & (poles.imag >= 0)]
