@@ -100,3 +100,16 @@ def test_the_keyword_forms():
     assert recording_keywords(None, 1e-5, True) == (1e-5, 2)
     assert recording_keywords(None) == (None, 1)
     assert recording_keywords(Recording(3e-5, 0)) == (3e-5, 0)
+
+
+def test_simulate_batch_takes_the_engine_as_an_object():
+    """simulate_batch(engine=Adaptive(...)) is its keyword run, bit for bit; both at once
+    is refused, naming both."""
+    from tsmdob.sim import simulate_batch
+
+    plants = [REAL, REAL.replace(name="copy")]
+    a = simulate_batch(plants, CTRL, 1.0, 2e-3, engine=Adaptive(error_tol_N=1e-3))
+    b = simulate_batch(plants, CTRL, 1.0, 2e-3, adaptive=True, error_tol_N=1e-3)
+    np.testing.assert_array_equal(a.channels["force"], b.channels["force"])
+    with pytest.raises(ValueError, match=r"step_s = 2e-06 and engine = Adaptive"):
+        simulate_batch(plants, CTRL, 1.0, 2e-3, step_s=2e-6, engine=Adaptive())

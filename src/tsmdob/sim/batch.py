@@ -10,6 +10,7 @@ import numpy as np
 from ..kernels.batch import batch_prototype, plant_vector
 from .engine import DEFAULT_ERROR_TOL_N, DEFAULT_STEP_S, check_status, prepare, run, to_result
 from .metrics import DEFAULT_TAIL_FRACTION, limit_cycle
+from .options import engine_keywords
 from .result import SimulationError
 
 __all__ = ["simulate_batch", "BatchResult", "force_metrics"]
@@ -53,7 +54,8 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
                    nominal=None, full_results: bool = False, y_nominal=None,
                    chunk_size: int = 256, force_tol_N: float = 1e-9, disturbance=None,
                    tail_fraction: float = DEFAULT_TAIL_FRACTION, adaptive: bool = False,
-                   error_tol_N: float = DEFAULT_ERROR_TOL_N, max_step_s: float | None = None) -> BatchResult:
+                   error_tol_N: float = DEFAULT_ERROR_TOL_N, max_step_s: float | None = None,
+                   engine=None) -> BatchResult:
     """Simulate many plants on one reference, in parallel across cores.
 
     Every plant of ``plants`` runs under ``controller`` (one for all, or one per plant);
@@ -94,6 +96,9 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
         Share of the run, at its end, that the limit-cycle metrics look at.
     adaptive, error_tol_N, max_step_s
         Adaptive stepping, as for :func:`~tsmdob.sim.simulate` (each plant chooses its own steps).
+    engine : FixedStep or Adaptive, optional
+        The engine as one object (:mod:`tsmdob.sim.options`), instead of ``step_s``,
+        ``adaptive``, ``error_tol_N`` and ``max_step_s`` (giving both is refused, naming both).
 
     Returns
     -------
@@ -123,8 +128,8 @@ def simulate_batch(plants, controller="pi", reference=None, duration_s: float = 
     ctrls = controller if isinstance(controller, list | tuple) else [controller] * len(plants)
     if len(ctrls) != len(plants):
         raise ValueError(f"controller list must have one entry per plant ({len(plants)}), got {len(ctrls)}")
-    kw = dict(coupling=coupling, step_s=step_s, output_dt_s=output_dt_s, nominal=nominal, force_tol_N=force_tol_N,
-              adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
+    eng = engine_keywords(engine, step_s=step_s, adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
+    kw = dict(coupling=coupling, output_dt_s=output_dt_s, nominal=nominal, force_tol_N=force_tol_N, **eng)
     first = prepare(plants[0], ctrls[0], reference, duration_s, disturbance=disturbance, **kw)
     # one set of input rows for all (the reference is the same)
     preps = [first] + [prepare(p, c, reference, duration_s, inputs=first.inputs, **kw)
