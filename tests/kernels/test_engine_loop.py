@@ -126,3 +126,27 @@ def test_the_segment_plants_own_loop_is_the_engine_loop(coupling, adaptive):
     assert out[0][0] == out[1][0] == 0 and out[0][1] == out[1][1] == prep.n_steps
     for a, b in zip(out[0][2:], out[1][2:], strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_reduced_plant_profile_slopes_match_finite_differences():
+    """The reduced plant's scalar Newton uses d(sum T)/dT_in and dT_f/dT_in from
+    play_profile: against central differences of the profile itself, pulling harder (the
+    sliding front runs through the whole chain) and loosening (it stops inside, so T_f does
+    not move); away from kinks the profile is linear in T_in and the differences are exact
+    to rounding (about 1e-16 x 50 N / 1e-7 here)."""
+    from tsmdob.kernels.play import play_profile
+
+    f = 20
+    a = 0.5 * REAL.friction.coulomb_coefficient * REAL.segment_wrap_rad
+    lo, hi = (1 - a) / (1 + a), (1 + a) / (1 - a)
+    T_old = 3.0 * np.cumprod(lo)  # every segment at its pulling edge from T_in = 3 N
+    T_old[12:] *= 1.02  # the distal part held above its pulling edge
+    T_new = np.empty(f)
+    for T_in, tf_moves in ((3.2, True), (2.7, False)):
+        S, Tf, dS, dTf = play_profile(T_old, T_in, lo, hi, T_new)
+        e = 1e-7
+        Sp, Tfp, _, _ = play_profile(T_old, T_in + e, lo, hi, np.empty(f))
+        Sm, Tfm, _, _ = play_profile(T_old, T_in - e, lo, hi, np.empty(f))
+        assert dS == pytest.approx((Sp - Sm) / (2 * e), rel=1e-6)
+        assert dTf == pytest.approx((Tfp - Tfm) / (2 * e), abs=1e-7)
+        assert dS > 0.5 and (dTf > 0.5) == tf_moves  # the front moved some segments, and T_f only when pulled
