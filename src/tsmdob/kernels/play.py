@@ -40,12 +40,9 @@ from .health import step_health
 from .layout import REC, SEGMENT_BLOCKS_IN_STATE, SEGMENT_PARAMS, index
 from .loop import LOOP_HOOKS, PLANT_ENGINES, record_segments, run_engine
 
-__all__ = ["PlayStallPlant", "run_play_chain", "play_profile", "current_local_error", "PS"]
+__all__ = ["PlayStallPlant", "play_profile", "current_local_error", "PS"]
 
 PlayStallPlant = namedtuple("PlayStallPlant", SEGMENT_PARAMS)
-
-#: :func:`run_engine` is the reduced plant's engine too (kept under its earlier name)
-run_play_chain = run_engine
 
 #: The reduced plant's scalars: the current i_a, the tension sum S, the currents at the
 #: two step ends before (i_prev, i_prev2), the step between those (h_prev2), the last

@@ -46,7 +46,7 @@ from .newton import NEWTON_HOOKS, damped_newton, new_newton_work
 from .spring import spring_tension
 from .trapezoid import local_error
 
-__all__ = ["PullPullPair", "run_pull_pull", "pull_pull_residual", "pull_pull_jacobian", "PW"]
+__all__ = ["PullPullPair", "pull_pull_residual", "pull_pull_jacobian", "PW"]
 
 #: The pull-pull plant: tendon a's and tendon b's kernel types (each its own parameters;
 #: the drive's are tendon a's) and f_a, the number of tendon a's segments.
@@ -66,9 +66,6 @@ PairTemps = namedtuple("PairTemps", ("dqa", "dqb", "loc", "dic", "upc", "zsol", 
                                      "v_all", "kt_all"))
 #: its workspace: the chains a and b, the Newton arrays, the temporaries, the scalars :data:`PW`
 PullPullWork = namedtuple("PullPullWork", ("a", "b", "newton", "tmp", "s"))
-
-#: :func:`run_engine` is the pull-pull plant's engine too (kept under its earlier name)
-run_pull_pull = run_engine
 
 
 # Each chain's helpers are called, not inlined, here: inlining the same friction step

@@ -74,7 +74,7 @@ from .friction import friction_coefficient
 from .health import count_iterations, count_slack, reset_diagnostics, step_health
 from .layout import DIAG, DRIVE_STATES, INP, REC, SEGMENT_BLOCKS_IN_STATE, STATUS, STEP, index
 from .linalg import solve_bordered
-from .loop import LOOP_HOOKS, PLANT_ENGINES, record_segments, record_signals
+from .loop import LOOP_HOOKS, PLANT_ENGINES, input_jumps, interpolate_rows, record_segments, record_signals
 from .newton import NEWTON_HOOKS, damped_newton, new_newton_work
 
 __all__ = ["run_segment_plant", "run_adaptive", "register_segment_family", "SegmentWork", "SW", "local_error",
@@ -309,15 +309,7 @@ def run_segment_plant(plant, phi, M1s, M2s, Cc, Dc, inputs, state, settings, n_s
         if adaptive:
             segment_record_row(rows, cur, t, r, y, u, dh, i_a, T_in, 0.0, th, om, drive_proximal(plant, q, th),
                        -distal_position(plant, thr, omr)[0], T0, F0, z, q, v, record_level)
-            j_rec = (idx_last // record_every + 1) * record_every  # record points the last step spanned
-            while j_rec < idx and row < rec.shape[0]:
-                a = (j_rec - idx_last) / (idx - idx_last)
-                for c in range(width):
-                    rec[row, c] = (1.0 - a) * rows[1 - cur, c] + a * rows[cur, c]
-                rec[row, 0] = j_rec * h0
-                rec[row, 1] = inputs[j_rec, INP.reference]
-                row += 1
-                j_rec += record_every
+            row = interpolate_rows(rec, row, rows, cur, inputs, idx_last, idx, record_every, h0)
         if idx % record_every == 0 or status != 0:
             if row < rec.shape[0]:
                 if adaptive:
@@ -340,16 +332,10 @@ def run_segment_plant(plant, phi, M1s, M2s, Cc, Dc, inputs, state, settings, n_s
             lv -= 1
         while True:
             m = 1 << lv
-            if lv > 0:  # an input that is not linear across the step: take a smaller one
-                mid = idx + m // 2
-                jump = False
-                for c in range(inputs.shape[1]):
-                    if abs(inputs[mid, c] - 0.5 * (inputs[idx, c] + inputs[idx + m, c])) > etol:
-                        jump = True
-                if jump:
-                    lv -= 1
-                    diag[DIAG.steps_rejected] += 1
-                    continue
+            if lv > 0 and input_jumps(inputs, idx, m, etol):  # not linear across the step: a smaller one
+                lv -= 1
+                diag[DIAG.steps_rejected] += 1
+                continue
             h = h0 * m
             inv_h = 1.0 / h
             M1 = M1s[lv]
