@@ -56,7 +56,8 @@ def test_the_loop_is_the_one_the_certificate_was_given_before():
 
 def test_design_tunes_only_what_the_controller_declares_tunable():
     for name, st in STRUCTURES.items():
-        assert set(st.bounds) <= set(BUILT[name].capabilities.tunable), name
+        ctrl = BUILT[name] if name in BUILT else CONTROLLERS[name].factory(NOM)
+        assert set(st.bounds) <= set(ctrl.capabilities.tunable), name
 
 
 class Undeclared:

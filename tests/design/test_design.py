@@ -10,6 +10,7 @@ import pytest
 import tsmdob
 from tsmdob.cli import main
 from tsmdob.control import QFilter
+from tsmdob.control.contract import capabilities_of
 from tsmdob.design import design
 from tsmdob.design.tune import STRUCTURES, certify_scenario
 from tsmdob.robust.certify import certify, coefficient_box, design_plant, motor_extras
@@ -160,6 +161,8 @@ def test_every_structure_is_certified_at_table4_gains():
     s = paper_scenario()
     for name in STRUCTURES:
         cand = s.replace_controller((name,))
+        if not capabilities_of(cand.controllers()[name]).continuous:
+            continue  # the rig structures read the encoder: tests/design/test_design_rig.py
         assert certify_scenario(cand, name, "first_order", 0.1).ok, name
 
 

@@ -228,7 +228,7 @@ class CascadePI:
     #: the sampled loop only (it reads the estimated speed); no certificate yet; exportable
     #: as the speed estimator and the cascade on the raw force and angle (:meth:`export_form`)
     capabilities = Capabilities(continuous=False, sampled=True, exportable=True,
-                                measurements=("force_N", "motor_speed_rad_per_s"))
+                                measurements=("force_N", "motor_speed_rad_per_s"), tunable=_FIELDS)
 
     def __post_init__(self):
         for name in ("force_kp_rad_per_Ns", "force_ki_rad_per_Ns2", "speed_kp_Vs_per_rad", "speed_ki_V_per_rad",

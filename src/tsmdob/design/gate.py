@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.contract import capabilities_of
 from ..params import validate as v
 from ..sim.chain_stability import CHAIN_MODELS, GROWTH_LIMIT_PER_S, box_vertices, chain_screen
 from ..sweep.compare import TESTS, evaluate_controller
@@ -197,6 +198,9 @@ def verify(scn, structure: str, plants: list, values: list, settings: dict, limi
     ``chain_plants`` is (plants, description) of the chain screen (:func:`screen_plants`),
     skipped when None or when ``gate["chain_screen"]`` is ``"none"``."""
     chain = {}
+    if not capabilities_of(scn.controllers()[structure]).continuous:
+        chain_plants = None  # the chain screen needs the controller's continuous y -> u block
+        chain = {"ok": True, "skipped": f"{structure} has no continuous form (it runs in the sampled loop only)"}
     if chain_plants is not None and gate["chain_screen"] != "none":
         chain = _chain_verdict(scn, structure, gate, settings, chain_plants)
         if not chain["ok"]:

@@ -91,6 +91,8 @@ class Structure:
 
 
 _KP, _KI, _TAU = "proportional_gain_V_per_N", "integral_gain_V_per_Ns", "q_time_constant_s"
+_KPF, _KPW, _KIW = ("force_to_speed_proportional_gain_rad_per_Ns", "speed_proportional_gain_Vs_per_rad",
+                    "speed_integral_gain_V_per_rad")
 #: Structures ``tsmdob design`` tunes.
 STRUCTURES = {
     "pi": Structure("pi", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4)}, dob=False, integral=True),
@@ -98,6 +100,14 @@ STRUCTURES = {
                         integral=True),
     "p_dob": Structure("p_dob", {_KP: (1e-3, 3.0), _TAU: (1e-5, 5e-2)}, dob=True, integral=False),
     "pi_capstan_ff": Structure("pi_capstan_ff", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4)}, dob=False, integral=True),
+    # the rig structures (they read the motor's encoder: the scenario needs [sampling] and
+    # the dynamic coupling); the outer force loop is a P, the speed loop's PI integrates
+    "cascade_pi": Structure("cascade_pi", {_KPF: (1e-2, 10.0), _KPW: (1.0, 1e3), _KIW: (1e2, 1e6)}, dob=False,
+                            integral=True),
+    "cascade_pi_dob": Structure("cascade_pi_dob", {_KPF: (1e-2, 10.0), _KPW: (1.0, 1e3), _KIW: (1e2, 1e6),
+                                                   _TAU: (1e-4, 5e-2)}, dob=True, integral=True),
+    "lqg": Structure("lqg", {"lqg_integral_weight_per_N2s2": (1e3, 1e10), "lqg_voltage_weight_per_V2": (1e-6, 1.0),
+                             "lqg_process_noise_V": (1e-3, 10.0)}, dob=False, integral=True),
 }
 
 #: The ``[design]`` table's keys and defaults.
@@ -116,10 +126,24 @@ def candidate_scenario(scn, structure: str, values: dict):
 
 def certify_scenario(scn, structure: str, model: str, margin: float) -> Certificate:
     """The certificate of the scenario's ``structure`` over its uncertainty set (widened by
-    ``margin``) on the design ``model`` (:func:`tsmdob.scenario.analysis.controller_certificate`)."""
+    ``margin``) on the design ``model`` (:func:`tsmdob.scenario.analysis.controller_certificate`).
+    A structure without one gets a failing certificate whose only condition,
+    ``available``, is False: :func:`admitted` lets it through to the runs, and the report
+    says "not certified"."""
     from ..scenario.analysis import controller_certificate
 
-    return controller_certificate(scn, scn.controllers()[structure], model, margin)
+    cert = controller_certificate(scn, scn.controllers()[structure], model, margin)
+    if cert is None:
+        return Certificate(False, model, {"available": False},
+                           f"not certified: tsmdob has no certificate for {structure} on the {model} model; the "
+                           f"search's runs and the verification gate are its only checks")
+    return cert
+
+
+def admitted(cert: Certificate) -> bool:
+    """Whether the search may score a candidate with this certificate: it holds, or the
+    structure has none (:func:`certify_scenario`); a certificate that fails refuses it."""
+    return cert.ok or cert.conditions == {"available": False}
 
 
 @dataclass
@@ -245,7 +269,9 @@ class SearchProblem:
             raise ValueError(f"design.structure {structure!r} would tune {sorted(set(names) - set(tunable))}, "
                              f"which its controller does not declare tunable (its tunable parameters: "
                              f"{', '.join(tunable)})")
-        spec = sweep_spec(base, opts, samples, seed, margin=margin)
+        sampled = scn.sampling is not None  # the sampled-data loop runs at fixed steps
+        spec = sweep_spec(base, opts, samples, seed, margin=margin, sampled=sampled,
+                          default_engine="fixed" if sampled else "adaptive")
         plants = [sample_plant(scn.params, vals) for _, vals, _ in draw_samples(spec, range(spec["samples"]))]
         # the divergence screen: more draws from the same set, on which every new best must
         # run the tracking test on the full plant without diverging (the first-order
@@ -317,8 +343,8 @@ class SearchProblem:
         """The chain screen of a candidate on the search plants (None when
         ``chain_screen = "none"``): a gain that destabilises the tendon's modes is
         rejected before any simulation (:mod:`tsmdob.sim.chain_stability`)."""
-        if self.d["chain_screen"] == "none":
-            return None
+        if self.d["chain_screen"] == "none" or not capabilities_of(cand.controllers()[self.structure]).continuous:
+            return None  # the screen closes the chain with the controller's continuous y -> u block
         return chain_screen(self.chain_plants, cand.controllers()[self.structure], chain=self.d["chain_screen"],
                             coupling=self.scn.coupling, operating_point_N=self.settings["hold_N"],
                             nominal=cand.nominal, growth_limit_per_s=self.d["chain_growth_limit_per_s"])
@@ -349,9 +375,9 @@ class Search:
         full = pb.scn.coupling
         cand = pb.candidate(vals)
         cert = certify_scenario(cand, pb.structure, pb.d["model"], pb.spec["margin"])
-        chain = pb.chain(cand) if cert.ok else None
+        chain = pb.chain(cand) if admitted(cert) else None
         J, summ, path, screened = UNCERTIFIED, {}, None, None
-        if cert.ok and (chain is None or chain["ok"]):
+        if admitted(cert) and (chain is None or chain["ok"]):
             J, summ = pb.evaluate(cand, pb.fast, pb.d["design_step_s"])
             path = pb.fast
             if path != full and J < self.best_full:

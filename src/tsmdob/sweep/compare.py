@@ -22,6 +22,14 @@ Every controller sees the same plants (sample i's draw) and the same noise seque
 rows are tidy (one per sample, test and controller) and stored chunk by chunk like a
 sweep's, so a comparison scales out on Dask and resumes with ``--resume``.
 
+With a ``[sampling]`` table in the scenario every controller runs in the sampled-data loop
+(:func:`~tsmdob.sim.sampled.simulate_sampled`: its sample time, hold, encoder, speed
+estimator and drive), one plant after another, so the rig structures that read the
+motor's encoder (``cascade_pi``, ``cascade_pi_dob``, ``lqg``) take part. The tracking test
+then keeps the scenario's sensor noise, the disturbance test runs without it, and the
+noise test's sensor has ``noise_std_N``, one draw per sample (:func:`sampled_test_settings`).
+The sampled loop takes the fixed and reduced paths, not adaptive steps.
+
 The engine path (:mod:`tsmdob.sim.paths`) defaults to the full plant at a fixed 1 us
 step (:data:`COMPARE_ENGINE`), not the sweep's adaptive steps. Measured on 8 plants of
 the default set (README, "Controllers that work"): at 10 us the tuned P+DOB's rms
@@ -34,6 +42,7 @@ the same plant: read them as distributions over the plants, not as converged val
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -51,7 +60,8 @@ from .summary import finite_stats
 
 __all__ = ["compare", "COMPARE_DEFAULTS", "TESTS", "TEST_METRICS", "SUMMARY_METRICS", "compare_summary",
            "format_compare", "default_controllers", "inputs_for", "metrics_for", "compare_traces",
-           "evaluate_controller", "compare_settings", "noise_seed", "compared_scenario", "trace_runs"]
+           "evaluate_controller", "uses_sampled_loop", "run_test", "sampled_runs", "compare_settings", "noise_seed",
+           "compared_scenario", "trace_runs"]
 
 #: The engine path a comparison takes unless the ``[sweep]`` table or ``--engine`` says otherwise.
 COMPARE_ENGINE = "fixed"
@@ -160,13 +170,66 @@ def noise_seed(spec) -> int:
     return int(np.random.SeedSequence([spec["seed"], 7]).generate_state(1)[0])
 
 
+def uses_sampled_loop(scn, ctrl) -> bool:
+    """Whether the tests run ``ctrl`` in the sampled-data loop: the scenario has a
+    ``[sampling]`` table (every controller of the comparison is then sampled alike). A
+    controller that the continuous engine cannot run (it reads the encoder, or is discrete
+    only) without one is refused, naming it."""
+    if scn.sampling is not None:
+        return True
+    caps = capabilities_of(ctrl)
+    if not caps.continuous:
+        raise ValueError(f"controller {ctrl.kind!r} runs only in the sampled-data loop (it reads "
+                         f"{', '.join(caps.measurements)}); give the scenario a [sampling] table (sample time, "
+                         f"encoder, drive) to compare or design it")
+    return False
+
+
+def sampled_test_settings(sampling, settings: dict, test: str, seed: int):
+    """The :class:`~tsmdob.control.discrete.SampledSettings` of one test in the sampled loop,
+    its sensor noise seeded by the comparison (every controller sees the same sequence):
+    ``tracking`` keeps the scenario's noise; ``disturbance`` runs without (its limit cycle
+    and peak deviation are the loop's, not the sensor's); ``noise`` has the test's
+    ``noise_std_N``, one draw per sample (the sampled sensor's rate stands for
+    ``noise_rate_Hz``)."""
+    std = {"tracking": sampling.noise_std_N, "disturbance": 0.0, "noise": settings["noise_std_N"]}[test]
+    return dataclasses.replace(sampling, noise_std_N=std, noise_seed=seed)
+
+
+def run_test(scn, params, ctrl, test: str, settings: dict, engine: dict, seed: int):
+    """One run of ``ctrl`` on ``params`` in ``test`` (a SimulationResult; raises
+    SimulationError when it diverges): :func:`~tsmdob.sim.sampled.simulate_sampled` when
+    :func:`uses_sampled_loop` (the sensor noise of :func:`sampled_test_settings`), else
+    :func:`~tsmdob.sim.simulate`, with ``engine`` the keyword arguments of
+    :func:`~tsmdob.sim.paths.engine_kwargs` (the sampled loop takes the fixed and reduced
+    paths: it refuses adaptive steps)."""
+    from ..sim import simulate
+    from ..sim.sampled import simulate_sampled
+
+    ref, T, dist = inputs_for(scn, settings, test, seed)
+    if not uses_sampled_loop(scn, ctrl):
+        return simulate(params, ctrl, ref, T, **engine, output_dt_s=scn.output_dt_s, disturbance=dist)
+    if engine.get("adaptive"):
+        raise ValueError("engine 'adaptive' cannot run the sampled-data loop (its plant advances one sample at a "
+                         "time at a fixed step); with [sampling] use engine = 'fixed' (the default of compare) "
+                         "or 'reduced'")
+    if test == "noise":
+        dist = None  # the sampled sensor makes the noise (sampled_test_settings)
+    return simulate_sampled(params, ctrl, ref, T, settings=sampled_test_settings(scn.sampling, settings, test, seed),
+                            coupling=engine["coupling"], step_s=engine["step_s"], output_dt_s=scn.output_dt_s,
+                            disturbance=dist, nominal=scn.nominal)
+
+
 def evaluate_controller(scn, ctrl, plants, settings: dict, *, engine: dict, noise_seed: int = 0, tests=TESTS) -> dict:
     """test -> (status array, messages, {metric: array over plants}) of one controller
     object on ``plants`` in each of ``tests`` (the scenario's reference and settings), run
     with ``engine``: simulate_batch's coupling and step arguments
-    (:func:`~tsmdob.sim.paths.engine_kwargs`)."""
+    (:func:`~tsmdob.sim.paths.engine_kwargs`). With a ``[sampling]`` table the runs are the
+    sampled-data loop's, one plant after another (:func:`run_test`)."""
     from ..sim.batch import simulate_batch
 
+    if uses_sampled_loop(scn, ctrl):
+        return {test: sampled_runs(scn, ctrl, plants, settings, test, engine, noise_seed) for test in tests}
     out = {}
     for test in tests:
         ref, T, dist = inputs_for(scn, settings, test, noise_seed)
@@ -180,6 +243,28 @@ def evaluate_controller(scn, ctrl, plants, settings: dict, *, engine: dict, nois
                 m[k][j] = val
         out[test] = (b.status, b.messages, m)
     return out
+
+
+def sampled_runs(scn, ctrl, plants, settings: dict, test: str, engine: dict, seed: int) -> tuple:
+    """(status array, messages, {metric: array over plants}) of ``ctrl`` in the sampled
+    loop on each of ``plants`` in ``test`` (a diverged run: status 1, its message, NaN
+    metrics), as :func:`evaluate_controller` returns them."""
+    from ..sim.result import SimulationError
+
+    status = np.zeros(len(plants), np.int64)
+    messages = [""] * len(plants)
+    m = {k: np.full(len(plants), np.nan) for k in TEST_METRICS[test]}
+    for j, p in enumerate(plants):
+        try:
+            res = run_test(scn, p, ctrl, test, settings, engine, seed)
+        except SimulationError as exc:
+            status[j], messages[j] = 1, str(exc)
+            continue
+        c = res.channels
+        for k, val in metrics_for(test, c["time"], c["reference"], c["force"], c["voltage"], c["current"],
+                                  settings).items():
+            m[k][j] = val
+    return status, messages, m
 
 
 def run_compare_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
@@ -240,7 +325,7 @@ def compare(config=None, controllers=None, samples: int = 200, *, out_dir="tsmdo
     holds another run's outputs unless ``overwrite`` (:func:`tsmdob.sweep.runner.run_spec`)."""
     scn, opts, settings = compared_scenario(config, controllers)
     spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size,
-                      engine=engine, default_engine=COMPARE_ENGINE)
+                      engine=engine, default_engine=COMPARE_ENGINE, sampled=True)
     spec = {"kind": "compare", **spec, "compare": settings}
     return run_spec(spec, out_dir, run_compare_chunk, resume=resume, overwrite=overwrite, workers=workers,
                     scheduler=scheduler, stop_after_chunks=stop_after_chunks, echo=echo)
@@ -283,17 +368,15 @@ def trace_runs(runs: dict, settings: dict, *, engine: dict, seed: int = 0, tests
     ``runs`` = {label: (scenario, controller object)}, each on its scenario's own plant in
     the tests of ``settings`` (noise as :func:`compare` with this ``seed``), run with the
     resolved engine path ``engine`` (:func:`~tsmdob.sim.paths.resolve_engine`)."""
-    from ..sim import simulate
     from ..sim.result import SimulationError
 
     out = {}
     for test in tests:
         out[test] = {}
         for label, (sc, ctrl) in runs.items():
-            ref, T, dist = inputs_for(sc, settings, test, noise_seed({"seed": seed}))
             try:
-                out[test][label] = simulate(sc.params, ctrl, ref, T, **engine_kwargs(engine, sc.coupling),
-                                            output_dt_s=sc.output_dt_s, disturbance=dist)
+                out[test][label] = run_test(sc, sc.params, ctrl, test, settings, engine_kwargs(engine, sc.coupling),
+                                            noise_seed({"seed": seed}))
             except SimulationError as exc:  # reported in the figure; the other runs are drawn
                 out[test][label] = exc
     return out
@@ -306,5 +389,5 @@ def compare_traces(config=None, controllers=None, *, seed: int = 0, step_s: floa
     path and noise as :func:`compare` with this ``seed``)."""
     scn, opts, settings = compared_scenario(config, controllers)
     runs = {name: (scn, ctrl) for name, ctrl in scn.controllers().items()}
-    spec = sweep_spec(scn, opts, 1, seed, step_s=step_s, engine=engine, default_engine=COMPARE_ENGINE)
+    spec = sweep_spec(scn, opts, 1, seed, step_s=step_s, engine=engine, default_engine=COMPARE_ENGINE, sampled=True)
     return trace_runs(runs, settings, engine=spec, seed=seed)

@@ -197,10 +197,12 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
 
 
 def sweep_spec(scn: Scenario, opts: dict, samples: int, seed: int, *, default_engine: str = "adaptive",
-               **overrides) -> dict:
+               sampled: bool = False, **overrides) -> dict:
     """The settings of a sweep-like run (validated before any work): the scenario, the
     uncertainty set's margin and sampling method, the seed and sample count, the engine
-    step and the chunk size (``overrides`` that are not None replace ``opts``)."""
+    step and the chunk size (``overrides`` that are not None replace ``opts``). A scenario
+    with ``[sampling]`` is refused unless ``sampled`` (the tools that run the sampled-data
+    loop: compare and design), which then need a fixed-step path."""
     samples = v.whole("samples", samples, 1)
     seed = v.whole("seed", seed, 0)
     opts = {**opts, **{k: val for k, val in overrides.items() if val is not None}}
@@ -209,8 +211,12 @@ def sweep_spec(scn: Scenario, opts: dict, samples: int, seed: int, *, default_en
     opts["chunk_size"] = v.whole("sweep.chunk_size", opts["chunk_size"], 1)
     t = np.linspace(0.0, scn.duration_s, 2001)
     eng = resolve_engine(opts, scn.coupling, float(np.max(np.abs(scn.reference(t)))), default=default_engine)
-    if scn.sampling is not None:
-        raise ValueError("sweeps run the continuous-time controllers; remove [sampling] from the scenario")
+    if scn.sampling is not None and not sampled:
+        raise ValueError("sweeps run the continuous-time controllers; remove [sampling] from the scenario "
+                         "(tsmdob compare and design run the sampled-data loop)")
+    if scn.sampling is not None and eng["engine"] == "adaptive":
+        raise ValueError("sweep.engine 'adaptive' cannot run the sampled-data loop of [sampling] (its plant "
+                         "advances one sample at a time at a fixed step); use engine = 'fixed' or 'reduced'")
     uncertainty_set(scn, opts["margin"])  # validates before any work
     return {"scenario": scenario_to_dict(scn), "margin": opts["margin"], "method": opts["method"],
             "seed": seed, "samples": samples, **eng, "chunk_size": opts["chunk_size"]}

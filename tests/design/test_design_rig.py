@@ -1,0 +1,78 @@
+"""tsmdob design on the rig structures (they read the motor's encoder, so the scenario has
+[sampling] and the dynamic coupling): the search and the gate run the sampled-data loop,
+the report says what the structure's certificate is, and the written design reloads."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tsmdob.design import design
+from tsmdob.design.tune import STRUCTURES, admitted, certify_scenario
+from tsmdob.scenario import load_scenario
+from tsmdob.sweep.compare import evaluate_controller, noise_seed
+from tsmdob.sweep.runner import sweep_spec
+from tsmdob.sweep.sampling import draw_samples, sample_plant
+
+RIG = Path(__file__).parents[2] / "docs" / "examples" / "rig_cascade.toml"
+#: the rig example with short tests and a tiny search and gate at 10 us (these tests check
+#: what the tool runs, writes and refuses, not the engine's accuracy)
+TINY = """
+[compare]
+ramp_s = 0.01
+hold_duration_s = 0.06
+disturbance_time_s = 0.03
+noise_duration_s = 0.03
+
+[design]
+design_step_s = 1e-5
+full_step_s = 1e-5
+confirm_step_s = 1e-5
+verify_samples = 1
+verify_step_s = 1e-5
+min_step_s = 5e-6
+convergence_plants = 1
+limit_cycle_N = 0.5
+"""
+
+
+@pytest.fixture(scope="module")
+def rig_config(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rig") / "rig.toml"
+    path.write_text(RIG.read_text().replace("duration_s = 1.0", "duration_s = 0.04") + TINY)
+    return path
+
+
+@pytest.mark.parametrize("structure", ["cascade_pi", "cascade_pi_dob", "lqg"])
+def test_the_rig_structures_are_design_structures(structure, rig_config):
+    s = load_scenario(rig_config).replace_controller((structure,))
+    assert STRUCTURES[structure].controller == structure
+    cert = certify_scenario(s, structure, "first_order", 0.1)
+    # a structure is scored when its certificate holds or it has none, never when it fails
+    assert admitted(cert) == (cert.ok or cert.conditions == {"available": False})
+    if not cert.ok:
+        assert cert.message.startswith("not certified")
+
+
+def test_a_cascade_design_runs_the_sampled_loop_and_reloads(rig_config, tmp_path):
+    out = tmp_path / "design"
+    res = design(rig_config, "cascade_pi", samples=1, seed=2, maxiter=1, popsize=1, local_maxfev=1,
+                 screen_samples=1, out_dir=out, echo=lambda *a: None, progress=None)
+    assert res.verified, res.verification.message()
+    assert res.verification.chain.get("skipped")  # the chain screen needs a continuous form: said, not faked
+    tuned = load_scenario(out / "tuned.toml")
+    assert tuned.sampling is not None and tuned.controller == ("cascade_pi",)
+    for k, x in res.values.items():
+        assert getattr(tuned.params.controller, k) == pytest.approx(x, rel=1e-12)
+    # the reloaded design reproduces the report's confirmation on the search plants
+    report = json.loads((out / "report.json").read_text())
+    st = report["settings"]
+    spec = sweep_spec(tuned, {"margin": st["margin"], "method": "uniform", "chunk_size": 4}, st["samples"],
+                      st["seed"], sampled=True, default_engine="fixed")
+    plants = [sample_plant(tuned.params, vals) for _, vals, _ in draw_samples(spec, range(st["samples"]))]
+    ev = evaluate_controller(tuned, tuned.controllers()["cascade_pi"], plants, st["compare"],
+                             engine={"coupling": "dynamic", "step_s": st["confirm_step_s"]},
+                             noise_seed=noise_seed(spec), tests=("tracking",))
+    got = ev["tracking"][2]["rms_error_N"]
+    assert report["confirmation"]["tuned"]["tracking.rms_error_N.worst"] == pytest.approx(got.max(), rel=1e-12)
+    assert "not certified" in (out / "report.md").read_text()
