@@ -59,7 +59,7 @@ from .discrete import discretise
 from .registry import check_options
 from .sensors import SpeedEstimator, encoder_resolution_rad
 
-__all__ = ["CascadePI", "CascadeSampled", "EncoderCascade", "STRUCTURES",
+__all__ = ["CascadePI", "CascadeSampled", "EncoderCascade", "encoder_form", "STRUCTURES",
            "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
 
 #: the cascade's structures for :func:`place_cascade_poles` (outer loop _ inner loop)
@@ -281,15 +281,27 @@ class CascadePI:
         """The controller ``export-c`` writes (:class:`EncoderCascade`): the speed estimator
         of ``settings`` and :meth:`sampled_controller`, on the raw force and encoder angle;
         ``gear_ratio`` (the plant's n_g) gives the encoder's count in rad of theta_l."""
-        return EncoderCascade(self.sampled_controller(settings),
-                              SpeedEstimator(settings.sample_time_s, settings.speed_filter_time_constant_s),
-                              encoder_resolution_rad(settings.encoder_counts_per_rev, gear_ratio))
+        return encoder_form(self.sampled_controller(settings), settings, gear_ratio)
+
+
+def encoder_form(cascade: CascadeSampled, settings, gear_ratio: float) -> EncoderCascade:
+    """The sampled ``cascade`` (with or without its DOB) behind the speed estimator of
+    ``settings``, on the raw force and encoder angle (:class:`EncoderCascade`); ``gear_ratio``
+    (the plant's n_g) gives the encoder's count in rad of theta_l."""
+    return EncoderCascade(cascade, SpeedEstimator(settings.sample_time_s, settings.speed_filter_time_constant_s),
+                          encoder_resolution_rad(settings.encoder_counts_per_rev, gear_ratio))
 
 
 @dataclass
 class CascadeSampled:
     """The sampled cascade: each PI discretised as a block (A, B, C, D) like
-    :class:`~tsmdob.control.discrete.DiscreteController`'s; ``step(r, [F, omega_hat])``.
+    :class:`~tsmdob.control.discrete.DiscreteController`'s; ``step(r, [F, omega_hat]) ->
+    (u, d_hat)``.
+
+    With the DOB's blocks ``F1`` = Q P_n^-1 (on F) and ``F2`` = Q (on omega_ref) of
+    :mod:`tsmdob.control.cascade_dob` the speed command is omega_ref = omega_c - d_hat, the
+    loop omega_ref = omega_c - d_hat(omega_ref) solved exactly when Q has a feedthrough
+    (Tustin), and d_hat is in rad/s of speed command; without them d_hat is 0.
 
     Anti-windup (only while the voltage saturates, as for the other controllers): each
     integrator is held on a sample where the voltage is saturated and its error would drive
@@ -302,19 +314,29 @@ class CascadeSampled:
     kind: str
     feedforward: float = 0.0
     sample_time_s: float = 1.0
+    F1: tuple | None = None
+    F2: tuple | None = None
     state: dict = field(default_factory=dict)
     previous_reference: float | None = None
 
     def __post_init__(self):
+        if (self.F1 is None) != (self.F2 is None):
+            raise ValueError("a cascade's DOB needs both blocks, F1 = Q P_n^-1 and F2 = Q")
         self.reset()
 
+    @property
+    def blocks(self) -> dict:
+        """The blocks by name: ``outer``, ``inner`` and, with the DOB, ``F1`` and ``F2``."""
+        named = {"outer": self.outer, "inner": self.inner}
+        return named if self.F1 is None else {**named, "F1": self.F1, "F2": self.F2}
+
     def reset(self):
-        """Both integrators to zero, no previous reference."""
+        """Every block's state to zero, no previous reference."""
         self.previous_reference = None
-        self.state = {"outer": np.zeros(self.outer[0].shape[0]), "inner": np.zeros(self.inner[0].shape[0])}
+        self.state = {k: np.zeros(b[0].shape[0]) for k, b in self.blocks.items()}
 
     def step(self, r: float, y) -> tuple[float, float]:
-        """One sample: (applied voltage, 0) from r and y = (F_ext, omega_hat)."""
+        """One sample: (applied voltage, d_hat) from r and y = (F_ext, omega_hat)."""
         F, w_hat = float(y[0]), float(y[1])
         r_prev = r if self.previous_reference is None else self.previous_reference
         self.previous_reference = r
@@ -324,6 +346,14 @@ class CascadeSampled:
         e_f = r - F
         w_ff = self.feedforward * (r - r_prev) / self.sample_time_s
         w_ref = float((Co @ st["outer"])[0] + Do[0, 0] * e_f) + w_ff
+        d_hat = 0.0
+        if self.F1 is not None:
+            A1, B1, C1, D1 = self.F1
+            A2, B2, C2, D2 = self.F2
+            a = float((C1 @ st["F1"])[0] + D1[0, 0] * F)
+            c2x = float((C2 @ st["F2"])[0])
+            w_ref = (w_ref - a + c2x) / (1.0 - D2[0, 0])
+            d_hat = a - c2x - D2[0, 0] * w_ref
         e_w = w_ref - w_hat
         u_lin = float((Ci @ st["inner"])[0] + Di[0, 0] * e_w)
         u = min(max(u_lin, -self.v_max_V), self.v_max_V)
@@ -333,7 +363,10 @@ class CascadeSampled:
             st["inner"] = Ai @ st["inner"] + Bi[:, 0] * e_w
         if not (self.anti_windup and saturated and np.sign(e_f) == push):
             st["outer"] = Ao @ st["outer"] + Bo[:, 0] * e_f
-        return u, 0.0
+        if self.F1 is not None:
+            st["F1"] = A1 @ st["F1"] + B1[:, 0] * F
+            st["F2"] = A2 @ st["F2"] + B2[:, 0] * w_ref
+        return u, d_hat
 
 
 @dataclass
@@ -341,12 +374,13 @@ class EncoderCascade:
     """The exported form of the cascade (the module's docstring): ``step(r, [F, theta_m])``
     runs the speed estimator on the encoder's angle theta_m [rad], then
     :class:`CascadeSampled` on (F, w_hat); the same arithmetic, in the same order, as the
-    sampled-data loop with ``cascade_pi``, and as the exported C.
+    sampled-data loop with ``cascade_pi`` (or ``cascade_pi_dob``: the cascade with its
+    DOB's blocks), and as the exported C.
 
     Attributes
     ----------
     cascade : CascadeSampled
-        The sampled cascade.
+        The sampled cascade (with the DOB's blocks for ``cascade_pi_dob``).
     estimator : SpeedEstimator
         The filtered difference of the angle.
     encoder_resolution_rad : float
@@ -395,6 +429,6 @@ class EncoderCascade:
         self._w_hat = 0.0
 
     def step(self, r: float, y) -> tuple[float, float]:
-        """One sample: (applied voltage, 0) from r and y = (F_ext, theta_m)."""
+        """One sample: (applied voltage, d_hat) from r and y = (F_ext, theta_m)."""
         self._w_hat = self.estimator.update(float(y[1]))
         return self.cascade.step(r, (float(y[0]), self._w_hat))

@@ -34,8 +34,10 @@ half plane, so P_n^-1 is stable.
 
 The DOB with a unity-DC Q gives the loop an integrator (1/(1 - Q)); the outer loop is best
 proportional (K_If = 0, the ``p_pi`` structure), as for ``p_dob``. The controller reads
-(``force_N``, ``motor_speed_rad_per_s``) and runs in the sampled-data loop only; it is not
-exportable (``export-c``'s encoder template is the plain cascade's).
+(``force_N``, ``motor_speed_rad_per_s``) and runs in the sampled-data loop only. ``export-c``,
+``export-fmu`` and ``tsmdob pil`` write it as the plain cascade is written
+(:meth:`CascadePIDOB.export_form`: the speed estimator, then the cascade with the DOB's
+blocks, on the raw force and encoder angle).
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..params.groups import TSMParams
-from .cascade import CascadePI, reduced_shaft_model
+from .cascade import CascadePI, CascadeSampled, EncoderCascade, encoder_form, reduced_shaft_model
 from .contract import Capabilities, LoopParts
 from .discrete import discretise, dob_blocks
 from .qfilter import QFilter
@@ -129,11 +131,12 @@ class CascadePIDOB:
     nominal: TSMParams
     q: QFilter = field(default=None)
     kind = "cascade_pi_dob"
-    #: the sampled loop only (it reads the estimated speed); not exportable; no certificate
-    #: (``dob`` is not declared: Theorem 1 would need the inner closed loop's family, which is
-    #: not built, and the certificates of tsmdob.robust take the voltage-to-force plant);
-    #: design may tune the outer gain, the inner gains and Q's tau
-    capabilities = Capabilities(continuous=False, sampled=True, exportable=False,
+    #: the sampled loop only (it reads the estimated speed); exportable as the speed estimator
+    #: and the cascade with its DOB on the raw force and angle (:meth:`export_form`); no
+    #: certificate (``dob`` is not declared: Theorem 1 would need the inner closed loop's
+    #: family, which is not built, and the certificates of tsmdob.robust take the
+    #: voltage-to-force plant); design may tune the outer gain, the inner gains and Q's tau
+    capabilities = Capabilities(continuous=False, sampled=True, exportable=True,
                                 measurements=("force_N", "motor_speed_rad_per_s"),
                                 tunable=("force_to_speed_proportional_gain_rad_per_Ns",
                                          "speed_proportional_gain_Vs_per_rad", "speed_integral_gain_V_per_rad",
@@ -180,70 +183,23 @@ class CascadePIDOB:
                          "form on (r, F_ext) and runs in the sampled-data loop only (give a [sampling] table, "
                          "or call tsmdob.sim.simulate_sampled)")
 
-    def sampled_controller(self, settings) -> CascadeDOBSampled:
+    def sampled_controller(self, settings) -> CascadeSampled:
         """The cascade's PIs and the DOB's blocks discretised at ``settings.sample_time_s``."""
         kpf, kif, kpw, kiw = self.cascade.gains
         Ts, method = settings.sample_time_s, settings.method
         blocks = dob_blocks(self.nominal_polys(), self.q, Ts, method)
         outer = discretise([kpf, kif], [1.0, 0.0], Ts, method) if kif else discretise([kpf], [1.0], Ts, method)
-        return CascadeDOBSampled(outer, discretise([kpw, kiw], [1.0, 0.0], Ts, method), blocks["F1"], blocks["F2"],
-                                 settings.v_max_V, settings.anti_windup, self.kind,
-                                 self.cascade.speed_feedforward_rad_per_N, Ts)
+        return CascadeSampled(outer, discretise([kpw, kiw], [1.0, 0.0], Ts, method), settings.v_max_V,
+                              settings.anti_windup, self.kind, self.cascade.speed_feedforward_rad_per_N, Ts,
+                              F1=blocks["F1"], F2=blocks["F2"])
+
+    def export_form(self, settings, gear_ratio: float) -> EncoderCascade:
+        """The controller ``export-c`` writes (:class:`~tsmdob.control.cascade.EncoderCascade`):
+        the speed estimator of ``settings`` and :meth:`sampled_controller`, on the raw force
+        and encoder angle; ``gear_ratio`` (the plant's n_g) gives the encoder's count in rad."""
+        return encoder_form(self.sampled_controller(settings), settings, gear_ratio)
 
 
-@dataclass
-class CascadeDOBSampled:
-    """The sampled cascade with the DOB: ``step(r, [F, omega_hat]) -> (u, d_hat)`` (d_hat in
-    rad/s of speed command). Each block (A, B, C, D) as the discrete runtime's; the loop
-    omega_ref = omega_c - d_hat(omega_ref) is solved exactly when Q has a feedthrough
-    (Tustin). Anti-windup as :class:`tsmdob.control.cascade.CascadeSampled`'s (the PIs'
-    integrators held while the voltage saturates and their error pushes further)."""
-
-    outer: tuple
-    inner: tuple
-    F1: tuple
-    F2: tuple
-    v_max_V: float
-    anti_windup: bool
-    kind: str
-    feedforward: float = 0.0
-    sample_time_s: float = 1.0
-    state: dict = field(default_factory=dict)
-    previous_reference: float | None = None
-
-    def __post_init__(self):
-        self.reset()
-
-    def reset(self):
-        """Every block's state to zero, no previous reference."""
-        self.previous_reference = None
-        self.state = {k: np.zeros(getattr(self, k)[0].shape[0]) for k in ("outer", "inner", "F1", "F2")}
-
-    def step(self, r: float, y) -> tuple[float, float]:
-        """One sample: (applied voltage, d_hat) from r and y = (F_ext, omega_hat)."""
-        F, w_hat = float(y[0]), float(y[1])
-        r_prev = r if self.previous_reference is None else self.previous_reference
-        self.previous_reference = r
-        st = self.state
-        Ao, Bo, Co, Do = self.outer
-        Ai, Bi, Ci, Di = self.inner
-        A1, B1, C1, D1 = self.F1
-        A2, B2, C2, D2 = self.F2
-        e_f = r - F
-        w_c = float((Co @ st["outer"])[0] + Do[0, 0] * e_f) + self.feedforward * (r - r_prev) / self.sample_time_s
-        a = float((C1 @ st["F1"])[0] + D1[0, 0] * F)
-        c2x = float((C2 @ st["F2"])[0])
-        w_ref = (w_c - a + c2x) / (1.0 - D2[0, 0])
-        d_hat = a - c2x - D2[0, 0] * w_ref
-        e_w = w_ref - w_hat
-        u_lin = float((Ci @ st["inner"])[0] + Di[0, 0] * e_w)
-        u = min(max(u_lin, -self.v_max_V), self.v_max_V)
-        push = np.sign(u_lin - u)
-        saturated = u != u_lin
-        if not (self.anti_windup and saturated and np.sign(e_w) == push):
-            st["inner"] = Ai @ st["inner"] + Bi[:, 0] * e_w
-        if not (self.anti_windup and saturated and np.sign(e_f) == push):
-            st["outer"] = Ao @ st["outer"] + Bo[:, 0] * e_f
-        st["F1"] = A1 @ st["F1"] + B1[:, 0] * F
-        st["F2"] = A2 @ st["F2"] + B2[:, 0] * w_ref
-        return u, d_hat
+#: the sampled cascade with the DOB is :class:`tsmdob.control.cascade.CascadeSampled` with
+#: its blocks F1 and F2 (``step(r, [F, omega_hat]) -> (u, d_hat)``, d_hat in rad/s)
+CascadeDOBSampled = CascadeSampled

@@ -44,12 +44,15 @@ model (a cutoff above 7.5e4 rad/s) makes ``dlqe``'s Riccati equation fail (the m
 nearly undamped and not driven by the voltage noise).
 
 The controller reads (``force_N``, ``motor_angle_rad``) and runs in the sampled-data loop
-only. It is not exportable (``export-c`` writes the PI/DOB blocks and the encoder cascade;
-an observer-based controller needs its own template there).
+only. ``export-c``, ``export-fmu`` and ``tsmdob pil`` write :class:`LQGSampled` as it is
+(:meth:`LQGServo.export_form`: the observer, the integrator and the state feedback with the
+design's matrices fixed at export), its step on the raw force and encoder angle like the
+cascade's.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -257,8 +260,9 @@ class LQGServo:
     force_noise_N: float = LQG_DEFAULTS["force_noise_N"]
     cutoff_rad_s: float = 3e4
     kind = "lqg"
-    #: the sampled loop only (it reads the encoder's angle); not exportable; design may tune its weights
-    capabilities = Capabilities(continuous=False, sampled=True, exportable=False,
+    #: the sampled loop only (it reads the encoder's angle); exportable (:meth:`export_form`,
+    #: the design fixed at export); design may tune its weights
+    capabilities = Capabilities(continuous=False, sampled=True, exportable=True,
                                 measurements=("force_N", "motor_angle_rad"), tunable=tuple(LQG_FIELDS.values()))
 
     def __post_init__(self):
@@ -312,15 +316,27 @@ class LQGServo:
         """The discrete servo of :meth:`design_for` with the voltage limit of ``settings``."""
         return LQGSampled(self.design_for(settings), settings.v_max_V, settings.anti_windup, self.kind)
 
+    def export_form(self, settings, gear_ratio: float) -> LQGSampled:
+        """The controller ``export-c`` writes: :meth:`sampled_controller`, which reads the raw
+        force and encoder angle already, with the encoder's count in rad of theta_l for the C
+        header (``gear_ratio``: the plant's n_g)."""
+        return dataclasses.replace(self.sampled_controller(settings), encoder_resolution_rad=encoder_resolution_rad(
+            settings.encoder_counts_per_rev, gear_ratio))
+
 
 @dataclass
 class LQGSampled:
-    """The sampled LQG servo: ``step(r, [F, theta_l]) -> (u, 0)`` (the module's docstring)."""
+    """The sampled LQG servo: ``step(r, [F, theta_l]) -> (u, 0)`` (the module's docstring);
+    ``encoder_resolution_rad`` is one encoder count as an angle of theta_l, rad (0: an ideal
+    angle sensor), for the exported C's header."""
 
     design: LQGDesign
     v_max_V: float = math.inf
     anti_windup: bool = True
     kind: str = "lqg"
+    encoder_resolution_rad: float = 0.0
+    #: what ``step`` reads, in this order (:data:`tsmdob.control.contract.MEASUREMENTS`)
+    measurements = ("force_N", "motor_angle_rad")
     _x: np.ndarray = field(default=None, init=False, repr=False)
     _xi: float = field(default=0.0, init=False, repr=False)
 
