@@ -53,17 +53,21 @@ def _array(name: str, a, real: str) -> str:
     return f"static const tsmdob_real {name}[{flat.size}] = {{{vals}}};\n"
 
 
-def _block_code(tag: str, blk, inp: str, real: str) -> tuple[str, str, str]:
-    """(constants, output expression code, update code) for one block x+ = A x + B w."""
+def _block_code(tag: str, blk, inp: str, real: str, delta: bool = False) -> tuple[str, str, str]:
+    """(constants, output expression code, update code) for one block x+ = A x + B w; with
+    ``delta`` the C holds A - I and steps x+ = x + (A - I) x + B w (the delta form: a pole
+    near z = 1 keeps its distance from 1 in float, where A's entries would round it away)."""
     A, B, C, D = blk
     n = A.shape[0]
+    if delta:
+        A = A - np.eye(n)
     consts = (_array(f"{tag}_A", A, real) + _array(f"{tag}_B", B[:, 0], real)
               + _array(f"{tag}_C", C[0], real)
               + f"static const tsmdob_real {tag}_D = {_lit(D[0, 0], real)};\n")
     out = f"    {tag}_out = (tsmdob_real)0;\n" + (
         f"    for (i = 0; i < {n}; ++i) {tag}_out += {tag}_C[i] * s->{tag.lower()}[i];\n" if n else "")
     upd = (f"    for (i = 0; i < {n}; ++i) {{\n"
-           f"        acc = (tsmdob_real)0;\n"
+           f"        acc = {f's->{tag.lower()}[i]' if delta else '(tsmdob_real)0'};\n"
            f"        for (j = 0; j < {n}; ++j) acc += {tag}_A[i * {n} + j] * s->{tag.lower()}[j];\n"
            f"        nx[i] = acc + {tag}_B[i] * ({inp});\n"
            f"    }}\n"
@@ -355,8 +359,8 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
               f"static const tsmdob_real K_FF = {_lit(cas.feedforward, real)};\n")
     parts = {}
     for tag, inp in (("CO", "e_f"), ("CI", "e_w"), ("F1", "force_N"), ("F2", "w_ref")):
-        if tag in blocks:
-            c, o, u = _block_code(tag, blocks[tag], inp, real)
+        if tag in blocks:  # the DOB's blocks, with poles near z = 1, in the delta form
+            c, o, u = _block_code(tag, blocks[tag], inp, real, delta=tag in ("F1", "F2"))
             consts += c
             parts[tag] = (o, u)
     decl = ["    tsmdob_real e_f = reference - force_N;", f"    tsmdob_real nx[{nmax}];", "    tsmdob_real acc;",

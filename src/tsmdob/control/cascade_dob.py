@@ -42,6 +42,7 @@ blocks, on the raw force and encoder angle).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,7 +50,7 @@ import numpy as np
 from ..params.groups import TSMParams
 from .cascade import CascadePI, CascadeSampled, EncoderCascade, encoder_form, reduced_shaft_model
 from .contract import Capabilities, LoopParts
-from .discrete import discretise, dob_blocks
+from .discrete import discretise, dob_blocks, modal_block
 from .qfilter import QFilter
 from .registry import check_options
 
@@ -196,8 +197,13 @@ class CascadePIDOB:
     def export_form(self, settings, gear_ratio: float) -> EncoderCascade:
         """The controller ``export-c`` writes (:class:`~tsmdob.control.cascade.EncoderCascade`):
         the speed estimator of ``settings`` and :meth:`sampled_controller`, on the raw force
-        and encoder angle; ``gear_ratio`` (the plant's n_g) gives the encoder's count in rad."""
-        return encoder_form(self.sampled_controller(settings), settings, gear_ratio)
+        and encoder angle; ``gear_ratio`` (the plant's n_g) gives the encoder's count in rad.
+        The DOB's blocks are in their real modal form (:func:`~tsmdob.control.discrete.modal_block`:
+        the same map, which keeps its poles near z = 1 in float; the sampled loop's companion
+        form loses them)."""
+        sc = self.sampled_controller(settings)
+        return encoder_form(dataclasses.replace(sc, F1=modal_block(sc.F1), F2=modal_block(sc.F2)), settings,
+                            gear_ratio)
 
 
 #: the sampled cascade with the DOB is :class:`tsmdob.control.cascade.CascadeSampled` with

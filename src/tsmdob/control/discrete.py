@@ -50,6 +50,42 @@ def discretise(num, den, sample_time_s: float, method: str):
     return tuple(np.atleast_2d(np.asarray(x, float)) for x in ss_matrices(G))
 
 
+def modal_block(block) -> tuple:
+    """The discrete block (A, B, C, D) in its real modal form: the same input-output map by a
+    similarity transform, A block-diagonal (a real pole per 1x1 block, a complex pair per
+    2x2 block [[sigma, omega], [-omega, sigma]]), each real mode scaled so its entry of B is 1.
+
+    Why: python-control's realisations are companion forms, whose coefficients lose the
+    poles near z = 1 (and a zero there) when rounded to float: the cascade DOB's Q P_n^-1 at
+    10 kHz, poles 0.998 and 0.953 and a zero at 1, moves by 1.6 % of its output in float as
+    a companion form. A block whose A is defective (a repeated pole) is returned as it is."""
+    A, B, C, D = (np.atleast_2d(np.asarray(x, float)) for x in block)
+    n = A.shape[0]
+    if n < 2:
+        return A, B, C, D
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) > 1e8:
+        return A, B, C, D
+    order = np.argsort(-np.abs(lam), kind="stable")
+    lam, V = lam[order], V[:, order]
+    cols, real, i = [], [], 0
+    while i < n:
+        if abs(lam[i].imag) <= 1e-12 * max(1.0, abs(lam[i])):
+            cols.append(V[:, i].real)
+            real.append(True)
+            i += 1
+        else:  # a conjugate pair: its real and imaginary parts
+            cols += [V[:, i].real, V[:, i].imag]
+            real += [False, False]
+            i += 2
+    T = np.column_stack(cols)
+    Bm = np.linalg.solve(T, B)[:, 0]
+    T = T * np.where(np.array(real) & (Bm != 0.0), Bm, 1.0)
+    Am = np.linalg.solve(T, A @ T)
+    Am[np.abs(Am) < 1e-14 * np.abs(Am).max()] = 0.0
+    return Am, np.linalg.solve(T, B), C @ T, D
+
+
 def dob_blocks(polys, q, sample_time_s: float, method: str) -> dict:
     """The DOB's discrete blocks: "F1" = Q P_n^-1 on y, "F2" = Q on the applied voltage
     (``polys`` = (N_n, D_n) of P_n)."""
