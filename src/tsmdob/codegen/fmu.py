@@ -8,10 +8,12 @@ it needs (clocks would describe the sampling, but few importers run them yet).
 
 The FMU (``modelIdentifier`` ``tsmdob_<kind>``): inputs ``reference_N`` and
 ``measurement_N``; outputs ``voltage_V`` and ``d_hat_V``. A controller that reads the
-motor's encoder (``cascade_pi``, exported with its speed estimator,
-:func:`tsmdob.codegen.c.export_form`) has an input for each raw measurement instead,
-``force_N`` and ``motor_angle_rad`` (the encoder's angle of the motor pulley), and the
-output ``speed_estimate_rad_per_s`` besides (:data:`ENCODER_VARIABLES`). **Sampling:** the controller
+motor's encoder (``cascade_pi`` and ``cascade_pi_dob``, exported with their speed
+estimator, and ``lqg``; :func:`tsmdob.codegen.c.export_form`) has an input for each raw
+measurement instead, ``force_N`` and ``motor_angle_rad`` (the encoder's angle of the motor
+pulley), and the cascades the output ``speed_estimate_rad_per_s`` besides
+(:data:`ENCODER_VARIABLES`). The cascades' gains (and the DOB's tau) are FMU parameters;
+the LQG servo's design is fixed at export. **Sampling:** the controller
 samples at t_start + k T_s. A sample instant t_k is taken with the inputs given at t_k:
 when the outputs are read after the inputs were set at t_k (a Gauss-Seidel master: set
 y(t_k), read u[k], step the plant), or else at the start of ``fmi2DoStep(t_k, h)``.
@@ -33,7 +35,7 @@ from xml.sax.saxutils import escape
 
 from ..control.cascade import EncoderCascade
 from ..control.discrete import DiscreteController
-from .c import HEADER, KIND_DESCRIPTIONS, SOURCE, render_c
+from .c import HEADER, KIND_DESCRIPTIONS, SOURCE, reads_encoder, render_c
 from .plant_c import PLANT_HEADER, PLANT_SOURCE, describe_plant, render_plant_c
 from .tunable_c import TUNABLE_HEADER, TUNABLE_SOURCE, TunableCascade, TunableController, render_tunable_c
 
@@ -53,7 +55,8 @@ ENCODER_VARIABLES = (("reference_N", 0, "input", "force reference r, N"),
                      ("motor_angle_rad", 9, "input", "motor pulley angle theta_l as the motor-shaft encoder reads it "
                       "(count x 2 pi / (counts per revolution x gear ratio)), rad"),
                      ("voltage_V", 2, "output", "motor voltage u, held between samples, V"),
-                     ("d_hat_V", 3, "output", "disturbance estimate of the last sample (0: no DOB), V"),
+                     ("d_hat_V", 3, "output", "disturbance estimate of the last sample (0: no DOB), V; for "
+                      "cascade_pi_dob the DOB's estimate in rad/s of speed command"),
                      ("speed_estimate_rad_per_s", 10, "output", "the speed estimated from the encoder at the last "
                       "sample, rad/s"))
 WRAPPER = "fmu.c"
@@ -61,8 +64,13 @@ WRAPPER = "fmu.c"
 
 def fmu_variables(ctrl) -> tuple:
     """The controller FMU's variables (name, value reference, causality, description):
-    :data:`VARIABLES`, or :data:`ENCODER_VARIABLES` for an :class:`EncoderCascade`."""
-    return ENCODER_VARIABLES if isinstance(ctrl, EncoderCascade) else VARIABLES
+    :data:`VARIABLES`, or for a controller that reads the encoder :data:`ENCODER_VARIABLES`
+    (the LQG servo without ``speed_estimate_rad_per_s``: it estimates no speed of its own)."""
+    if isinstance(ctrl, EncoderCascade):
+        return ENCODER_VARIABLES
+    if reads_encoder(ctrl):
+        return tuple(var for var in ENCODER_VARIABLES if var[0] != "speed_estimate_rad_per_s")
+    return VARIABLES
 
 #: the FMI 2.0 C types and the includes every wrapper starts with (then its own header)
 _PREAMBLE = r"""#include <stdlib.h>
@@ -185,7 +193,9 @@ static void sample_due(instance *c, double t, int inclusive)
         if (inclusive ? tk > t + EPS : tk >= t - EPS) break;
 #ifdef TSMDOB_ENCODER
         c->u = (double)tsmdob_step(&c->st, (tsmdob_real)c->r, (tsmdob_real)c->y, (tsmdob_real)c->theta);
+#ifdef TSMDOB_SPEED_ESTIMATE
         c->w = (double)tsmdob_speed_estimate(&c->st);
+#endif
 #else
         c->u = (double)tsmdob_step(&c->st, (tsmdob_real)c->r, (tsmdob_real)c->y);
 #endif
@@ -265,6 +275,8 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], si
         case 3: value[i] = s->d; break;
 #ifdef TSMDOB_ENCODER
         case 9: value[i] = s->theta; break;
+#endif
+#ifdef TSMDOB_SPEED_ESTIMATE
         case 10: value[i] = s->w; break;
 #endif
         default:
@@ -614,6 +626,8 @@ def render_fmu(ctrl: DiscreteController | EncoderCascade,
     if isinstance(ctrl, EncoderCascade):
         describe += (f", the speed estimator (filtered difference, tau_w = "
                      f"{ctrl.estimator.filter_time_constant_s!r} s) in it")
+    elif reads_encoder(ctrl):
+        describe += ", on the force and the encoder's angle, its design fixed at export"
     text = (f"sampled-data {describe} force controller of a tendon-sheath mechanism, "
             f"T_s = {ctrl.sample_time_s!r} s, voltage limit +/-{ctrl.v_max_V!r} V, "
             f"anti-windup {'on' if ctrl.anti_windup else 'off'} (tsmdob export-fmu)")

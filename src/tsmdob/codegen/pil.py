@@ -17,7 +17,7 @@ IEEE-754 bits (exact both ways):
 
 * host -> target: ``S rrrrrrrr yyyyyyyy`` (reference and measurement), ``R`` (reset the
   state) or end of input (the program returns and QEMU exits); for a controller that
-  reads the encoder (``cascade_pi``, whose C has the speed estimator)
+  reads the encoder (``cascade_pi``, ``cascade_pi_dob``, whose C has the speed estimator, and ``lqg``)
   ``S rrrrrrrr ffffffff aaaaaaaa`` (reference, force and the encoder's angle);
 * target -> host: ``uuuuuuuu dddddddd TICKS`` (voltage, d_hat, and the SysTick ticks the
   call of ``tsmdob_step`` took).
@@ -43,7 +43,8 @@ from pathlib import Path
 
 from ..control.cascade import EncoderCascade
 from ..control.discrete import DiscreteController
-from .c import render_c
+from ..control.lqg import LQGSampled
+from .c import reads_encoder, render_c
 
 __all__ = ["ToolchainError", "PilProcess", "render_harness", "build_pil", "find_tool", "GCC", "QEMU",
            "CPU_FLAGS", "QEMU_ARGS", "NOPS"]
@@ -198,7 +199,7 @@ def render_harness(encoder: bool = False) -> dict[str, str]:
     return {"pil_startup.c": STARTUP, "pil.ld": LINKER, "pil_main.c": main}
 
 
-def build_pil(ctrl: DiscreteController | EncoderCascade, folder, *, gcc: str | None = None) -> Path:
+def build_pil(ctrl: DiscreteController | EncoderCascade | LQGSampled, folder, *, gcc: str | None = None) -> Path:
     """Write the float C export of ``ctrl`` and the harness into ``folder`` (an existing
     folder) and cross-compile them for the Cortex-M4F; returns the ELF file.
 
@@ -209,7 +210,7 @@ def build_pil(ctrl: DiscreteController | EncoderCascade, folder, *, gcc: str | N
     """
     cc = find_tool(GCC, gcc)
     folder = Path(folder)
-    files = {**render_c(ctrl, real="float"), **render_harness(isinstance(ctrl, EncoderCascade))}
+    files = {**render_c(ctrl, real="float"), **render_harness(reads_encoder(ctrl))}
     files.pop("main.c")  # the export's host example; the harness has its own main
     for name, text in files.items():
         (folder / name).write_text(text)

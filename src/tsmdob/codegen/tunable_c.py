@@ -16,7 +16,12 @@ input-output map is the same up to rounding. ``tsmdob_step`` then does exactly w
 The velocity cascade (``cascade_pi``, :class:`TunableCascade`) is written in its encoder
 form: both PIs realised from K_Pf, K_If and K_Pw, K_Iw by the same code, the speed
 estimator's pole exp(-T_s / tau_w) computed from tau_w, and ``tsmdob_step(s, r, force,
-angle)`` doing what :meth:`tsmdob.control.cascade.EncoderCascade.step` does.
+angle)`` doing what :meth:`tsmdob.control.cascade.EncoderCascade.step` does. The cascade
+with its DOB (``cascade_pi_dob``) adds tau_Q: P_n is rebuilt from the inner gains on the
+shaft model fixed at export (:func:`tsmdob.control.cascade_dob.inner_nominal_model`), and
+Q P_n^-1 and Q are realised by the force DOB's code. The LQG servo has no tunable form (its
+gains come from two Riccati equations): its FMU has the coefficients of
+:mod:`tsmdob.codegen.c`, fixed at export.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.cascade import reduced_shaft_model
 from ..control.discrete import SampledSettings
 from ..control.sensors import encoder_resolution_rad
 
@@ -98,12 +104,21 @@ class TunableCascade:
     method: str = "zoh"
     v_max_V: float = math.inf
     anti_windup: bool = True
+    #: ``cascade_pi_dob``: the DOB's Q (in tau s) and tau, and the shaft model (c, K_th, b, g)
+    #: of :func:`tsmdob.control.cascade.reduced_shaft_model` its P_n is built from
+    dob: bool = False
+    q_numerator: tuple = ()
+    q_denominator: tuple = ()
+    tau_s: float = 0.0
+    shaft: tuple = (0.0, 0.0, 0.0, 0.0)
 
     @property
     def parameters(self) -> tuple:
         """(name, default, description) of each FMU parameter."""
         vmax = self.v_max_V if math.isfinite(self.v_max_V) else float(np.finfo(float).max)
-        return (("k_Pf_rad_per_Ns", self.k_Pf, "outer loop: speed command per N of force error, rad/(N s) "
+        dob = (("tau_Q_s", self.tau_s, "the DOB's Q-filter time constant tau, s (controller.q_time_constant_s)"),) \
+            if self.dob else ()
+        return dob + (("k_Pf_rad_per_Ns", self.k_Pf, "outer loop: speed command per N of force error, rad/(N s) "
                  "(controller.force_to_speed_proportional_gain_rad_per_Ns)"),
                 ("k_If_rad_per_Ns2", self.k_If, "outer loop's integral gain, rad/(N s^2) "
                  "(controller.force_to_speed_integral_gain_rad_per_Ns2)"),
@@ -119,7 +134,8 @@ class TunableCascade:
 
     #: the C field of ``tsmdob_gains`` behind each parameter
     fields = {"k_Pf_rad_per_Ns": "k_Pf", "k_If_rad_per_Ns2": "k_If", "k_Pw_Vs_per_rad": "k_Pw",
-              "k_Iw_V_per_rad": "k_Iw", "k_ff_rad_per_N": "k_ff", "tau_w_s": "tau_w", "v_max_V": "v_max"}
+              "k_Iw_V_per_rad": "k_Iw", "k_ff_rad_per_N": "k_ff", "tau_w_s": "tau_w", "v_max_V": "v_max",
+              "tau_Q_s": "tau_Q"}
 
 
 def tunable_controller(controller, settings: SampledSettings, kind: str, *,
@@ -132,16 +148,26 @@ def tunable_controller(controller, settings: SampledSettings, kind: str, *,
     common = {"kind": kind, "sample_time_s": settings.sample_time_s, "method": settings.method,
               "v_max_V": settings.v_max_V, "anti_windup": settings.anti_windup}
     name = type(controller).__name__
-    if name == "CascadePI":
+    if name in ("CascadePI", "CascadePIDOB"):
         if "gear_ratio" not in common_extra:
             return None
+        dob = {}
+        if name == "CascadePIDOB":  # Q and the shaft model of P_n; the cascade's gains
+            q = controller.q
+            if len(q.denominator) + 2 > MAX_ORDER + 1:
+                return None
+            _, c, K_th, b, g = reduced_shaft_model(controller.nominal)
+            dob = {"dob": True, "q_numerator": tuple(q.numerator), "q_denominator": tuple(q.denominator),
+                   "tau_s": q.tau_s, "shaft": (c, K_th, b, g)}
+            controller = controller.cascade
         return TunableCascade(kind=kind, k_Pf=controller.force_kp_rad_per_Ns, k_If=controller.force_ki_rad_per_Ns2,
                               k_Pw=controller.speed_kp_Vs_per_rad, k_Iw=controller.speed_ki_V_per_rad,
                               k_ff=controller.speed_feedforward_rad_per_N,
                               tau_w_s=settings.speed_filter_time_constant_s, sample_time_s=settings.sample_time_s,
                               encoder_resolution_rad=encoder_resolution_rad(settings.encoder_counts_per_rev,
                                                                             common_extra["gear_ratio"]),
-                              method=settings.method, v_max_V=settings.v_max_V, anti_windup=settings.anti_windup)
+                              method=settings.method, v_max_V=settings.v_max_V, anti_windup=settings.anti_windup,
+                              **dob)
     if name == "PI":
         return TunableController(outer="pi", k_P=controller.kp_V_per_N, k_I=controller.ki_V_per_Ns,
                                  reference_gain=None, dob=False, **common)
@@ -350,16 +376,71 @@ static int realise(const double *num, int nn, const double *den, int nd, double 
 }
 """
 
-_FORCE_TAIL = r"""#if HAS_DOB
+#: the DOB's blocks from tau and P_n, both tunable controllers' (needs HAS_DOB, Q_NUM, Q_DEN, Q_NN, Q_ND)
+_DOB = r"""#if HAS_DOB
 static void polymul(const double *x, int nx, const double *y, int ny, double *z)
 {
     int i, j;
     for (i = 0; i < nx + ny - 1; ++i) z[i] = 0.0;
     for (i = 0; i < nx; ++i) for (j = 0; j < ny; ++j) z[i + j] += x[i] * y[j];
 }
-#endif
 
-int tsmdob_tune(tsmdob_state *s, const tsmdob_gains *g, const char **why)
+/* f1 = Q P_n^-1, f2 = Q (Q of Q_NUM/Q_DEN in tau s) at T; 0, or 1 and *why */
+static int dob_blocks(double tau, const double *pn_num, int pn_nn, const double *pn_den, int pn_nd, double T,
+                      tsmdob_block *f1, tsmdob_block *f2, const char **why)
+{
+    double qn[M1], qd[M1], fn[2 * M1], fd[2 * M1];
+    int i;
+    if (!(isfinite(tau) && tau > 0.0)) { *why = "tau_Q_s must be a finite number > 0"; return 1; }
+    for (i = 0; i < Q_NN; ++i) qn[i] = Q_NUM[i] * pow(tau, Q_NN - 1 - i);
+    for (i = 0; i < Q_ND; ++i) qd[i] = Q_DEN[i] * pow(tau, Q_ND - 1 - i);
+    polymul(qn, Q_NN, pn_den, pn_nd, fn);
+    polymul(qd, Q_ND, pn_num, pn_nn, fd);
+    if (realise(fn, Q_NN + pn_nd - 1, fd, Q_ND + pn_nn - 1, T, f1) || realise(qn, Q_NN, qd, Q_ND, T, f2)) {
+        *why = "the DOB's blocks exceed the generated code's order";
+        return 1;
+    }
+    return 0;
+}
+#endif
+#define Q_UNUSED() ((void)Q_NUM, (void)Q_DEN, (void)Q_NN, (void)Q_ND)
+
+"""
+
+#: what both tunable controllers' blocks do alike: init with the exported gains, a block's
+#: output C x + D w and its update
+_BLOCKS = r"""void tsmdob_init(tsmdob_state *s)
+{
+    tsmdob_gains g;
+    const char *why;
+    tsmdob_default_gains(&g);
+    (void)tsmdob_tune(s, &g, &why);
+}
+
+double tsmdob_d_hat(const tsmdob_state *s) { return s->d_hat; }
+
+static double output(const tsmdob_block *b, double w)
+{
+    double acc = 0.0;
+    int i;
+    for (i = 0; i < b->n; ++i) acc += b->C[i] * b->x[i];
+    return acc + b->D * w;
+}
+
+static void update(tsmdob_block *b, double w)
+{
+    double nx[NMAX];
+    int i, j;
+    for (i = 0; i < b->n; ++i) {
+        double acc = 0.0;
+        for (j = 0; j < b->n; ++j) acc += b->A[i * NMAX + j] * b->x[j];
+        nx[i] = acc + b->B[i] * w;
+    }
+    for (i = 0; i < b->n; ++i) b->x[i] = nx[i];
+}
+"""
+
+_FORCE_TAIL = r"""int tsmdob_tune(tsmdob_state *s, const tsmdob_gains *g, const char **why)
 {
     const double T = TSMDOB_SAMPLE_TIME_S;
     double num[2], den[2];
@@ -375,35 +456,15 @@ int tsmdob_tune(tsmdob_state *s, const tsmdob_gains *g, const char **why)
     realise(num, 1, den, 1, T, &s->c);
 #endif
 #if HAS_DOB
-    {
-        double qn[M1], qd[M1], fn[2 * M1], fd[2 * M1];
-        int i;
-        if (!(isfinite(g->tau_Q) && g->tau_Q > 0.0)) { *why = "tau_Q_s must be a finite number > 0"; return 1; }
-        for (i = 0; i < Q_NN; ++i) qn[i] = Q_NUM[i] * pow(g->tau_Q, Q_NN - 1 - i);
-        for (i = 0; i < Q_ND; ++i) qd[i] = Q_DEN[i] * pow(g->tau_Q, Q_ND - 1 - i);
-        polymul(qn, Q_NN, PN_DEN, PN_ND, fn);
-        polymul(qd, Q_ND, PN_NUM, PN_NN, fd);
-        if (realise(fn, Q_NN + PN_ND - 1, fd, Q_ND + PN_NN - 1, T, &s->f1)
-            || realise(qn, Q_NN, qd, Q_ND, T, &s->f2)) {
-            *why = "the DOB's blocks exceed the generated code's order";
-            return 1;
-        }
-    }
+    if (dob_blocks(g->tau_Q, PN_NUM, PN_NN, PN_DEN, PN_ND, T, &s->f1, &s->f2, why)) return 1;
 #else
-    (void)Q_NUM; (void)Q_DEN; (void)Q_NN; (void)Q_ND; (void)PN_NUM; (void)PN_DEN; (void)PN_NN; (void)PN_ND;
+    (void)PN_NUM; (void)PN_DEN; (void)PN_NN; (void)PN_ND;
+    Q_UNUSED();
 #endif
     if (!isfinite(g->reference_gain)) { *why = "reference_gain_V_per_N must be finite"; return 1; }
     s->reference_gain = g->reference_gain;
     s->v_max = g->v_max;
     return 0;
-}
-
-void tsmdob_init(tsmdob_state *s)
-{
-    tsmdob_gains g;
-    const char *why;
-    tsmdob_default_gains(&g);
-    (void)tsmdob_tune(s, &g, &why);
 }
 
 void tsmdob_reset(tsmdob_state *s)
@@ -414,38 +475,16 @@ void tsmdob_reset(tsmdob_state *s)
     s->d_hat = 0.0;
 }
 
-double tsmdob_d_hat(const tsmdob_state *s) { return s->d_hat; }
-
-static double output(const tsmdob_block *b)
-{
-    double acc = 0.0;
-    int i;
-    for (i = 0; i < b->n; ++i) acc += b->C[i] * b->x[i];
-    return acc;
-}
-
-static void update(tsmdob_block *b, double w)
-{
-    double nx[NMAX];
-    int i, j;
-    for (i = 0; i < b->n; ++i) {
-        double acc = 0.0;
-        for (j = 0; j < b->n; ++j) acc += b->A[i * NMAX + j] * b->x[j];
-        nx[i] = acc + b->B[i] * w;
-    }
-    for (i = 0; i < b->n; ++i) b->x[i] = nx[i];
-}
-
 double tsmdob_step(tsmdob_state *s, double reference, double measurement)
 {
     double e = reference - measurement, y = measurement;
-    double uc = output(&s->c) + s->c.D * e, u_lin, u;
+    double uc = output(&s->c, e), u_lin, u;
     int saturated, hold;
 #if HAS_R
     uc += s->reference_gain * reference;
 #endif
 #if HAS_DOB
-    double a = output(&s->f1) + s->f1.D * y, c2x = output(&s->f2), fed;
+    double a = output(&s->f1, y), c2x = output(&s->f2, 0.0), fed;
     u_lin = (uc - a + c2x) / (1.0 - s->f2.D);
 #else
     (void)y;
@@ -483,7 +522,7 @@ def render_tunable_c(tc: TunableController | TunableCascade) -> dict[str, str]:
             "PND": _arr(tc.nominal_den), "PNNN": str(len(tc.nominal_num)), "PNND": str(len(tc.nominal_den)),
             "KP": _lit(tc.k_P), "KI": _lit(tc.k_I), "TAU": _lit(tc.tau_s),
             "RG": _lit(tc.reference_gain or 0.0), "VMAX": _lit(vmax)}
-    hdr, src = _HEADER, _FORCE_HEAD + _NUMERICS + _FORCE_TAIL
+    hdr, src = _HEADER, _FORCE_HEAD + _NUMERICS + _DOB + _BLOCKS + _FORCE_TAIL
     for key, val in subs.items():
         hdr = hdr.replace(f"@{key}@", val)
         src = src.replace(f"@{key}@", val)
@@ -491,32 +530,34 @@ def render_tunable_c(tc: TunableController | TunableCascade) -> dict[str, str]:
 
 
 _CASCADE_HEADER = r"""/* tsmdob_tunable.h: generated by tsmdob; do not edit.
-   The sampled-data speed/force cascade (cascade_pi) in its encoder form, with its gains
+   The sampled-data speed/force cascade (@KIND@) in its encoder form, with its gains
    set at run time: the speed estimator (the filtered backward difference of the encoder's
    angle, low-pass pole exp(-T_s / tau_w)) and the cascade (outer PI on the force error to a
-   speed command, plus the reference-rate feedforward; inner PI on the speed error to the
-   command). Fill a tsmdob_gains (tsmdob_default_gains gives the exported ones), call
-   tsmdob_tune, then tsmdob_step(&st, reference_N, force_N, motor_angle_rad) once every
+   speed command, plus the reference-rate feedforward, minus the DOB's estimate where there
+   is one; inner PI on the speed error to the command). Fill a tsmdob_gains
+   (tsmdob_default_gains gives the exported ones), call tsmdob_tune, then
+   tsmdob_step(&st, reference_N, force_N, motor_angle_rad) once every
    T_s = TSMDOB_SAMPLE_TIME_S, the angle being count * TSMDOB_ENCODER_RAD_PER_COUNT. */
 #ifndef TSMDOB_TUNABLE_H
 #define TSMDOB_TUNABLE_H
 
 #define TSMDOB_TUNABLE 1
 #define TSMDOB_ENCODER 1
+#define TSMDOB_SPEED_ESTIMATE 1
 #define TSMDOB_SAMPLE_TIME_S @TS@
 #define TSMDOB_ENCODER_RAD_PER_COUNT @RES@
-#define TSMDOB_MAX_ORDER 1
+#define TSMDOB_MAX_ORDER @MAXN@
 
 typedef double tsmdob_real;
 
-typedef struct { double k_Pf, k_If, k_Pw, k_Iw, k_ff, tau_w, v_max; } tsmdob_gains;
+typedef struct { double k_Pf, k_If, k_Pw, k_Iw, k_ff, tau_w, v_max, tau_Q; } tsmdob_gains;
 typedef struct {
     int n;
     double A[TSMDOB_MAX_ORDER * TSMDOB_MAX_ORDER], B[TSMDOB_MAX_ORDER], C[TSMDOB_MAX_ORDER], D;
     double x[TSMDOB_MAX_ORDER];
 } tsmdob_block;
 typedef struct {
-    tsmdob_block co, ci;
+    tsmdob_block co, ci, f1, f2;
     double est_a, est_b, k_ff, v_max;
     double theta_prev, w_hat, r_prev, d_hat;
     int started;
@@ -544,12 +585,18 @@ _CASCADE_HEAD = r"""/* tsmdob_tunable.c: generated by tsmdob; do not edit. See t
 #define M1 (NMAX + 1)
 #define METHOD @METHOD@          /* 0 ZOH, 1 Tustin, 2 backward Euler */
 #define ANTI_WINDUP @AW@
+#define HAS_DOB @HAS_DOB@
 #define SIGN(x) (((x) > 0) - ((x) < 0))
+
+static const double Q_NUM[] = @QNUM@, Q_DEN[] = @QDEN@;   /* in tau s, highest power first */
+static const int Q_NN = @QNN@, Q_ND = @QND@;
+/* the shaft model of tsmdob.control.cascade.reduced_shaft_model (P_n of the DOB) */
+static const double SHAFT_C = @SC@, SHAFT_K = @SK@, SHAFT_B = @SB@, SHAFT_G = @SG@;
 
 void tsmdob_default_gains(tsmdob_gains *g)
 {
     g->k_Pf = @KPF@; g->k_If = @KIF@; g->k_Pw = @KPW@; g->k_Iw = @KIW@; g->k_ff = @KFF@;
-    g->tau_w = @TAUW@; g->v_max = @VMAX@;
+    g->tau_w = @TAUW@; g->v_max = @VMAX@; g->tau_Q = @TAU@;
 }
 """
 
@@ -572,6 +619,32 @@ int tsmdob_tune(tsmdob_state *s, const tsmdob_gains *g, const char **why)
     realise(num, 2, den, 2, T, &s->co);
     num[0] = g->k_Pw; num[1] = g->k_Iw;
     realise(num, 2, den, 2, T, &s->ci);
+#if HAS_DOB
+    {
+        /* P_n of tsmdob.control.cascade_dob.inner_nominal_model, from the inner gains */
+        double pn_num[2], pn_den[3];
+        int nn = 2, nd = 3;
+        if (!(g->k_Pw > 0.0 || g->k_Iw > 0.0)) {
+            *why = "the DOB's nominal model needs k_Pw_Vs_per_rad > 0 or k_Iw_V_per_rad > 0";
+            return 1;
+        }
+        pn_num[0] = SHAFT_G * SHAFT_B * g->k_Pw;
+        pn_den[0] = SHAFT_C + SHAFT_B * g->k_Pw;
+        if (g->k_Iw == 0.0) {  /* the common s cancels */
+            nn = 1;
+            nd = 2;
+            pn_den[1] = SHAFT_K;
+        } else {
+            pn_num[1] = SHAFT_G * SHAFT_B * g->k_Iw;
+            pn_den[1] = SHAFT_K + SHAFT_B * g->k_Iw;
+            pn_den[2] = 0.0;
+        }
+        if (dob_blocks(g->tau_Q, pn_num, nn, pn_den, nd, T, &s->f1, &s->f2, why)) return 1;
+    }
+#else
+    (void)SHAFT_C; (void)SHAFT_K; (void)SHAFT_B; (void)SHAFT_G;
+    Q_UNUSED();
+#endif
     s->est_a = g->tau_w == 0.0 ? 0.0 : exp(-T / g->tau_w);   /* as tsmdob.control.sensors.SpeedEstimator */
     s->est_b = 1.0 - s->est_a;
     s->k_ff = g->k_ff;
@@ -579,45 +652,17 @@ int tsmdob_tune(tsmdob_state *s, const tsmdob_gains *g, const char **why)
     return 0;
 }
 
-void tsmdob_init(tsmdob_state *s)
-{
-    tsmdob_gains g;
-    const char *why;
-    tsmdob_default_gains(&g);
-    (void)tsmdob_tune(s, &g, &why);
-}
-
 void tsmdob_reset(tsmdob_state *s)
 {
     memset(s->co.x, 0, sizeof s->co.x);
     memset(s->ci.x, 0, sizeof s->ci.x);
+    memset(s->f1.x, 0, sizeof s->f1.x);
+    memset(s->f2.x, 0, sizeof s->f2.x);
     s->theta_prev = s->w_hat = s->r_prev = s->d_hat = 0.0;
     s->started = 0;
 }
 
 double tsmdob_speed_estimate(const tsmdob_state *s) { return s->w_hat; }
-
-double tsmdob_d_hat(const tsmdob_state *s) { return s->d_hat; }
-
-static double output(const tsmdob_block *b, double w)
-{
-    double acc = 0.0;
-    int i;
-    for (i = 0; i < b->n; ++i) acc += b->C[i] * b->x[i];
-    return acc + b->D * w;
-}
-
-static void update(tsmdob_block *b, double w)
-{
-    double nx[NMAX];
-    int i, j;
-    for (i = 0; i < b->n; ++i) {
-        double acc = 0.0;
-        for (j = 0; j < b->n; ++j) acc += b->A[i * NMAX + j] * b->x[j];
-        nx[i] = acc + b->B[i] * w;
-    }
-    for (i = 0; i < b->n; ++i) b->x[i] = nx[i];
-}
 
 /* what tsmdob.control.cascade.EncoderCascade.step does, in the same order */
 double tsmdob_step(tsmdob_state *s, double reference, double force_N, double motor_angle_rad)
@@ -630,6 +675,13 @@ double tsmdob_step(tsmdob_state *s, double reference, double force_N, double mot
     s->w_hat = s->est_a * s->w_hat + s->est_b * raw;
     w_ff = s->k_ff * (reference - (s->started ? s->r_prev : reference)) / T;
     w_ref = output(&s->co, e_f) + w_ff;
+#if HAS_DOB
+    {
+        double a = output(&s->f1, force_N), c2x = output(&s->f2, 0.0);
+        w_ref = (w_ref - a + c2x) / (1.0 - s->f2.D);
+        s->d_hat = a - c2x - s->f2.D * w_ref;
+    }
+#endif
     e_w = w_ref - s->w_hat;
     u_lin = output(&s->ci, e_w);
     u = u_lin;
@@ -639,9 +691,12 @@ double tsmdob_step(tsmdob_state *s, double reference, double force_N, double mot
     push = SIGN(u_lin - u);
     if (!(ANTI_WINDUP && saturated && SIGN(e_w) == push)) update(&s->ci, e_w);
     if (!(ANTI_WINDUP && saturated && SIGN(e_f) == push)) update(&s->co, e_f);
+#if HAS_DOB
+    update(&s->f1, force_N);
+    update(&s->f2, w_ref);
+#endif
     s->r_prev = reference;
     s->started = 1;
-    s->d_hat = 0.0;
     return u;
 }
 """
@@ -649,10 +704,14 @@ double tsmdob_step(tsmdob_state *s, double reference, double force_N, double mot
 
 def _render_cascade(tc: TunableCascade) -> dict[str, str]:
     vmax = dict((n, x) for n, x, _ in tc.parameters)["v_max_V"]
-    subs = {"TS": _lit(tc.sample_time_s), "RES": _lit(tc.encoder_resolution_rad), "METHOD": str(_METHOD[tc.method]),
+    subs = {"KIND": tc.kind, "TS": _lit(tc.sample_time_s), "RES": _lit(tc.encoder_resolution_rad),
+            "METHOD": str(_METHOD[tc.method]),
             "AW": "1" if tc.anti_windup else "0", "KPF": _lit(tc.k_Pf), "KIF": _lit(tc.k_If), "KPW": _lit(tc.k_Pw),
-            "KIW": _lit(tc.k_Iw), "KFF": _lit(tc.k_ff), "TAUW": _lit(tc.tau_w_s), "VMAX": _lit(vmax)}
-    hdr, src = _CASCADE_HEADER, _CASCADE_HEAD + _NUMERICS + _CASCADE_TAIL
+            "KIW": _lit(tc.k_Iw), "KFF": _lit(tc.k_ff), "TAUW": _lit(tc.tau_w_s), "VMAX": _lit(vmax),
+            "HAS_DOB": "1" if tc.dob else "0", "MAXN": str(MAX_ORDER if tc.dob else 1), "TAU": _lit(tc.tau_s),
+            "QNUM": _arr(tc.q_numerator), "QDEN": _arr(tc.q_denominator), "QNN": str(len(tc.q_numerator)),
+            "QND": str(len(tc.q_denominator)), **dict(zip(("SC", "SK", "SB", "SG"), map(_lit, tc.shaft), strict=True))}
+    hdr, src = _CASCADE_HEADER, _CASCADE_HEAD + _NUMERICS + _DOB + _BLOCKS + _CASCADE_TAIL
     for key, val in subs.items():
         hdr = hdr.replace(f"@{key}@", val)
         src = src.replace(f"@{key}@", val)
