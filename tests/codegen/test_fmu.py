@@ -96,7 +96,7 @@ def test_cli_export_fmu(tmp_path, capsys):
     bad.write_text('[simulation]\nplant = "lee2025-real"\ncontroller = "pi_capstan_ff"\n')
     assert main(["export-fmu", str(bad), "--out", str(tmp_path / "g")]) == 2
     err = capsys.readouterr().err.strip()
-    assert "\n" not in err and "export-fmu writes controllers with discrete blocks" in err
+    assert "\n" not in err and "export-fmu writes controllers with an exported form" in err
     assert not (tmp_path / "g").exists()
 
 

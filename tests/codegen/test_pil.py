@@ -74,16 +74,17 @@ def exportable_controllers():
 
 
 RIG = Path(__file__).resolve().parents[2] / "docs" / "examples" / "rig_cascade.toml"
+STRUCTURES = RIG.with_name("rig_structures.toml")
 
 
 def test_every_exportable_controller_runs_on_the_target(scenario):
     need_toolchain()
     names = exportable_controllers()
-    assert {"pi", "pi_dob", "p_dob", "cascade_pi"} <= set(names)
+    assert {"pi", "pi_dob", "p_dob", "cascade_pi", "cascade_pi_dob", "lqg"} <= set(names)
     for name in names:
         # a controller that reads the encoder runs on the rig (the dynamic coupling: a shaft that moves)
-        path = RIG if name == "cascade_pi" else scenario(name)
-        rep = run_pil(path, duration_s=0.005, echo=lambda *a: None)[name]
+        path = {"cascade_pi": RIG, "cascade_pi_dob": STRUCTURES, "lqg": STRUCTURES}.get(name) or scenario(name)
+        rep = run_pil(path, controller=name, duration_s=0.005, echo=lambda *a: None)[name]
         assert rep["samples"] == 50 and rep["max_command_difference_relative"] < 1e-4, name
         assert rep["budget"]["fits"] and 5 < rep["budget"]["instructions_max"] < 150, name
 
@@ -127,7 +128,7 @@ def test_a_sample_time_the_step_does_not_fit_in_is_one_line(scenario, capsys):
 
 @pytest.mark.parametrize("argv,message", [
     (["--controller", "nope"], "--controller must be a registered controller"),
-    (["--controller", "pi_capstan_ff"], "pi_capstan_ff has no discrete linear form"),
+    (["--controller", "pi_capstan_ff"], "pi_capstan_ff has no exported form"),
     (["--clock-mhz", "0"], "clock_hz (--clock-mhz) must be"),
     (["--duration", "-1"], "duration_s (--duration) must be"),
 ])

@@ -17,8 +17,9 @@ FMU_KINDS = ("controller", "plant")
 
 def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False, echo=print):
     """Each of the scenario's controllers as C99 (they must all be exportable: pi, pi_dob,
-    p_dob, and cascade_pi, whose C has the speed estimator and takes the raw force and
-    encoder angle, :func:`tsmdob.codegen.c.export_form`): one controller's files go into ``out_dir`` itself; a scenario
+    p_dob, and the rig structures cascade_pi and cascade_pi_dob, whose C has the speed
+    estimator, and lqg, whose C has its observer, all three on the raw force and encoder
+    angle, :func:`tsmdob.codegen.c.export_form`): one controller's files go into ``out_dir`` itself; a scenario
     naming several (``controller = ["pi", "pi_dob"]``, or ``"compare"``, the default)
     writes each into its own ``out_dir/<name>/``, since their C symbols are the same.
     Sampling settings absent from the file take the defaults of :class:`SampledSettings`
@@ -26,7 +27,7 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     a folder holding another run's outputs is refused unless ``overwrite``
     (:mod:`tsmdob.outputs`). Returns the files written."""
     from ..codegen import export_c
-    from ..codegen.c import export_form
+    from ..codegen.c import export_form, reads_encoder
     from ..outputs import staged
 
     s = load_scenario(path)
@@ -41,8 +42,10 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     for key, dc in built.items():
         where = out.target / key if len(built) > 1 else out.target
         names = sorted(p.name for p in out.files if p.parent == where)
-        reads = ("; tsmdob_step(&st, reference_N, force_N, motor_angle_rad): the speed estimator is in the C"
-                 if getattr(dc, "measurements", ("force_N",)) != ("force_N",) else "")
+        reads = ""
+        if reads_encoder(dc):
+            inside = "the speed estimator" if dc.kind.startswith("cascade") else "the observer"
+            reads = f"; tsmdob_step(&st, reference_N, force_N, motor_angle_rad): {inside} is in the C"
         echo(f"wrote {', '.join(names)} to {where} ({dc.kind} controller, T_s = {sampling.sample_time_s:g} s, "
              f"{sampling.method}, {real}{reads})")
     return out.files
@@ -57,7 +60,8 @@ def exportable_controllers(s, command: str, refusal: str | None = None) -> dict:
     if refused:
         names = ", ".join(refused)
         raise ValueError(refusal.format(names=names) if refusal is not None else
-                         f"{command} writes controllers with discrete blocks (pi, pi_dob, p_dob, ...); "
+                         f"{command} writes controllers with an exported form (pi, pi_dob, p_dob, cascade_pi, "
+                         "cascade_pi_dob, lqg, ...); "
                          f"simulation.controller = {s.controller!r} includes {names}, which has none: "
                          "name only exportable controllers")
     return ctrls

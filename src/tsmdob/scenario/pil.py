@@ -5,10 +5,11 @@ through :func:`~tsmdob.sim.sampled.simulate_sampled`, which holds its voltage be
 samples and advances the engine. The same scenario is then run with the Python
 controller, and the two are compared.
 
-A controller that reads the motor's encoder (``cascade_pi``) runs on the target in its
-exported form, the speed estimator with the cascade (:func:`tsmdob.codegen.c.export_form`):
-each sample sends the force and the encoder's angle; its Python run is the sampled loop's
-own cascade on the loop's speed estimate.
+A controller that reads the motor's encoder (``cascade_pi``, ``cascade_pi_dob``, ``lqg``)
+runs on the target in its exported form (:func:`tsmdob.codegen.c.export_form`: for the
+cascades the speed estimator with the cascade): each sample sends the force and the
+encoder's angle; its Python run is the sampled loop's own controller on what it reads (the
+cascades: the loop's speed estimate; the LQG servo: the angle).
 """
 
 from __future__ import annotations
@@ -101,8 +102,8 @@ def _select(s: Scenario, controller) -> dict:
                              f"{controller!r}")
         s = s.replace_controller(controller)
     ctrls = exportable_controllers(s, "tsmdob pil", "tsmdob pil runs controllers that export-c can write (pi, "
-                                   "pi_dob, p_dob, cascade_pi, ...); {names} has no discrete linear form: name an "
-                                   "exportable controller (--controller or simulation.controller)")
+                                   "pi_dob, p_dob, cascade_pi, cascade_pi_dob, lqg, ...); {names} has no exported "
+                                   "form: name an exportable controller (--controller or simulation.controller)")
     check_measurable(s, ctrls, "tsmdob pil")
     return ctrls
 
@@ -189,8 +190,10 @@ def run_pil(scenario=None, *, controller: str | None = None, duration_s: float |
                             "(--clock-mhz, pil.clock_mhz)")
                 rec = _Recorder(key, target, export_form(ctrl, sampling, s.params), check, encoder=encoder)
                 runs["pil"] = (_simulate(s, rec, sampling), rec)
-            # the Python run: the loop's own sampled controller (for the cascade: on the loop's speed estimate)
-            rec = _Recorder(key, sampled_controller(ctrl, sampling), encoder=encoder, inner_reads=_force_speed)
+            # the Python run: the loop's own sampled controller on what it declares it reads (the
+            # cascades: the loop's speed estimate; lqg: the encoder's angle)
+            reads = _force_speed if "motor_speed_rad_per_s" in capabilities_of(ctrl).measurements else _force_angle
+            rec = _Recorder(key, sampled_controller(ctrl, sampling), encoder=encoder, inner_reads=reads)
             runs["python"] = (_simulate(s, rec, sampling), rec)
             report[key] = _compare(s, key, runs, target.instructions, Ts, clock_hz, cpi)
             if out is not None:
