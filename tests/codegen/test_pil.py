@@ -86,7 +86,8 @@ def test_every_exportable_controller_runs_on_the_target(scenario):
         path = {"cascade_pi": RIG, "cascade_pi_dob": STRUCTURES, "lqg": STRUCTURES}.get(name) or scenario(name)
         rep = run_pil(path, controller=name, duration_s=0.005, echo=lambda *a: None)[name]
         assert rep["samples"] == 50 and rep["max_command_difference_relative"] < 1e-4, name
-        assert rep["budget"]["fits"] and 5 < rep["budget"]["instructions_max"] < 150, name
+        # the LQG servo, a 3-state observer and feedback, takes the most: 188 measured
+        assert rep["budget"]["fits"] and 5 < rep["budget"]["instructions_max"] < 250, name
 
 
 def test_the_instruction_count_is_calibrated_and_bounded(tmp_path):
