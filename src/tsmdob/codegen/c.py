@@ -6,7 +6,8 @@ and Q on the applied voltage, saturation at +/-V_max, conditional integration of
 PI state and the saturated voltage fed to Q (anti-windup). Every coefficient is
 computed in Python and written with 17 significant digits (``repr``).
 
-A controller that reads the motor's encoder (``cascade_pi``) is exported in its encoder
+A controller that reads the motor's encoder (``cascade_pi``, ``cascade_pi_dob``; ``lqg``
+through :func:`render_lqg_c`, its observer on the force and the angle) is exported in its encoder
 form (:class:`~tsmdob.control.cascade.EncoderCascade`, :func:`export_form`): the C
 contains the speed estimator (the filtered difference of
 :class:`~tsmdob.control.sensors.SpeedEstimator`) with the cascade, and its step takes the
@@ -340,14 +341,7 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
    motor-shaft count over the gearbox; keep |theta_l| below about 100 rad in float, where
    one float step is still below a count).
 
-       tsmdob_state st;
-       tsmdob_init(&st);
-       for (;;) {{
-           tsmdob_real u = tsmdob_step(&st, reference_N, force_N,
-                                       (tsmdob_real)encoder_count * TSMDOB_ENCODER_RAD_PER_COUNT);
-           apply_motor_voltage(u);        (held until the next sample)
-       }}
-   tsmdob_reset(&st) clears the state (the next step is a first sample again: no previous
+{_ENCODER_USAGE}   tsmdob_reset(&st) clears the state (the next step is a first sample again: no previous
    angle or reference). tsmdob_speed_estimate(&st) is the last speed estimate (rad/s);
    tsmdob_d_hat(&st) is {d_hat_text}. No dynamic memory; C99.
 */
@@ -451,6 +445,17 @@ int main(void)
     return {HEADER: header, SOURCE: source, EXAMPLE: example}
 
 
+#: how a controller that reads the encoder is called, in its header's comment
+_ENCODER_USAGE = """       tsmdob_state st;
+       tsmdob_init(&st);
+       for (;;) {
+           tsmdob_real u = tsmdob_step(&st, reference_N, force_N,
+                                       (tsmdob_real)encoder_count * TSMDOB_ENCODER_RAD_PER_COUNT);
+           apply_motor_voltage(u);        (held until the next sample)
+       }
+"""
+
+
 def _encoder_header_api(real: str, Ts: float, resolution_rad: float, members: str, speed: bool) -> str:
     """The header's part every controller that reads the encoder shares: the defines, the
     state and the functions (``tsmdob_speed_estimate`` where it estimates a speed)."""
@@ -509,14 +514,7 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
    Inputs, once every T_s: the reference (N), the distal force (N) and the motor pulley's
    angle theta_l (rad) as the encoder gives it, count * TSMDOB_ENCODER_RAD_PER_COUNT.
 
-       tsmdob_state st;
-       tsmdob_init(&st);
-       for (;;) {{
-           tsmdob_real u = tsmdob_step(&st, reference_N, force_N,
-                                       (tsmdob_real)encoder_count * TSMDOB_ENCODER_RAD_PER_COUNT);
-           apply_motor_voltage(u);        (held until the next sample)
-       }}
-   tsmdob_reset(&st) clears the estimate and the integrator. tsmdob_d_hat(&st) is 0 (no
+{_ENCODER_USAGE}   tsmdob_reset(&st) clears the estimate and the integrator. tsmdob_d_hat(&st) is 0 (no
    disturbance observer). No dynamic memory; C99.
 */
 """ + _encoder_header_api(real, Ts, ctrl.encoder_resolution_rad,
