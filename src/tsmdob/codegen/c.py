@@ -6,7 +6,8 @@ and Q on the applied voltage, saturation at +/-V_max, conditional integration of
 PI state and the saturated voltage fed to Q (anti-windup). Every coefficient is
 computed in Python and written with 17 significant digits (``repr``).
 
-A controller that reads the motor's encoder (``cascade_pi``) is exported in its encoder
+A controller that reads the motor's encoder (``cascade_pi``, ``cascade_pi_dob``; ``lqg``
+through :func:`render_lqg_c`, its observer on the force and the angle) is exported in its encoder
 form (:class:`~tsmdob.control.cascade.EncoderCascade`, :func:`export_form`): the C
 contains the speed estimator (the filtered difference of
 :class:`~tsmdob.control.sensors.SpeedEstimator`) with the cascade, and its step takes the
@@ -27,6 +28,7 @@ import numpy as np
 from ..control.cascade import EncoderCascade, reduced_shaft_model
 from ..control.contract import capabilities_of
 from ..control.discrete import DiscreteController
+from ..control.lqg import LQGSampled
 from ..outputs import staged
 
 HEADER = "tsmdob_controller.h"
@@ -52,17 +54,21 @@ def _array(name: str, a, real: str) -> str:
     return f"static const tsmdob_real {name}[{flat.size}] = {{{vals}}};\n"
 
 
-def _block_code(tag: str, blk, inp: str, real: str) -> tuple[str, str, str]:
-    """(constants, output expression code, update code) for one block x+ = A x + B w."""
+def _block_code(tag: str, blk, inp: str, real: str, delta: bool = False) -> tuple[str, str, str]:
+    """(constants, output expression code, update code) for one block x+ = A x + B w; with
+    ``delta`` the C holds A - I and steps x+ = x + (A - I) x + B w (the delta form: a pole
+    near z = 1 keeps its distance from 1 in float, where A's entries would round it away)."""
     A, B, C, D = blk
     n = A.shape[0]
+    if delta:
+        A = A - np.eye(n)
     consts = (_array(f"{tag}_A", A, real) + _array(f"{tag}_B", B[:, 0], real)
               + _array(f"{tag}_C", C[0], real)
               + f"static const tsmdob_real {tag}_D = {_lit(D[0, 0], real)};\n")
     out = f"    {tag}_out = (tsmdob_real)0;\n" + (
         f"    for (i = 0; i < {n}; ++i) {tag}_out += {tag}_C[i] * s->{tag.lower()}[i];\n" if n else "")
     upd = (f"    for (i = 0; i < {n}; ++i) {{\n"
-           f"        acc = (tsmdob_real)0;\n"
+           f"        acc = {f's->{tag.lower()}[i]' if delta else '(tsmdob_real)0'};\n"
            f"        for (j = 0; j < {n}; ++j) acc += {tag}_A[i * {n} + j] * s->{tag.lower()}[j];\n"
            f"        nx[i] = acc + {tag}_B[i] * ({inp});\n"
            f"    }}\n"
@@ -72,7 +78,17 @@ def _block_code(tag: str, blk, inp: str, real: str) -> tuple[str, str, str]:
 
 #: what the generated header calls each exportable controller
 KIND_DESCRIPTIONS = {"pi": "PI", "pi_dob": "PI + disturbance observer", "p_dob": "P + disturbance observer",
-                     "cascade_pi": "speed/force cascade (speed estimated from the encoder)"}
+                     "cascade_pi": "speed/force cascade (speed estimated from the encoder)",
+                     "cascade_pi_dob": "speed/force cascade with a disturbance observer on its inner closed loop "
+                                       "(speed estimated from the encoder)",
+                     "lqg": "LQG servo (Kalman observer on the force and the encoder's angle, state feedback, "
+                            "integral action)"}
+
+
+def reads_encoder(ctrl) -> bool:
+    """Whether the exported form ``ctrl`` steps on the force and the encoder's angle
+    (``tsmdob_step(&st, reference_N, force_N, motor_angle_rad)``) rather than on the force alone."""
+    return isinstance(ctrl, EncoderCascade | LQGSampled)
 
 
 def export_form(controller, settings, params=None):
@@ -163,6 +179,8 @@ def render_c(ctrl: DiscreteController, *, real: str = "double", name: str = "tsm
         raise ValueError(f"real must be 'double' or 'float', got {real!r}")
     if isinstance(ctrl, EncoderCascade):
         return render_cascade_c(ctrl, real=real, example_shaft=example_plant, reference=reference, steps=steps)
+    if isinstance(ctrl, LQGSampled):
+        return render_lqg_c(ctrl, real=real, reference=reference, steps=steps)
     dob = "F1" in ctrl.blocks
     describe = KIND_DESCRIPTIONS.get(ctrl.kind, f"{ctrl.kind} ({'with a disturbance observer' if dob else 'no DOB'})")
     sizes = {k: b[0].shape[0] for k, b in ctrl.blocks.items()}
@@ -295,21 +313,26 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
         raise ValueError(f"real must be 'double' or 'float', got {real!r}")
     cas, est = ctrl.cascade, ctrl.estimator
     Ts = cas.sample_time_s
-    blocks = {"CO": cas.outer, "CI": cas.inner}
+    dob = cas.F1 is not None
+    blocks = {"CO": cas.outer, "CI": cas.inner, **({"F1": cas.F1, "F2": cas.F2} if dob else {})}
     sizes = {k: b[0].shape[0] for k, b in blocks.items()}
     nmax = max(1, *sizes.values())
     members = "".join(f"    tsmdob_real {k.lower()}[{n}];\n" for k, n in sizes.items() if n)
     a = est.pole
     lim = math.isfinite(cas.v_max_V)
     aw = cas.anti_windup and lim
+    dob_text = (" minus the DOB's disturbance estimate, Q P_n^-1 on the force and Q on\n   the speed command, "
+                "P_n the inner closed loop's nominal model;") if dob else ""
+    d_hat_text = ("the DOB's disturbance estimate of the last step (rad/s of speed\n   command)" if dob
+                  else "0 (no disturbance observer)")
     header = f"""/* {HEADER}: generated by tsmdob; do not edit.
 
    Sampled-data {KIND_DESCRIPTIONS.get(cas.kind, cas.kind)} force controller for a
    tendon-sheath mechanism with a motor-shaft encoder: the speed estimator (the filtered
    backward difference of the encoder's angle, low-pass time constant
    {est.filter_time_constant_s!r} s) and the cascade (outer loop on the force error to a
-   speed command, with the reference-rate feedforward; inner PI on the speed error to the
-   voltage), as tsmdob's sampled-data loop runs them.
+   speed command, with the reference-rate feedforward;{dob_text} inner PI on the speed
+   error to the voltage), as tsmdob's sampled-data loop runs them.
    Sample time T_s = {Ts!r} s; voltage limit +/-{cas.v_max_V!r} V; anti-windup
    {'on' if cas.anti_windup else 'off'}.
 
@@ -318,53 +341,26 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
    motor-shaft count over the gearbox; keep |theta_l| below about 100 rad in float, where
    one float step is still below a count).
 
-       tsmdob_state st;
-       tsmdob_init(&st);
-       for (;;) {{
-           tsmdob_real u = tsmdob_step(&st, reference_N, force_N,
-                                       (tsmdob_real)encoder_count * TSMDOB_ENCODER_RAD_PER_COUNT);
-           apply_motor_voltage(u);        (held until the next sample)
-       }}
-   tsmdob_reset(&st) clears the state (the next step is a first sample again: no previous
+{_ENCODER_USAGE}   tsmdob_reset(&st) clears the state (the next step is a first sample again: no previous
    angle or reference). tsmdob_speed_estimate(&st) is the last speed estimate (rad/s);
-   tsmdob_d_hat(&st) is 0 (no disturbance observer). No dynamic memory; C99.
+   tsmdob_d_hat(&st) is {d_hat_text}. No dynamic memory; C99.
 */
-#ifndef TSMDOB_CONTROLLER_H
-#define TSMDOB_CONTROLLER_H
-
-#include <stddef.h>
-
-typedef {real} tsmdob_real;
-
-#define TSMDOB_SAMPLE_TIME_S {_lit(Ts, real)}
-#define TSMDOB_ENCODER 1
-#define TSMDOB_ENCODER_RAD_PER_COUNT {_lit(ctrl.encoder_resolution_rad, real)}
-
-typedef struct {{
-{members}    tsmdob_real theta_prev, w_hat, r_prev, d_hat;
-    int started;
-}} tsmdob_state;
-
-void tsmdob_init(tsmdob_state *s);
-void tsmdob_reset(tsmdob_state *s);
-tsmdob_real tsmdob_step(tsmdob_state *s, tsmdob_real reference, tsmdob_real force_N, tsmdob_real motor_angle_rad);
-tsmdob_real tsmdob_speed_estimate(const tsmdob_state *s);
-tsmdob_real tsmdob_d_hat(const tsmdob_state *s);
-size_t tsmdob_state_size(void);
-
-#endif
-"""
+""" + _encoder_header_api(real, Ts, ctrl.encoder_resolution_rad,
+                          f"{members}    tsmdob_real theta_prev, w_hat, r_prev, d_hat;\n    int started;\n", speed=True)
     consts = (f"static const tsmdob_real TS = {_lit(Ts, real)};\n"
               f"static const tsmdob_real EST_A = {_lit(a, real)};\n"
               f"static const tsmdob_real EST_B = {_lit(1.0 - a, real)};\n"
               f"static const tsmdob_real K_FF = {_lit(cas.feedforward, real)};\n")
     parts = {}
-    for tag, inp in (("CO", "e_f"), ("CI", "e_w")):
-        c, o, u = _block_code(tag, blocks[tag], inp, real)
-        consts += c
-        parts[tag] = (o, u)
+    for tag, inp in (("CO", "e_f"), ("CI", "e_w"), ("F1", "force_N"), ("F2", "w_ref")):
+        if tag in blocks:  # the DOB's blocks, with poles near z = 1, in the delta form
+            c, o, u = _block_code(tag, blocks[tag], inp, real, delta=tag in ("F1", "F2"))
+            consts += c
+            parts[tag] = (o, u)
     decl = ["    tsmdob_real e_f = reference - force_N;", f"    tsmdob_real nx[{nmax}];", "    tsmdob_real acc;",
             "    tsmdob_real raw, w_ff, w_ref, e_w, CO_out, CI_out, u;", "    int i, j;"]
+    if dob:
+        decl.append("    tsmdob_real F1_out, F2_out, a, c2x;")
     if lim:
         decl.append("    tsmdob_real u_lin;")
         decl.append("    int saturated;" if not aw else "    int saturated, push;")
@@ -376,6 +372,11 @@ size_t tsmdob_state_size(void);
              "    /* the outer loop and the reference-rate feedforward (0 on the first sample) */\n"
              "    w_ff = K_FF * (reference - (s->started ? s->r_prev : reference)) / TS;\n")
     body += parts["CO"][0] + "    CO_out += CO_D * e_f;\n    w_ref = CO_out + w_ff;\n"
+    if dob:  # omega_ref = omega_c - d_hat(omega_ref), solved for omega_ref
+        body += ("    /* the DOB: Q P_n^-1 on the force, Q on the speed command */\n" + parts["F1"][0] + parts["F2"][0]
+                 + "    a = F1_out + F1_D * force_N;\n    c2x = F2_out;\n"
+                 "    w_ref = (w_ref - a + c2x) / ((tsmdob_real)1 - F2_D);\n"
+                 "    s->d_hat = a - c2x - F2_D * w_ref;\n")
     body += "    /* the inner loop */\n    e_w = w_ref - s->w_hat;\n"
     body += parts["CI"][0] + "    CI_out += CI_D * e_w;\n"
     if lim:
@@ -394,8 +395,10 @@ size_t tsmdob_state_size(void);
                  "    if (!(saturated && SIGN(e_f) == push)) {\n" + indent(parts["CO"][1]) + "    }\n")
     else:
         body += parts["CI"][1] + parts["CO"][1]
-    body += ("    s->r_prev = reference;\n    s->started = 1;\n    s->d_hat = (tsmdob_real)0;\n"
-             "    return u;\n")
+    if dob:
+        body += parts["F1"][1] + parts["F2"][1]
+    body += "    s->r_prev = reference;\n    s->started = 1;\n"
+    body += "    return u;\n" if dob else "    s->d_hat = (tsmdob_real)0;\n    return u;\n"
     source = _prelude(consts) + f"""
 tsmdob_real tsmdob_speed_estimate(const tsmdob_state *s) {{ return s->w_hat; }}
 
@@ -435,6 +438,168 @@ int main(void)
         th_next = a11 * th + a12 * w + b1 * (double)u;
         w = a21 * th + a22 * w + b2 * (double)u;
         th = th_next;
+    }}
+    return 0;
+}}
+"""
+    return {HEADER: header, SOURCE: source, EXAMPLE: example}
+
+
+#: how a controller that reads the encoder is called, in its header's comment
+_ENCODER_USAGE = """       tsmdob_state st;
+       tsmdob_init(&st);
+       for (;;) {
+           tsmdob_real u = tsmdob_step(&st, reference_N, force_N,
+                                       (tsmdob_real)encoder_count * TSMDOB_ENCODER_RAD_PER_COUNT);
+           apply_motor_voltage(u);        (held until the next sample)
+       }
+"""
+
+
+def _encoder_header_api(real: str, Ts: float, resolution_rad: float, members: str, speed: bool) -> str:
+    """The header's part every controller that reads the encoder shares: the defines, the
+    state and the functions (``tsmdob_speed_estimate`` where it estimates a speed)."""
+    speed_define = "#define TSMDOB_SPEED_ESTIMATE 1\n" if speed else ""
+    speed_fn = "tsmdob_real tsmdob_speed_estimate(const tsmdob_state *s);\n" if speed else ""
+    return f"""#ifndef TSMDOB_CONTROLLER_H
+#define TSMDOB_CONTROLLER_H
+
+#include <stddef.h>
+
+typedef {real} tsmdob_real;
+
+#define TSMDOB_SAMPLE_TIME_S {_lit(Ts, real)}
+#define TSMDOB_ENCODER 1
+{speed_define}#define TSMDOB_ENCODER_RAD_PER_COUNT {_lit(resolution_rad, real)}
+
+typedef struct {{
+{members}}} tsmdob_state;
+
+void tsmdob_init(tsmdob_state *s);
+void tsmdob_reset(tsmdob_state *s);
+tsmdob_real tsmdob_step(tsmdob_state *s, tsmdob_real reference, tsmdob_real force_N, tsmdob_real motor_angle_rad);
+{speed_fn}tsmdob_real tsmdob_d_hat(const tsmdob_state *s);
+size_t tsmdob_state_size(void);
+
+#endif
+"""
+
+
+def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5.0,
+                 steps: int = 50) -> dict[str, str]:
+    """The C99 files of the LQG servo (:class:`~tsmdob.control.lqg.LQGSampled`): the
+    current estimator on the force and the encoder's angle, the state feedback with the
+    reference input, the integrator with its anti-windup, and the prediction, in one
+    ``tsmdob_step(s, reference, force_N, motor_angle_rad)``: the same arithmetic in the same
+    order as :meth:`LQGSampled.step`, the design's matrices fixed at export. The example main
+    runs against the design model itself (its ZOH matrices), its angle read by the encoder."""
+    if real not in ("double", "float"):
+        raise ValueError(f"real must be 'double' or 'float', got {real!r}")
+    d = ctrl.design
+    n = d.A.shape[0]
+    Ts = d.sample_time_s
+    lim = math.isfinite(ctrl.v_max_V)
+    aw = ctrl.anti_windup and lim
+    header = f"""/* {HEADER}: generated by tsmdob; do not edit.
+
+   Sampled-data {KIND_DESCRIPTIONS["lqg"]} force controller for a tendon-sheath mechanism
+   with a motor-shaft encoder, as tsmdob's sampled-data loop runs it: the current estimator
+   x_hat = x_p + M (y - C x_p) on y = (force, angle), u = N_u r - K_x (x_hat - N_x r) - K_I x_I,
+   the integral x_I of the force error (held while the voltage saturates and the error pushes
+   further), and the prediction x_p = A x_hat + B u. The design ({n} states of the nominal
+   plant's modally truncated model, dlqr and dlqe) is fixed at export.
+   Sample time T_s = {Ts!r} s; voltage limit +/-{ctrl.v_max_V!r} V; anti-windup
+   {'on' if ctrl.anti_windup else 'off'}.
+
+   Inputs, once every T_s: the reference (N), the distal force (N) and the motor pulley's
+   angle theta_l (rad) as the encoder gives it, count * TSMDOB_ENCODER_RAD_PER_COUNT.
+
+{_ENCODER_USAGE}   tsmdob_reset(&st) clears the estimate and the integrator. tsmdob_d_hat(&st) is 0 (no
+   disturbance observer). No dynamic memory; C99.
+*/
+""" + _encoder_header_api(real, Ts, ctrl.encoder_resolution_rad,
+                          f"    tsmdob_real x[{n}], x_i, d_hat;\n", speed=False)
+    consts = (_array("A", d.A, real) + _array("B", d.B[:, 0], real) + _array("C", d.C, real)
+              + _array("M", d.M, real) + _array("K_X", d.K_x, real) + _array("N_X", d.N_x, real)
+              + f"static const tsmdob_real K_I = {_lit(d.K_I, real)};\n"
+              f"static const tsmdob_real N_U = {_lit(d.N_u, real)};\n"
+              f"static const tsmdob_real TS = {_lit(Ts, real)};\n")
+    zero = "(tsmdob_real)0"
+    body = f"""    tsmdob_real y[2], inn[2], x_hat[{n}], acc, e, u_lin, u;
+    int i, j;
+    y[0] = force_N;
+    y[1] = motor_angle_rad;
+    /* the current estimator: x_hat = x_p + M (y - C x_p) */
+    for (i = 0; i < 2; ++i) {{
+        acc = {zero};
+        for (j = 0; j < {n}; ++j) acc += C[i * {n} + j] * s->x[j];
+        inn[i] = y[i] - acc;
+    }}
+    for (i = 0; i < {n}; ++i) x_hat[i] = s->x[i] + (M[i * 2] * inn[0] + M[i * 2 + 1] * inn[1]);
+    /* the state feedback with the reference input, and the integral action */
+    acc = {zero};
+    for (i = 0; i < {n}; ++i) acc += K_X[i] * (x_hat[i] - N_X[i] * reference);
+    u_lin = N_U * reference - acc - K_I * s->x_i;
+    u = u_lin;
+"""
+    if lim:
+        vmax = _lit(ctrl.v_max_V, real)
+        body += f"    if (u > {vmax}) u = {vmax};\n    if (u < -{vmax}) u = -{vmax};\n"
+    body += "    e = reference - force_N;\n"
+    if aw:  # hold x_I where the voltage saturates and its next step (-K_I T_s e in u) pushes further
+        body += "    if (!(u != u_lin && SIGN(-K_I * e) == SIGN(u_lin - u))) s->x_i += TS * e;\n"
+    else:
+        body += "    s->x_i += TS * e;\n"
+    body += f"""    /* the prediction x_p = A x_hat + B u */
+    for (i = 0; i < {n}; ++i) {{
+        acc = {zero};
+        for (j = 0; j < {n}; ++j) acc += A[i * {n} + j] * x_hat[j];
+        s->x[i] = acc + B[i] * u;
+    }}
+    s->d_hat = {zero};
+    return u;
+"""
+    source = _prelude(consts) + f"""
+tsmdob_real tsmdob_step(tsmdob_state *s, tsmdob_real reference, tsmdob_real force_N, tsmdob_real motor_angle_rad)
+{{
+{body}}}
+"""
+    L = functools.partial(_lit, real=real)
+    rows = ",\n        ".join("{" + ", ".join(L(x) for x in row) + "}" for row in d.A)
+    crow = ",\n        ".join("{" + ", ".join(L(x) for x in row) + "}" for row in d.C)
+    example = f"""/* {EXAMPLE}: runs a {reference!r} N step through the controller against its own design
+   model (the nominal plant's truncated model, ZOH at T_s: x+ = A x + B u, F = C_F x,
+   theta_l = C_theta x), its angle read by the encoder, and prints the voltages.
+   Build: cc -std=c99 -O2 main.c tsmdob_controller.c -o example -lm */
+#include <math.h>
+#include <stdio.h>
+#include "{HEADER}"
+
+int main(void)
+{{
+    static const double A[{n}][{n}] = {{
+        {rows}}};
+    static const double B[{n}] = {{{", ".join(L(x) for x in d.B[:, 0])}}};
+    static const double C[2][{n}] = {{
+        {crow}}};
+    double x[{n}] = {{0.0}}, nx[{n}], F, th, angle, res = (double)TSMDOB_ENCODER_RAD_PER_COUNT;
+    tsmdob_state st;
+    tsmdob_real u;
+    int i, j, k;
+    tsmdob_init(&st);
+    printf("# k u_V F_N theta_rad  (step, voltage, force, motor pulley angle)\\n");
+    for (k = 0; k < {steps}; ++k) {{
+        F = 0.0;
+        th = 0.0;
+        for (j = 0; j < {n}; ++j) {{ F += C[0][j] * x[j]; th += C[1][j] * x[j]; }}
+        angle = res > 0.0 ? res * floor(th / res) : th;
+        u = tsmdob_step(&st, {L(reference)}, (tsmdob_real)F, (tsmdob_real)angle);
+        printf("%d %.9g %.9g %.9g\\n", k, (double)u, F, th);
+        for (i = 0; i < {n}; ++i) {{
+            nx[i] = B[i] * (double)u;
+            for (j = 0; j < {n}; ++j) nx[i] += A[i][j] * x[j];
+        }}
+        for (i = 0; i < {n}; ++i) x[i] = nx[i];
     }}
     return 0;
 }}
@@ -484,10 +649,10 @@ def export_c(ctrl: DiscreteController, out_dir, *, real: str = "double", nominal
     >>> len(export_c(ctrl, tempfile.mkdtemp(), nominal=nom))
     3
     """
-    plant = None
+    plant = None  # the LQG servo's example runs against its own design model
     if nominal is not None and isinstance(ctrl, EncoderCascade):
         plant = shaft_example(nominal, ctrl.sample_time_s)
-    elif nominal is not None:
+    elif nominal is not None and not isinstance(ctrl, LQGSampled):
         a0, a1, b0 = nominal.alpha0, nominal.alpha1, nominal.beta0
         ad = math.exp(-a0 / a1 * ctrl.sample_time_s)
         plant = (ad, b0 / a0 * (1.0 - ad))
