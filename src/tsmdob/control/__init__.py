@@ -33,6 +33,7 @@ from .plant_tf import (
     first_order_plant,
     stretch_inductance_H,
 )
+from .proximal import ProximalTensionPI
 from .qfilter import QFilter, pi_controller
 from .registry import (
     CONTROLLERS,
@@ -53,4 +54,4 @@ __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_pl
            "controller_from_name", "resolve_controller", "as_state_space",
            "SampledSettings", "DiscreteController", "METHODS", "discretise", "sampled_controller",
            "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of",
-           "LQGServo", "CascadePIDOB", "HinfMixsyn"]
+           "LQGServo", "CascadePIDOB", "HinfMixsyn", "ProximalTensionPI"]

@@ -39,8 +39,10 @@ __all__ = ["Capabilities", "LoopParts", "Controller", "capabilities_of", "loop_o
 #: motor-shaft encoder (``sampling.encoder_counts_per_rev``, quantised at the sample instants);
 #: ``motor_speed_rad_per_s`` omega_l estimated from that encoder (a filtered difference,
 #: :class:`tsmdob.control.sensors.SpeedEstimator`; never the simulator's true speed);
-#: ``current_A`` the armature current i_a (an ideal sensor).
-MEASUREMENTS = ("force_N", "motor_angle_rad", "motor_speed_rad_per_s", "current_A")
+#: ``current_A`` the armature current i_a (an ideal sensor); ``proximal_tension_N`` T_in, the
+#: tendon's tension where it leaves the motor pulley, from a load cell at the motor end
+#: (``sampling.proximal_noise_std_N``, ``sampling.proximal_bias_N``).
+MEASUREMENTS = ("force_N", "motor_angle_rad", "motor_speed_rad_per_s", "current_A", "proximal_tension_N")
 
 
 @dataclass(frozen=True)

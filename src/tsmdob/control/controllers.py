@@ -38,6 +38,7 @@ from .feedforward import CapstanFeedforward, HysteresisInverse
 from .hinf import HinfMixsyn
 from .lqg import LQGServo
 from .plant_tf import compliance_aware_coefficients, dynamic_model_polys, first_order_coefficients
+from .proximal import ProximalTensionPI
 from .qfilter import QFilter, pi_controller
 from .registry import check_options, register_controller
 
@@ -404,6 +405,9 @@ register_controller("lqg", LQGServo.from_params, label="LQG servo",
 register_controller("cascade_pi_dob", CascadePIDOB.from_params, label="cascade+DOB",
                     description="the speed/force cascade with a DOB on the inner closed loop's nominal model "
                                 "(sampled loop only)")
+register_controller("proximal_pi", ProximalTensionPI.from_params, label="proximal tension PI",
+                    description="PI on a proximal load cell's tension at the motor end, the capstan model with memory "
+                                "outside (no distal sensor; sampled loop only)")
 register_controller("hinf", HinfMixsyn.from_params, label="H-infinity",
                     description="mixed-sensitivity H-infinity force controller (control.mixsyn on the reduced dynamic "
                                 "model; needs the [hinf] extra, slycot)")

@@ -109,8 +109,10 @@ class SampledSettings:
 
     ``encoder_counts_per_rev`` counts per revolution of the motor shaft (before the
     gearbox; 0: an ideal angle sensor) and ``speed_filter_time_constant_s`` is tau_w of the
-    speed estimator's low-pass (:mod:`tsmdob.control.sensors`; 0: none). ``delay_samples``
-    delays every measurement alike."""
+    speed estimator's low-pass (:mod:`tsmdob.control.sensors`; 0: none). The proximal load
+    cell (read by controllers that declare ``proximal_tension_N``) has
+    ``proximal_noise_std_N`` of white noise and an offset ``proximal_bias_N``.
+    ``delay_samples`` delays every measurement alike."""
 
     sample_time_s: float = 1e-4
     method: str = "zoh"
@@ -126,6 +128,8 @@ class SampledSettings:
     current_loop_bandwidth_Hz: float = 2000.0
     current_loop_sample_time_s: float = 1e-5
     current_limit_A: float = math.inf
+    proximal_noise_std_N: float = 0.0  # the proximal load cell's white noise (its own stream of noise_seed)
+    proximal_bias_N: float = 0.0  # and its offset
 
     def __post_init__(self):
         object.__setattr__(self, "sample_time_s", v.positive("sampling.sample_time_s", self.sample_time_s))
@@ -150,6 +154,9 @@ class SampledSettings:
                            v.positive("sampling.current_loop_sample_time_s", self.current_loop_sample_time_s))
         object.__setattr__(self, "current_limit_A",
                            v.positive("sampling.current_limit_A", self.current_limit_A, allow_inf=True))
+        object.__setattr__(self, "proximal_noise_std_N",
+                           v.nonnegative("sampling.proximal_noise_std_N", self.proximal_noise_std_N))
+        object.__setattr__(self, "proximal_bias_N", v.real("sampling.proximal_bias_N", self.proximal_bias_N))
 
 
 @dataclass

@@ -356,7 +356,9 @@ class Controller:
     """PI gains (18) and Q-filter time constant (20), Table 4; the velocity cascade's four
     gains (``cascade_pi``, :mod:`tsmdob.control.cascade`; 0 unless set, written to TOML
     only when set); the LQG servo's weights (``lqg``, :mod:`tsmdob.control.lqg`; 0: the
-    module's default, written to TOML only when set)."""
+    module's default, written to TOML only when set); the proximal tension loop's gains
+    (``proximal_pi``, :mod:`tsmdob.control.proximal`; both 0: designed by bandwidth, written
+    only when set)."""
 
     proportional_gain_V_per_N: float  # k_P
     integral_gain_V_per_Ns: float  # k_I
@@ -369,6 +371,8 @@ class Controller:
     lqg_integral_weight_per_N2s2: float = 0.0  # q_I of the LQG cost (0: the default)
     lqg_voltage_weight_per_V2: float = 0.0  # rho of the LQG cost (0: the default)
     lqg_process_noise_V: float = 0.0  # the Kalman filter's process noise std at the voltage (0: the default)
+    proximal_tension_proportional_gain_V_per_N: float = 0.0  # proximal_pi's K_P on T_ref - T_in (0, 0: by bandwidth)
+    proximal_tension_integral_gain_V_per_Ns: float = 0.0  # its K_I
 
     def __post_init__(self):
         _coerce(self, "controller", {
@@ -383,6 +387,8 @@ class Controller:
             "lqg_integral_weight_per_N2s2": v.nonnegative,
             "lqg_voltage_weight_per_V2": v.nonnegative,
             "lqg_process_noise_V": v.nonnegative,
+            "proximal_tension_proportional_gain_V_per_N": v.nonnegative,
+            "proximal_tension_integral_gain_V_per_Ns": v.nonnegative,
         })
 
 

@@ -37,6 +37,16 @@ from .engine import (
 __all__ = ["SampledSettings", "DiscreteController", "METHODS", "sampled_controller", "simulate_sampled"]
 
 
+def proximal_tension(model, state, lay) -> float:
+    """T_in, N: the tendon's tension where it leaves the motor pulley (the proximal load
+    cell's true value) in the engine state ``state`` of ``model`` (a single tendon)."""
+    t_in = np.asarray(model.tension_in_states(state[lay.q], state[lay.i], state[lay.theta]), float)
+    if t_in.ndim:
+        raise ValueError(f"the proximal tension sensor reads one tendon; the {model.name!r} plant has "
+                         f"{t_in.size} at the motor")
+    return float(t_in)
+
+
 def _divisor_at_most(n: int, m: int) -> int:
     m = max(1, min(n, m))
     while n % m:
@@ -61,7 +71,10 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     pulley's angle theta_l read from the motor-shaft encoder at the sample instant
     (``settings.encoder_counts_per_rev``, floor-quantised), the speed estimated from that
     reading (:class:`tsmdob.control.sensors.SpeedEstimator`, never the simulator's speed)
-    and the armature current (ideal). ``settings.delay_samples`` delays them all alike.
+    and the armature current (ideal), and the proximal load cell's T_in, the tendon's
+    tension where it leaves the motor pulley (``settings.proximal_noise_std_N`` of white
+    noise, its own stream of ``noise_seed``, and ``proximal_bias_N``).
+    ``settings.delay_samples`` delays them all alike.
 
     Parameters
     ----------
@@ -159,7 +172,8 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     every = _divisor_at_most(n_piece, int(round(out_dt / h)))
     prep = with_steps(prep, n_piece, every)
     motor = [m for m in measured if m != "force_N"]
-    shaft = [m for m in motor if m != "current_A"]
+    proximal = "proximal_tension_N" in measured
+    shaft = [m for m in motor if m not in ("current_A", "proximal_tension_N")]
     if shaft and "theta" not in prep.model.channels:
         raise ValueError(f"controller {ctrl.kind!r} reads {', '.join(shaft)}, which the {coupling!r} coupling does "
                          f"not have (its motor shaft does not move); use coupling='dynamic'")
@@ -175,11 +189,22 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     diag_all[:N_DIAG] = (-1.0, np.inf, 0.0, 0.0, -1.0, 0.0, 0.0)
     rng = np.random.default_rng(settings.noise_seed)
     noise = rng.normal(0.0, settings.noise_std_N, n_samples) if settings.noise_std_N > 0 else np.zeros(n_samples)
+    # the proximal cell's noise: a stream of its own, so the force noise is the same with or without it
+    p_noise = (np.random.default_rng([settings.noise_seed, 1]).normal(0.0, settings.proximal_noise_std_N, n_samples)
+               if proximal and settings.proximal_noise_std_N > 0 else np.zeros(n_samples))
     u_hold = prep.model.holding_voltage()
-    # what the sensors see: (F_ext, theta_l, i_a); F_ext reads 0 before the first sample
-    history = ([(0.0, float(state[lay.theta]), float(state[lay.i]))] if motor else [(0.0,)]) * settings.delay_samples
+    def sensed(y_now, st):
+        """What the sensors see in the state ``st``: (F_ext, theta_l, i_a, T_in)."""
+        if not motor:
+            return (y_now,)
+        t_in = proximal_tension(prep.model, st, lay) if proximal else 0.0
+        return (y_now, float(st[lay.theta]), float(st[lay.i]), t_in)
+
+    # F_ext reads 0 before the first sample, the shaft and the proximal cell their rest values
+    history = [sensed(0.0, state)] * settings.delay_samples
     ang_log = np.empty(n_samples) if motor else None
     spd_log = np.empty(n_samples) if motor else None
+    prox_log = np.empty(n_samples) if proximal else None
     meas = np.empty(n_samples)
     u_log = np.empty(n_samples)
     f_log = np.empty(n_samples)
@@ -198,7 +223,7 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
     for kk in range(n_samples):
         y_now = prep.model.force_from_state(state, prep.nc)
         f_log[kk] = y_now
-        history.append((y_now, float(state[lay.theta]), float(state[lay.i])) if motor else (y_now,))
+        history.append(sensed(y_now, state))
         seen = history.pop(0)
         y = seen[0] + noise[kk] + v_samples[kk]
         if settings.adc_resolution_N > 0:
@@ -210,7 +235,10 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
             w_hat = speed.update(theta_m) if motor else 0.0
             ang_log[kk], spd_log[kk] = theta_m, w_hat
             values = {"force_N": y, "motor_angle_rad": theta_m, "motor_speed_rad_per_s": w_hat,
-                      "current_A": seen[2] if motor else 0.0}
+                      "current_A": seen[2] if motor else 0.0,
+                      "proximal_tension_N": seen[3] + p_noise[kk] + settings.proximal_bias_N if motor else 0.0}
+            if proximal:
+                prox_log[kk] = values["proximal_tension_N"]
             u, d_hat = ctrl.step(float(r_samples[kk]), np.array([values[m] for m in measured]))
         if current_mode:  # u is the current command; the amplifier makes the voltage
             u = min(max(u, -i_limit), i_limit)
@@ -264,6 +292,10 @@ def simulate_sampled(params, controller="pi_dob", reference=None, duration_s: fl
                     current_limit_A=settings.current_limit_A,
                     rms_current_command_noise_A=float(np.std(np.diff(u_log)) / math.sqrt(2.0)) if n_samples > 1
                     else 0.0)
+    if proximal:
+        channels["proximal_measurement"] = prox_log[k_idx]
+        units["proximal_measurement"] = "N"
+        meta.update(proximal_noise_std_N=settings.proximal_noise_std_N, proximal_bias_N=settings.proximal_bias_N)
     if motor:
         channels.update(encoder_angle=ang_log[k_idx], speed_estimate=spd_log[k_idx])
         units.update(encoder_angle="rad", speed_estimate="rad/s")
