@@ -10,7 +10,7 @@ re-exports the controllers under their old names.
 
 from .cascade import CascadePI
 from .cascade_dob import CascadePIDOB
-from .contract import MEASUREMENTS, Capabilities, Controller, LoopParts, capabilities_of, loop_of
+from .contract import MEASUREMENTS, Capabilities, Controller, LoopParts, MeasurementLoop, capabilities_of, loop_of
 from .controllers import NOMINAL_MODELS, PDOB, PI, PIDOB, OpenLoop
 from .discrete import METHODS, DiscreteController, SampledSettings, discretise, sampled_controller
 from .dob import (
@@ -52,5 +52,6 @@ __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_pl
            "branch_state", "CONTROLLERS", "ControllerEntry", "register_controller", "controller_label",
            "controller_from_name", "resolve_controller", "as_state_space",
            "SampledSettings", "DiscreteController", "METHODS", "discretise", "sampled_controller",
-           "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "capabilities_of", "loop_of",
+           "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "MeasurementLoop", "capabilities_of",
+           "loop_of",
            "LQGServo", "CascadePIDOB", "HinfMixsyn"]

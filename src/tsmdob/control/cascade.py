@@ -54,13 +54,19 @@ import numpy as np
 
 from ..params import validate as v
 from ..params.groups import TSMParams
-from .contract import Capabilities
+from .contract import Capabilities, MeasurementLoop
 from .discrete import discretise
 from .registry import check_options
 from .sensors import SpeedEstimator, encoder_resolution_rad
 
 __all__ = ["CascadePI", "CascadeSampled", "EncoderCascade", "STRUCTURES",
-           "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop"]
+           "ShaftModel", "reduced_shaft_model", "place_cascade_poles", "cascade_closed_loop", "pi_polys",
+           "cascade_feedback", "CONTINUOUS_EQUIVALENT"]
+
+#: what the cascades' certificates stand for (:meth:`CascadePI.loop`)
+CONTINUOUS_EQUIVALENT = ("the continuous equivalent of the sampled cascade: each PI as C(s), the speed "
+                         "estimator as s/(tau_w s + 1) on the angle, no sampling, hold, encoder quantisation or "
+                         "delay (the backward difference's T_s/2 lag left out)")
 
 #: the cascade's structures for :func:`place_cascade_poles` (outer loop _ inner loop)
 STRUCTURES = ("pi_pi", "p_pi", "pi_p")
@@ -170,6 +176,30 @@ def place_cascade_poles(model: ShaftModel, poles, structure: str | None = None) 
     return min(ok, key=lambda gains: gains[0] * gains[2])  # the least force-to-voltage gain
 
 
+def pi_polys(kp: float, ki: float) -> tuple[np.ndarray, np.ndarray]:
+    """(N, D) of kp + ki/s, or of kp alone for ki = 0 (no integrator state)."""
+    return (np.array([kp, ki]), np.array([1.0, 0.0])) if ki else (np.array([kp]), np.array([1.0]))
+
+
+def cascade_feedback(gains, speed_filter_time_constant_s: float = 0.0):
+    """((N_F, N_theta), D_K): the cascade's feedback on the force and the motor angle,
+    u = -(N_F F + N_theta theta_l)/D_K (the reference's path left out), with the speed
+    estimated as s/(tau_w s + 1) theta_l (the continuous equivalent of
+    :class:`tsmdob.control.sensors.SpeedEstimator`). From u = C_i (C_o (r - F) - H theta_l),
+    C_o = N_o/D_o, C_i = N_i/D_i (:func:`pi_polys`), H = s/D_H, D_H = tau_w s + 1 (1 for tau_w = 0):
+
+        D_K = D_o D_i D_H,   N_F = N_i N_o D_H,   N_theta = N_i D_o s,
+
+    D_K the characteristic polynomial of the realisation (an integrator per PI with one, the filter)."""
+    kpf, kif, kpw, kiw = (float(g) for g in gains)
+    tau = v.nonnegative("sampling.speed_filter_time_constant_s", speed_filter_time_constant_s)
+    No, Do = pi_polys(kpf, kif)
+    Ni, Di = pi_polys(kpw, kiw)
+    DH = np.array([tau, 1.0]) if tau > 0 else np.array([1.0])
+    return (np.polymul(np.polymul(Ni, No), DH), np.polymul(np.polymul(Ni, Do), [1.0, 0.0])), \
+        np.polymul(np.polymul(Do, Di), DH)
+
+
 def cascade_closed_loop(plant, gains, speed_filter_time_constant_s: float = 0.0):
     """The continuous closed loop (python-control ``interconnect``) of ``plant`` (a state
     space with input v_m and outputs F_ext and omega_l, in that order) and the cascade with
@@ -225,8 +255,9 @@ class CascadePI:
     speed_ki_V_per_rad: float
     speed_feedforward_rad_per_N: float = 0.0
     kind = "cascade_pi"
-    #: the sampled loop only (it reads the estimated speed); no certificate yet; exportable
-    #: as the speed estimator and the cascade on the raw force and angle (:meth:`export_form`)
+    #: the sampled loop only (it reads the estimated speed); certified as its continuous
+    #: equivalent (:meth:`loop`); exportable as the speed estimator and the cascade on the raw
+    #: force and angle (:meth:`export_form`)
     capabilities = Capabilities(continuous=False, sampled=True, exportable=True,
                                 measurements=("force_N", "motor_speed_rad_per_s"))
 
@@ -265,9 +296,14 @@ class CascadePI:
                          "form on (r, F_ext) and runs in the sampled-data loop only (give a [sampling] table, "
                          "or call tsmdob.sim.simulate_sampled)")
 
-    def loop(self) -> None:
-        """None: the certificates of :mod:`tsmdob.robust.certify` take a force-only loop."""
-        return None
+    def loop(self, settings=None) -> MeasurementLoop:
+        """The loop of the certificate (:class:`~tsmdob.control.contract.MeasurementLoop`):
+        :func:`cascade_feedback` on the force and the motor angle, with the speed filter
+        tau_w of ``settings`` (``speed_filter_time_constant_s``; None: the bare difference),
+        the continuous equivalent of the sampled cascade (:data:`CONTINUOUS_EQUIVALENT`)."""
+        tau = 0.0 if settings is None else settings.speed_filter_time_constant_s
+        nums, den = cascade_feedback(self.gains, tau)
+        return MeasurementLoop(("force_N", "motor_angle_rad"), nums, den, equivalent=CONTINUOUS_EQUIVALENT)
 
     def sampled_controller(self, settings) -> CascadeSampled:
         """The discrete cascade at ``settings.sample_time_s`` by ``settings.method``."""

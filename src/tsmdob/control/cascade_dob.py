@@ -45,13 +45,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..params.groups import TSMParams
-from .cascade import CascadePI, reduced_shaft_model
-from .contract import Capabilities, LoopParts
+from .cascade import CONTINUOUS_EQUIVALENT, CascadePI, pi_polys, reduced_shaft_model
+from .contract import Capabilities, LoopParts, MeasurementLoop
 from .discrete import discretise, dob_blocks
 from .qfilter import QFilter
 from .registry import check_options
 
-__all__ = ["CascadePIDOB", "CascadeDOBSampled", "inner_nominal_model", "cascade_dob_closed_loop"]
+__all__ = ["CascadePIDOB", "CascadeDOBSampled", "inner_nominal_model", "cascade_dob_closed_loop",
+           "cascade_dob_feedback"]
 
 
 def inner_nominal_model(nominal: TSMParams, gains, drive: str = "voltage") -> tuple[np.ndarray, np.ndarray]:
@@ -65,6 +66,37 @@ def inner_nominal_model(nominal: TSMParams, gains, drive: str = "voltage") -> tu
         return np.array([M.g * M.b * kpw]), np.array([M.c + M.b * kpw, M.K_th])
     return (np.array([M.g * M.b * kpw, M.g * M.b * kiw]),
             np.array([M.c + M.b * kpw, M.K_th + M.b * kiw, 0.0]))
+
+
+def cascade_dob_feedback(gains, polys, q: QFilter, speed_filter_time_constant_s: float = 0.0):
+    """((N_F, N_theta), D_K): the feedback of the cascade with the DOB on the force and the
+    motor angle, u = -(N_F F + N_theta theta_l)/D_K (the reference's path left out), the
+    speed as s/(tau_w s + 1) theta_l. From the module's loop, omega_ref = (C_o (r - F) -
+    (Q/P_n) F)/(1 - Q) and u = C_i (omega_ref - H theta_l), with C_o = N_o/D_o, C_i =
+    N_i/D_i (:func:`tsmdob.control.cascade.pi_polys`), P_n = N_n/D_n (``polys``), Q = N_Q/D_Q,
+    H = s/D_H:
+
+        D_K     = D_o D_i D_H (D_Q N_n) (D_Q - N_Q),
+        N_F     = D_H N_i D_Q (N_o D_Q N_n + D_o N_Q D_n),
+        N_theta = D_o D_Q N_n (D_Q - N_Q) N_i s,
+
+    D_K the characteristic polynomial of the realisation: the PIs' integrators, the filter,
+    the DOB's block F1 = Q P_n^-1 (D_Q N_n) and the loop of F2 = Q through omega_ref (D_Q - N_Q)."""
+    kpf, kif, kpw, kiw = (float(g) for g in gains)
+    tau = float(speed_filter_time_constant_s)
+    if tau < 0:
+        raise ValueError(f"sampling.speed_filter_time_constant_s must be >= 0, got {tau!r}")
+    No, Do = pi_polys(kpf, kif)
+    Ni, Di = pi_polys(kpw, kiw)
+    DH = np.array([tau, 1.0]) if tau > 0 else np.array([1.0])
+    Nn, Dn = (np.asarray(x, float) for x in polys)
+    NQ, DQ = q.polynomials()
+    one_minus_q = np.polysub(DQ, NQ)
+    pm = np.polymul
+    DK = pm(pm(pm(Do, Di), DH), pm(pm(DQ, Nn), one_minus_q))
+    NF = pm(pm(pm(DH, Ni), DQ), np.polyadd(pm(pm(No, DQ), Nn), pm(pm(Do, NQ), Dn)))
+    Nth = pm(pm(pm(pm(Do, DQ), Nn), one_minus_q), pm(Ni, [1.0, 0.0]))
+    return (NF, Nth), DK
 
 
 def cascade_dob_closed_loop(plant, gains, polys, q: QFilter, speed_filter_time_constant_s: float = 0.0):
@@ -129,10 +161,10 @@ class CascadePIDOB:
     nominal: TSMParams
     q: QFilter = field(default=None)
     kind = "cascade_pi_dob"
-    #: the sampled loop only (it reads the estimated speed); not exportable; no certificate
-    #: (``dob`` is not declared: Theorem 1 would need the inner closed loop's family, which is
-    #: not built, and the certificates of tsmdob.robust take the voltage-to-force plant);
-    #: design may tune the outer gain, the inner gains and Q's tau
+    #: the sampled loop only (it reads the estimated speed); not exportable; certified as its
+    #: continuous equivalent (:meth:`loop`: Theorem 1 on the DOB's part, the whole loop on the
+    #: dynamic model; ``dob`` is not declared, which means a force-only DOB loop); design may
+    #: tune the outer gain, the inner gains and Q's tau
     capabilities = Capabilities(continuous=False, sampled=True, exportable=False,
                                 measurements=("force_N", "motor_speed_rad_per_s"),
                                 tunable=("force_to_speed_proportional_gain_rad_per_Ns",
@@ -162,9 +194,20 @@ class CascadePIDOB:
         """(N_n, D_n) of :func:`inner_nominal_model`."""
         return inner_nominal_model(self.nominal, self.cascade.gains)
 
-    def loop(self) -> None:
-        """None: no certificate yet (see ``capabilities``); :meth:`dob_parts` gives the DOB's parts."""
-        return None
+    def loop(self, settings=None) -> MeasurementLoop:
+        """The loop of the certificate (:class:`~tsmdob.control.contract.MeasurementLoop`):
+        :func:`cascade_dob_feedback` with the speed filter of ``settings`` (None: the bare
+        difference), the DOB's part (:meth:`dob_parts`) and the family of P_n's form over the
+        plants (:func:`inner_nominal_model` of each, the drive's), for Theorem 1."""
+        tau = 0.0 if settings is None else settings.speed_filter_time_constant_s
+        nums, den = cascade_dob_feedback(self.cascade.gains, self.nominal_polys(), self.q, tau)
+        gains = self.cascade.gains
+
+        def family(p, drive="voltage"):
+            return inner_nominal_model(p, gains, drive)
+
+        return MeasurementLoop(("force_N", "motor_angle_rad"), nums, den, dob=self.dob_parts(), dob_family=family,
+                               equivalent=CONTINUOUS_EQUIVALENT + "; the DOB's blocks as continuous Q and Q P_n^-1")
 
     def dob_parts(self) -> LoopParts:
         """The DOB's parts: the outer C(s) (rad/(N s)), Q and P_n of the inner closed loop."""

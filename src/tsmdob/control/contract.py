@@ -16,7 +16,10 @@ A controller has
   (:data:`MEASUREMENTS`; default the distal force alone);
 * ``loop()``: the loop the certificates need (:class:`LoopParts`: the outer controller
   C(s), and with a DOB its Q and P_n), or None for a controller without a loop to certify
-  (open loop, a feedforward alone).
+  (open loop, a feedforward alone). A controller that reads more than the force gives
+  ``loop(settings)`` instead, a :class:`MeasurementLoop` (its feedback from each measured
+  output of the plant's design model, for the sampled loop's ``settings``: the speed
+  estimator's filter, the sample time).
 
 :func:`capabilities_of` and :func:`loop_of` answer for any controller; an object that
 declares nothing (a controller written before the contract had capabilities, with only
@@ -31,7 +34,8 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 from .dob import ControllerSS
 
-__all__ = ["Capabilities", "LoopParts", "Controller", "capabilities_of", "loop_of", "MEASUREMENTS"]
+__all__ = ["Capabilities", "LoopParts", "MeasurementLoop", "Controller", "capabilities_of", "loop_of",
+           "MEASUREMENTS"]
 
 #: What the sampled-data loop can measure at each sample (:func:`tsmdob.sim.simulate_sampled`):
 #: ``force_N`` the distal load cell's F_ext (delayed, noisy, quantised as ``[sampling]`` says);
@@ -116,6 +120,50 @@ class LoopParts(NamedTuple):
     Pn: Any = None
 
 
+class MeasurementLoop(NamedTuple):
+    """The loop of a controller that reads several outputs of the plant (the certificates of
+    :mod:`tsmdob.robust.certify` decide it on the dynamic design model, one input to the
+    outputs ``force_N``, ``motor_angle_rad``, ``current_A`` over one denominator).
+
+    The controller's command (the voltage, or the current command of a current-mode drive)
+    is, in its feedback part,
+
+        u = -(sum_j N_j(s) y_j) / D_K(s)
+
+    over the measured outputs y_j (``outputs``); a speed estimated from the encoder is read as
+    the angle, its estimator written into N_j. D_K is the characteristic polynomial of the
+    controller's own realisation (its integrators, the estimator's filter, the DOB's blocks),
+    so the closed loop's is D D_K + sum_j N_Pj N_j exactly.
+
+    Attributes
+    ----------
+    outputs : tuple of str
+        The plant outputs K reads (names of :data:`MEASUREMENTS`; the angle for the speed too).
+    numerators : tuple of ndarray or None
+        N_j, highest power first, one per output (None for a discrete controller).
+    denominator : ndarray or None
+        D_K, highest power first (None for a discrete controller).
+    discrete : python-control StateSpace or None
+        A discrete controller instead (sample time dt, inputs ``outputs``, output u, the
+        feedback's sign included: u = K(z) y); it is checked on sampled plants, never certified.
+    dob : LoopParts or None
+        The DOB's part (its outer C, Q, and the P_n it was designed on), for Theorem 1.
+    dob_family : callable or None
+        ``dob_family(p) -> (N, D)``: P_n's form on the plant ``p`` (the family Theorem 1 is decided on).
+    equivalent : str
+        What the certified loop stands for, and what it leaves out (a continuous
+        equivalent of a sampled controller says so).
+    """
+
+    outputs: tuple
+    numerators: Any = None
+    denominator: Any = None
+    discrete: Any = None
+    dob: Any = None
+    dob_family: Any = None
+    equivalent: str = ""
+
+
 @runtime_checkable
 class Controller(Protocol):
     """A controller of the contract (see the module's docstring)."""
@@ -151,7 +199,11 @@ def capabilities_of(controller) -> Capabilities:
                         feedforward=hasattr(controller, "feedforward_voltage"))
 
 
-def loop_of(controller) -> LoopParts | None:
-    """The controller's :meth:`Controller.loop`, or None for one that declares no loop."""
+def loop_of(controller, settings=None) -> LoopParts | MeasurementLoop | None:
+    """The controller's :meth:`Controller.loop`, or None for one that declares no loop; a
+    controller that reads more than the force (its ``capabilities.measurements``) gets the
+    sampled loop's ``settings`` (None: its defaults) and gives a :class:`MeasurementLoop`."""
     loop = getattr(controller, "loop", None)
-    return None if loop is None else loop()
+    if loop is None:
+        return None
+    return loop() if capabilities_of(controller).force_only else loop(settings)

@@ -57,7 +57,7 @@ import numpy as np
 
 from ..params import validate as v
 from ..params.groups import TSMParams
-from .contract import Capabilities
+from .contract import Capabilities, MeasurementLoop
 from .registry import check_options
 from .sensors import encoder_resolution_rad
 
@@ -304,9 +304,24 @@ class LQGServo:
                          "and runs in the sampled-data loop only (give a [sampling] table, or call "
                          "tsmdob.sim.simulate_sampled)")
 
-    def loop(self) -> None:
-        """None: the certificates of :mod:`tsmdob.robust.certify` take a force-only loop."""
-        return None
+    def loop(self, settings=None) -> MeasurementLoop:
+        """The loop of the check (:class:`~tsmdob.control.contract.MeasurementLoop`): the
+        discrete servo of :meth:`design_for` (``settings``; None: the defaults of
+        :class:`~tsmdob.control.discrete.SampledSettings`) on the force and the motor angle,
+        its feedback part u = K(z) [F, theta_l] (the linear controller, no saturation). It is
+        discrete only: :mod:`tsmdob.robust.certify` checks it on sampled plants, never certifies it."""
+        import control
+
+        if settings is None:
+            from .discrete import SampledSettings
+
+            settings = SampledSettings()
+        K = self.design_for(settings).controller_ss()
+        A, B, C, D = (np.asarray(x, float) for x in (K.A, K.B, K.C, K.D))
+        Kfb = control.ss(A, B[:, 1:], C, D[:, 1:], K.dt, inputs=["F_ext", "theta_l"], outputs=["v_m"])
+        return MeasurementLoop(("force_N", "motor_angle_rad"), discrete=Kfb,
+                               equivalent="the discrete servo at its sample time on the zero-order-hold "
+                                          "discretised design model (no quantisation, delay or saturation)")
 
     def sampled_controller(self, settings) -> LQGSampled:
         """The discrete servo of :meth:`design_for` with the voltage limit of ``settings``."""

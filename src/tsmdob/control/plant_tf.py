@@ -121,3 +121,29 @@ def dynamic_model_polys(p: TSMParams) -> tuple[np.ndarray, np.ndarray]:
     den = np.polymul([m.inductance_H, m.resistance_ohm], mech)
     den = den + np.array([0.0, 0.0, kt * m.gear_ratio * m.back_emf_constant_Vs_per_rad, 0.0])
     return num, den
+
+
+#: the outputs of :func:`dynamic_model_outputs`, names of :data:`tsmdob.control.contract.MEASUREMENTS`
+DYNAMIC_MODEL_OUTPUTS = ("force_N", "motor_angle_rad", "current_A")
+
+
+def dynamic_model_outputs(p: TSMParams) -> tuple[np.ndarray, dict]:
+    """(D, {output: N_output}) of the dynamic-coupling model of :func:`dynamic_model_polys`
+    with every output it has over the one denominator (highest power first), input v_m [V]:
+
+    * ``force_N``: N_F = e^-lambda (rho_r/h) K rho_l eta n_g K_t (:func:`dynamic_model_polys`'s N);
+    * ``motor_angle_rad``: theta_l, the motor pulley's angle, N_theta = eta n_g K_t
+      (from (2) with T_in = rho_l K theta_l: theta_l (J s^2 + B s + rho_l^2 K) = eta n_g K_t i_a);
+    * ``current_A``: i_a, N_i = J s^2 + B s + rho_l^2 K (from (1) with the back-EMF K_e n_g s theta_l),
+
+    with D = (L s + R)(J s^2 + B s + rho_l^2 K) + eta n_g^2 K_t K_e s. The states behind
+    it are (i_a, theta_l, theta_l'), so D is that realisation's characteristic polynomial.
+    Every coefficient of D and of each N is a sum of products of positive parameters
+    (and e^-lambda, monotone in mu_c and r), so each is monotone in each parameter.
+    """
+    m, t, ln = p.motor, p.tendon, p.link
+    K = t.segment_stiffness_N_per_m / (t.segments + 1)
+    kt = m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A
+    N_F, D = dynamic_model_polys(p)
+    mech = np.array([m.inertia_kg_m2, m.damping_Nms_per_rad, ln.motor_pulley_radius_m**2 * K])
+    return D, {"force_N": N_F, "motor_angle_rad": np.array([kt]), "current_A": mech}

@@ -14,6 +14,29 @@ vertices):
 the box (the characteristic polynomial D D_C + N N_C is affine in the plant's
 coefficients: Edge Theorem); with a DOB, Theorem 1's conditions (1a), (1b), (2) and
 the robust stability of delta(s; tau) over the box (:func:`robustly_stable`).
+
+**Controllers that read more than the force** (the rig's structures; their ``loop(settings)``
+gives a :class:`~tsmdob.control.contract.MeasurementLoop`) are decided on the dynamic model
+with all its outputs (:func:`tsmdob.control.plant_tf.dynamic_model_outputs`: one input,
+F_ext, theta_l and i_a over one denominator D):
+
+* a continuous controller u = -(sum_j N_Kj y_j)/D_K (:func:`certify_measurement_loop`): the
+  closed loop's characteristic polynomial D D_K + sum_j N_j N_Kj is affine in the plant's
+  coefficients (those of D and of each N_j), so the Edge Theorem over their box
+  (:func:`measurement_box`, exact per coefficient: each is monotone in each physical
+  parameter) decides it. The box treats the coefficients as independent, although they share
+  the physical parameters, so it holds more plants than the physical box: a certificate is
+  sufficient, a refusal names a member of the coefficient box that may not be physical.
+  With a DOB inside (``MeasurementLoop.dob``), Theorem 1 is decided on the DOB's own family
+  as well (P_n's form over the physical box) and must hold too. A current-mode drive puts
+  the amplifier's PI current loop (:class:`tsmdob.control.amplifier.CurrentAmplifier`, its
+  gains fixed) between the controller's current command and the voltage, reading i_a.
+* a discrete controller (:func:`sampled_check`): the closed loop of the zero-order-hold
+  discretised model is checked on the physical box's vertices and random draws. That is
+  not a certificate, and it never says so: "not certified: checked on N plants".
+
+The first-order models have no motor angle or shaft: a structure that reads the motor is
+"not applicable" on them (:func:`not_applicable`).
 """
 
 from __future__ import annotations
@@ -26,13 +49,15 @@ import numpy as np
 
 from ..control import QFilter, compliance_aware_coefficients, first_order_coefficients
 from ..control.loop import tf_polys
+from ..control.plant_tf import dynamic_model_outputs
 from ..params.groups import TSMParams
 from .polynomials import is_hurwitz, polytope_is_hurwitz
 from .theorem1 import check_theorem1, robustly_stable
 from .uncertainty import CoefficientUncertainty, PhysicalUncertainty, dynamic_model_polys, with_physical_values
 
 __all__ = ["DESIGN_MODELS", "model_polys", "design_plant", "vertex_box", "coefficient_box", "motor_extras",
-           "Certificate", "certify"]
+           "Certificate", "certify", "MeasurementBox", "measurement_box", "with_drive", "characteristic_family",
+           "certify_measurement_loop", "sampled_check", "not_applicable", "dynamic_model_ss", "box_plants"]
 
 DESIGN_MODELS = ("first_order", "compliance_aware", "dynamic")
 
@@ -95,19 +120,50 @@ def coefficient_box(unc: PhysicalUncertainty, model: str, extra: dict | None = N
     raise ValueError(f"design model must be one of {', '.join(DESIGN_MODELS)}, got {model!r}")
 
 
+#: the tests a certificate reports (``Certificate.method``)
+METHODS = ("edge_theorem", "theorem1", "edge_theorem+theorem1", "sampled_check", "not_applicable")
+
+
 @dataclass(frozen=True)
 class Certificate:
-    """The verdict of :func:`certify`: ``ok`` when every condition holds; ``conditions``
-    maps each condition to its boolean, ``message`` says which failed."""
+    """The verdict of :func:`certify` (and of the structures' tests): ``ok`` when every
+    condition holds and the test is a certificate; ``conditions`` maps each condition to its
+    boolean, ``message`` says which failed.
+
+    ``method`` (:data:`METHODS`) is the test; ``plants_checked`` the number of plants of a
+    sampled check (whose ``ok`` is always False: it certifies nothing); ``equivalent`` what
+    the certified loop stands for (a continuous equivalent of a sampled controller)."""
 
     ok: bool
     model: str
     conditions: dict
     message: str
+    method: str = ""
+    plants_checked: int = 0
+    equivalent: str = ""
+
+    def __post_init__(self):
+        if self.method and self.method not in METHODS:
+            raise ValueError(f"certificate.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.ok and self.method in ("sampled_check", "not_applicable"):
+            raise ValueError(f"a {self.method} certifies nothing: certificate.ok must be False")
+
+    @property
+    def status(self) -> str:
+        """``certified``, ``not applicable``, ``not certified: checked on N plants`` or ``not certified``."""
+        if self.ok:
+            return "certified"
+        if self.method == "not_applicable":
+            return "not applicable"
+        if self.method == "sampled_check":
+            return f"not certified: checked on {self.plants_checked} plants"
+        return "not certified"
 
     def to_dict(self) -> dict:
         """The certificate as a JSON-ready dict."""
-        return {"ok": self.ok, "model": self.model, "conditions": dict(self.conditions), "message": self.message}
+        return {"ok": self.ok, "status": self.status, "model": self.model, "method": self.method,
+                "conditions": dict(self.conditions), "message": self.message,
+                "plants_checked": self.plants_checked, "equivalent": self.equivalent}
 
 
 def certify(C: control.TransferFunction, unc: CoefficientUncertainty, Pn: control.TransferFunction,
@@ -134,4 +190,201 @@ def certify(C: control.TransferFunction, unc: CoefficientUncertainty, Pn: contro
         conds["robustly_stable"] = bool(rep.q_admissible and robustly_stable(unc, Pn, C, Q, Q.tau_s).ok)
     failed = [k for k, ok in conds.items() if not ok]
     msg = "all conditions hold" if not failed else "fails: " + ", ".join(failed)
-    return Certificate(not failed, model, conds, msg)
+    return Certificate(not failed, model, conds, msg, "edge_theorem" if Q is None else "theorem1")
+
+
+# --- controllers that read more than the force -------------------------------------------
+
+@dataclass(frozen=True)
+class MeasurementBox:
+    """The coefficient box of the dynamic model with all its outputs
+    (:func:`tsmdob.control.plant_tf.dynamic_model_outputs`): ``denominator`` and each
+    output's numerator as (lower, upper) arrays, highest power first."""
+
+    denominator: tuple
+    numerators: dict
+
+    def __post_init__(self):
+        for name, (lo, hi) in [("denominator", self.denominator), *self.numerators.items()]:
+            if np.shape(lo) != np.shape(hi) or np.any(np.asarray(lo) > np.asarray(hi)):
+                raise ValueError(f"measurement box {name}: need lower <= upper of one shape, got {lo!r}, {hi!r}")
+
+
+def _corners(unc: PhysicalUncertainty, extra: dict):
+    """The physical box's vertices (a parameter that does not vary counted once)."""
+    names = list(unc.intervals) + list(extra)
+    ranges = [sorted(set(unc.bounds(n))) for n in unc.intervals] + [sorted(set(extra[n])) for n in extra]
+    for corner in itertools.product(*ranges):
+        yield with_physical_values(unc.base, dict(zip(names, corner, strict=True)))
+
+
+def measurement_box(unc: PhysicalUncertainty, extra: dict | None = None) -> MeasurementBox:
+    """The exact box of every coefficient of :func:`~tsmdob.control.plant_tf.dynamic_model_outputs`
+    over the physical box (``unc``, with the motor's ``extra`` intervals of :func:`motor_extras`):
+    each coefficient is monotone in each parameter, so its extremes are at vertices."""
+    dens, nums = [], {}
+    for p in _corners(unc, extra or {}):
+        D, N = dynamic_model_outputs(p)
+        dens.append(D)
+        for k, n in N.items():
+            nums.setdefault(k, []).append(n)
+    dens = np.array(dens)
+    return MeasurementBox((dens.min(0), dens.max(0)),
+                          {k: (np.array(n).min(0), np.array(n).max(0)) for k, n in nums.items()})
+
+
+def with_drive(outputs, numerators, denominator, drive: str = "voltage", amplifier=None):
+    """(outputs, numerators, D_K) of the feedback to the *voltage*: as given for a voltage
+    drive; for ``drive = "current"`` the controller's command is a current command i* that
+    the amplifier's PI current loop v = (K_p + K_i/s)(i* - i_a) follows (``amplifier`` =
+    (K_p [V/A], K_i [V/(A s)])), so with A(s) = (K_p s + K_i)/s every N_j becomes
+    (K_p s + K_i) N_j, D_K becomes s D_K and i_a is read with (K_p s + K_i) D_K."""
+    outputs, numerators = list(outputs), [np.asarray(n, float) for n in numerators]
+    if drive == "voltage":
+        return outputs, numerators, np.asarray(denominator, float)
+    if drive != "current":
+        raise ValueError(f"sampling.drive must be 'voltage' or 'current', got {drive!r}")
+    if amplifier is None:
+        raise ValueError("a current-mode drive needs the amplifier's gains (K_p, K_i) for the certificate")
+    if "current_A" in outputs:
+        raise ValueError("the controller reads current_A itself: a current-mode drive reads it too")
+    NA = np.array([float(amplifier[0]), float(amplifier[1])])
+    return (outputs + ["current_A"], [np.polymul(NA, n) for n in numerators] + [np.polymul(NA, denominator)],
+            np.polymul([1.0, 0.0], denominator))
+
+
+def characteristic_family(outputs, numerators, denominator, box: MeasurementBox):
+    """(p0, directions, lower, upper) of the closed loop's characteristic polynomial
+    D D_K + sum_j N_j N_Kj as an affine family in the plant's coefficients q (those of D,
+    then of each read output's numerator, highest power first; coefficients that do not vary
+    are folded into p0), for :func:`~tsmdob.robust.polynomials.polytope_is_hurwitz`."""
+    terms = [(box.denominator, denominator)]
+    for name, NK in zip(outputs, numerators, strict=True):
+        if name not in box.numerators:
+            raise ValueError(f"the dynamic model has no output {name!r} (it has {', '.join(box.numerators)})")
+        terms.append((box.numerators[name], NK))
+    p0, dirs, lo, hi = np.zeros(1), [], [], []
+    for (plo, phi), K in terms:
+        n = len(plo) - 1
+        for k in range(n + 1):
+            d = np.polymul(K, np.eye(n + 1)[k])  # K s^(n - k)
+            if plo[k] == phi[k]:
+                p0 = np.polyadd(p0, plo[k] * d)
+            else:
+                dirs.append(d)
+                lo.append(plo[k])
+                hi.append(phi[k])
+    return p0, dirs, np.array(lo), np.array(hi)
+
+
+def certify_measurement_loop(loop, unc: PhysicalUncertainty, extra: dict, design: TSMParams, *,
+                             drive: str = "voltage", amplifier=None) -> Certificate:
+    """The certificate of a continuous :class:`~tsmdob.control.contract.MeasurementLoop` on
+    the dynamic model over the physical box ``unc`` (and the motor's ``extra`` intervals):
+    ``nominal_stable`` (the loop on ``design``'s dynamic model), ``robustly_stable`` (Edge
+    Theorem over the coefficient box, :func:`characteristic_family`; sufficient, see the
+    module's docstring), ``stable_at_physical_vertices`` (the roots at each vertex of the
+    physical box: necessary only, it tells a refusal by the box's over-bound from a physical
+    plant that fails) and, with a DOB, Theorem 1 on the DOB's family (``dob_*``)."""
+    outputs, nums, den = with_drive(loop.outputs, loop.numerators, loop.denominator, drive, amplifier)
+    D, N = dynamic_model_outputs(design)
+    char = np.polymul(D, den)
+    for name, NK in zip(outputs, nums, strict=True):
+        char = np.polyadd(char, np.polymul(N[name], NK))
+    conds = {"nominal_stable": bool(is_hurwitz(char))}
+    conds["robustly_stable"] = bool(polytope_is_hurwitz(*characteristic_family(outputs, nums, den,
+                                                                               measurement_box(unc, extra))).ok)
+    # necessary, not sufficient: tells a refusal by the box's over-bound from an unstable physical corner
+    conds["stable_at_physical_vertices"] = all(
+        _max_real_root(p, outputs, nums, den) < 0.0 for p in _corners(unc, extra))
+    method = "edge_theorem"
+    if loop.dob is not None:
+        method = "edge_theorem+theorem1"
+        C, Q, Pn = loop.dob
+        fam = vertex_box(unc, extra, lambda p: loop.dob_family(p, drive), "the DOB's nominal form over the box")
+        rep = check_theorem1(fam, Pn, C, Q)
+        conds.update({"dob_assumption1": rep.assumption1.ok, "dob_nominal_stable": rep.nominal_stable,
+                      "dob_minimum_phase": rep.minimum_phase, "dob_q_admissible": rep.q_admissible,
+                      "dob_fast_polynomial_stable": rep.fast_polynomial_stable})
+        conds["dob_robustly_stable"] = bool(rep.q_admissible and robustly_stable(fam, Pn, C, Q, Q.tau_s).ok)
+    failed = [k for k, ok in conds.items() if not ok]
+    msg = "all conditions hold" if not failed else "fails: " + ", ".join(failed)
+    return Certificate(not failed, "dynamic", conds, msg, method, equivalent=loop.equivalent)
+
+
+def _max_real_root(p: TSMParams, outputs, nums, den) -> float:
+    D, N = dynamic_model_outputs(p)
+    char = np.polymul(D, den)
+    for name, NK in zip(outputs, nums, strict=True):
+        char = np.polyadd(char, np.polymul(N[name], NK))
+    return float(np.max(np.roots(char).real))
+
+
+def dynamic_model_ss(p: TSMParams):
+    """The dynamic model as a state space (states i_a, theta_l, theta_l'; input v_m;
+    outputs F_ext, theta_l, i_a) from (1), (2) with T_in = rho_l K theta_l and F_ext =
+    e^-lambda (rho_r/h) T_in: a realisation of
+    :func:`~tsmdob.control.plant_tf.dynamic_model_outputs` (arrays A, B, C)."""
+    m, t, ln = p.motor, p.tendon, p.link
+    K = t.segment_stiffness_N_per_m / (t.segments + 1)
+    kt = m.efficiency * m.gear_ratio * m.torque_constant_Nm_per_A
+    L, R, J, B = m.inductance_H, m.resistance_ohm, m.inertia_kg_m2, m.damping_Nms_per_rad
+    rl = ln.motor_pulley_radius_m
+    A = np.array([[-R / L, 0.0, -m.back_emf_constant_Vs_per_rad * m.gear_ratio / L],
+                  [0.0, 0.0, 1.0],
+                  [kt / J, -rl * rl * K / J, -B / J]])
+    Bv = np.array([[1.0 / L], [0.0], [0.0]])
+    g = np.exp(-p.friction_exponent) * ln.force_per_tension * K * rl
+    C = np.array([[0.0, g, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    return A, Bv, C
+
+
+def box_plants(unc: PhysicalUncertainty, extra: dict, samples: int, seed: int = 0) -> list:
+    """The plants of a sampled check: the physical box's vertices (with ``extra``), then
+    ``samples`` uniform draws from it (seeded)."""
+    plants = list(_corners(unc, extra))
+    rng = np.random.default_rng(seed)
+    names = list(unc.intervals) + list(extra)
+    ranges = [unc.bounds(n) for n in unc.intervals] + [extra[n] for n in extra]
+    for _ in range(int(samples)):
+        vals = {n: lo + (hi - lo) * rng.random() for n, (lo, hi) in zip(names, ranges, strict=True)}
+        plants.append(with_physical_values(unc.base, vals))
+    return plants
+
+
+def sampled_check(loop, plants, *, drive: str = "voltage") -> Certificate:
+    """The discrete controller of ``loop`` (``MeasurementLoop.discrete``, u = K(z) y) with the
+    zero-order-hold discretisation of :func:`dynamic_model_ss` of each of ``plants``: are all
+    the closed loop's eigenvalues inside the unit circle? Never a certificate: the verdict
+    says "not certified: checked on N plants"."""
+    import scipy.linalg as sl
+
+    if drive != "voltage":
+        raise ValueError(f"the sampled check takes a voltage drive, got sampling.drive = {drive!r}")
+    K = loop.discrete
+    Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(x, float)) for x in (K.A, K.B, K.C, K.D))
+    Ts = float(K.dt)
+    rows = [("force_N", "motor_angle_rad", "current_A").index(o) for o in loop.outputs]
+    worst, unstable = 0.0, 0
+    for p in plants:
+        A, B, C = dynamic_model_ss(p)
+        n = A.shape[0]
+        M = sl.expm(np.block([[A, B], [np.zeros((1, n + 1))]]) * Ts)
+        Ad, Bd, Cm = M[:n, :n], M[:n, n:], C[rows]
+        Acl = np.block([[Ad + Bd @ Dk @ Cm, Bd @ Ck], [Bk @ Cm, Ak]])
+        r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+        worst = max(worst, r)
+        unstable += r >= 1.0
+    n_pl = len(plants)
+    msg = (f"not certified: checked on {n_pl} plants (the box's vertices and random draws), "
+           + (f"all stable (largest |z| = {worst:.6f})" if not unstable else
+              f"unstable on {unstable} of them (largest |z| = {worst:.6f})"))
+    return Certificate(False, "dynamic", {"stable_on_checked_plants": not unstable}, msg, "sampled_check",
+                       plants_checked=n_pl, equivalent=loop.equivalent)
+
+
+def not_applicable(model: str, loop) -> Certificate:
+    """The verdict for a structure that reads the motor on a model without one (the first-order models)."""
+    return Certificate(False, model, {}, f"not applicable: the {model} model has no motor angle or shaft, and the "
+                       f"controller reads {', '.join(loop.outputs)} (its certificate is on the dynamic model)",
+                       "not_applicable", equivalent=loop.equivalent)

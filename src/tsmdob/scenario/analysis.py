@@ -5,27 +5,66 @@ from __future__ import annotations
 
 from ..control.contract import capabilities_of, loop_of
 from ..robust.analyze import AnalysisResult, analyze
-from ..robust.certify import DESIGN_MODELS, Certificate, certify, coefficient_box, design_plant, motor_extras
+from ..robust.certify import (
+    DESIGN_MODELS,
+    Certificate,
+    box_plants,
+    certify,
+    certify_measurement_loop,
+    coefficient_box,
+    design_plant,
+    motor_extras,
+    not_applicable,
+    sampled_check,
+)
 from ..sim.limit_cycle import linear_stability, predict_limit_cycle
 from .model import Scenario, paper_scenario
 
-__all__ = ["analyze_scenario", "controller_certificate", "scenario_certificates"]
+__all__ = ["analyze_scenario", "controller_certificate", "scenario_certificates", "SAMPLED_CHECK_DRAWS"]
+
+#: random plants a sampled check draws beyond the box's vertices
+SAMPLED_CHECK_DRAWS = 1000
 
 
 def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
                            margin: float | None = None) -> Certificate | None:
-    """The certificate (:func:`tsmdob.robust.certify.certify`) of a controller object over
-    the scenario's uncertainty set (its ``[uncertainty]`` box, else plant and nominal
-    widened by ``margin``, default the scenario's) on the design ``model``; None for a
-    controller without a loop to certify (open loop, a feedforward alone, a controller of
-    unknown structure)."""
-    parts = loop_of(ctrl)  # the controller says which loop it closes (None: nothing to certify)
+    """The certificate of a controller object over the scenario's uncertainty set (its
+    ``[uncertainty]`` box, else plant and nominal widened by ``margin``, default the
+    scenario's) on the design ``model``; None for a controller without a loop to certify
+    (open loop, a feedforward alone, a controller of unknown structure).
+
+    A force-only loop: :func:`tsmdob.robust.certify.certify` (Edge Theorem, or Theorem 1
+    with a DOB). A controller that reads the motor (its ``loop(settings)``, with the
+    scenario's ``[sampling]``): on the dynamic model, :func:`~tsmdob.robust.certify.certify_measurement_loop`
+    for a continuous (equivalent) controller, with the scenario's drive (a current-mode
+    drive's amplifier tuned on the scenario's plant, as the sampled loop tunes it), or
+    :func:`~tsmdob.robust.certify.sampled_check` for a discrete one (the box's vertices and
+    :data:`SAMPLED_CHECK_DRAWS` draws: "not certified: checked on N plants"); on the
+    first-order models "not applicable"."""
+    from ..control.discrete import SampledSettings
+
+    settings = s.sampling or SampledSettings()
+    parts = loop_of(ctrl, settings)  # the controller says which loop it closes (None: nothing to certify)
     if parts is None:
         return None
 
     margin = s.uncertainty_margin if margin is None else margin
     nominal = s.nominal or s.params
-    unc = coefficient_box(s.uncertainty_set(margin), model, motor_extras(s.params, nominal, margin=margin))
+    extra = motor_extras(s.params, nominal, margin=margin)
+    if not capabilities_of(ctrl).force_only:
+        if model != "dynamic":
+            return not_applicable(model, parts)
+        phys = s.uncertainty_set(margin)
+        if parts.discrete is not None:
+            return sampled_check(parts, box_plants(phys, extra, SAMPLED_CHECK_DRAWS), drive=settings.drive)
+        amp = None
+        if settings.drive == "current":
+            from ..control.amplifier import CurrentAmplifier
+
+            amp = CurrentAmplifier(s.params.motor.inductance_H, s.params.motor.resistance_ohm,
+                                   settings.current_loop_bandwidth_Hz, settings.current_loop_sample_time_s).gains
+        return certify_measurement_loop(parts, phys, extra, s.design, drive=settings.drive, amplifier=amp)
+    unc = coefficient_box(s.uncertainty_set(margin), model, extra)
     C, Q, Pn = parts
     return certify(C, unc, Pn if Pn is not None else design_plant(s.design, model), Q, model=model)
 
@@ -38,6 +77,8 @@ def scenario_certificates(s: Scenario, margin: float | None = None) -> dict:
         certs = {m: controller_certificate(s, ctrl, m, margin) for m in DESIGN_MODELS}
         if all(c is not None for c in certs.values()):
             out[name] = {m: c.to_dict() for m, c in certs.items()}
+        elif any(c is not None for c in certs.values()):
+            raise ValueError(f"controller {name!r} gives a loop on some design models only")
     return out
 
 
