@@ -117,7 +117,8 @@ def test_coefficient_boxes_of_each_model():
 def test_certificate_to_dict():
     cert = Certificate(False, "dynamic", {"a": True, "b": False}, "fails: b")
     d = cert.to_dict()
-    assert d == {"ok": False, "model": "dynamic", "conditions": {"a": True, "b": False}, "message": "fails: b"}
+    assert d == {"ok": False, "status": "not certified", "model": "dynamic", "method": "",
+                 "conditions": {"a": True, "b": False}, "message": "fails: b", "plants_checked": 0, "equivalent": ""}
     d["conditions"]["a"] = False
     assert cert.conditions["a"] is True  # a copy
 

@@ -84,7 +84,7 @@ def cascade_poles(p, gains, tau, q=None, polys=None, amplifier=None):
     if amplifier:
         blocks += [pi_block(*amplifier, "e_i", "v_m", "Amp"),
                    control.summing_junction(inputs=["i_cmd", "-i_a"], output="e_i", name="si")]
-    return control.interconnect(blocks, inputs=["r"], outputs=["F_ext"]).poles()
+    return control.interconnect(blocks, inputs=["r"], outputs=["F_ext"], check_unused=False).poles()
 
 
 def char_roots(p, outputs, nums, den):

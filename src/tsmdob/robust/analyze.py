@@ -215,6 +215,18 @@ def _mark(ok):
     return "PASS" if ok else "FAIL"
 
 
+def _certificate_line(model: str, c: dict) -> str:
+    """One design model's certificate: [PASS] certified, [FAIL] refused, [n/a] not applicable,
+    [CHECKED] a sampled check (which certifies nothing, whatever it found)."""
+    status = c.get("status", "certified" if c["ok"] else "not certified")
+    if status == "not applicable":
+        return f"[n/a] {model} (not applicable)"
+    if status.startswith("not certified: checked on"):
+        mark = "CHECKED" if c["conditions"].get("stable_on_checked_plants") else "FAIL"
+        return f"[{mark}] {model} ({c['message']})"
+    return f"[{_mark(c['ok'])}] {model} ({c['message']})"
+
+
 def format_analysis(res) -> str:
     """The verdicts of :func:`analyze` (an AnalysisResult or its dict) as text."""
     res = res.to_dict() if isinstance(res, AnalysisResult) else res
@@ -268,7 +280,9 @@ def format_analysis(res) -> str:
     if res.get("certificates"):
         out.append("Each controller of the scenario over the whole box, per design model:")
         for name, per in res["certificates"].items():
-            out.append(f"  {name}: " + "; ".join(f"[{_mark(c['ok'])}] {m} ({c['message']})" for m, c in per.items()))
+            out.append(f"  {name}: " + "; ".join(_certificate_line(m, c) for m, c in per.items()))
+            notes = {c["equivalent"] for c in per.values() if c.get("equivalent")}
+            out += [f"    ({note})" for note in sorted(notes)]
     if "limit_cycle" in res:
         out += _limit_cycle_lines(res)
     return "\n".join(out)

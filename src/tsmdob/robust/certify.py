@@ -309,6 +309,9 @@ def certify_measurement_loop(loop, unc: PhysicalUncertainty, extra: dict, design
         conds["dob_robustly_stable"] = bool(rep.q_admissible and robustly_stable(fam, Pn, C, Q, Q.tau_s).ok)
     failed = [k for k, ok in conds.items() if not ok]
     msg = "all conditions hold" if not failed else "fails: " + ", ".join(failed)
+    if failed and conds["stable_at_physical_vertices"]:
+        msg += (" (stable at every vertex of the physical box: the refusal may be the coefficient box's "
+                "over-bound, not a physical plant)")
     return Certificate(not failed, "dynamic", conds, msg, method, equivalent=loop.equivalent)
 
 
