@@ -249,6 +249,7 @@ def test_lqg_is_checked_on_plants_and_never_certified():
         Certificate(True, "dynamic", {}, "", "sampled_check", plants_checked=3)
 
 
+@pytest.mark.slow
 def test_the_rig_structures_scenario_reports_every_structure():
     scn = load_scenario("docs/examples/rig_structures.toml")
     certs = scenario_certificates(scn)
@@ -257,4 +258,4 @@ def test_the_rig_structures_scenario_reports_every_structure():
         assert [per[m]["status"] for m in ("first_order", "compliance_aware")] == ["not applicable"] * 2
         assert per["dynamic"]["status"] != "certified" or per["dynamic"]["method"] != "sampled_check"
     assert certs["lqg"]["dynamic"]["status"].startswith("not certified: checked on ")
-    assert not_applicable("first_order", scn.controllers()["lqg"].loop(scn.sampling)).method == "not_applicable"
+    assert not_applicable("first_order", ("force_N", "motor_angle_rad")).method == "not_applicable"

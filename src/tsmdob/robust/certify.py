@@ -386,8 +386,9 @@ def sampled_check(loop, plants, *, drive: str = "voltage") -> Certificate:
                        plants_checked=n_pl, equivalent=loop.equivalent)
 
 
-def not_applicable(model: str, loop) -> Certificate:
-    """The verdict for a structure that reads the motor on a model without one (the first-order models)."""
+def not_applicable(model: str, measurements) -> Certificate:
+    """The verdict for a structure that reads the motor (``measurements``, names of
+    :data:`tsmdob.control.contract.MEASUREMENTS`) on a model without one (the first-order models)."""
     return Certificate(False, model, {}, f"not applicable: the {model} model has no motor angle or shaft, and the "
-                       f"controller reads {', '.join(loop.outputs)} (its certificate is on the dynamic model)",
-                       "not_applicable", equivalent=loop.equivalent)
+                       f"controller reads {', '.join(measurements)} (its certificate is on the dynamic model)",
+                       "not_applicable")

@@ -44,6 +44,9 @@ def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
     from ..control.discrete import SampledSettings
 
     settings = s.sampling or SampledSettings()
+    caps = capabilities_of(ctrl)
+    if not caps.force_only and model != "dynamic" and getattr(ctrl, "loop", None) is not None:
+        return not_applicable(model, caps.measurements)
     parts = loop_of(ctrl, settings)  # the controller says which loop it closes (None: nothing to certify)
     if parts is None:
         return None
@@ -51,9 +54,7 @@ def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
     margin = s.uncertainty_margin if margin is None else margin
     nominal = s.nominal or s.params
     extra = motor_extras(s.params, nominal, margin=margin)
-    if not capabilities_of(ctrl).force_only:
-        if model != "dynamic":
-            return not_applicable(model, parts)
+    if not caps.force_only:
         phys = s.uncertainty_set(margin)
         if parts.discrete is not None:
             return sampled_check(parts, box_plants(phys, extra, SAMPLED_CHECK_DRAWS), drive=settings.drive)
