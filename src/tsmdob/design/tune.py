@@ -141,9 +141,19 @@ def certify_scenario(scn, structure: str, model: str, margin: float) -> Certific
 
 
 def admitted(cert: Certificate) -> bool:
-    """Whether the search may score a candidate with this certificate: it holds, or the
-    structure has none (:func:`certify_scenario`); a certificate that fails refuses it."""
-    return cert.ok or cert.conditions == {"available": False}
+    """Whether the search may score a candidate with this certificate: it holds; or the
+    structure has none on this model (:func:`certify_scenario`, or "not applicable"); or,
+    for a structure that reads the motor, the strictest test that does not refuse designs
+    that work: its sampled check found every checked plant stable, or its loop is stable at
+    every vertex of the physical box where the coefficient box's Edge Theorem (which holds
+    more plants than the physical box) did not certify it. A force-only loop must be
+    certified."""
+    c = cert.conditions
+    if cert.ok or cert.method == "not_applicable" or c == {"available": False}:
+        return True
+    if cert.method == "sampled_check":
+        return bool(c.get("stable_on_checked_plants"))
+    return bool(c.get("stable_at_physical_vertices", False))
 
 
 @dataclass
@@ -533,6 +543,9 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     overrides = dict(zip(_OVERRIDES, (objective, model, maxiter, popsize, local_maxfev, screen_samples,
                                       verify_samples, verify_step_s, pareto), strict=True))
     d, w = design_settings(tables["design"], overrides, weights)
+    if model is None and "model" not in tables["design"] and not capabilities_of(
+            candidate_scenario(scn, structure, {}).controllers()[structure]).force_only:
+        d["model"] = "dynamic"  # a structure that reads the motor is certified on the model that has one
     if out_dir is not None:  # checked before the work, written at its end (tsmdob.outputs)
         with staged(out_dir, option="out_dir", overwrite=overwrite, command="design") as out:
             res = design(config, structure, objective=objective, samples=samples, seed=seed, model=model,
