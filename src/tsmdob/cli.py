@@ -554,7 +554,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                         help="median or worst rms tracking error over the plants (default "
                         f"{DESIGN_DEFAULTS['objective']})")
         sp.add_argument("--model", choices=list(DESIGN_MODELS), default=None,
-                        help=f"design model of the certificate (default {DESIGN_DEFAULTS['model']})")
+                        help="design model of the certificate (default: first_order, or dynamic for a structure that "
+                             "reads the motor)")
         sp.add_argument("--samples", type=int, default=16, help="plants drawn from the uncertainty set")
         sp.add_argument("--seed", type=int, default=0, help="seed of the plants and of the optimiser")
         sp.add_argument("--maxiter", type=int, default=None,

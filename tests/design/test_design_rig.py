@@ -47,11 +47,29 @@ def rig_config(tmp_path_factory):
 def test_the_rig_structures_are_design_structures(structure, rig_config):
     s = load_scenario(rig_config).replace_controller((structure,))
     assert STRUCTURES[structure].controller == structure
+    # the first-order model has no motor: not applicable, and the search's runs decide
     cert = certify_scenario(s, structure, "first_order", 0.1)
-    # a structure is scored when its certificate holds or it has none, never when it fails
-    assert admitted(cert) == (cert.ok or cert.conditions == {"available": False})
-    if not cert.ok:
-        assert cert.message.startswith("not certified")
+    assert cert.status == "not applicable" and admitted(cert)
+
+
+def test_the_search_admits_what_the_strictest_working_test_admits(rig_config):
+    from tsmdob.design.tune import candidate_scenario
+
+    s = load_scenario(rig_config)
+    # the shipped cascade works on every plant tried, and its loop is stable at every vertex of the
+    # physical box, though the coefficient box's Edge Theorem does not certify it: admitted
+    cert = certify_scenario(s, "cascade_pi", "dynamic", 0.1)
+    assert not cert.ok and cert.conditions["stable_at_physical_vertices"] and admitted(cert)
+    # a gain that destabilises the motor-on-tendon mode (tests/robust/test_certify_structures.py) is refused
+    bad = candidate_scenario(s, "cascade_pi", {"force_to_speed_proportional_gain_rad_per_Ns": 0.5,
+                                               "speed_proportional_gain_Vs_per_rad": 0.1,
+                                               "speed_integral_gain_V_per_rad": 100.0})
+    cert = certify_scenario(bad, "cascade_pi", "dynamic", 0.1)
+    assert not cert.conditions["stable_at_physical_vertices"] and not admitted(cert)
+    # a force-only loop must be certified
+    hunting = candidate_scenario(s, "pi", {"integral_gain_V_per_Ns": 1e6})
+    cert = certify_scenario(hunting, "pi", "dynamic", 0.1)
+    assert not cert.ok and not admitted(cert)
 
 
 def test_a_cascade_design_runs_the_sampled_loop_and_reloads(rig_config, tmp_path):

@@ -108,7 +108,7 @@ def box():
 
 def some_plants():
     unc, ex = box()
-    return [REAL, NOM] + box_plants(unc, ex, 3, seed=4)[-3:]
+    return [REAL, NOM, *box_plants(unc, ex, 3, seed=4)[-3:]]
 
 
 @pytest.mark.parametrize("p", [REAL, NOM])

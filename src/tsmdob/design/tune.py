@@ -111,7 +111,7 @@ STRUCTURES = {
 }
 
 #: The ``[design]`` table's keys and defaults.
-DESIGN_DEFAULTS = {"objective": "worst", "model": "first_order", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
+DESIGN_DEFAULTS = {"objective": "worst", "model": "auto", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
                    "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
                    "design_step_s": 1e-5, "full_step_s": 1e-6, "confirm_step_s": 1e-6,
                    "screen_samples": 32, **GATE_DEFAULTS, **WEIGHT_DEFAULTS, "pareto": False, "pareto_max": 6}
@@ -138,6 +138,12 @@ def certify_scenario(scn, structure: str, model: str, margin: float) -> Certific
                            f"not certified: tsmdob has no certificate for {structure} on the {model} model; the "
                            f"search's runs and the verification gate are its only checks")
     return cert
+
+
+def certificate_verdict(cert: Certificate) -> str:
+    """The certificate in a few words: its status, then what it says (once)."""
+    head = "certified" if cert.ok and cert.message == "all conditions hold" else cert.status
+    return cert.message if cert.message.startswith(head) else f"{head}: {cert.message}"
 
 
 def admitted(cert: Certificate) -> bool:
@@ -235,7 +241,7 @@ def design_settings(table: dict, overrides: dict, weights: str | None = None) ->
     d["pareto"] = v.flag("design.pareto", d["pareto"])
     d["pareto_max"] = v.whole("design.pareto_max", d["pareto_max"], 1)
     v.choice("design.objective", d["objective"], ("rms", "worst"))
-    v.choice("design.model", d["model"], DESIGN_MODELS)
+    v.choice("design.model", d["model"], (*DESIGN_MODELS, "auto"))
     for key in ("maxiter", "popsize", "local_maxfev", "screen_samples"):
         d[key] = v.whole(f"design.{key}", d[key], 1)
     for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "full_step_s",
@@ -543,9 +549,9 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     overrides = dict(zip(_OVERRIDES, (objective, model, maxiter, popsize, local_maxfev, screen_samples,
                                       verify_samples, verify_step_s, pareto), strict=True))
     d, w = design_settings(tables["design"], overrides, weights)
-    if model is None and "model" not in tables["design"] and not capabilities_of(
-            candidate_scenario(scn, structure, {}).controllers()[structure]).force_only:
-        d["model"] = "dynamic"  # a structure that reads the motor is certified on the model that has one
+    if d["model"] == "auto":  # a structure that reads the motor is certified on the model that has one
+        force_only = capabilities_of(candidate_scenario(scn, structure, {}).controllers()[structure]).force_only
+        d["model"] = "first_order" if force_only else "dynamic"
     if out_dir is not None:  # checked before the work, written at its end (tsmdob.outputs)
         with staged(out_dir, option="out_dir", overwrite=overwrite, command="design") as out:
             res = design(config, structure, objective=objective, samples=samples, seed=seed, model=model,
@@ -570,7 +576,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     tuned = problem.candidate(vals)
     cert = certify_scenario(tuned, structure, d["model"], problem.spec["margin"])
     echo(f"{'best' if verification.passed else 'best (FAILED verification)'}: "
-         f"{', '.join(f'{k} = {val:.5g}' for k, val in vals.items())}; certificate: {cert.message}")
+         f"{', '.join(f'{k} = {val:.5g}' for k, val in vals.items())}; certificate: {certificate_verdict(cert)}")
     confirmation = confirm(problem, tuned)
     front = verified_front(problem, gate, search.history, echo)
     J_chosen = search.score_of(vals)
@@ -632,7 +638,7 @@ def format_design(res: DesignResult) -> str:
     lines = [f"# tsmdob design: {res.structure}", "",
              "tuned: " + ", ".join(f"{k} = {val:.5g}" for k, val in res.values.items()),
              *verdict,
-             f"certificate ({res.certificate.model} model, whole box): {res.certificate.message}",
+             f"certificate ({res.certificate.model} model, whole box): {certificate_verdict(res.certificate)}",
              f"{res.settings['samples']} plants, seed {res.settings['seed']}; search on the "
              f"{res.settings['fast_coupling']} plant, confirmation on the {res.settings['confirm_coupling']} plant "
              f"at {res.settings['confirm_step_s']:g} s; {len(res.history)} evaluations, {res.wall_time_s:.0f} s", "",
@@ -737,8 +743,8 @@ def write_design(res: DesignResult, out_dir) -> list[Path]:
                                    for m in res.pareto]
         texts["pareto.csv"] = "\n".join(rows) + "\n"
     if res.verified or res.verification is None:
-        texts["tuned.toml"] = dumps_toml(scenario_to_dict(res.scenario),
-                                         header=f"tsmdob design: tuned {res.structure} ({res.certificate.message})")
+        texts["tuned.toml"] = dumps_toml(scenario_to_dict(res.scenario), header=(
+            f"tsmdob design: tuned {res.structure} ({certificate_verdict(res.certificate)})"))
     elif res.settings.get("keep_failing"):
         texts["unverified.toml"] = dumps_toml(
             scenario_to_dict(res.scenario),

@@ -218,13 +218,32 @@ def _corners(unc: PhysicalUncertainty, extra: dict):
         yield with_physical_values(unc.base, dict(zip(names, corner, strict=True)))
 
 
+#: the dynamic model at the vertices of the last few physical boxes (they do not depend on the
+#: controller, and a design certifies many controllers on one box)
+_VERTEX_MODELS: dict = {}
+_VERTEX_CACHE_SIZE = 4
+
+
+def vertex_models(unc: PhysicalUncertainty, extra: dict | None = None) -> tuple:
+    """(D, {output: N}) of :func:`~tsmdob.control.plant_tf.dynamic_model_outputs` at each
+    vertex of the physical box (``unc`` with the motor's ``extra`` intervals), computed once
+    per box."""
+    extra = extra or {}
+    key = (repr(unc.base), tuple((n, tuple(unc.bounds(n))) for n in unc.intervals),
+           tuple((n, tuple(extra[n])) for n in extra))
+    if key not in _VERTEX_MODELS:
+        if len(_VERTEX_MODELS) >= _VERTEX_CACHE_SIZE:
+            _VERTEX_MODELS.pop(next(iter(_VERTEX_MODELS)))
+        _VERTEX_MODELS[key] = tuple(dynamic_model_outputs(p) for p in _corners(unc, extra))
+    return _VERTEX_MODELS[key]
+
+
 def measurement_box(unc: PhysicalUncertainty, extra: dict | None = None) -> MeasurementBox:
     """The exact box of every coefficient of :func:`~tsmdob.control.plant_tf.dynamic_model_outputs`
     over the physical box (``unc``, with the motor's ``extra`` intervals of :func:`motor_extras`):
     each coefficient is monotone in each parameter, so its extremes are at vertices."""
     dens, nums = [], {}
-    for p in _corners(unc, extra or {}):
-        D, N = dynamic_model_outputs(p)
+    for D, N in vertex_models(unc, extra):
         dens.append(D)
         for k, n in N.items():
             nums.setdefault(k, []).append(n)
@@ -295,8 +314,8 @@ def certify_measurement_loop(loop, unc: PhysicalUncertainty, extra: dict, design
     conds["robustly_stable"] = bool(polytope_is_hurwitz(*characteristic_family(outputs, nums, den,
                                                                                measurement_box(unc, extra))).ok)
     # necessary, not sufficient: tells a refusal by the box's over-bound from an unstable physical corner
-    conds["stable_at_physical_vertices"] = all(
-        _max_real_root(p, outputs, nums, den) < 0.0 for p in _corners(unc, extra))
+    conds["stable_at_physical_vertices"] = bool(np.all(
+        vertex_root_real_parts(vertex_models(unc, extra), outputs, nums, den) < 0.0))
     method = "edge_theorem"
     if loop.dob is not None:
         method = "edge_theorem+theorem1"
@@ -315,12 +334,38 @@ def certify_measurement_loop(loop, unc: PhysicalUncertainty, extra: dict, design
     return Certificate(not failed, "dynamic", conds, msg, method, equivalent=loop.equivalent)
 
 
-def _max_real_root(p: TSMParams, outputs, nums, den) -> float:
-    D, N = dynamic_model_outputs(p)
-    char = np.polymul(D, den)
-    for name, NK in zip(outputs, nums, strict=True):
-        char = np.polyadd(char, np.polymul(N[name], NK))
-    return float(np.max(np.roots(char).real))
+def _times(rows: np.ndarray, K) -> np.ndarray:
+    """Each row of ``rows`` (polynomials, highest power first) times the polynomial ``K``."""
+    K = np.atleast_1d(np.asarray(K, float))
+    n = rows.shape[1]
+    out = np.zeros((rows.shape[0], n + K.size - 1))
+    for j, k in enumerate(K):
+        out[:, j:j + n] += k * rows
+    return out
+
+
+def _padded_sum(parts) -> np.ndarray:
+    width = max(p.shape[1] for p in parts)
+    return sum(np.pad(p, ((0, 0), (width - p.shape[1], 0))) for p in parts)
+
+
+def vertex_root_real_parts(models, outputs, nums, den) -> np.ndarray:
+    """The largest real part of the closed loop's roots, D D_K + sum_j N_j N_Kj, at each
+    vertex model (D, {output: N}) of :func:`vertex_models` (companion matrices' eigenvalues,
+    all vertices at once)."""
+    D = np.array([m[0] for m in models], float)
+    parts = [_times(D, den)] + [_times(np.array([m[1][name] for m in models], float), NK)
+                                for name, NK in zip(outputs, nums, strict=True)]
+    char = _padded_sum(parts)
+    lead = np.flatnonzero(np.any(char != 0.0, axis=0))[0]
+    char = char[:, lead:]
+    if np.any(char[:, 0] == 0.0):
+        raise ValueError("the closed loop's characteristic polynomial loses its leading coefficient at a vertex")
+    deg = char.shape[1] - 1
+    comp = np.zeros((char.shape[0], deg, deg))
+    comp[:, 0, :] = -char[:, 1:] / char[:, :1]
+    comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
+    return np.linalg.eigvals(comp).real.max(axis=1)
 
 
 def dynamic_model_ss(p: TSMParams):
@@ -342,9 +387,18 @@ def dynamic_model_ss(p: TSMParams):
     return A, Bv, C
 
 
-def box_plants(unc: PhysicalUncertainty, extra: dict, samples: int, seed: int = 0) -> list:
+#: the sampled check's plants of the last few boxes, and their zero-order-hold models
+_BOX_PLANTS: dict = {}
+_ZOH_MODELS: dict = {}
+
+
+def box_plants(unc: PhysicalUncertainty, extra: dict, samples: int, seed: int = 0) -> tuple:
     """The plants of a sampled check: the physical box's vertices (with ``extra``), then
-    ``samples`` uniform draws from it (seeded)."""
+    ``samples`` uniform draws from it (seeded); made once per box."""
+    key = (repr(unc.base), tuple((n, tuple(unc.bounds(n))) for n in unc.intervals),
+           tuple((n, tuple(extra[n])) for n in extra), int(samples), int(seed))
+    if key in _BOX_PLANTS:
+        return _BOX_PLANTS[key]
     plants = list(_corners(unc, extra))
     rng = np.random.default_rng(seed)
     names = list(unc.intervals) + list(extra)
@@ -352,7 +406,33 @@ def box_plants(unc: PhysicalUncertainty, extra: dict, samples: int, seed: int = 
     for _ in range(int(samples)):
         vals = {n: lo + (hi - lo) * rng.random() for n, (lo, hi) in zip(names, ranges, strict=True)}
         plants.append(with_physical_values(unc.base, vals))
-    return plants
+    if len(_BOX_PLANTS) >= _VERTEX_CACHE_SIZE:
+        _BOX_PLANTS.pop(next(iter(_BOX_PLANTS)))
+        _ZOH_MODELS.clear()
+    _BOX_PLANTS[key] = tuple(plants)
+    return _BOX_PLANTS[key]
+
+
+def zoh_models(plants, sample_time_s: float) -> tuple:
+    """(Ad, Bd, C) stacked over ``plants``: the zero-order-hold discretisation of
+    :func:`dynamic_model_ss` at T_s (one batched matrix exponential; kept for the plants of
+    :func:`box_plants`)."""
+    import scipy.linalg as sl
+
+    key = (id(plants), float(sample_time_s))
+    cached = _ZOH_MODELS.get(key)
+    if cached is not None and cached[0] is plants:
+        return cached[1]
+    mats = [dynamic_model_ss(p) for p in plants]
+    n = mats[0][0].shape[0]
+    M = np.zeros((len(plants), n + 1, n + 1))
+    for j, (A, B, _) in enumerate(mats):
+        M[j, :n, :n], M[j, :n, n:] = A, B
+    E = sl.expm(M * sample_time_s)
+    out = (E[:, :n, :n], E[:, :n, n:], np.array([C for _, _, C in mats]))
+    if isinstance(plants, tuple):
+        _ZOH_MODELS[key] = (plants, out)
+    return out
 
 
 def sampled_check(loop, plants, *, drive: str = "voltage") -> Certificate:
@@ -360,25 +440,21 @@ def sampled_check(loop, plants, *, drive: str = "voltage") -> Certificate:
     zero-order-hold discretisation of :func:`dynamic_model_ss` of each of ``plants``: are all
     the closed loop's eigenvalues inside the unit circle? Never a certificate: the verdict
     says "not certified: checked on N plants"."""
-    import scipy.linalg as sl
-
     if drive != "voltage":
         raise ValueError(f"the sampled check takes a voltage drive, got sampling.drive = {drive!r}")
     K = loop.discrete
     Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(x, float)) for x in (K.A, K.B, K.C, K.D))
-    Ts = float(K.dt)
     rows = [("force_N", "motor_angle_rad", "current_A").index(o) for o in loop.outputs]
-    worst, unstable = 0.0, 0
-    for p in plants:
-        A, B, C = dynamic_model_ss(p)
-        n = A.shape[0]
-        M = sl.expm(np.block([[A, B], [np.zeros((1, n + 1))]]) * Ts)
-        Ad, Bd, Cm = M[:n, :n], M[:n, n:], C[rows]
-        Acl = np.block([[Ad + Bd @ Dk @ Cm, Bd @ Ck], [Bk @ Cm, Ak]])
-        r = float(np.max(np.abs(np.linalg.eigvals(Acl))))
-        worst = max(worst, r)
-        unstable += r >= 1.0
-    n_pl = len(plants)
+    Ad, Bd, C = zoh_models(plants, float(K.dt))
+    Cm = C[:, rows, :]
+    n_pl, n, nk = Ad.shape[0], Ad.shape[1], Ak.shape[0]
+    Acl = np.zeros((n_pl, n + nk, n + nk))
+    Acl[:, :n, :n] = Ad + Bd @ Dk @ Cm
+    Acl[:, :n, n:] = Bd @ Ck
+    Acl[:, n:, :n] = Bk @ Cm
+    Acl[:, n:, n:] = Ak
+    radius = np.abs(np.linalg.eigvals(Acl)).max(axis=1)
+    worst, unstable = float(radius.max()), int(np.sum(radius >= 1.0))
     msg = (f"not certified: checked on {n_pl} plants (the box's vertices and random draws), "
            + (f"all stable (largest |z| = {worst:.6f})" if not unstable else
               f"unstable on {unstable} of them (largest |z| = {worst:.6f})"))
