@@ -21,9 +21,9 @@ from .model import (
     segment_forces_np,
 )
 from .pull_pull import PullPullDynamicPlant, PullPullStallPlant
-from .reduced import ReducedStallPlant
+from .reduced import DahlReducedStallPlant, ReducedStallPlant
 
-__all__ = ["ReducedStallPlant", "PullPullStallPlant", "PullPullDynamicPlant",
+__all__ = ["ReducedStallPlant", "DahlReducedStallPlant", "PullPullStallPlant", "PullPullDynamicPlant",
            "PlantModel", "SegmentPlant", "SingleTendonPlant", "ODEReference", "SingleTendonODE", "StallDrive",
            "DynamicDrive", "COMMON_CHANNELS", "StallSegmentPlant", "DynamicSegmentPlant",
            "StateLayout", "PLANT_MODELS", "plant_model", "register_plant_model", "segment_forces_np",
