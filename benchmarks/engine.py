@@ -6,8 +6,9 @@ explicit RK4 kernel, on the reproduce scenario (f = 20, PI+DOB, paper_demo_refer
     python benchmarks/engine.py --accuracy-only  # PI+DOB's error columns alone
                                                  # (no peers, no timing: valid on a busy machine)
 
-Single runs use one core in this process. The reduced plant (``coupling="stall_reduced"``)
-is measured against the same full-plant reference. Accuracy is measured against a converged
+Single runs use one core in this process. The reduced plants (``coupling="stall_reduced"``,
+pure play, and ``coupling="stall_dahl_reduced"``, massless segments with their Dahl states)
+are measured against the same full-plant reference. Accuracy is measured against a converged
 reference (tsmdob at 0.125 us): pointwise max |F_ext error| over the first 0.1 s (the
 ramp, before the PI+DOB limit cycle sets in), and, over t >= 0.3 s where the run has
 settled into its limit cycle, the error of that oscillation's amplitude (in N and %
@@ -41,6 +42,7 @@ NOM = tsmdob.load_preset("lee2025-nominal")
 CTRL = PIDOB.from_params(NOM)
 REF = paper_demo_reference()
 DT_OUT = 1e-5
+DAHL_50US = dict(coupling="stall_dahl_reduced", step_s=5e-5)  # the Dahl reduced plant at its default step
 
 
 def oscillation(t, F, r, t0=0.3):
@@ -111,6 +113,8 @@ def scenario_table(label, ctrl_obj, metric, T, ivp_window, accuracy_only=False):
         timed(dict(adaptive=True, error_tol_N=tol), f"tsmdob adaptive tol={tol:g} N (1-512 us)")
     for h in (1e-4, 2e-4, 2.5e-4, 5e-4):  # the reduced plant: massless segments, pure-play friction
         timed(dict(coupling="stall_reduced", step_s=h), f"reduced plant h={h * 1e6:g}us")
+    for h in (1e-5, 5e-5, 1e-4, 2e-4):  # the Dahl reduced plant: massless segments, Dahl states kept
+        timed(dict(coupling="stall_dahl_reduced", step_s=h), f"Dahl reduced plant h={h * 1e6:g}us")
     e1, e2 = ("amp err %", "freq err %") if metric == "limit cycle" else ("rms err %", "max err %")
     if accuracy_only:
         print(fmt_row(["engine", e1, e2, "rms err %"], (42, 10, 10, 10)))
@@ -165,6 +169,8 @@ def batch_rows(n, quick):
             ("PI+DOB", CTRL, dict(adaptive=True, error_tol_N=1e-2), "full plant adaptive tol 1e-2 N", n),
             ("PI", PI.from_params(NOM), dict(coupling="stall_reduced", step_s=2e-4), "reduced plant 200 us", n),
             ("PI+DOB", CTRL, dict(coupling="stall_reduced", step_s=2e-4), "reduced plant 200 us", n),
+            ("PI", PI.from_params(NOM), DAHL_50US, "Dahl reduced plant 50 us", n),
+            ("PI+DOB", CTRL, DAHL_50US, "Dahl reduced plant 50 us", n),
             ("PI", PI.from_params(NOM), dict(step_s=2e-6), "full plant fixed 2 us (peer)", max(2, n // 10)),
             ("PI+DOB", CTRL, dict(step_s=2e-6), "full plant fixed 2 us (peer)", max(2, n // 10))]
     per = {}
@@ -177,9 +183,11 @@ def batch_rows(n, quick):
               f"({int(np.sum(b.status != 0))} diverged)")
     full = per[("PI", "full plant fixed 500 us")] + per[("PI+DOB", "full plant adaptive tol 1e-2 N")]
     red = per[("PI", "reduced plant 200 us")] + per[("PI+DOB", "reduced plant 200 us")]
+    dahl = per[("PI", "Dahl reduced plant 50 us")] + per[("PI+DOB", "Dahl reduced plant 50 us")]
     peer = per[("PI", "full plant fixed 2 us (peer)")] + per[("PI+DOB", "full plant fixed 2 us (peer)")]
     print(f"  1000 plants x 1 s x {{PI, PI+DOB}}: full plant {full:.1f} s (target 30 s), reduced {red:.2f} s "
-          f"(target 3 s); {peer / full:.1f}x and {peer / red:.0f}x faster than the fixed 2 us peer ({peer:.0f} s)")
+          f"(target 3 s), Dahl reduced {dahl:.2f} s; {peer / full:.1f}x, {peer / red:.0f}x and {peer / dahl:.0f}x "
+          f"faster than the fixed 2 us peer ({peer:.0f} s)")
 
 
 def main(argv=None):

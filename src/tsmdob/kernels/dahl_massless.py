@@ -69,7 +69,7 @@ from numba import njit
 from .friction import dahl_update
 from .health import step_health
 from .layout import REC, SEGMENT_BLOCKS_IN_STATE, SEGMENT_PARAMS, index
-from .linalg import solve_bordered
+from .linalg import solve_tridiagonal2
 from .loop import LOOP_HOOKS, PLANT_ENGINES, record_segments, run_engine
 from .newton import NEWTON_HOOKS, damped_newton, new_newton_work
 from .play import current_local_error
@@ -91,7 +91,7 @@ N_DS = len(DS)
 DahlWork = namedtuple("DahlWork", ("T", "T1", "Fr", "z", "z1", "dz1", "q", "q1", "v", "newton", "s"))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def massless_residual(k, mu_c, sigma, k_tq, phi, q, z, dq, ic, di_x, di_f, T1, q1, z1, dz1, res):
     """The step's end state from the displacements dq (q1 = q + dq, z1 by (B3) with dz1 =
     dz1/d dq, T1 by the springs, T_0(n+1) = k_tq (ic + di_x dq_1 + di_f T_f(n+1))) and the
@@ -117,7 +117,7 @@ def massless_residual(k, mu_c, sigma, k_tq, phi, q, z, dq, ic, di_x, di_f, T1, q
     return norm, T_in1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def massless_jacobian(k, k_tq, phi, T_in1, T1, z1, dz1, di_x, di_f, lo, di, up):
     """dR/d dq at the last residual's state: the tridiagonal (lo, di, up) and the corner
     entry kappa = dR_1/d dq_f (returned; for f = 1 it is added to the diagonal, 0 returned)."""
@@ -279,7 +279,17 @@ def _newton_solve(plant, ws, phi):
     s = ws.s
     kappa = massless_jacobian(plant.k, plant.k_torque, phi, plant.k_torque * s[DS.i1], ws.T1, ws.z1, ws.dz1,
                               s[DS.di_x], s[DS.di_f], nw.lo, nw.di, nw.up)
-    solve_bordered(nw.lo, nw.di, nw.up, kappa, nw.res, nw.p, nw.e, nw.w, nw.work)
+    # (T + kappa e_1 e_f^T) p = -res: Sherman-Morrison on one factorisation with two right-hand sides
+    p = nw.p
+    w = nw.w
+    e = nw.e
+    n = p.shape[0]
+    e[0] = 1.0
+    solve_tridiagonal2(nw.lo, nw.di, nw.up, nw.res, p, e, w, nw.work)
+    e[0] = 0.0
+    corr = kappa * p[n - 1] / (1.0 + kappa * w[n - 1])
+    for j in range(n):
+        p[j] -= corr * w[j]
 
 
 @njit(cache=True, inline="always", error_model="numpy")

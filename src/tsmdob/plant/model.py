@@ -174,6 +174,9 @@ class PlantModel(ABC):
     #: for a reduced model, the name of the full model it stands for (``simulate(...,
     #: check_full=True)`` runs both)
     full_model: ClassVar = None
+    #: for a reduced model, the engine path that runs it in place of ``full_model``
+    #: (:data:`tsmdob.sim.paths.ENGINES`: ``"reduced"``, ``"reduced_dahl"``)
+    reduced_path: ClassVar = None
     #: whether it has the linear chain models (``linear_frictionless``, ``linear_sticking``,
     #: ``mass_damping_stiffness``: one tendon, :class:`SingleTendonPlant`)
     linear_chain: ClassVar[bool] = False

@@ -49,7 +49,6 @@ class ReducedStallPlant(StallDrive, SingleTendonPlant):
     name = "stall_reduced"
     channels = COMMON_CHANNELS
     full_model = "stall"
-    #: the engine path (:data:`tsmdob.sim.paths.ENGINES`) that runs it in place of ``full_model``
     reduced_path: ClassVar[str] = "reduced"
     kernel_type = PlayStallPlant
 

@@ -156,9 +156,9 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
         ``[sweep]`` table's, else ``"uniform"``.
     margin : float, optional
         Relative widening of the box on each side (default 0.1).
-    engine : {"adaptive", "fixed", "reduced"}, optional
+    engine : {"adaptive", "fixed", "reduced", "reduced_dahl"}, optional
         The engine path (:mod:`tsmdob.sim.paths`): the full plant with adaptive steps
-        (default), the full plant at a fixed step, or the reduced plant. Default: the
+        (default), the full plant at a fixed step, or a reduced plant (pure play; Dahl kept). Default: the
         ``[sweep]`` table's, else ``"adaptive"``. The sweep prints the path and its accuracy.
     step_s : float, optional
         The engine's step, s (adaptive: the smallest step); default: the path's
