@@ -51,7 +51,7 @@ ENGINE_ACCURACY = {
     "reduced_dahl": "at 50 us, against the full plant at 1 us (0.5 us moves that by 0.17 %): PI rms error 0.11 % of "
                     "the peak force; PI+DOB limit-cycle amplitude 6.4 % low and frequency 0.5 % off (2.3 % at 10-20 "
                     "us; on 4 plants of the +-10 % box amplitude 4.3-7.7 % low, frequency 0.4-3.0 %): the massless "
-                    "chain's error, as the pure-play path's; 10-20x faster than the fixed 1 us step",
+                    "chain's error, as the pure-play path's; 15-18x faster than the fixed 1 us step",
 }
 
 
