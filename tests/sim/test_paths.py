@@ -57,3 +57,11 @@ def test_a_scenario_runs_adaptive_from_its_toml_table():
     assert results["pi"].meta["adaptive"] and results["pi"].meta["steps"] < 20_000
     with pytest.raises(ConfigError, match="simulation.error_tol_N"):
         scenario_from_dict({"simulation": {**data["simulation"], "error_tol_N": 0.0}})
+
+
+def test_the_engine_line_says_when_its_accuracy_was_measured_at_another_step():
+    # the measured accuracy is of the path's default step: a run at another step must not borrow it silently
+    default = resolve_engine({"engine": "fixed"}, "stall", 5.0)
+    coarse = resolve_engine({"engine": "fixed", "step_s": 2e-6}, "stall", 5.0)
+    assert "not measured at this step" not in describe_engine(default, "stall")
+    assert "not measured at this step; at the path's default 1 us" in describe_engine(coarse, "stall")

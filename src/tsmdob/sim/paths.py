@@ -123,7 +123,11 @@ def describe_engine(engine: dict, coupling: str) -> str:
         what = f"reduced plant {kw['coupling']!r} (pure play), fixed step {_us(engine['step_s'])}"
     else:
         what = f"Dahl reduced plant {kw['coupling']!r}, fixed step {_us(engine['step_s'])}"
-    return f"engine: {what} (measured on the reproduce scenario: {ENGINE_ACCURACY[engine['engine']]})"
+    measured = f"measured on the reproduce scenario: {ENGINE_ACCURACY[engine['engine']]}"
+    if engine["step_s"] != DEFAULT_ENGINE_STEPS[engine["engine"]]:
+        measured = (f"not measured at this step; at the path's default {_us(DEFAULT_ENGINE_STEPS[engine['engine']])}, "
+                    + measured)
+    return f"engine: {what} ({measured})"
 
 
 def _us(seconds: float) -> str:
