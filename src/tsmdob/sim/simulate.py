@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params.groups import TSMParams
+from ..params.joints import JointChainParams
 from .engine import (
     DEFAULT_ERROR_TOL_N,
     DEFAULT_OUTPUT_DT_S,
@@ -14,6 +15,7 @@ from .engine import (
     prepare,
     simulate_prepared,
 )
+from .joints import simulate_joint_chain
 from .options import Adaptive, FixedStep, Recording, engine_keywords, recording_keywords
 from .result import SimulationResult
 
@@ -32,8 +34,12 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
 
     Parameters
     ----------
-    params : TSMParams or PlantModel
-        The real plant: its parameters (Tables 2-3), or a :class:`~tsmdob.plant.PlantModel`.
+    params : TSMParams or PlantModel or JointChainParams
+        The real plant: its parameters (Tables 2-3), or a :class:`~tsmdob.plant.PlantModel`;
+        or a joint chain (``[joints]``, :mod:`tsmdob.params.joints`), which runs open loop
+        under ``solve_ivp`` (:func:`~tsmdob.sim.joints.simulate_joint_chain`) with
+        ``reference`` the motors' input (angles or voltages), ``coupling`` ``"joint_angle"``
+        or ``"joint_dynamic"`` and ``controller = "open_loop"``.
     controller : str or object, default "pi"
         A registered name (``"open_loop"``: reference read as volts, ``"pi"``: eq. (18),
         ``"pi_dob"``: Figure 2 with Q of (20); see ``tsmdob.sim.CONTROLLERS``), or any
@@ -132,6 +138,11 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     >>> res.time.shape
     (201,)
     """
+    if isinstance(params, JointChainParams):  # a [joints] chain: its own plant models (tsmdob.plant.joints)
+        if controller not in ("open_loop", None):
+            raise ValueError(f"a joint chain runs open loop so far (controller = 'open_loop'), got {controller!r}")
+        return simulate_joint_chain(params, reference, duration_s, coupling=coupling,
+                                    output_dt_s=DEFAULT_OUTPUT_DT_S if output_dt_s is None else output_dt_s)
     eng = engine_keywords(engine, step_s=step_s, adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
     step_s, adaptive, error_tol_N, max_step_s = eng["step_s"], eng["adaptive"], eng["error_tol_N"], eng["max_step_s"]
     output_dt_s, record_level = recording_keywords(recording, output_dt_s, record_states)
