@@ -123,6 +123,23 @@ def test_certificate_to_dict():
     assert cert.conditions["a"] is True  # a copy
 
 
+def test_a_certificate_says_what_kind_of_verdict_it_is():
+    # the status a user reads: certified only for a test that certifies
+    assert Certificate(True, "dynamic", {}, "all conditions hold", "edge_theorem").status == "certified"
+    assert Certificate(False, "dynamic", {}, "x", "edge_theorem").status == "not certified"
+    assert Certificate(False, "first_order", {}, "x", "not_applicable").status == "not applicable"
+    checked = Certificate(False, "dynamic", {}, "x", "sampled_check", plants_checked=12)
+    assert checked.status == "not certified: checked on 12 plants" and checked.to_dict()["plants_checked"] == 12
+    # a sampled check or a model without the structure certifies nothing
+    for method in ("sampled_check", "not_applicable"):
+        with pytest.raises(ValueError, match=f"a {method} certifies nothing"):
+            Certificate(True, "dynamic", {}, "x", method)
+    with pytest.raises(ValueError, match="certificate.method must be one of .*got 'guess'"):
+        Certificate(False, "dynamic", {}, "x", "guess")
+    for method in ("edge_theorem", "theorem1", "edge_theorem+theorem1"):  # these may certify
+        assert Certificate(True, "dynamic", {}, "x", method, equivalent="e").to_dict()["equivalent"] == "e"
+
+
 def test_certify_without_dob_is_the_routh_condition():
     # P = b / (s + a0), b in [1, 2], a0 in [-3, 1]; C = kp + 1/s:
     # D D_C + N N_C = s^2 + (a0 + b kp) s + b, Hurwitz iff a0 + b kp > 0 (b > 0): worst a0 = -3, b = 1

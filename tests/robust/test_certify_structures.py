@@ -20,15 +20,8 @@ from tsmdob.control.discrete import SampledSettings
 from tsmdob.control.lqg import LQGServo, lqg_design_model
 from tsmdob.control.plant_tf import dynamic_model_outputs
 from tsmdob.control.qfilter import QFilter
-from tsmdob.robust.certify import (
-    Certificate,
-    box_plants,
-    certify_measurement_loop,
-    motor_extras,
-    not_applicable,
-    sampled_check,
-    with_drive,
-)
+from tsmdob.robust.certify import Certificate, motor_extras
+from tsmdob.robust.structures import box_plants, certify_measurement_loop, not_applicable, sampled_check, with_drive
 from tsmdob.robust.uncertainty import PhysicalUncertainty
 from tsmdob.scenario.analysis import controller_certificate, scenario_certificates
 from tsmdob.scenario.config import load_scenario

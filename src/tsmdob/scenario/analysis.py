@@ -5,18 +5,8 @@ from __future__ import annotations
 
 from ..control.contract import capabilities_of, loop_of
 from ..robust.analyze import AnalysisResult, analyze
-from ..robust.certify import (
-    DESIGN_MODELS,
-    Certificate,
-    box_plants,
-    certify,
-    certify_measurement_loop,
-    coefficient_box,
-    design_plant,
-    motor_extras,
-    not_applicable,
-    sampled_check,
-)
+from ..robust.certify import DESIGN_MODELS, Certificate, certify, coefficient_box, design_plant, motor_extras
+from ..robust.structures import box_plants, certify_measurement_loop, not_applicable, sampled_check
 from ..sim.limit_cycle import linear_stability, predict_limit_cycle
 from .model import Scenario, paper_scenario
 
@@ -35,10 +25,10 @@ def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
 
     A force-only loop: :func:`tsmdob.robust.certify.certify` (Edge Theorem, or Theorem 1
     with a DOB). A controller that reads the motor (its ``loop(settings)``, with the
-    scenario's ``[sampling]``): on the dynamic model, :func:`~tsmdob.robust.certify.certify_measurement_loop`
+    scenario's ``[sampling]``): on the dynamic model, :func:`~tsmdob.robust.structures.certify_measurement_loop`
     for a continuous (equivalent) controller, with the scenario's drive (a current-mode
     drive's amplifier tuned on the scenario's plant, as the sampled loop tunes it), or
-    :func:`~tsmdob.robust.certify.sampled_check` for a discrete one (the box's vertices and
+    :func:`~tsmdob.robust.structures.sampled_check` for a discrete one (the box's vertices and
     :data:`SAMPLED_CHECK_DRAWS` draws: "not certified: checked on N plants"); on the
     first-order models "not applicable"."""
     from ..control.discrete import SampledSettings
