@@ -21,6 +21,7 @@ from tsmdob.robust.certify import (
     design_plant,
     model_polys,
     motor_extras,
+    theorem1_conditions,
     vertex_box,
 )
 from tsmdob.robust.uncertainty import dynamic_model_polys, with_physical_values
@@ -188,6 +189,9 @@ def test_certify_with_dob_at_either_side_of_tau_star():
     assert bad.conditions == dict.fromkeys(keys[:-1], True) | {"robustly_stable": False}
     assert not bad.ok and bad.message == "fails: robustly_stable" and bad.model == "compliance_aware"
     assert all(type(x) is bool for x in bad.conditions.values())
+    # the same conditions under a prefix, as the rig structures' DOB part names them
+    named = theorem1_conditions(unc, Pn, C, QFilter.first_order(0.55), prefix="dob_")
+    assert named == {"dob_" + k: x for k, x in bad.conditions.items()}
 
 
 def test_certify_with_an_inadmissible_q():

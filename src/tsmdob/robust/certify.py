@@ -35,7 +35,7 @@ from .theorem1 import check_theorem1, robustly_stable
 from .uncertainty import CoefficientUncertainty, PhysicalUncertainty, dynamic_model_polys, with_physical_values
 
 __all__ = ["DESIGN_MODELS", "model_polys", "design_plant", "vertex_box", "coefficient_box", "motor_extras",
-           "Certificate", "METHODS", "certify"]
+           "Certificate", "METHODS", "certify", "theorem1_conditions"]
 
 DESIGN_MODELS = ("first_order", "compliance_aware", "dynamic")
 
@@ -144,6 +144,18 @@ class Certificate:
                 "plants_checked": self.plants_checked, "equivalent": self.equivalent}
 
 
+def theorem1_conditions(unc: CoefficientUncertainty, Pn, C, Q: QFilter, prefix: str = "") -> dict:
+    """Theorem 1's conditions for the DOB on ``Pn`` with ``Q`` (at its tau) and the outer
+    ``C`` over ``unc``, and the exact robust stability of delta(s; tau), by name (each
+    name after ``prefix``)."""
+    rep = check_theorem1(unc, Pn, C, Q)
+    conds = {"assumption1": rep.assumption1.ok, "nominal_stable": rep.nominal_stable,
+             "minimum_phase": rep.minimum_phase, "q_admissible": rep.q_admissible,
+             "fast_polynomial_stable": rep.fast_polynomial_stable,
+             "robustly_stable": bool(rep.q_admissible and robustly_stable(unc, Pn, C, Q, Q.tau_s).ok)}
+    return {prefix + k: x for k, x in conds.items()}
+
+
 def certify(C: control.TransferFunction, unc: CoefficientUncertainty, Pn: control.TransferFunction,
             Q: QFilter | None = None, *, model: str = "first_order") -> Certificate:
     """Robust stability of the loop with outer controller ``C`` over the coefficient box
@@ -161,11 +173,7 @@ def certify(C: control.TransferFunction, unc: CoefficientUncertainty, Pn: contro
         lo, hi = unc.box()
         conds["robustly_stable"] = bool(polytope_is_hurwitz(np.zeros(1), dirs, lo, hi).ok)
     else:
-        rep = check_theorem1(unc, Pn, C, Q)
-        conds.update({"assumption1": rep.assumption1.ok, "nominal_stable": rep.nominal_stable,
-                      "minimum_phase": rep.minimum_phase, "q_admissible": rep.q_admissible,
-                      "fast_polynomial_stable": rep.fast_polynomial_stable})
-        conds["robustly_stable"] = bool(rep.q_admissible and robustly_stable(unc, Pn, C, Q, Q.tau_s).ok)
+        conds.update(theorem1_conditions(unc, Pn, C, Q))
     failed = [k for k, ok in conds.items() if not ok]
     msg = "all conditions hold" if not failed else "fails: " + ", ".join(failed)
     return Certificate(not failed, model, conds, msg, "edge_theorem" if Q is None else "theorem1")

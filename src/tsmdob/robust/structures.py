@@ -33,9 +33,8 @@ import numpy as np
 
 from ..control.plant_tf import dynamic_model_outputs
 from ..params.groups import TSMParams
-from .certify import Certificate, vertex_box
+from .certify import Certificate, theorem1_conditions, vertex_box
 from .polynomials import is_hurwitz, polytope_is_hurwitz
-from .theorem1 import check_theorem1, robustly_stable
 from .uncertainty import PhysicalUncertainty, with_physical_values
 
 __all__ = ["MeasurementBox", "vertex_models", "measurement_box", "with_drive", "characteristic_family",
@@ -169,11 +168,7 @@ def certify_measurement_loop(loop, unc: PhysicalUncertainty, extra: dict, design
         method = "edge_theorem+theorem1"
         C, Q, Pn = loop.dob
         fam = vertex_box(unc, extra, lambda p: loop.dob_family(p, drive), "the DOB's nominal form over the box")
-        rep = check_theorem1(fam, Pn, C, Q)
-        conds.update({"dob_assumption1": rep.assumption1.ok, "dob_nominal_stable": rep.nominal_stable,
-                      "dob_minimum_phase": rep.minimum_phase, "dob_q_admissible": rep.q_admissible,
-                      "dob_fast_polynomial_stable": rep.fast_polynomial_stable})
-        conds["dob_robustly_stable"] = bool(rep.q_admissible and robustly_stable(fam, Pn, C, Q, Q.tau_s).ok)
+        conds.update(theorem1_conditions(fam, Pn, C, Q, prefix="dob_"))
     failed = [k for k, ok in conds.items() if not ok]
     msg = "all conditions hold" if not failed else "fails: " + ", ".join(failed)
     if failed and conds["stable_at_physical_vertices"]:
