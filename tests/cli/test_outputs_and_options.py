@@ -102,9 +102,10 @@ def test_ctrl_c_during_reproduce_leaves_no_partial_folder(tmp_path, monkeypatch,
 
 def test_a_failed_sweep_or_compare_leaves_no_folder(tmp_path, capsys):
     """Defect 2: a failing sweep left a folder holding only sweep.json."""
-    cfg = _cfg(tmp_path, SWEEP_CFG + "[sampling]\nsample_time_s = 1e-4\n")
+    # the sampled-data loop runs at fixed steps: adaptive steps with [sampling] are refused before any work
+    cfg = _cfg(tmp_path, SWEEP_CFG + 'engine = "adaptive"\n[sampling]\nsample_time_s = 1e-4\n')
     assert main(["sweep", str(cfg), "--samples", "2", "--workers", "1", "--out", str(tmp_path / "sw")]) == 2
-    assert "remove [sampling]" in capsys.readouterr().err
+    assert "cannot run the sampled-data loop" in capsys.readouterr().err
     assert main(["compare", str(cfg), "--samples", "2", "--workers", "1", "--out", str(tmp_path / "c")]) == 2
     assert _entries(tmp_path) == ["s.toml"]
 

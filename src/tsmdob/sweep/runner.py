@@ -57,15 +57,51 @@ def run_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     t = np.arange(n_steps // every + 1) * every * spec["step_s"]
     y_n = nominal_response(s.design, PI.from_params(s.design), t, np.asarray(s.reference(t), float))
     for key in sweep_controllers(s):
-        b = simulate_batch(plants, ctrls[key], s.reference, s.duration_s, **spec_engine(spec, s.coupling),
-                           output_dt_s=s.output_dt_s, y_nominal=y_n,
-                           chunk_size=len(plants), disturbance=s.disturbance, tail_fraction=s.tail_fraction)
+        if s.sampling is not None:
+            status, messages, metrics = sampled_sweep_runs(s, ctrls[key], plants, spec)
+        else:
+            b = simulate_batch(plants, ctrls[key], s.reference, s.duration_s, **spec_engine(spec, s.coupling),
+                               output_dt_s=s.output_dt_s, y_nominal=y_n,
+                               chunk_size=len(plants), disturbance=s.disturbance, tail_fraction=s.tail_fraction)
+            status, messages, metrics = b.status, b.messages, b.metrics
         for j, row in enumerate(rows):
-            row[f"{key}_status"] = "ok" if b.status[j] == 0 else "diverged"
-            row[f"{key}_message"] = b.messages[j]
+            row[f"{key}_status"] = "ok" if status[j] == 0 else "diverged"
+            row[f"{key}_message"] = messages[j]
             for m in METRICS:
-                row[f"{key}_{m}"] = float(b.metrics[m][j])
+                row[f"{key}_{m}"] = float(metrics[m][j])
     return rows
+
+
+def sampled_sweep_runs(s: Scenario, ctrl, plants: list, spec: dict) -> tuple:
+    """(status, messages, {metric: array}) of ``ctrl`` on each of ``plants`` in the scenario's
+    sampled-data loop (:func:`~tsmdob.sim.sampled.simulate_sampled` with its ``[sampling]``,
+    the same sensor-noise sequence for every plant), one after another: the sweep's metrics
+    (:func:`~tsmdob.sim.batch.force_metrics`) with the nominal response on each run's grid."""
+    from ..control.controllers import PI
+    from ..sim.batch import force_metrics
+    from ..sim.metrics import nominal_response
+    from ..sim.result import SimulationError
+    from ..sim.sampled import simulate_sampled
+
+    eng = spec_engine(spec, s.coupling)
+    status = np.zeros(len(plants), np.int64)
+    messages = [""] * len(plants)
+    metrics = {m: np.full(len(plants), np.nan) for m in METRICS}
+    for j, p in enumerate(plants):
+        try:
+            res = simulate_sampled(p, ctrl, s.reference, s.duration_s, settings=s.sampling, coupling=eng["coupling"],
+                                   step_s=eng["step_s"], output_dt_s=s.output_dt_s, nominal=s.nominal,
+                                   disturbance=s.disturbance)
+        except SimulationError as exc:
+            status[j], messages[j] = 1, str(exc)
+            continue
+        c = res.channels
+        y_n = nominal_response(s.design, PI.from_params(s.design), c["time"], np.asarray(c["reference"], float))
+        m = force_metrics(c["time"], c["reference"], c["force"], c["voltage"], c["current"], y_nominal=y_n,
+                          tail_fraction=s.tail_fraction)
+        for k in METRICS:
+            metrics[k][j] = float(m[k])
+    return status, messages, metrics
 
 
 def _progress(done, total, t0, stream=None):
@@ -182,15 +218,17 @@ def sweep(config=None, samples: int = 200, *, out_dir="tsmdob-sweep", workers: i
     Raises
     ------
     ValueError
-        If a setting is invalid, the scenario runs ``open_loop`` or has ``[sampling]``, or
+        If a setting is invalid, the scenario runs ``open_loop`` (or has ``[sampling]`` with
+        adaptive steps), or
         ``out_dir`` already holds outputs (without ``resume`` or ``overwrite``, or a sweep
         with other settings).
     ConfigError
         If the scenario file is invalid.
     """
     scn, opts, _ = scenario_and_options(config)
+    sampled = scn.sampling is not None  # the sampled-data loop, one plant after another, at a fixed step
     spec = sweep_spec(scn, opts, samples, seed, method=method, margin=margin, step_s=step_s, chunk_size=chunk_size,
-                      engine=engine)
+                      engine=engine, sampled=sampled, default_engine="fixed" if sampled else "adaptive")
     sweep_controllers(scn)
     return run_spec(spec, out_dir, run_chunk, resume=resume, overwrite=overwrite, workers=workers,
                     scheduler=scheduler, stop_after_chunks=stop_after_chunks, echo=echo)
@@ -212,8 +250,8 @@ def sweep_spec(scn: Scenario, opts: dict, samples: int, seed: int, *, default_en
     t = np.linspace(0.0, scn.duration_s, 2001)
     eng = resolve_engine(opts, scn.coupling, float(np.max(np.abs(scn.reference(t)))), default=default_engine)
     if scn.sampling is not None and not sampled:
-        raise ValueError("sweeps run the continuous-time controllers; remove [sampling] from the scenario "
-                         "(tsmdob compare and design run the sampled-data loop)")
+        raise ValueError("this tool runs the continuous-time controllers; remove [sampling] from the scenario "
+                         "(tsmdob sweep, compare and design run the sampled-data loop)")
     if scn.sampling is not None and eng["engine"] == "adaptive":
         raise ValueError("sweep.engine 'adaptive' cannot run the sampled-data loop of [sampling] (its plant "
                          "advances one sample at a time at a fixed step); use engine = 'fixed' or 'reduced'")
