@@ -252,20 +252,25 @@ class JointChain:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
+        """The joints' names, proximal first."""
         return tuple(j.name for j in self.joints)
 
     @property
     def motor_names(self) -> tuple[str, ...]:
+        """The motors' names, in their order."""
         return tuple(m.name for m in self.motors)
 
     @property
     def tendon_names(self) -> tuple[str, ...]:
+        """The tendons' names, in their order."""
         return tuple(t.name for t in self.tendons)
 
     def joint_index(self, name: str) -> int:
+        """The position of the joint ``name`` in the chain (ValueError if unknown)."""
         return self.joint_names.index(name)
 
     def motor_index(self, name: str) -> int:
+        """The position of the motor ``name`` (ValueError if unknown)."""
         return self.motor_names.index(name)
 
 

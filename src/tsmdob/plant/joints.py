@@ -69,14 +69,17 @@ class JointLayout:
 
     @property
     def q(self):
+        """Slice of the joint angles q_k, rad."""
         return slice(0, self.n_joints)
 
     @property
     def qd(self):
+        """Slice of the joint rates q_k', rad/s."""
         return slice(self.n_joints, 2 * self.n_joints)
 
     @property
     def z(self):
+        """Slice of the tendons' lumped Dahl friction states (dimensionless)."""
         return slice(2 * self.n_joints, 2 * self.n_joints + self.n_tendons)
 
     @property
@@ -85,18 +88,22 @@ class JointLayout:
 
     @property
     def i(self):
+        """Slice of the motors' armature currents, A (voltage-driven chains)."""
         return slice(self._m, self._m + self.n_motors)
 
     @property
     def theta(self):
+        """Slice of the motor pulley angles, rad (voltage-driven chains)."""
         return slice(self._m + self.n_motors, self._m + 2 * self.n_motors)
 
     @property
     def omega(self):
+        """Slice of the motor pulley rates, rad/s (voltage-driven chains)."""
         return slice(self._m + 2 * self.n_motors, self._m + 3 * self.n_motors)
 
     @property
     def size(self):
+        """The state vector's length."""
         return self._m + (3 * self.n_motors if self.motor_states else 0)
 
 
@@ -159,6 +166,7 @@ class JointChainModel(ABC):
         return f"{type(self).__name__}({self.params.name!r})"
 
     def layout(self) -> JointLayout:
+        """The state layout of this chain (:class:`JointLayout`)."""
         ch = self.params.chain
         return JointLayout(len(ch.joints), len(ch.tendons), len(ch.motors), self.motor_states)
 
@@ -183,10 +191,12 @@ class JointChainModel(ABC):
 
     @abstractmethod
     def motor_motion(self, t, y, signal):
+        """(motor angles [rad], motor rates [rad/s]) at time t and state y."""
         """(theta_m, omega_m) at time t and state y under the input ``signal``."""
 
     @abstractmethod
     def motor_rates(self, t, y, signal, Tp, dy):
+        """Write the motors' own state derivatives into ``dy`` (None when the motions are given)."""
         """Write the motor states' rates into dy (nothing without motor states)."""
 
     def rhs_factory(self, signal):
@@ -220,9 +230,11 @@ class JointAnglePlant(JointChainModel):
                 "friction_state": "-", "joint_encoder": "rad"}
 
     def motor_motion(self, t, y, signal):
+        """(motor angles [rad], motor rates [rad/s]) at time t and state y."""
         return np.asarray(signal.value(t), float), np.asarray(signal.rate(t), float)
 
     def motor_rates(self, t, y, signal, Tp, dy):
+        """Write the motors' own state derivatives into ``dy`` (None when the motions are given)."""
         return None
 
 
@@ -246,10 +258,12 @@ class JointDynamicPlant(JointChainModel):
         self.B_m = np.array([m.damping_Nms_per_rad for m in motors])
 
     def motor_motion(self, t, y, signal):
+        """(motor angles [rad], motor rates [rad/s]) at time t and state y."""
         lay = self.layout()
         return y[lay.theta], y[lay.omega]
 
     def motor_rates(self, t, y, signal, Tp, dy):
+        """Write the motors' own state derivatives into ``dy`` (None when the motions are given)."""
         lay = self.layout()
         i, om = y[lay.i], y[lay.omega]
         v = np.asarray(signal.value(t), float)

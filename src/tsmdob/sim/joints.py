@@ -34,10 +34,12 @@ class MotorSines:
             object.__setattr__(self, name, tuple(v.real(f"MotorSines.{name}[{i}]", x) for i, x in enumerate(vals)))
 
     def value(self, t):
+        """The motor angles at time(s) ``t``, rad: a sin(2 pi f t + phi) + offset per motor."""
         a, f, p, o = (np.asarray(getattr(self, k)) for k in ("amplitude", "frequency_Hz", "phase_rad", "offset"))
         return a * np.sin(2 * np.pi * f * t + p) + o
 
     def rate(self, t):
+        """Their rates at ``t``, rad/s."""
         a, f, p = (np.asarray(getattr(self, k)) for k in ("amplitude", "frequency_Hz", "phase_rad"))
         return 2 * np.pi * f * a * np.cos(2 * np.pi * f * t + p)
 
@@ -52,9 +54,11 @@ class MotorInput:
     rate_step_s: float = 1e-7
 
     def value(self, t):
+        """The motor signal at time(s) ``t`` (one value per motor)."""
         return np.asarray(self.value_fn(t), float)
 
     def rate(self, t):
+        """Its rate at ``t``: ``rate_fn``, or a central difference of ``value`` over ``rate_step_s``."""
         if self.rate_fn is not None:
             return np.asarray(self.rate_fn(t), float)
         h = self.rate_step_s
