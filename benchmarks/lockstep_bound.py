@@ -31,7 +31,7 @@ Every figure is a ratio of two timings made in this one process, alternated and 
     different branches of the Dahl update.
 
 The estimate at the end combines them; the conclusions are in
-``benchmarks/lockstep-bound-2026-12-19.txt`` and the README's "Speed" section.
+``benchmarks/lockstep-bound-2026-12-17.txt`` and the README's "Speed" section.
 """
 
 from __future__ import annotations
