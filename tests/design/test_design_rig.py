@@ -94,3 +94,16 @@ def test_a_cascade_design_runs_the_sampled_loop_and_reloads(rig_config, tmp_path
     got = ev["tracking"][2]["rms_error_N"]
     assert report["confirmation"]["tuned"]["tracking.rms_error_N.worst"] == pytest.approx(got.max(), rel=1e-12)
     assert "not certified" in (out / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_shipped_rig_lqg_design_is_stable_on_every_checked_plant():
+    # docs/designs/rig_lqg: tsmdob design --structure lqg on docs/examples/rig_lqg_design.toml; the default
+    # weights are unstable at the box's high-gain corners, the tuned ones on none of the checked plants
+    folder = Path(__file__).parents[2] / "docs" / "designs" / "rig_lqg"
+    s = load_scenario(folder / "tuned.toml")
+    cert = certify_scenario(s, "lqg", "dynamic", s.uncertainty_margin)
+    assert cert.method == "sampled_check" and cert.conditions["stable_on_checked_plants"] and admitted(cert)
+    default = load_scenario(RIG.parent / "rig_lqg_design.toml")
+    assert not certify_scenario(default, "lqg", "dynamic", default.uncertainty_margin).conditions[
+        "stable_on_checked_plants"]
