@@ -127,23 +127,20 @@ def candidate_scenario(scn, structure: str, values: dict):
 def certify_scenario(scn, structure: str, model: str, margin: float) -> Certificate:
     """The certificate of the scenario's ``structure`` over its uncertainty set (widened by
     ``margin``) on the design ``model`` (:func:`tsmdob.scenario.analysis.controller_certificate`).
-    A structure without one gets a failing certificate whose only condition,
-    ``available``, is False: :func:`admitted` lets it through to the runs, and the report
-    says "not certified"."""
+    A structure without a loop to certify is "not applicable" on every model:
+    :func:`admitted` lets it through to the runs and the gate, and the report says so."""
     from ..scenario.analysis import controller_certificate
 
     cert = controller_certificate(scn, scn.controllers()[structure], model, margin)
     if cert is None:
-        return Certificate(False, model, {"available": False},
-                           f"not certified: tsmdob has no certificate for {structure} on the {model} model; the "
-                           f"search's runs and the verification gate are its only checks")
+        return Certificate(False, model, {}, f"not applicable: {structure} has no loop to certify; the search's "
+                           f"runs and the verification gate are its only checks", "not_applicable")
     return cert
 
 
 def certificate_verdict(cert: Certificate) -> str:
     """The certificate in a few words: its status, then what it says (once)."""
-    head = "certified" if cert.ok and cert.message == "all conditions hold" else cert.status
-    return cert.message if cert.message.startswith(head) else f"{head}: {cert.message}"
+    return cert.message if cert.message.startswith(cert.status) else f"{cert.status}: {cert.message}"
 
 
 def admitted(cert: Certificate) -> bool:
@@ -155,7 +152,7 @@ def admitted(cert: Certificate) -> bool:
     more plants than the physical box) did not certify it. A force-only loop must be
     certified."""
     c = cert.conditions
-    if cert.ok or cert.method == "not_applicable" or c == {"available": False}:
+    if cert.ok or cert.method == "not_applicable":
         return True
     if cert.method == "sampled_check":
         return bool(c.get("stable_on_checked_plants"))

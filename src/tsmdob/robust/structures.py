@@ -71,18 +71,29 @@ _VERTEX_MODELS: dict = {}
 _VERTEX_CACHE_SIZE = 4
 
 
+def _box_key(unc: PhysicalUncertainty, extra: dict) -> tuple:
+    """What identifies a physical box (its base plant, its intervals, the motor's extras)."""
+    return (repr(unc.base), tuple((n, tuple(unc.bounds(n))) for n in unc.intervals),
+            tuple((n, tuple(extra[n])) for n in extra))
+
+
+def _remember(cache: dict, key, make):
+    """``cache[key]``, made by ``make()`` the first time; the oldest entry goes beyond
+    :data:`_VERTEX_CACHE_SIZE`."""
+    if key not in cache:
+        if len(cache) >= _VERTEX_CACHE_SIZE:
+            cache.pop(next(iter(cache)))
+        cache[key] = make()
+    return cache[key]
+
+
 def vertex_models(unc: PhysicalUncertainty, extra: dict | None = None) -> tuple:
     """(D, {output: N}) of :func:`~tsmdob.control.plant_tf.dynamic_model_outputs` at each
     vertex of the physical box (``unc`` with the motor's ``extra`` intervals), computed once
     per box."""
     extra = extra or {}
-    key = (repr(unc.base), tuple((n, tuple(unc.bounds(n))) for n in unc.intervals),
-           tuple((n, tuple(extra[n])) for n in extra))
-    if key not in _VERTEX_MODELS:
-        if len(_VERTEX_MODELS) >= _VERTEX_CACHE_SIZE:
-            _VERTEX_MODELS.pop(next(iter(_VERTEX_MODELS)))
-        _VERTEX_MODELS[key] = tuple(dynamic_model_outputs(p) for p in _corners(unc, extra))
-    return _VERTEX_MODELS[key]
+    return _remember(_VERTEX_MODELS, _box_key(unc, extra),
+                     lambda: tuple(dynamic_model_outputs(p) for p in _corners(unc, extra)))
 
 
 def measurement_box(unc: PhysicalUncertainty, extra: dict | None = None) -> MeasurementBox:
@@ -238,22 +249,17 @@ _ZOH_MODELS: dict = {}
 def box_plants(unc: PhysicalUncertainty, extra: dict, samples: int, seed: int = 0) -> tuple:
     """The plants of a sampled check: the physical box's vertices (with ``extra``), then
     ``samples`` uniform draws from it (seeded); made once per box."""
-    key = (repr(unc.base), tuple((n, tuple(unc.bounds(n))) for n in unc.intervals),
-           tuple((n, tuple(extra[n])) for n in extra), int(samples), int(seed))
-    if key in _BOX_PLANTS:
-        return _BOX_PLANTS[key]
-    plants = list(_corners(unc, extra))
-    rng = np.random.default_rng(seed)
-    names = list(unc.intervals) + list(extra)
-    ranges = [unc.bounds(n) for n in unc.intervals] + [extra[n] for n in extra]
-    for _ in range(int(samples)):
-        vals = {n: lo + (hi - lo) * rng.random() for n, (lo, hi) in zip(names, ranges, strict=True)}
-        plants.append(with_physical_values(unc.base, vals))
-    if len(_BOX_PLANTS) >= _VERTEX_CACHE_SIZE:
-        _BOX_PLANTS.pop(next(iter(_BOX_PLANTS)))
-        _ZOH_MODELS.clear()
-    _BOX_PLANTS[key] = tuple(plants)
-    return _BOX_PLANTS[key]
+    def make():
+        plants = list(_corners(unc, extra))
+        rng = np.random.default_rng(seed)
+        names = list(unc.intervals) + list(extra)
+        ranges = [unc.bounds(n) for n in unc.intervals] + [extra[n] for n in extra]
+        for _ in range(int(samples)):
+            vals = {n: lo + (hi - lo) * rng.random() for n, (lo, hi) in zip(names, ranges, strict=True)}
+            plants.append(with_physical_values(unc.base, vals))
+        return tuple(plants)
+
+    return _remember(_BOX_PLANTS, (*_box_key(unc, extra), int(samples), int(seed)), make)
 
 
 def zoh_models(plants, sample_time_s: float) -> tuple:
@@ -273,8 +279,9 @@ def zoh_models(plants, sample_time_s: float) -> tuple:
         M[j, :n, :n], M[j, :n, n:] = A, B
     E = sl.expm(M * sample_time_s)
     out = (E[:, :n, :n], E[:, :n, n:], np.array([C for _, _, C in mats]))
-    if isinstance(plants, tuple):
-        _ZOH_MODELS[key] = (plants, out)
+    if isinstance(plants, tuple):  # kept with the plants themselves, so a reused id is not mistaken for them
+        _ZOH_MODELS.pop(key, None)
+        _remember(_ZOH_MODELS, key, lambda: (plants, out))
     return out
 
 

@@ -54,7 +54,7 @@ from ..params import validate as v
 from ..sim.metrics import limit_cycle
 from ..sim.paths import engine_kwargs
 from ..sim.references import Ramp
-from .runner import run_spec, scenario_and_options, spec_engine, sweep_spec
+from .runner import each_plant, run_spec, scenario_and_options, spec_engine, sweep_spec
 from .sampling import draw_samples, sample_plant
 from .summary import finite_stats
 
@@ -249,22 +249,11 @@ def sampled_runs(scn, ctrl, plants, settings: dict, test: str, engine: dict, see
     """(status array, messages, {metric: array over plants}) of ``ctrl`` in the sampled
     loop on each of ``plants`` in ``test`` (a diverged run: status 1, its message, NaN
     metrics), as :func:`evaluate_controller` returns them."""
-    from ..sim.result import SimulationError
+    def run(p):
+        c = run_test(scn, p, ctrl, test, settings, engine, seed).channels
+        return metrics_for(test, c["time"], c["reference"], c["force"], c["voltage"], c["current"], settings)
 
-    status = np.zeros(len(plants), np.int64)
-    messages = [""] * len(plants)
-    m = {k: np.full(len(plants), np.nan) for k in TEST_METRICS[test]}
-    for j, p in enumerate(plants):
-        try:
-            res = run_test(scn, p, ctrl, test, settings, engine, seed)
-        except SimulationError as exc:
-            status[j], messages[j] = 1, str(exc)
-            continue
-        c = res.channels
-        for k, val in metrics_for(test, c["time"], c["reference"], c["force"], c["voltage"], c["current"],
-                                  settings).items():
-            m[k][j] = val
-    return status, messages, m
+    return each_plant(plants, run, TEST_METRICS[test])
 
 
 def run_compare_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:

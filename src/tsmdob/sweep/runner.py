@@ -72,36 +72,52 @@ def run_chunk(spec: dict, chunk: int, ids: list[int]) -> list[dict]:
     return rows
 
 
+def each_plant(plants: list, run, names) -> tuple:
+    """(status, messages, {name: array over plants}) of ``run(plant) -> {name: value}`` on each
+    of ``plants``, one after another: a run that raises SimulationError is status 1 with its
+    message and NaN metrics (the shape :func:`~tsmdob.sim.batch.simulate_batch` gives)."""
+    from ..sim.result import SimulationError
+
+    status = np.zeros(len(plants), np.int64)
+    messages = [""] * len(plants)
+    metrics = {k: np.full(len(plants), np.nan) for k in names}
+    for j, p in enumerate(plants):
+        try:
+            values = run(p)
+        except SimulationError as exc:
+            status[j], messages[j] = 1, str(exc)
+            continue
+        for k in names:
+            metrics[k][j] = float(values[k])
+    return status, messages, metrics
+
+
 def sampled_sweep_runs(s: Scenario, ctrl, plants: list, spec: dict) -> tuple:
     """(status, messages, {metric: array}) of ``ctrl`` on each of ``plants`` in the scenario's
     sampled-data loop (:func:`~tsmdob.sim.sampled.simulate_sampled` with its ``[sampling]``,
     the same sensor-noise sequence for every plant), one after another: the sweep's metrics
-    (:func:`~tsmdob.sim.batch.force_metrics`) with the nominal response on each run's grid."""
+    (:func:`~tsmdob.sim.batch.force_metrics`) with the nominal response on the runs' grid."""
     from ..control.controllers import PI
     from ..sim.batch import force_metrics
     from ..sim.metrics import nominal_response
-    from ..sim.result import SimulationError
     from ..sim.sampled import simulate_sampled
 
     eng = spec_engine(spec, s.coupling)
-    status = np.zeros(len(plants), np.int64)
-    messages = [""] * len(plants)
-    metrics = {m: np.full(len(plants), np.nan) for m in METRICS}
-    for j, p in enumerate(plants):
-        try:
-            res = simulate_sampled(p, ctrl, s.reference, s.duration_s, settings=s.sampling, coupling=eng["coupling"],
-                                   step_s=eng["step_s"], output_dt_s=s.output_dt_s, nominal=s.nominal,
-                                   disturbance=s.disturbance)
-        except SimulationError as exc:
-            status[j], messages[j] = 1, str(exc)
-            continue
+    nominal = {}  # the nominal closed loop on the runs' grid (the same for every plant): made once
+
+    def run(p):
+        res = simulate_sampled(p, ctrl, s.reference, s.duration_s, settings=s.sampling, coupling=eng["coupling"],
+                               step_s=eng["step_s"], output_dt_s=s.output_dt_s, nominal=s.nominal,
+                               disturbance=s.disturbance)
         c = res.channels
-        y_n = nominal_response(s.design, PI.from_params(s.design), c["time"], np.asarray(c["reference"], float))
-        m = force_metrics(c["time"], c["reference"], c["force"], c["voltage"], c["current"], y_nominal=y_n,
-                          tail_fraction=s.tail_fraction)
-        for k in METRICS:
-            metrics[k][j] = float(m[k])
-    return status, messages, metrics
+        key = c["time"].size
+        if key not in nominal:
+            nominal[key] = nominal_response(s.design, PI.from_params(s.design), c["time"],
+                                            np.asarray(c["reference"], float))
+        return force_metrics(c["time"], c["reference"], c["force"], c["voltage"], c["current"],
+                             y_nominal=nominal[key], tail_fraction=s.tail_fraction)
+
+    return each_plant(plants, run, METRICS)
 
 
 def _progress(done, total, t0, stream=None):
