@@ -24,10 +24,12 @@ FRICTIONLESS = REAL.replace(friction=dataclasses.replace(REAL.friction, coulomb_
 @pytest.mark.slow
 @pytest.mark.parametrize("coupling", ["stall", "dynamic"])
 def test_linear_frictionless_plant_is_the_numpy_reference(coupling):
-    # the StateSpace against solve_ivp (tight) on the numpy right-hand side, open-loop step
+    # the StateSpace against solve_ivp (tight) on the numpy right-hand side, open-loop step;
+    # without friction the chain is not stiff over 1 ms, and the explicit DOP853 at rtol 1e-9
+    # meets the linear model to about 1e-9 in a twentieth of Radau's time (measured)
     P = plant_model(FRICTIONLESS, coupling).linear_frictionless()
     iv = simulate_ivp(FRICTIONLESS, "open_loop", Step(1.0), 0.001, coupling=coupling, output_dt_s=1e-5,
-                      rtol=1e-9, atol=1e-13)
+                      method="DOP853", rtol=1e-9, atol=1e-13)
     y = control.forced_response(P, T=iv.time, U=np.ones_like(iv.time)).outputs
     assert np.max(np.abs(iv.force - y)) < 1e-8 * np.max(np.abs(y))
 

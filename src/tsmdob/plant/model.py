@@ -207,9 +207,10 @@ class PlantModel(ABC):
         """f, the number of tendon segments (Table 2: 20)."""
         return self.params.tendon.segments
 
-    @property
+    @cached_property
     def phi(self) -> np.ndarray:
-        """The segments' wrap angles phi_i [rad], C-contiguous."""
+        """The segments' wrap angles phi_i [rad], C-contiguous (computed once per model;
+        the parameters are frozen)."""
         return np.ascontiguousarray(self.params.segment_wrap_rad, dtype=float)
 
     def layout(self, nc: int) -> StateLayout:
@@ -235,6 +236,12 @@ class PlantModel(ABC):
         out = np.array([vals[n] for n in names], float)
         out.flags.writeable = False
         return out
+
+    @cached_property
+    def param_dict(self) -> dict:
+        """The parameter vector's values by name (a dict over :attr:`par_vector`, made once;
+        read it, don't change it)."""
+        return dict(zip(self.param_names(), self.par_vector, strict=True))
 
     def pars(self) -> np.ndarray:
         """A copy of the parameter vector."""
@@ -319,7 +326,7 @@ class SegmentPlant(PlantModel):
     def forces_np(self, q, v, z, T_in, theta_r=0.0, omega_r=0.0):
         """(G, T, F) of the chain at states q, v, z (shape (..., f)), T_in and the joint's
         state: the numpy reference with this model's friction and spring laws."""
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        g = self.param_dict
         c = friction_coefficient_np(self.friction_law, g, z, v)
         qd, vd = -g["rho_r"] * np.asarray(theta_r, float), -g["rho_r"] * np.asarray(omega_r, float)
         return segment_forces_np(q, v, c, T_in, self.phi, g["k"], g["b"], T0=g["T0"],
@@ -352,7 +359,7 @@ class SegmentPlant(PlantModel):
     def distal_force_np(self, q, theta_r=0.0, omega_r=0.0):
         """F_ext from the positions q (shape (..., f)) and the joint's state, N: c_y T_out at
         the fixed anchor, the environment's force with a moving joint."""
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        g = self.param_dict
         if self.params.environment is not None:
             h = g["h_c"]
             return g["c_y"] * g["T0"] + g["K_env"] * h * np.asarray(theta_r) + g["D_env"] * h * np.asarray(omega_r)
@@ -391,7 +398,7 @@ class SingleTendonPlant(SegmentPlant):
         """(M, D, K) of the chain, M q'' + D q' + K q = -T_in e_1 (SI units): segment mass,
         the dampers b between neighbours (first segment: b (v_2 - v_1); the anchor's
         v_{f+1} = 0), the springs k between neighbours and to the anchor."""
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        g = self.param_dict
         f = self.f
         ring = 2.0 * np.eye(f) - np.eye(f, k=1) - np.eye(f, k=-1)
         ring[0, 0] = 1.0  # the first segment has no spring or damper on its motor side
@@ -406,7 +413,7 @@ class SingleTendonPlant(SegmentPlant):
         import control
 
         P = self.linear_frictionless()
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        g = self.param_dict
         f = self.f
         A = np.array(P.A)
         A[f:2 * f, :f] -= np.diag(g["sigma"] * self.phi * float(tension_N)) / g["m"]
@@ -421,7 +428,7 @@ class SingleTendonPlant(SegmentPlant):
         motor-tendon mode, are its poles."""
         import control
 
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        g = self.param_dict
         f = self.f
         M, D, K = self.mass_damping_stiffness()
         dyn = self.shaft_inertia

@@ -152,7 +152,7 @@ class PullPullDynamicPlant(PullPullPlant, ODEReference):
     def rhs_factory(self, ctrl_A, ctrl_B, ctrl_C, ctrl_D, reference):
         """f(t, y) for solve_ivp (the stall reading's massless pulley makes the torque
         balance algebraic, so only this coupling has one)."""
-        g = dict(zip(self.param_names(), self.par_vector, strict=True))
+        g = self.param_dict
         lay = self.layout(ctrl_A.shape[0])
         fa = self.f_a
         ma = self.tendon_a.par_vector[self.param_names().index("m")]

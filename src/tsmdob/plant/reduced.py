@@ -78,7 +78,7 @@ class DahlReducedStallPlant(StallDrive, SingleTendonPlant):
         _paper_tendon_only(self, self.name)
 
     def _g(self):
-        return dict(zip(self.param_names(), self.par_vector, strict=True))
+        return self.param_dict
 
     def chain_np(self, q, z, tension_out_N):
         """numpy reference of the kernel's sweep: the chain at a step's end from its output
