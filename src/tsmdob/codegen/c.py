@@ -485,6 +485,36 @@ size_t tsmdob_state_size(void);
 """
 
 
+def lqg_deviation_form(design) -> dict:
+    """The constants of the LQG servo's C (:func:`render_lqg_c`), which steps it in deviation
+    form, each state relative to what the measurements pin down, in the same map as
+    :meth:`~tsmdob.control.lqg.LQGSampled.step`.
+
+    In the design's own coordinates u = N_u r - K_x (x_hat - N_x r) - K_I x_I is a few volts
+    made of terms of hundreds (K_x's angle entry is 1.6e5 V/rad on 0.005 rad, K_I x_I 120 V,
+    N_u + K_x N_x 110 V/N on 5 N on rig_structures.toml), which float cannot hold: its
+    rounding costs ~1e-5 of the largest |u| on each of them. So the C keeps
+    ``x = x_p - G theta_prev`` (G = C_theta^T / (C_theta C_theta^T), so C_theta G = 1: the
+    estimate relative to the last measured angle, a few counts) and, in place of x_I,
+    ``z = K_x x_p + K_I x_I - C_R r_prev`` with C_R = N_u + K_x N_x (about -u). Then
+    u = C_R (r - r_prev) - z - K_x M (y - C x_p), the prediction relative to theta is
+    A (x_hat - G theta) + (A - I) G theta + B u, and z's step is
+    K_x (x_p+ - x_p) + K_I T_s e - C_R (r - r_prev): only differences of the measurements and
+    small states meet the large gains. With x_p = x_I = r_prev = theta_prev = 0 the stored state is 0
+    (``tsmdob_reset``'s memset).
+
+    Returns
+    -------
+    dict
+        ``G``, ``AG`` = (A - I) G, ``KM`` = K_x M, ``CG_F`` = C_F G and ``C_R``.
+    """
+    A, C = np.asarray(design.A, float), np.asarray(design.C, float)
+    c_theta = C[1]
+    G = c_theta / float(c_theta @ c_theta)
+    return {"G": G, "AG": (A - np.eye(A.shape[0])) @ G, "KM": np.asarray(design.K_x, float) @ design.M,
+            "CG_F": float(C[0] @ G), "C_R": float(design.N_u + design.K_x @ design.N_x)}
+
+
 def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5.0,
                  steps: int = 50) -> dict[str, str]:
     """The C99 files of the LQG servo (:class:`~tsmdob.control.lqg.LQGSampled`): the
@@ -518,44 +548,56 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
    disturbance observer). No dynamic memory; C99.
 */
 """ + _encoder_header_api(real, Ts, ctrl.encoder_resolution_rad,
-                          f"    tsmdob_real x[{n}], x_i, d_hat;\n", speed=False)
+                          f"    tsmdob_real x[{n}], z, theta_prev, r_prev, d_hat;\n", speed=False)
+    f = lqg_deviation_form(d)
     consts = (_array("A", d.A, real) + _array("B", d.B[:, 0], real) + _array("C", d.C, real)
-              + _array("M", d.M, real) + _array("K_X", d.K_x, real) + _array("N_X", d.N_x, real)
-              + f"static const tsmdob_real K_I = {_lit(d.K_I, real)};\n"
-              f"static const tsmdob_real N_U = {_lit(d.N_u, real)};\n"
-              f"static const tsmdob_real TS = {_lit(Ts, real)};\n")
+              + _array("M", d.M, real) + _array("K_X", d.K_x, real) + _array("G", f["G"], real)
+              + _array("AG", f["AG"], real) + _array("KM", f["KM"], real)
+              + f"static const tsmdob_real CG_F = {_lit(f['CG_F'], real)};\n"
+              f"static const tsmdob_real C_R = {_lit(f['C_R'], real)};\n"
+              + (f"static const tsmdob_real K_I = {_lit(d.K_I, real)};\n" if aw else "")
+              + f"static const tsmdob_real K_I_TS = {_lit(d.K_I * Ts, real)};\n")
     zero = "(tsmdob_real)0"
-    body = f"""    tsmdob_real y[2], inn[2], x_hat[{n}], acc, e, u_lin, u;
+    body = f"""    tsmdob_real dl[{n}], h[{n}], nx, acc, inn_f, inn_t, dr, e, u_lin, u;
     int i, j;
-    y[0] = force_N;
-    y[1] = motor_angle_rad;
-    /* the current estimator: x_hat = x_p + M (y - C x_p) */
-    for (i = 0; i < 2; ++i) {{
-        acc = {zero};
-        for (j = 0; j < {n}; ++j) acc += C[i * {n} + j] * s->x[j];
-        inn[i] = y[i] - acc;
+    /* the prior relative to this sample's angle, dl = x_p - G theta (s->x = x_p - G theta_prev) */
+    acc = motor_angle_rad - s->theta_prev;
+    for (i = 0; i < {n}; ++i) dl[i] = s->x[i] - G[i] * acc;
+    /* the innovation y - C x_p (C_theta G = 1: the angle's is -C_theta dl) */
+    inn_f = force_N - CG_F * motor_angle_rad;
+    inn_t = {zero};
+    for (j = 0; j < {n}; ++j) {{
+        inn_f -= C[j] * dl[j];
+        inn_t -= C[{n} + j] * dl[j];
     }}
-    for (i = 0; i < {n}; ++i) x_hat[i] = s->x[i] + (M[i * 2] * inn[0] + M[i * 2 + 1] * inn[1]);
-    /* the state feedback with the reference input, and the integral action */
-    acc = {zero};
-    for (i = 0; i < {n}; ++i) acc += K_X[i] * (x_hat[i] - N_X[i] * reference);
-    u_lin = N_U * reference - acc - K_I * s->x_i;
+    /* the current estimate relative to the angle, h = x_hat - G theta */
+    for (i = 0; i < {n}; ++i) h[i] = dl[i] + (M[i * 2] * inn_f + M[i * 2 + 1] * inn_t);
+    /* u = N_u r - K_x (x_hat - N_x r) - K_I x_I = C_R (r - r_prev) - z - K_x M (y - C x_p) */
+    dr = reference - s->r_prev;
+    u_lin = (C_R * dr - s->z) - (KM[0] * inn_f + KM[1] * inn_t);
     u = u_lin;
 """
     if lim:
         vmax = _lit(ctrl.v_max_V, real)
         body += f"    if (u > {vmax}) u = {vmax};\n    if (u < -{vmax}) u = -{vmax};\n"
-    body += "    e = reference - force_N;\n"
-    if aw:  # hold x_I where the voltage saturates and its next step (-K_I T_s e in u) pushes further
-        body += "    if (!(u != u_lin && SIGN(-K_I * e) == SIGN(u_lin - u))) s->x_i += TS * e;\n"
-    else:
-        body += "    s->x_i += TS * e;\n"
-    body += f"""    /* the prediction x_p = A x_hat + B u */
+    body += f"""    /* the prediction x_p+ = A x_hat + B u, held relative to this angle (x_p+ - G theta), and
+       z's step: K_x (x_p+ - x_p) + K_I T_s e - C_R (r - r_prev) */
+    acc = {zero};
     for (i = 0; i < {n}; ++i) {{
-        acc = {zero};
-        for (j = 0; j < {n}; ++j) acc += A[i * {n} + j] * x_hat[j];
-        s->x[i] = acc + B[i] * u;
+        nx = AG[i] * motor_angle_rad + B[i] * u;
+        for (j = 0; j < {n}; ++j) nx += A[i * {n} + j] * h[j];
+        acc += K_X[i] * (nx - dl[i]);
+        s->x[i] = nx;
     }}
+    e = reference - force_N;
+"""
+    if aw:  # hold x_I where the voltage saturates and its next step (-K_I T_s e in u) pushes further
+        body += "    if (!(u != u_lin && SIGN(-K_I * e) == SIGN(u_lin - u))) acc += K_I_TS * e;\n"
+    else:
+        body += "    acc += K_I_TS * e;\n"
+    body += f"""    s->z += acc - C_R * dr;
+    s->theta_prev = motor_angle_rad;
+    s->r_prev = reference;
     s->d_hat = {zero};
     return u;
 """
