@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from tsmdob.cli import main
-from tsmdob.codegen.c import export_form, reads_encoder, render_c
+from tsmdob.codegen.c import deviation_form, export_form, lqg_deviation_form, reads_encoder, render_c
 from tsmdob.control.contract import Capabilities, capabilities_of
 from tsmdob.scenario.config import load_scenario
 from tsmdob.sim.sampled import simulate_sampled
@@ -108,6 +108,14 @@ def test_the_python_export_form_is_the_sampled_loop(runs, name):
         assert np.abs(u[:, 1] - rows[:, 5]).max() <= 1e-9 * np.abs(rows[:, 5]).max()
 
 
+#: the float C's own arithmetic (inputs a float holds exactly on both sides) against Python in double,
+#: as a fraction of the largest |u| over the 0.25 s: measured lqg 7.9e-7, cascade_pi_dob 3.5e-6
+OWN = {"lqg": 2e-6, "cascade_pi_dob": 7e-6}
+#: the float C on the loop's own (double) measurements: measured lqg 8.7e-6, cascade_pi_dob 2.5e-5, whose
+#: floor is the inputs' rounding to float (Python in double on the rounded inputs moves by 9e-6 and 2.2e-5)
+UNSPLIT = {"lqg": 1e-5, "cascade_pi_dob": 3e-5}
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_the_compiled_c_matches_the_sampled_loop_sample_by_sample(runs, name, tmp_path):
     s, by_name = runs
@@ -117,7 +125,8 @@ def test_the_compiled_c_matches_the_sampled_loop_sample_by_sample(runs, name, tm
     dbl = compile_and_run(render_c(export_form(ctrl, s.sampling, s.params), real="double"), rows[:, :3],
                           tmp_path / "double")
     double = np.abs(dbl[:, 0] - u_loop).max()
-    assert double <= 1e-9 * scale  # measured: lqg 8e-14, cascade_pi_dob 7e-11 (its modal blocks) of the largest |u|
+    # measured: lqg 5.6e-14, cascade_pi_dob 7.3e-11 (the loop's DOB blocks are companion forms, the export's modal)
+    assert double <= (1e-12 if name == "lqg" else 1e-9) * scale
     assert np.abs(dbl[:, 1] - rows[:, 5]).max() <= 1e-9 * max(np.abs(rows[:, 5]).max(), 1.0)
     flt = compile_and_run(render_c(export_form(ctrl, s.sampling, s.params), real="float"), rows[:, :3],
                           tmp_path / "float")
@@ -126,15 +135,64 @@ def test_the_compiled_c_matches_the_sampled_loop_sample_by_sample(runs, name, tm
     as_float = rows[:, :3].astype(np.float32).astype(float)
     py = export_form(ctrl, s.sampling, s.params)
     u_py = np.array([py.step(r, (f, a))[0] for r, f, a in as_float])
+    # the C's deviation forms are the Python step's map: its double C on the same inputs (measured lqg 5.6e-14,
+    # cascade_pi_dob 3.5e-13, the double's own rounding through the DOB's two integrators)
+    same = np.abs(compile_and_run(render_c(export_form(ctrl, s.sampling, s.params), real="double"), as_float,
+                                  tmp_path / "same")[:, 0] - u_py).max()
+    assert same <= 1e-12 * scale
     own = np.abs(compile_and_run(render_c(export_form(ctrl, s.sampling, s.params), real="float"), as_float,
                                  tmp_path / "split")[:, 0] - u_py).max()
+    rounding = np.abs(u_py - u_loop).max()
     print(f"{name} C against the sampled loop over {len(rows)} samples (largest |u| {scale:.3g} V): double "
           f"{double / scale:.2g}, float {unsplit / scale:.2g}, float on float inputs (its own arithmetic) "
-          f"{own / scale:.2g}, the inputs' rounding alone {np.abs(u_py - u_loop).max() / scale:.2g}")
-    # the float C's own arithmetic, measured: lqg 3.9e-5 (the angle's state held in float: 0.2 rad to
-    # 1.5e-8 rad, against a count of 2.2e-5 rad), cascade_pi_dob 2.6e-5; issue 23's 1e-5 is not met
-    assert 0 < own <= 6e-5 * scale
-    assert 0 < unsplit <= 6e-5 * scale
+          f"{own / scale:.2g}, the inputs' rounding alone {rounding / scale:.2g}")
+    # issue 23's 1e-5 in float, on the C's own arithmetic: lqg in its deviation form (the estimate relative to
+    # the measured angle, z in place of x_I), cascade_pi_dob with Q P_n^-1 on the force's difference and the
+    # DOB's blocks as compensated sums (tsmdob.codegen.c)
+    assert 0 < own <= OWN[name] * scale
+    assert 0 < unsplit <= UNSPLIT[name] * scale
+    # what the float C adds to its own is the inputs' rounding, which moves Python in double as much
+    assert unsplit <= own + rounding * 1.01
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_deviation_forms_saturate_and_hold_as_python_does(runs, name, tmp_path):
+    """The loop's measurements replayed with a 3 V limit (saturated on hundreds of samples): the
+    anti-windup's holds in the C's deviation forms are those of the Python step."""
+    s, by_name = runs
+    ctrl, rows = by_name[name]
+    settings = dataclasses.replace(s.sampling, v_max_V=3.0)
+    py = export_form(ctrl, settings, s.params)
+    want = np.array([py.step(r, (f, a))[0] for r, f, a in rows[:, :3]])
+    assert np.sum(np.abs(want) == 3.0) > 20
+    dbl = compile_and_run(render_c(export_form(ctrl, settings, s.params), real="double"), rows[:, :3], tmp_path)
+    assert np.abs(dbl[:, 0] - want).max() <= 1e-12 * 3.0  # measured: lqg 1.3e-13, cascade_pi_dob 3.7e-14
+
+
+def test_deviation_form_is_the_same_map():
+    rng = np.random.default_rng(1)
+    A = np.diag([0.998, 0.95])
+    B, C, D = np.array([[1.0], [1.0]]), np.array([[-3e-5, 3e-5]]), np.array([[0.0137]])
+    A1, Bs, C1, D1, g = deviation_form((A, B, C, D))
+    assert g == pytest.approx(float((C @ np.linalg.solve(np.eye(2) - A, B) + D)[0, 0]), abs=1e-18)
+    w = rng.normal(size=500) + 3.0
+    x, dev, w_prev, out = np.zeros(2), np.zeros(2), 0.0, []
+    for wk in w:
+        out.append(((C @ x)[0] + D[0, 0] * wk, (C1 @ dev)[0] + D1[0, 0] * (wk - w_prev) + g * w_prev))
+        x = A @ x + B[:, 0] * wk
+        dev = A1 @ dev + Bs[:, 0] * (wk - w_prev)
+        w_prev = wk
+    out = np.array(out)
+    assert np.abs(out[:, 0] - out[:, 1]).max() <= 1e-14
+    assert deviation_form((np.eye(1), B[:1], C[:, :1], D)) is None  # a pole at z = 1 has no steady state
+
+
+def test_the_lqg_deviation_forms_angle_direction(runs):
+    s, by_name = runs
+    d = export_form(by_name["lqg"][0], s.sampling, s.params).design
+    f = lqg_deviation_form(d)
+    assert float(d.C[1] @ f["G"]) == pytest.approx(1.0, abs=1e-15)
+    assert f["C_R"] == pytest.approx(d.N_u + float(d.K_x @ d.N_x), rel=1e-15)
 
 
 def test_export_c_cli_writes_the_rig_structures(tmp_path, capsys):
