@@ -555,7 +555,7 @@ def lqg_deviation_form(design) -> dict:
     In the design's own coordinates u = N_u r - K_x (x_hat - N_x r) - K_I x_I is a few volts
     made of terms of hundreds (K_x's angle entry is 1.6e5 V/rad on 0.005 rad, K_I x_I 120 V,
     N_u + K_x N_x 110 V/N on 5 N on rig_structures.toml), which float cannot hold: its
-    rounding costs ~1e-5 of the largest |u| on each of them. So the C keeps
+    rounding costs ~1e-5 of the largest abs(u) on each of them. So the C keeps
     ``x = x_p - G theta_prev`` (G = C_theta^T / (C_theta C_theta^T), so C_theta G = 1: the
     estimate relative to the last measured angle, a few counts) and, in place of x_I,
     ``z = K_x x_p + K_I x_I - C_R r_prev`` with C_R = N_u + K_x N_x (about -u). Then
