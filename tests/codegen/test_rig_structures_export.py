@@ -155,18 +155,42 @@ def test_the_compiled_c_matches_the_sampled_loop_sample_by_sample(runs, name, tm
     assert unsplit <= own + rounding * 1.01
 
 
+@pytest.mark.parametrize("anti_windup", [True, False])
 @pytest.mark.parametrize("name", NAMES)
-def test_the_deviation_forms_saturate_and_hold_as_python_does(runs, name, tmp_path):
-    """The loop's measurements replayed with a 3 V limit (saturated on hundreds of samples): the
-    anti-windup's holds in the C's deviation forms are those of the Python step."""
+def test_the_deviation_forms_saturate_and_hold_as_python_does(runs, name, anti_windup, tmp_path):
+    """The loop's measurements replayed with a 3 V limit (saturated on tens to hundreds of
+    samples): the anti-windup's holds in the C's deviation forms are those of the Python step,
+    and without anti-windup the C compiles warning-free too (the flag it does not read)."""
     s, by_name = runs
     ctrl, rows = by_name[name]
-    settings = dataclasses.replace(s.sampling, v_max_V=3.0)
+    settings = dataclasses.replace(s.sampling, v_max_V=3.0, anti_windup=anti_windup)
     py = export_form(ctrl, settings, s.params)
     want = np.array([py.step(r, (f, a))[0] for r, f, a in rows[:, :3]])
     assert np.sum(np.abs(want) == 3.0) > 20
     dbl = compile_and_run(render_c(export_form(ctrl, settings, s.params), real="double"), rows[:, :3], tmp_path)
     assert np.abs(dbl[:, 0] - want).max() <= 1e-12 * 3.0  # measured: lqg 1.3e-13, cascade_pi_dob 3.7e-14
+
+
+@pytest.mark.parametrize("kind", ["pi", "pi_dob", "p_dob", "cascade_pi"])
+def test_a_limit_without_anti_windup_compiles_warning_free(runs, kind, tmp_path):
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no host C compiler (cc or gcc) on PATH: apt-get install gcc")
+    from tsmdob.control.discrete import DiscreteController
+
+    s, _ = runs
+    settings = dataclasses.replace(s.sampling, v_max_V=3.0, anti_windup=False)
+    if kind == "cascade_pi":
+        form = export_form(s.controllers()[kind], settings, s.params)
+    else:
+        form = DiscreteController.build(kind, settings, s.params, s.nominal)
+    for real in ("double", "float"):
+        folder = tmp_path / real
+        folder.mkdir()
+        for fname, text in render_c(form, real=real).items():
+            (folder / fname).write_text(text)
+        subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion",
+                        "-c", "tsmdob_controller.c"], cwd=folder, check=True)
 
 
 def test_deviation_form_is_the_same_map():

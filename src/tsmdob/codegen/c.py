@@ -277,7 +277,8 @@ size_t tsmdob_state_size(void);
         decl += ["    tsmdob_real y = measurement;", "    tsmdob_real F1_out, F2_out, a, c2x, fed;"]
     if limited:
         decl.append("    tsmdob_real u_lin;")
-        decl.append("    int saturated;" if not aw else "    int saturated, hold;")
+        if aw or dob:  # read by the conditional integration, or by the DOB's fed voltage without it
+            decl.append("    int saturated;" if not aw else "    int saturated, hold;")
     body = "\n".join(decl) + "\n    (void)acc; (void)j;\n"
     body += parts["C"][0] + "    C_out += C_D * e;\n"
     if "R" in ctrl.blocks:  # the static reference feedforward
@@ -293,7 +294,7 @@ size_t tsmdob_state_size(void);
     if limited:
         vmax = _lit(ctrl.v_max_V, real)
         body += (f"    u = u_lin;\n    if (u > {vmax}) u = {vmax};\n    if (u < -{vmax}) u = -{vmax};\n"
-                 "    saturated = (u != u_lin);\n")
+                 + ("    saturated = (u != u_lin);\n" if aw or dob else ""))
     if dob:
         # the Q filter is fed the applied voltage with anti-windup, the unsaturated one without
         fed = "u" if aw or not limited else "(saturated ? u_lin : u)"
@@ -421,7 +422,8 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
                     "    tsmdob_real F1_out, F2_out, a, c2x, d_f = force_N - s->f_prev;")
     if lim:
         decl.append("    tsmdob_real u_lin;")
-        decl.append("    int saturated;" if not aw else "    int saturated, push;")
+        if aw:  # what the conditional integration reads
+            decl.append("    int saturated, push;")
     body = "\n".join(decl) + "\n    (void)acc; (void)j;\n"
     body += ("    /* the speed estimator: filtered backward difference (0 on the first sample) */\n"
              "    raw = s->started ? (motor_angle_rad - s->theta_prev) / TS : (tsmdob_real)0;\n"
@@ -442,7 +444,7 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
     if lim:
         vmax = _lit(cas.v_max_V, real)
         body += (f"    u_lin = CI_out;\n    u = u_lin;\n    if (u > {vmax}) u = {vmax};\n"
-                 f"    if (u < -{vmax}) u = -{vmax};\n    saturated = (u != u_lin);\n")
+                 f"    if (u < -{vmax}) u = -{vmax};\n" + ("    saturated = (u != u_lin);\n" if aw else ""))
     else:
         body += "    u = CI_out;\n"
 
