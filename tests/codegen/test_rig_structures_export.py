@@ -109,9 +109,9 @@ def test_the_python_export_form_is_the_sampled_loop(runs, name):
 
 
 #: the float C's own arithmetic (inputs a float holds exactly on both sides) against Python in double,
-#: as a fraction of the largest |u| over the 0.25 s: measured lqg 7.9e-7, cascade_pi_dob 3.5e-6
-OWN = {"lqg": 2e-6, "cascade_pi_dob": 7e-6}
-#: the float C on the loop's own (double) measurements: measured lqg 8.7e-6, cascade_pi_dob 2.5e-5, whose
+#: as a fraction of the largest |u| over the 0.25 s: measured lqg 4.7e-7, cascade_pi_dob 3.5e-6
+OWN = {"lqg": 1e-6, "cascade_pi_dob": 7e-6}
+#: the float C on the loop's own (double) measurements: measured lqg 9.0e-6, cascade_pi_dob 2.5e-5, whose
 #: floor is the inputs' rounding to float (Python in double on the rounded inputs moves by 9e-6 and 2.2e-5)
 UNSPLIT = {"lqg": 1e-5, "cascade_pi_dob": 3e-5}
 
@@ -147,7 +147,7 @@ def test_the_compiled_c_matches_the_sampled_loop_sample_by_sample(runs, name, tm
           f"{double / scale:.2g}, float {unsplit / scale:.2g}, float on float inputs (its own arithmetic) "
           f"{own / scale:.2g}, the inputs' rounding alone {rounding / scale:.2g}")
     # issue 23's 1e-5 in float, on the C's own arithmetic: lqg in its deviation form (the estimate relative to
-    # the measured angle, z in place of x_I), cascade_pi_dob with Q P_n^-1 on the force's difference and the
+    # the measured angle, z in place of x_I, the prediction in delta form), cascade_pi_dob with Q P_n^-1 on the force's difference and the
     # DOB's blocks as compensated sums (tsmdob.codegen.c)
     assert 0 < own <= OWN[name] * scale
     assert 0 < unsplit <= UNSPLIT[name] * scale
@@ -168,7 +168,7 @@ def test_the_deviation_forms_saturate_and_hold_as_python_does(runs, name, anti_w
     want = np.array([py.step(r, (f, a))[0] for r, f, a in rows[:, :3]])
     assert np.sum(np.abs(want) == 3.0) > 20
     dbl = compile_and_run(render_c(export_form(ctrl, settings, s.params), real="double"), rows[:, :3], tmp_path)
-    assert np.abs(dbl[:, 0] - want).max() <= 1e-12 * 3.0  # measured: lqg 1.3e-13, cascade_pi_dob 3.7e-14
+    assert np.abs(dbl[:, 0] - want).max() <= 1e-12 * 3.0  # measured: lqg 1.5e-13, cascade_pi_dob 3.7e-14
 
 
 @pytest.mark.parametrize("kind", ["pi", "pi_dob", "p_dob", "cascade_pi"])

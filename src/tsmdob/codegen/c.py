@@ -561,10 +561,13 @@ def lqg_deviation_form(design) -> dict:
     ``x = x_p - G theta_prev`` (G = C_theta^T / (C_theta C_theta^T), so C_theta G = 1: the
     estimate relative to the last measured angle, a few counts) and, in place of x_I,
     ``z = K_x x_p + K_I x_I - C_R r_prev`` with C_R = N_u + K_x N_x (about -u). Then
-    u = C_R (r - r_prev) - z - K_x M (y - C x_p), the prediction relative to theta is
-    A (x_hat - G theta) + (A - I) G theta + B u, and z's step is
-    K_x (x_p+ - x_p) + K_I T_s e - C_R (r - r_prev): only differences of the measurements and
-    small states meet the large gains. With x_p = x_I = r_prev = theta_prev = 0 the stored state is 0
+    u = C_R (r - r_prev) - z - K_x M (y - C x_p), and the prediction is stepped in delta form
+    from small terms only, x_p+ - x_p = (A - I) (x_hat - G theta) + (A - I) G theta + B u
+    + M (y - C x_p), which is also z's step with K_x, + K_I T_s e - C_R (r - r_prev): only
+    differences of the measurements and small states meet the large gains. (Held relative to
+    the angle, the estimate still differs from it by the model's mismatch, 6e-4 rad at 8 N on
+    rig_structures.toml; rounding that sum each sample would cost 1e-5 of abs(u) on a design
+    with larger gains.) With x_p = x_I = r_prev = theta_prev = 0 the stored state is 0
     (``tsmdob_reset``'s memset).
 
     Returns
@@ -606,9 +609,9 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
    plant's modally truncated model, dlqr and dlqe) is fixed at export. It is stepped in
    deviation form, the same map: the state x = x_p - G theta_prev (the estimate relative to
    the last measured angle, C_theta G = 1) and z = K_x x_p + K_I x_I - (N_u + K_x N_x) r_prev
-   in place of x_I, so u = C_R (r - r_prev) - z - K_x M (y - C x_p) with C_R = N_u + K_x N_x:
-   in float no term of hundreds of volts cancels to the few of u
-   (tsmdob.codegen.c.lqg_deviation_form).
+   in place of x_I, so u = C_R (r - r_prev) - z - K_x M (y - C x_p) with C_R = N_u + K_x N_x,
+   and the prediction is stepped in delta form, x_p+ - x_p from small terms: in float no
+   term of hundreds of volts cancels to the few of u (tsmdob.codegen.c.lqg_deviation_form).
    Sample time T_s = {Ts!r} s; voltage limit +/-{ctrl.v_max_V!r} V; anti-windup
    {'on' if ctrl.anti_windup else 'off'}.
 
@@ -621,7 +624,7 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
 """ + _encoder_header_api(real, Ts, ctrl.encoder_resolution_rad,
                           f"    tsmdob_real x[{n}], z, theta_prev, r_prev, d_hat;\n", speed=False)
     f = lqg_deviation_form(d)
-    consts = (_array("A", d.A, real) + _array("B", d.B[:, 0], real) + _array("C", d.C, real)
+    consts = (_array("A_MINUS_I", d.A - np.eye(n), real) + _array("B", d.B[:, 0], real) + _array("C", d.C, real)
               + _array("M", d.M, real) + _array("K_X", d.K_x, real) + _array("G", f["G"], real)
               + _array("AG", f["AG"], real) + _array("KM", f["KM"], real)
               + f"static const tsmdob_real CG_F = {_lit(f['CG_F'], real)};\n"
@@ -629,11 +632,11 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
               + (f"static const tsmdob_real K_I = {_lit(d.K_I, real)};\n" if aw else "")
               + f"static const tsmdob_real K_I_TS = {_lit(d.K_I * Ts, real)};\n")
     zero = "(tsmdob_real)0"
-    body = f"""    tsmdob_real dl[{n}], h[{n}], nx, acc, inn_f, inn_t, dr, e, u_lin, u;
+    body = f"""    tsmdob_real dl[{n}], corr[{n}], h[{n}], inc, acc, d_theta, inn_f, inn_t, dr, e, u_lin, u;
     int i, j;
     /* the prior relative to this sample's angle, dl = x_p - G theta (s->x = x_p - G theta_prev) */
-    acc = motor_angle_rad - s->theta_prev;
-    for (i = 0; i < {n}; ++i) dl[i] = s->x[i] - G[i] * acc;
+    d_theta = motor_angle_rad - s->theta_prev;
+    for (i = 0; i < {n}; ++i) dl[i] = s->x[i] - G[i] * d_theta;
     /* the innovation y - C x_p (C_theta G = 1: the angle's is -C_theta dl) */
     inn_f = force_N - CG_F * motor_angle_rad;
     inn_t = {zero};
@@ -641,8 +644,11 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
         inn_f -= C[j] * dl[j];
         inn_t -= C[{n} + j] * dl[j];
     }}
-    /* the current estimate relative to the angle, h = x_hat - G theta */
-    for (i = 0; i < {n}; ++i) h[i] = dl[i] + (M[i * 2] * inn_f + M[i * 2 + 1] * inn_t);
+    /* the current estimate relative to the angle, h = x_hat - G theta = dl + M (y - C x_p) */
+    for (i = 0; i < {n}; ++i) {{
+        corr[i] = M[i * 2] * inn_f + M[i * 2 + 1] * inn_t;
+        h[i] = dl[i] + corr[i];
+    }}
     /* u = N_u r - K_x (x_hat - N_x r) - K_I x_I = C_R (r - r_prev) - z - K_x M (y - C x_p) */
     dr = reference - s->r_prev;
     u_lin = (C_R * dr - s->z) - (KM[0] * inn_f + KM[1] * inn_t);
@@ -651,14 +657,16 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
     if lim:
         vmax = _lit(ctrl.v_max_V, real)
         body += f"    if (u > {vmax}) u = {vmax};\n    if (u < -{vmax}) u = -{vmax};\n"
-    body += f"""    /* the prediction x_p+ = A x_hat + B u, held relative to this angle (x_p+ - G theta), and
-       z's step: K_x (x_p+ - x_p) + K_I T_s e - C_R (r - r_prev) */
+    body += f"""    /* the prediction x_p+ = A x_hat + B u in delta form, from small terms only:
+       inc = x_p+ - x_p = (A - I) h + (A - I) G theta + B u + M (y - C x_p), then
+       s->x += inc - G (theta - theta_prev); and z's step K_x inc + K_I T_s e - C_R (r - r_prev) */
     acc = {zero};
     for (i = 0; i < {n}; ++i) {{
-        nx = AG[i] * motor_angle_rad + B[i] * u;
-        for (j = 0; j < {n}; ++j) nx += A[i * {n} + j] * h[j];
-        acc += K_X[i] * (nx - dl[i]);
-        s->x[i] = nx;
+        inc = AG[i] * motor_angle_rad + B[i] * u;
+        for (j = 0; j < {n}; ++j) inc += A_MINUS_I[i * {n} + j] * h[j];
+        inc += corr[i];
+        acc += K_X[i] * inc;
+        s->x[i] += inc - G[i] * d_theta;
     }}
     e = reference - force_N;
 """
