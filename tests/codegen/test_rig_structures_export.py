@@ -147,8 +147,8 @@ def test_the_compiled_c_matches_the_sampled_loop_sample_by_sample(runs, name, tm
           f"{double / scale:.2g}, float {unsplit / scale:.2g}, float on float inputs (its own arithmetic) "
           f"{own / scale:.2g}, the inputs' rounding alone {rounding / scale:.2g}")
     # issue 23's 1e-5 in float, on the C's own arithmetic: lqg in its deviation form (the estimate relative to
-    # the measured angle, z in place of x_I, the prediction in delta form), cascade_pi_dob with Q P_n^-1 on the force's difference and the
-    # DOB's blocks as compensated sums (tsmdob.codegen.c)
+    # the measured angle, z in place of x_I, the prediction in delta form), cascade_pi_dob with Q P_n^-1 on the
+    # force's difference and the DOB's blocks as compensated sums (tsmdob.codegen.c)
     assert 0 < own <= OWN[name] * scale
     assert 0 < unsplit <= UNSPLIT[name] * scale
     # what the float C adds to its own is the inputs' rounding, which moves Python in double as much
