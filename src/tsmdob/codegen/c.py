@@ -15,6 +15,14 @@ raw measurements, ``tsmdob_step(&st, reference_N, force_N, motor_angle_rad)``, t
 being the encoder's count times ``TSMDOB_ENCODER_RAD_PER_COUNT`` (the header defines
 ``TSMDOB_ENCODER``). The force-only controllers' API, ``tsmdob_step(&st, reference_N,
 measured_force_N)``, is unchanged.
+
+For float, ``lqg`` and ``cascade_pi_dob`` are written in deviation forms, the same maps as
+their Python steps (the double C matches them to ~1e-13): ``lqg`` relative to the measured
+angle with the integrator folded into a small state (:func:`lqg_deviation_form`), the
+cascade DOB's Q P_n^-1 on the force's difference (:func:`deviation_form`) with both DOB
+blocks updated as compensated sums. In the design's own coordinates float lost ~4e-5 of the
+largest command to cancellation and to the DOB's integrating loop (README, "The rig
+structures in C").
 """
 
 from __future__ import annotations
