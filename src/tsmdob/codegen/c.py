@@ -15,6 +15,14 @@ raw measurements, ``tsmdob_step(&st, reference_N, force_N, motor_angle_rad)``, t
 being the encoder's count times ``TSMDOB_ENCODER_RAD_PER_COUNT`` (the header defines
 ``TSMDOB_ENCODER``). The force-only controllers' API, ``tsmdob_step(&st, reference_N,
 measured_force_N)``, is unchanged.
+
+For float, ``lqg`` and ``cascade_pi_dob`` are written in deviation forms, the same maps as
+their Python steps (the double C matches them to ~1e-13): ``lqg`` relative to the measured
+angle with the integrator folded into a small state (:func:`lqg_deviation_form`), the
+cascade DOB's Q P_n^-1 on the force's difference (:func:`deviation_form`) with both DOB
+blocks updated as compensated sums. In the design's own coordinates float lost ~4e-5 of the
+largest command to cancellation and to the DOB's integrating loop (README, "The rig
+structures in C").
 """
 
 from __future__ import annotations
@@ -74,6 +82,43 @@ def _block_code(tag: str, blk, inp: str, real: str, delta: bool = False) -> tupl
            f"    }}\n"
            f"    for (i = 0; i < {n}; ++i) s->{tag.lower()}[i] = nx[i];\n") if n else ""
     return consts, out, upd
+
+
+def _compensated_update(tag: str, n: int, inp: str) -> str:
+    """The update of a delta-form block (``{tag}_A`` holds A - I) as a compensated (Kahan)
+    sum: the step d = (A - I) x + B w is added to x with ``s->{tag}_c`` carrying what the
+    addition rounded away, so a state that integrates (the DOB's loop has a pole at z = 1)
+    keeps the digits of its small steps instead of float's last bit of its size every sample.
+    Exact arithmetic: x+ = x + d, the same map."""
+    t = tag.lower()
+    return (f"    for (i = 0; i < {n}; ++i) {{\n"
+            f"        acc = {tag}_B[i] * ({inp});\n"
+            f"        for (j = 0; j < {n}; ++j) acc += {tag}_A[i * {n} + j] * s->{t}[j];\n"
+            f"        nx[i] = acc - s->{t}_c[i];\n"
+            f"    }}\n"
+            f"    for (i = 0; i < {n}; ++i) {{\n"
+            f"        acc = s->{t}[i] + nx[i];\n"
+            f"        s->{t}_c[i] = (acc - s->{t}[i]) - nx[i];\n"
+            f"        s->{t}[i] = acc;\n"
+            f"    }}\n")
+
+
+def deviation_form(block) -> tuple | None:
+    """The block (A, B, C, D) on the input's difference: with P = (I - A)^-1 B (the steady
+    state per unit input) the state s = x - P w_prev, relative to the steady state of the
+    last input, steps s+ = A s + A (A - I)^-1 B (w - w_prev) and the output is
+    C s + D (w - w_prev) + g w_prev, g = C P + D the block's DC gain: the same map, returned
+    as (A, A (A - I)^-1 B, C, D, g). For the cascade DOB's Q P_n^-1, which has a zero at
+    z = 1 (g = 0 in exact arithmetic, 1.2e-12 of its terms after the discretisation), this
+    keeps the zero in float, where the rounded C and D would give it a DC gain that the DOB's
+    loop and the inner PI integrate twice; and the input difference of two close forces is
+    exact. None where A has a pole near z = 1."""
+    A, B, C, D = (np.atleast_2d(np.asarray(x, float)) for x in block)
+    n = A.shape[0]
+    if n == 0 or np.linalg.cond(np.eye(n) - A) > 1e8:
+        return None
+    P = np.linalg.solve(np.eye(n) - A, B)
+    return A, A @ np.linalg.solve(A - np.eye(n), B), C, D, float((C @ P + D)[0, 0])
 
 
 #: what the generated header calls each exportable controller
@@ -240,7 +285,8 @@ size_t tsmdob_state_size(void);
         decl += ["    tsmdob_real y = measurement;", "    tsmdob_real F1_out, F2_out, a, c2x, fed;"]
     if limited:
         decl.append("    tsmdob_real u_lin;")
-        decl.append("    int saturated;" if not aw else "    int saturated, hold;")
+        if aw or dob:  # read by the conditional integration, or by the DOB's fed voltage without it
+            decl.append("    int saturated;" if not aw else "    int saturated, hold;")
     body = "\n".join(decl) + "\n    (void)acc; (void)j;\n"
     body += parts["C"][0] + "    C_out += C_D * e;\n"
     if "R" in ctrl.blocks:  # the static reference feedforward
@@ -256,7 +302,7 @@ size_t tsmdob_state_size(void);
     if limited:
         vmax = _lit(ctrl.v_max_V, real)
         body += (f"    u = u_lin;\n    if (u > {vmax}) u = {vmax};\n    if (u < -{vmax}) u = -{vmax};\n"
-                 "    saturated = (u != u_lin);\n")
+                 + ("    saturated = (u != u_lin);\n" if aw or dob else ""))
     if dob:
         # the Q filter is fed the applied voltage with anti-windup, the unsaturated one without
         fed = "u" if aw or not limited else "(saturated ? u_lin : u)"
@@ -314,10 +360,18 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
     cas, est = ctrl.cascade, ctrl.estimator
     Ts = cas.sample_time_s
     dob = cas.F1 is not None
-    blocks = {"CO": cas.outer, "CI": cas.inner, **({"F1": cas.F1, "F2": cas.F2} if dob else {})}
+    # Q P_n^-1 on the force's difference, its state relative to the last force's steady state
+    dev = deviation_form(cas.F1) if dob else None
+    f1 = cas.F1 if dev is None else dev[:4]
+    blocks = {"CO": cas.outer, "CI": cas.inner, **({"F1": f1, "F2": cas.F2} if dob else {})}
     sizes = {k: b[0].shape[0] for k, b in blocks.items()}
     nmax = max(1, *sizes.values())
-    members = "".join(f"    tsmdob_real {k.lower()}[{n}];\n" for k, n in sizes.items() if n)
+    # the DOB's states with their compensations (the Kahan sums of _compensated_update)
+    members = "".join(f"    tsmdob_real {k.lower()}[{n}];\n" + (f"    tsmdob_real {k.lower()}_c[{n}];\n"
+                                                                  if k in ("F1", "F2") else "")
+                      for k, n in sizes.items() if n)
+    if dev is not None:
+        members += "    tsmdob_real f_prev;\n"
     a = est.pole
     lim = math.isfinite(cas.v_max_V)
     aw = cas.anti_windup and lim
@@ -325,6 +379,13 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
                 "P_n the inner closed loop's nominal model;") if dob else ""
     d_hat_text = ("the DOB's disturbance estimate of the last step (rad/s of speed\n   command)" if dob
                   else "0 (no disturbance observer)")
+    dob_float = ("\n   The DOB's blocks are in real modal form, stepped in delta form as compensated (Kahan)\n"
+                 "   sums (s->f1_c, s->f2_c)" + (",\n   Q P_n^-1 on the force's difference, its state relative to "
+                                               "the last force's steady\n   state (s->f_prev)" if dev is not None
+                                               else "") +
+                 ": the same map, in which float keeps the small steps\n   of the DOB's integrating loop "
+                 "and the zero of Q P_n^-1 at z = 1. Do not build it with\n   -ffast-math or "
+                 "-fassociative-math, which remove the compensation.") if dob else ""
     header = f"""/* {HEADER}: generated by tsmdob; do not edit.
 
    Sampled-data {KIND_DESCRIPTIONS.get(cas.kind, cas.kind)} force controller for a
@@ -332,7 +393,7 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
    backward difference of the encoder's angle, low-pass time constant
    {est.filter_time_constant_s!r} s) and the cascade (outer loop on the force error to a
    speed command, with the reference-rate feedforward;{dob_text} inner PI on the speed
-   error to the voltage), as tsmdob's sampled-data loop runs them.
+   error to the voltage), as tsmdob's sampled-data loop runs them.{dob_float}
    Sample time T_s = {Ts!r} s; voltage limit +/-{cas.v_max_V!r} V; anti-windup
    {'on' if cas.anti_windup else 'off'}.
 
@@ -352,18 +413,25 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
               f"static const tsmdob_real EST_B = {_lit(1.0 - a, real)};\n"
               f"static const tsmdob_real K_FF = {_lit(cas.feedforward, real)};\n")
     parts = {}
-    for tag, inp in (("CO", "e_f"), ("CI", "e_w"), ("F1", "force_N"), ("F2", "w_ref")):
-        if tag in blocks:  # the DOB's blocks, with poles near z = 1, in the delta form
-            c, o, u = _block_code(tag, blocks[tag], inp, real, delta=tag in ("F1", "F2"))
+    f1_in = "force_N" if dev is None else "d_f"
+    for tag, inp in (("CO", "e_f"), ("CI", "e_w"), ("F1", f1_in), ("F2", "w_ref")):
+        if tag in blocks:  # the DOB's blocks, with poles near z = 1, in the delta form, compensated
+            delta = tag in ("F1", "F2")
+            c, o, u = _block_code(tag, blocks[tag], inp, real, delta=delta)
             consts += c
-            parts[tag] = (o, u)
+            parts[tag] = (o, _compensated_update(tag, sizes[tag], inp) if delta and sizes[tag] else u)
+    g = dev[4] if dev is not None else 0.0
+    if g:  # the DC gain the discretisation left to Q P_n^-1 (0 in exact arithmetic)
+        consts += f"static const tsmdob_real F1_G = {_lit(g, real)};\n"
     decl = ["    tsmdob_real e_f = reference - force_N;", f"    tsmdob_real nx[{nmax}];", "    tsmdob_real acc;",
             "    tsmdob_real raw, w_ff, w_ref, e_w, CO_out, CI_out, u;", "    int i, j;"]
     if dob:
-        decl.append("    tsmdob_real F1_out, F2_out, a, c2x;")
+        decl.append("    tsmdob_real F1_out, F2_out, a, c2x;" if dev is None else
+                    "    tsmdob_real F1_out, F2_out, a, c2x, d_f = force_N - s->f_prev;")
     if lim:
         decl.append("    tsmdob_real u_lin;")
-        decl.append("    int saturated;" if not aw else "    int saturated, push;")
+        if aw:  # what the conditional integration reads
+            decl.append("    int saturated, push;")
     body = "\n".join(decl) + "\n    (void)acc; (void)j;\n"
     body += ("    /* the speed estimator: filtered backward difference (0 on the first sample) */\n"
              "    raw = s->started ? (motor_angle_rad - s->theta_prev) / TS : (tsmdob_real)0;\n"
@@ -374,7 +442,9 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
     body += parts["CO"][0] + "    CO_out += CO_D * e_f;\n    w_ref = CO_out + w_ff;\n"
     if dob:  # omega_ref = omega_c - d_hat(omega_ref), solved for omega_ref
         body += ("    /* the DOB: Q P_n^-1 on the force, Q on the speed command */\n" + parts["F1"][0] + parts["F2"][0]
-                 + "    a = F1_out + F1_D * force_N;\n    c2x = F2_out;\n"
+                 + ("    a = F1_out + F1_D * force_N;\n" if dev is None else
+                    "    a = F1_out + F1_D * d_f" + (" + F1_G * s->f_prev" if g else "") + ";\n")
+                 + "    c2x = F2_out;\n"
                  "    w_ref = (w_ref - a + c2x) / ((tsmdob_real)1 - F2_D);\n"
                  "    s->d_hat = a - c2x - F2_D * w_ref;\n")
     body += "    /* the inner loop */\n    e_w = w_ref - s->w_hat;\n"
@@ -382,7 +452,7 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
     if lim:
         vmax = _lit(cas.v_max_V, real)
         body += (f"    u_lin = CI_out;\n    u = u_lin;\n    if (u > {vmax}) u = {vmax};\n"
-                 f"    if (u < -{vmax}) u = -{vmax};\n    saturated = (u != u_lin);\n")
+                 f"    if (u < -{vmax}) u = -{vmax};\n" + ("    saturated = (u != u_lin);\n" if aw else ""))
     else:
         body += "    u = CI_out;\n"
 
@@ -397,6 +467,8 @@ def render_cascade_c(ctrl: EncoderCascade, *, real: str = "double", example_shaf
         body += parts["CI"][1] + parts["CO"][1]
     if dob:
         body += parts["F1"][1] + parts["F2"][1]
+    if dev is not None:
+        body += "    s->f_prev = force_N;\n"
     body += "    s->r_prev = reference;\n    s->started = 1;\n"
     body += "    return u;\n" if dob else "    s->d_hat = (tsmdob_real)0;\n    return u;\n"
     source = _prelude(consts) + f"""
@@ -485,14 +557,49 @@ size_t tsmdob_state_size(void);
 """
 
 
+def lqg_deviation_form(design) -> dict:
+    """The constants of the LQG servo's C (:func:`render_lqg_c`), which steps it in deviation
+    form, each state relative to what the measurements pin down, in the same map as
+    :meth:`~tsmdob.control.lqg.LQGSampled.step`.
+
+    In the design's own coordinates u = N_u r - K_x (x_hat - N_x r) - K_I x_I is a few volts
+    made of terms of hundreds (K_x's angle entry is 1.6e5 V/rad on 0.005 rad, K_I x_I 120 V,
+    N_u + K_x N_x 110 V/N on 5 N on rig_structures.toml), which float cannot hold: its
+    rounding costs ~1e-5 of the largest abs(u) on each of them. So the C keeps
+    ``x = x_p - G theta_prev`` (G = C_theta^T / (C_theta C_theta^T), so C_theta G = 1: the
+    estimate relative to the last measured angle, a few counts) and, in place of x_I,
+    ``z = K_x x_p + K_I x_I - C_R r_prev`` with C_R = N_u + K_x N_x (about -u). Then
+    u = C_R (r - r_prev) - z - K_x M (y - C x_p), and the prediction is stepped in delta form
+    from small terms only, x_p+ - x_p = (A - I) (x_hat - G theta) + (A - I) G theta + B u
+    + M (y - C x_p), which is also z's step with K_x, + K_I T_s e - C_R (r - r_prev): only
+    differences of the measurements and small states meet the large gains. (Held relative to
+    the angle, the estimate still differs from it by the model's mismatch, 6e-4 rad at 8 N on
+    rig_structures.toml; rounding that sum each sample would cost 1e-5 of abs(u) on a design
+    with larger gains.) With x_p = x_I = r_prev = theta_prev = 0 the stored state is 0
+    (``tsmdob_reset``'s memset).
+
+    Returns
+    -------
+    dict
+        ``G``, ``AG`` = (A - I) G, ``KM`` = K_x M, ``CG_F`` = C_F G and ``C_R``.
+    """
+    A, C = np.asarray(design.A, float), np.asarray(design.C, float)
+    c_theta = C[1]
+    G = c_theta / float(c_theta @ c_theta)
+    return {"G": G, "AG": (A - np.eye(A.shape[0])) @ G, "KM": np.asarray(design.K_x, float) @ design.M,
+            "CG_F": float(C[0] @ G), "C_R": float(design.N_u + design.K_x @ design.N_x)}
+
+
 def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5.0,
                  steps: int = 50) -> dict[str, str]:
     """The C99 files of the LQG servo (:class:`~tsmdob.control.lqg.LQGSampled`): the
     current estimator on the force and the encoder's angle, the state feedback with the
     reference input, the integrator with its anti-windup, and the prediction, in one
-    ``tsmdob_step(s, reference, force_N, motor_angle_rad)``: the same arithmetic in the same
-    order as :meth:`LQGSampled.step`, the design's matrices fixed at export. The example main
-    runs against the design model itself (its ZOH matrices), its angle read by the encoder."""
+    ``tsmdob_step(s, reference, force_N, motor_angle_rad)``: the same map as
+    :meth:`LQGSampled.step`, stepped in the deviation form of :func:`lqg_deviation_form` (which
+    float needs: the design's own coordinates cancel hundreds of volts to a few), the design's
+    matrices fixed at export. The example main runs against the design model itself (its ZOH
+    matrices), its angle read by the encoder."""
     if real not in ("double", "float"):
         raise ValueError(f"real must be 'double' or 'float', got {real!r}")
     d = ctrl.design
@@ -507,7 +614,12 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
    x_hat = x_p + M (y - C x_p) on y = (force, angle), u = N_u r - K_x (x_hat - N_x r) - K_I x_I,
    the integral x_I of the force error (held while the voltage saturates and the error pushes
    further), and the prediction x_p = A x_hat + B u. The design ({n} states of the nominal
-   plant's modally truncated model, dlqr and dlqe) is fixed at export.
+   plant's modally truncated model, dlqr and dlqe) is fixed at export. It is stepped in
+   deviation form, the same map: the state x = x_p - G theta_prev (the estimate relative to
+   the last measured angle, C_theta G = 1) and z = K_x x_p + K_I x_I - (N_u + K_x N_x) r_prev
+   in place of x_I, so u = C_R (r - r_prev) - z - K_x M (y - C x_p) with C_R = N_u + K_x N_x,
+   and the prediction is stepped in delta form, x_p+ - x_p from small terms: in float no
+   term of hundreds of volts cancels to the few of u (tsmdob.codegen.c.lqg_deviation_form).
    Sample time T_s = {Ts!r} s; voltage limit +/-{ctrl.v_max_V!r} V; anti-windup
    {'on' if ctrl.anti_windup else 'off'}.
 
@@ -518,44 +630,61 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
    disturbance observer). No dynamic memory; C99.
 */
 """ + _encoder_header_api(real, Ts, ctrl.encoder_resolution_rad,
-                          f"    tsmdob_real x[{n}], x_i, d_hat;\n", speed=False)
-    consts = (_array("A", d.A, real) + _array("B", d.B[:, 0], real) + _array("C", d.C, real)
-              + _array("M", d.M, real) + _array("K_X", d.K_x, real) + _array("N_X", d.N_x, real)
-              + f"static const tsmdob_real K_I = {_lit(d.K_I, real)};\n"
-              f"static const tsmdob_real N_U = {_lit(d.N_u, real)};\n"
-              f"static const tsmdob_real TS = {_lit(Ts, real)};\n")
+                          f"    tsmdob_real x[{n}], z, theta_prev, r_prev, d_hat;\n", speed=False)
+    f = lqg_deviation_form(d)
+    consts = (_array("A_MINUS_I", d.A - np.eye(n), real) + _array("B", d.B[:, 0], real) + _array("C", d.C, real)
+              + _array("M", d.M, real) + _array("K_X", d.K_x, real) + _array("G", f["G"], real)
+              + _array("AG", f["AG"], real) + _array("KM", f["KM"], real)
+              + f"static const tsmdob_real CG_F = {_lit(f['CG_F'], real)};\n"
+              f"static const tsmdob_real C_R = {_lit(f['C_R'], real)};\n"
+              + (f"static const tsmdob_real K_I = {_lit(d.K_I, real)};\n" if aw else "")
+              + f"static const tsmdob_real K_I_TS = {_lit(d.K_I * Ts, real)};\n")
     zero = "(tsmdob_real)0"
-    body = f"""    tsmdob_real y[2], inn[2], x_hat[{n}], acc, e, u_lin, u;
+    body = f"""    tsmdob_real dl[{n}], corr[{n}], h[{n}], inc, acc, d_theta, inn_f, inn_t, dr, e, u_lin, u;
     int i, j;
-    y[0] = force_N;
-    y[1] = motor_angle_rad;
-    /* the current estimator: x_hat = x_p + M (y - C x_p) */
-    for (i = 0; i < 2; ++i) {{
-        acc = {zero};
-        for (j = 0; j < {n}; ++j) acc += C[i * {n} + j] * s->x[j];
-        inn[i] = y[i] - acc;
+    /* the prior relative to this sample's angle, dl = x_p - G theta (s->x = x_p - G theta_prev) */
+    d_theta = motor_angle_rad - s->theta_prev;
+    for (i = 0; i < {n}; ++i) dl[i] = s->x[i] - G[i] * d_theta;
+    /* the innovation y - C x_p (C_theta G = 1: the angle's is -C_theta dl) */
+    inn_f = force_N - CG_F * motor_angle_rad;
+    inn_t = {zero};
+    for (j = 0; j < {n}; ++j) {{
+        inn_f -= C[j] * dl[j];
+        inn_t -= C[{n} + j] * dl[j];
     }}
-    for (i = 0; i < {n}; ++i) x_hat[i] = s->x[i] + (M[i * 2] * inn[0] + M[i * 2 + 1] * inn[1]);
-    /* the state feedback with the reference input, and the integral action */
-    acc = {zero};
-    for (i = 0; i < {n}; ++i) acc += K_X[i] * (x_hat[i] - N_X[i] * reference);
-    u_lin = N_U * reference - acc - K_I * s->x_i;
+    /* the current estimate relative to the angle, h = x_hat - G theta = dl + M (y - C x_p) */
+    for (i = 0; i < {n}; ++i) {{
+        corr[i] = M[i * 2] * inn_f + M[i * 2 + 1] * inn_t;
+        h[i] = dl[i] + corr[i];
+    }}
+    /* u = N_u r - K_x (x_hat - N_x r) - K_I x_I = C_R (r - r_prev) - z - K_x M (y - C x_p) */
+    dr = reference - s->r_prev;
+    u_lin = (C_R * dr - s->z) - (KM[0] * inn_f + KM[1] * inn_t);
     u = u_lin;
 """
     if lim:
         vmax = _lit(ctrl.v_max_V, real)
         body += f"    if (u > {vmax}) u = {vmax};\n    if (u < -{vmax}) u = -{vmax};\n"
-    body += "    e = reference - force_N;\n"
-    if aw:  # hold x_I where the voltage saturates and its next step (-K_I T_s e in u) pushes further
-        body += "    if (!(u != u_lin && SIGN(-K_I * e) == SIGN(u_lin - u))) s->x_i += TS * e;\n"
-    else:
-        body += "    s->x_i += TS * e;\n"
-    body += f"""    /* the prediction x_p = A x_hat + B u */
+    body += f"""    /* the prediction x_p+ = A x_hat + B u in delta form, from small terms only:
+       inc = x_p+ - x_p = (A - I) h + (A - I) G theta + B u + M (y - C x_p), then
+       s->x += inc - G (theta - theta_prev); and z's step K_x inc + K_I T_s e - C_R (r - r_prev) */
+    acc = {zero};
     for (i = 0; i < {n}; ++i) {{
-        acc = {zero};
-        for (j = 0; j < {n}; ++j) acc += A[i * {n} + j] * x_hat[j];
-        s->x[i] = acc + B[i] * u;
+        inc = AG[i] * motor_angle_rad + B[i] * u;
+        for (j = 0; j < {n}; ++j) inc += A_MINUS_I[i * {n} + j] * h[j];
+        inc += corr[i];
+        acc += K_X[i] * inc;
+        s->x[i] += inc - G[i] * d_theta;
     }}
+    e = reference - force_N;
+"""
+    if aw:  # hold x_I where the voltage saturates and its next step (-K_I T_s e in u) pushes further
+        body += "    if (!(u != u_lin && SIGN(-K_I * e) == SIGN(u_lin - u))) acc += K_I_TS * e;\n"
+    else:
+        body += "    acc += K_I_TS * e;\n"
+    body += f"""    s->z += acc - C_R * dr;
+    s->theta_prev = motor_angle_rad;
+    s->r_prev = reference;
     s->d_hat = {zero};
     return u;
 """
