@@ -9,11 +9,13 @@ from pathlib import Path
 from ..control.controllers import PI
 from ..kernels import engine_cache_is_warm
 from ..outputs import staged
+from ..params.toml_io import read_toml
 from ..sim.metrics import nominal_response, run_metrics
 from ..sim.result import SimulationError
 from ..sim.sampled import simulate_sampled
 from ..sim.simulate import simulate
-from .config import load_scenario
+from .config import scenario_from_dict
+from .joints import is_joint_file, joint_control_scenario_from_dict, run_joint_control_scenario
 from .model import Scenario, paper_scenario
 from .report import format_metrics
 
@@ -127,6 +129,11 @@ def reproduce(out_dir="tsmdob-reproduce", *, overwrite: bool = False, echo=print
 
 
 def simulate_config(path, out_dir, *, overwrite: bool = False, echo=print) -> dict:
-    """Load the scenario file ``path`` (:func:`load_scenario`), run it into ``out_dir`` and return its metrics."""
-    s = load_scenario(path)  # fails before any simulation on a bad file
+    """Load the scenario file ``path`` (:func:`load_scenario`), run it into ``out_dir`` and return its metrics.
+    A file with a ``[joints]`` table is a joint-control scenario (:mod:`tsmdob.scenario.joints`)."""
+    data = read_toml(path)
+    if is_joint_file(data):
+        js = joint_control_scenario_from_dict(data, source=str(path))  # fails before any simulation
+        return run_joint_control_scenario(js, out_dir, overwrite=overwrite, echo=echo)
+    s = scenario_from_dict(data, source=str(path))  # fails before any simulation on a bad file
     return run_scenario(s, out_dir, overwrite=overwrite, echo=echo)

@@ -1,0 +1,300 @@
+"""Joint-angle position control of a tendon-driven joint chain (issue 27, second part).
+
+Three sampled-data controllers of the ``joint_dynamic`` plant (:mod:`tsmdob.plant.joints`:
+each motor driven by a voltage), each one class, all built from the chain's description
+(:class:`tsmdob.params.joints.JointChainParams`) and the routing's coupling matrix
+C (q = C theta_m in the stiff-tendon limit, :func:`tsmdob.routing.coupling_matrix`), never
+from typed-in numbers:
+
+* :class:`JointEncoderPID` (``"joint_pid"``): a PID per joint on the quantised joint
+  encoder, decoupled statically through the routing;
+* :class:`MotorPID` (``"motor_pid"``): a PID per motor on the motor encoder, the joint
+  reference mapped to motor angles by C^-1; uncompensated;
+* :class:`HysteresisCompensatedMotorPID` (``"motor_pid_hysteresis"``): the same motor loop
+  with an inverse-hysteresis feedforward on the motor reference (below).
+
+**The common loop.** Every motor is the electrics (1) and shaft (2) of eq. (1)-(2); with
+the inductance left out, v = (R_a / k_t) tau_m + k_e omega_m, k_t = eta n_g K_t and
+k_e = K_e n_g, and the shaft is J_m theta'' = tau_m - B_m theta' - (tendon load). The loops
+compute a desired acceleration a per axis,
+
+    a = r'' + alpha r' + K_p e + K_i int e + K_d e',   alpha = B_m / J_m + k_t k_e / (R_a J_m),
+
+(e the error, r'' and alpha r' the model feedforward; alpha is the shaft's damping with the
+back-EMF's), and command v = (R_a / k_t) J_m a. On the free motor (no tendon load) the
+shaft is theta'' + alpha theta' = a, so the error obeys
+e''' + (alpha + K_d) e'' + K_p e' + K_i e = 0; placing s^3 + (alpha + K_d) s^2 + K_p s + K_i
+at (s + w_c)^3 gives K_d = 3 w_c - alpha, K_p = 3 w_c^2, K_i = w_c^3 (``bandwidth_rad_s`` =
+w_c). e' is the reference's rate minus the filtered backward difference of the measurement
+(first-order low-pass, ``derivative_filter_s``).
+
+**Static decoupling (joint loop).** The joint PID gives a desired joint acceleration
+a_q per joint; the joint torques that produce it on the motors' inertia reflected through
+the routing are tau_q = M_q a_q with M_q = C^-T J_m C^-1 (kinetic energy
+theta'^T J_m theta' / 2 with theta' = C^-1 q'), and the motor torques are the transpose
+map tau_m = C^T tau_q (virtual work: tau_m^T theta' = tau_q^T q'). Together
+tau_m = J_m C^-1 a_q: each joint's loop sees its own decoupled double integrator.
+
+**Inverse hysteresis (the pull-pull TSM's direction-dependent stretch).** In steady
+sliding the lumped tendon-sheath of :mod:`tsmdob.plant.joints` holds T_d = E T_p with
+E = exp(-phi z), z = +/-mu_c (the capstan ratio exp(-+lambda), lambda = mu_c phi, A13), and
+T_0 + k delta = T_p (1 + E) / 2, i.e. T_0 + k_j delta_j = g_j T_d,j with g = (1 + E) / (2 E).
+The joint torques are R_q^T T_d = tau and, for a consistent routing (pull-pull pairs), the
+stretches are delta = R_m d_theta: the motor angles must lead the stiff-tendon map C^-1 q
+by d_theta. So, linear in d_theta (exact for the lumped tendons in steady sliding, while
+every tendon is taut),
+
+    (R_q^T G^-1 K R_m) d_theta = tau - R_q^T G^-1 T_0,   G = diag(g_j), K = diag(k_j),
+
+with tau = J q_r'' + B q_r' (the joints' own inertia and damping on the reference,
+``load_compensation``; 0 without) and each tendon's sliding direction from the sign of
+its distal take-up rate (R_q q_r')_j, smoothed: z_j = mu_c,j tanh((R_q q_r')_j /
+(w_s max_k abs(R_q[j, k]))), ``smoothing_rad_s`` = w_s. The compensation's width is thus
+the model's: at tau = 0 the motor's jump between the two directions is 2 d_theta with
+k delta = g(e^-lambda) T_d - T_0 and, for a symmetric pair (T_d equal in both tendons),
+T_d = 2 T_0 / (g(e^-lambda) + g(e^lambda)) = 2 T_0 / (1 + cosh lambda), i.e.
+delta = (T_0 / k) sinh lambda / (1 + cosh lambda) = (T_0 / k) tanh(lambda / 2) per tendon
+(:func:`backlash_half_width_m`; Appendix A's distributed tendon gives (A15)'s
+xi_B = (T_0 l / (E A)) (e^lambda - lambda - 1) / lambda for the same slip, 9 % more on
+Table 2's tendon). The reference for the motor loop is
+theta_r = C^-1 q_r + d_theta, its rate C^-1 q_r' + d_theta' (d_theta' by the chain rule
+through q_r' and q_r'').
+
+Each controller's :meth:`~MotorPID.step` takes the sample's time, the joint reference and
+its first two derivatives, the joint encoder's and the motor encoder's readings, and
+returns the motor voltages (clipped at +/- ``v_max_V``); :meth:`~MotorPID.reset` clears
+its states. The sampled loop that runs them against the plant is
+:func:`tsmdob.sim.joint_control.simulate_joint_control`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..params import validate as v
+from ..params.joints import JointChainParams
+from ..plant.joints import JointDynamicPlant
+from ..routing import coupling_matrix
+from .registry import check_options
+
+__all__ = ["JointLoopBase", "JointEncoderPID", "MotorPID", "HysteresisCompensatedMotorPID", "JOINT_CONTROLLERS",
+           "joint_controller", "pid_gains", "hysteresis_offset", "backlash_half_width_m"]
+
+
+def pid_gains(bandwidth_rad_s: float, alpha_per_s: float) -> tuple[float, float, float]:
+    """(K_p [1/s^2], K_i [1/s^3], K_d [1/s]) placing s^3 + (alpha + K_d) s^2 + K_p s + K_i at
+    (s + w_c)^3, w_c = ``bandwidth_rad_s`` (module docstring); K_d may not be negative."""
+    w = v.positive("bandwidth_rad_s", bandwidth_rad_s)
+    kd = 3.0 * w - alpha_per_s
+    if kd < 0.0:
+        raise ValueError(f"bandwidth_rad_s must be at least alpha / 3 = {alpha_per_s / 3:.6g} rad/s (the motor's "
+                         f"own damping), got {w!r}")
+    return 3.0 * w * w, w ** 3, kd
+
+
+def backlash_half_width_m(pretension_N, stiffness_N_per_m, lam):
+    """delta = (T_0 / k) tanh(lambda / 2), m: the stretch of one tendon of a symmetric pull-pull
+    pair in steady sliding with no joint load, the half-width of the motor's dead band per
+    tendon (module docstring; k = E A / l)."""
+    return np.asarray(pretension_N, float) / np.asarray(stiffness_N_per_m, float) * np.tanh(
+        np.asarray(lam, float) / 2.0)
+
+
+def hysteresis_offset(plant: JointDynamicPlant, q_rate, q_acc=None, *, smoothing_rad_s: float = 0.05,
+                      load_compensation: bool = True) -> np.ndarray:
+    """d_theta, rad per motor: the motor angles' lead over C^-1 q that the lumped tendons'
+    steady-sliding stretch needs at joint rate ``q_rate`` (and acceleration ``q_acc`` for the
+    joints' inertia; module docstring). ``plant`` gives the routing and the tendons."""
+    qd = np.asarray(q_rate, float)
+    qa = np.zeros_like(qd) if q_acc is None else np.asarray(q_acc, float)
+    ud = plant.R_q @ qd
+    scale = smoothing_rad_s * np.max(np.abs(plant.R_q), axis=1)
+    z = plant.mu_c * np.tanh(ud / scale)
+    E = np.exp(-plant.phi * z)
+    ginv = 2.0 * E / (1.0 + E)
+    A = plant.R_q.T @ (ginv[:, None] * plant.k[:, None] * plant.R_m)
+    tau = plant.J * qa + plant.B * qd if load_compensation else np.zeros_like(qd)
+    return np.linalg.solve(A, tau - plant.R_q.T @ (ginv * plant.T0))
+
+
+class JointLoopBase:
+    """What the three joint loops share: the motor model, the gains, the PID per axis on an
+    error in motor or joint coordinates, the voltage (module docstring).
+
+    Parameters
+    ----------
+    params : JointChainParams
+        The chain the loop is designed on (its motors, routing, tendons).
+    sample_time_s : float
+        T_s of the sampled loop, s.
+    bandwidth_rad_s : float
+        w_c, the triple closed-loop pole of each axis on the free motor.
+    derivative_filter_s : float
+        tau_d of the first-order low-pass on the measurement's backward difference, s (0: none).
+    feedforward : bool
+        Add the motor model's r'' + alpha r' (True) or not.
+    v_max_V : float
+        Voltage limit per motor (the integrator stops while the output is clipped).
+    """
+
+    name = ""
+    #: the options the constructor takes after ``params`` and ``sample_time_s``
+    options: tuple[str, ...] = ("bandwidth_rad_s", "derivative_filter_s", "feedforward", "v_max_V")
+
+    def __init__(self, params: JointChainParams, sample_time_s: float = 1e-3, *, bandwidth_rad_s: float = 150.0,
+                 derivative_filter_s: float = 1e-3, feedforward: bool = True, v_max_V: float = 24.0):
+        if not isinstance(params, JointChainParams):
+            raise ValueError(f"params must be a JointChainParams, got {type(params).__name__}")
+        self.params = params
+        self.plant = JointDynamicPlant(params)
+        n_j, n_m = len(params.chain.joints), len(params.chain.motors)
+        if n_j != n_m:
+            raise ValueError(f"the joint loops need as many motors as joints (C square), got {n_m} motors for "
+                             f"{n_j} joints")
+        self.sample_time_s = v.positive("sample_time_s", sample_time_s)
+        self.derivative_filter_s = v.nonnegative("derivative_filter_s", derivative_filter_s)
+        self.v_max_V = v.positive("v_max_V", v_max_V)
+        if not isinstance(feedforward, bool):
+            raise ValueError(f"feedforward must be true or false, got {feedforward!r}")
+        self.feedforward = feedforward
+        self.C = coupling_matrix(params)
+        self.C_inv = np.linalg.inv(self.C)
+        p = self.plant
+        self.alpha = p.B_m / p.J_m + p.k_torque * p.k_emf / (p.R * p.J_m)  # per motor, 1/s
+        if not np.allclose(self.alpha, self.alpha[0], rtol=1e-12):
+            raise ValueError("the joint loops need motors of one model (the same alpha = B/J + k_t k_e/(R J))")
+        self.bandwidth_rad_s = float(bandwidth_rad_s)
+        self.kp, self.ki, self.kd = pid_gains(bandwidth_rad_s, float(self.alpha[0]))
+        self.volts_per_accel = p.R * p.J_m / p.k_torque  # (R_a / k_t) J_m, V s^2/rad per motor
+        self._a = math.exp(-self.sample_time_s / self.derivative_filter_s) if self.derivative_filter_s > 0 else 0.0
+        self.reset()
+
+    def reset(self):
+        """Clear the integrators, the derivative filters and the previous measurement."""
+        n = len(self.params.chain.motors)
+        self._int = np.zeros(n)
+        self._rate = np.zeros(n)
+        self._prev = None
+
+    def motor_reference(self, q_ref, q_rate, q_acc):
+        """(theta_r, theta_r', theta_r'') of the motors for the joint reference: C^-1 q_r and
+        its derivatives (the uncompensated map)."""
+        return self.C_inv @ q_ref, self.C_inv @ q_rate, self.C_inv @ q_acc
+
+    def _pid(self, r, r_rate, r_acc, y):
+        """The desired acceleration per axis from reference r (with r', r'') and measurement y."""
+        T = self.sample_time_s
+        if self._prev is None:
+            raw = np.zeros_like(y)
+        else:
+            raw = (y - self._prev) / T
+        self._prev = y.copy()
+        self._rate = self._a * self._rate + (1.0 - self._a) * raw
+        e = r - y
+        a = self.kp * e + self.ki * self._int + self.kd * (r_rate - self._rate)
+        if self.feedforward:
+            a = a + r_acc + self.alpha * r_rate
+        return a, e
+
+    def _volts(self, accel_motor, e):
+        u = self.volts_per_accel * accel_motor
+        clipped = np.clip(u, -self.v_max_V, self.v_max_V)
+        self._int = self._int + np.where(clipped == u, e, 0.0) * self.sample_time_s
+        return clipped
+
+    def step(self, t, q_ref, q_rate, q_acc, joint_measured, motor_measured):
+        """The motor voltages [V] at sample time ``t`` [s] for the joint reference ``q_ref``
+        [rad] with its rate and acceleration, the joint encoder's angles and the motor
+        encoder's angles (rad, arrays over joints and motors)."""
+        raise NotImplementedError  # pragma: no cover - each loop defines it
+
+
+class JointEncoderPID(JointLoopBase):
+    """A PID per joint on the joint encoder's angle; joint accelerations to joint torques
+    M_q a_q, to motor torques by C^T (static decoupling, module docstring)."""
+
+    name = "joint_pid"
+
+    def __init__(self, params, sample_time_s=1e-3, *, derivative_filter_s: float = 2e-3, **options):
+        super().__init__(params, sample_time_s, derivative_filter_s=derivative_filter_s, **options)
+        Jm = np.diag(self.plant.J_m)
+        #: M_q = C^-T J_m C^-1, the motors' inertia seen at the joints, kg m^2
+        self.joint_inertia = self.C_inv.T @ Jm @ self.C_inv
+
+    def step(self, t, q_ref, q_rate, q_acc, joint_measured, motor_measured):
+        """The motor voltages [V]: the joint PID's accelerations through M_q and C^T."""
+        a_q, e = self._pid(np.asarray(q_ref, float), np.asarray(q_rate, float), np.asarray(q_acc, float),
+                           np.asarray(joint_measured, float))
+        tau_q = self.joint_inertia @ a_q
+        tau_m = self.C.T @ tau_q
+        return self._volts(tau_m / self.plant.J_m, e)
+
+
+class MotorPID(JointLoopBase):
+    """A PID per motor on the motor encoder's angle, the reference C^-1 q_r (uncompensated)."""
+
+    name = "motor_pid"
+
+    def step(self, t, q_ref, q_rate, q_acc, joint_measured, motor_measured):
+        """The motor voltages [V]: the motor PID on theta_r = :meth:`motor_reference`."""
+        r, rd, rdd = self.motor_reference(np.asarray(q_ref, float), np.asarray(q_rate, float),
+                                          np.asarray(q_acc, float))
+        a, e = self._pid(r, rd, rdd, np.asarray(motor_measured, float))
+        return self._volts(a, e)
+
+
+class HysteresisCompensatedMotorPID(MotorPID):
+    """:class:`MotorPID` on theta_r = C^-1 q_r + d_theta, the inverse-hysteresis lead of
+    :func:`hysteresis_offset` (module docstring).
+
+    Extra options: ``smoothing_rad_s`` (w_s, the joint rate over which the direction's switch
+    is smoothed by tanh) and ``load_compensation`` (include the stretch of the joints' own
+    J q_r'' + B q_r')."""
+
+    name = "motor_pid_hysteresis"
+    options = (*JointLoopBase.options, "smoothing_rad_s", "load_compensation")
+
+    def __init__(self, params, sample_time_s=1e-3, *, smoothing_rad_s: float = 0.05,
+                 load_compensation: bool = True, **options):
+        self.smoothing_rad_s = v.positive("smoothing_rad_s", smoothing_rad_s)
+        if not isinstance(load_compensation, bool):
+            raise ValueError(f"load_compensation must be true or false, got {load_compensation!r}")
+        self.load_compensation = load_compensation
+        super().__init__(params, sample_time_s, **options)
+
+    def offset(self, q_rate, q_acc):
+        """d_theta [rad per motor] at joint rate ``q_rate`` and acceleration ``q_acc``."""
+        return hysteresis_offset(self.plant, q_rate, q_acc, smoothing_rad_s=self.smoothing_rad_s,
+                                 load_compensation=self.load_compensation)
+
+    def motor_reference(self, q_ref, q_rate, q_acc):
+        """(theta_r, theta_r', theta_r''): C^-1 q_r + d_theta, its rate with d_theta' by the
+        chain rule through q_r' (central difference over 1e-6 s of q_r' + s q_r''), and C^-1 q_r''."""
+        r, rd, rdd = super().motor_reference(q_ref, q_rate, q_acc)
+        h = 1e-6
+        d0 = self.offset(q_rate, q_acc)
+        d_rate = (self.offset(q_rate + h * q_acc, q_acc) - self.offset(q_rate - h * q_acc, q_acc)) / (2 * h)
+        return r + d0, rd + d_rate, rdd
+
+
+#: the joint loops by name
+JOINT_CONTROLLERS: dict[str, type[JointLoopBase]] = {
+    cls.name: cls for cls in (JointEncoderPID, MotorPID, HysteresisCompensatedMotorPID)}
+
+
+def joint_controller(name, params: JointChainParams, sample_time_s: float = 1e-3, **options) -> JointLoopBase:
+    """The joint loop ``name`` (:data:`JOINT_CONTROLLERS`) for ``params`` at ``sample_time_s``;
+    an unknown name or option raises ``ValueError`` naming it and the known ones. A loop
+    object is returned as is (without options)."""
+    if isinstance(name, JointLoopBase):
+        if options:
+            raise ValueError(f"options are for a controller named by a string, got {sorted(options)} with "
+                             f"{type(name).__name__}")
+        return name
+    if name not in JOINT_CONTROLLERS:
+        raise ValueError(f"joint controller must be one of {', '.join(JOINT_CONTROLLERS)}, got {name!r}")
+    cls = JOINT_CONTROLLERS[name]
+    check_options(name, options, cls.options)
+    return cls(params, sample_time_s, **options)

@@ -1,0 +1,215 @@
+"""Joint-control scenarios (issue 27): a ``[joints]`` chain, a ``[joint_control]`` table,
+and the run behind ``tsmdob simulate`` on such a file.
+
+A joint-control file holds the sections of a joint chain
+(:func:`tsmdob.params.joints.joint_chain_params_from_dict`: ``[motor]``, ``[tendon]``,
+``[route]``, ``[friction]``, ``[joints]``) and one ``[joint_control]`` table (strict keys)::
+
+    [joint_control]
+    controller = ["joint_pid", "motor_pid", "motor_pid_hysteresis"]  # one name or a list
+    duration_s = 2.0
+    sample_time_s = 1e-3
+    motor_encoder_counts = 4096   # per motor-shaft revolution; 0: ideal
+    settle_s = 1.0                # the metrics' window starts here
+    rtol = 1e-7                   # solve_ivp's, per sample interval
+    atol = 1e-10
+
+    [joint_control.reference]     # kind = "sines" (one value per joint) ...
+    kind = "sines"
+    amplitude_deg = [30.0, 30.0]
+    frequency_Hz = [1.0, 0.7]
+    phase_deg = [0.0, 0.0]        # optional
+    offset_deg = [0.0, 0.0]       # optional
+    # ... or kind = "hold", angle_deg = [20.0, -10.0], ramp_s = 0.2
+
+    [joint_control.options.motor_pid_hysteresis]   # a controller's options, by its name
+    smoothing_rad_s = 0.05
+
+Options (:mod:`tsmdob.control.joint_control`): ``bandwidth_rad_s``, ``derivative_filter_s``,
+``feedforward``, ``v_max_V`` for every loop, ``smoothing_rad_s`` and ``load_compensation``
+for ``motor_pid_hysteresis``; an unknown one raises naming it and the known ones.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..control.joint_control import JOINT_CONTROLLERS, joint_controller
+from ..outputs import staged
+from ..params import validate as v
+from ..params.joints import JointChainParams, joint_chain_params_from_dict
+from ..params.toml_io import ConfigError, read_toml
+from ..sim.joint_control import JointHold, JointSines, joint_tracking_metrics, simulate_joint_control
+from ..sim.result import SimulationError
+
+__all__ = ["JointControlScenario", "joint_control_scenario_from_dict", "load_joint_control_scenario",
+           "run_joint_control_scenario", "is_joint_file", "JOINT_CONTROL_KEYS"]
+
+#: the keys of ``[joint_control]``
+JOINT_CONTROL_KEYS = ("controller", "duration_s", "sample_time_s", "motor_encoder_counts", "settle_s", "rtol",
+                      "atol", "reference", "options")
+_SINE_KEYS = ("kind", "amplitude_deg", "frequency_Hz", "phase_deg", "offset_deg")
+_HOLD_KEYS = ("kind", "angle_deg", "ramp_s")
+
+
+@dataclass(frozen=True)
+class JointControlScenario:
+    """A joint chain, its loops, the joint reference and the run's settings (module docstring)."""
+
+    params: JointChainParams
+    controllers: tuple[str, ...] = ("joint_pid", "motor_pid", "motor_pid_hysteresis")
+    reference: object = field(default_factory=lambda: JointSines((math.radians(30.0),) * 2, (1.0, 0.7)))
+    duration_s: float = 2.0
+    sample_time_s: float = 1e-3
+    motor_encoder_counts: int = 4096
+    settle_s: float = 1.0
+    rtol: float = 1e-7
+    atol: float = 1e-10
+    options: dict = field(default_factory=dict)  # controller name -> its options
+
+    def __post_init__(self):
+        for c in self.controllers:
+            if c not in JOINT_CONTROLLERS:
+                raise ValueError(f"joint_control.controller must name {', '.join(JOINT_CONTROLLERS)}, got {c!r}")
+        for c, opts in self.options.items():
+            if c not in self.controllers:
+                raise ValueError(f"joint_control.options.{c} is for a controller the scenario does not run "
+                                 f"({', '.join(self.controllers)})")
+            joint_controller(c, self.params, self.sample_time_s, **opts)  # checks the options now
+        if not 0.0 <= self.settle_s < self.duration_s:
+            raise ValueError(f"joint_control.settle_s must be in [0, duration_s = {self.duration_s!r}), got "
+                             f"{self.settle_s!r}")
+
+    def run(self, controller: str):
+        """One controller's :func:`~tsmdob.sim.joint_control.simulate_joint_control` run."""
+        return simulate_joint_control(self.params, controller, self.reference, self.duration_s,
+                                      sample_time_s=self.sample_time_s,
+                                      controller_options=self.options.get(controller),
+                                      motor_encoder_counts=self.motor_encoder_counts, rtol=self.rtol,
+                                      atol=self.atol)
+
+
+def is_joint_file(data: dict) -> bool:
+    """Whether a scenario file's tables describe a joint chain (a ``[joints]`` table)."""
+    return isinstance(data, dict) and "joints" in data
+
+
+def _degrees(where, values, n):
+    if not isinstance(values, list) or len(values) != n:
+        raise ValueError(f"{where} must be a list of {n} values (one per joint), got {values!r}")
+    return tuple(math.radians(v.real(f"{where}[{i}]", x)) for i, x in enumerate(values))
+
+
+def _reference(t, n: int):
+    kind = t.get("kind", "sines") if isinstance(t, dict) else None
+    if kind == "sines":
+        t = v.table_of("joint_control.reference", t, _SINE_KEYS)
+        for key in ("amplitude_deg", "frequency_Hz"):
+            if key not in t:
+                raise ValueError(f"missing key joint_control.reference.{key}")
+        freq = t["frequency_Hz"]
+        if not isinstance(freq, list) or len(freq) != n:
+            raise ValueError(f"joint_control.reference.frequency_Hz must be a list of {n} values, got {freq!r}")
+        return JointSines(_degrees("joint_control.reference.amplitude_deg", t["amplitude_deg"], n), tuple(freq),
+                          _degrees("joint_control.reference.phase_deg", t.get("phase_deg", [0.0] * n), n),
+                          _degrees("joint_control.reference.offset_deg", t.get("offset_deg", [0.0] * n), n))
+    if kind == "hold":
+        t = v.table_of("joint_control.reference", t, _HOLD_KEYS)
+        if "angle_deg" not in t:
+            raise ValueError("missing key joint_control.reference.angle_deg")
+        return JointHold(_degrees("joint_control.reference.angle_deg", t["angle_deg"], n), t.get("ramp_s", 0.2))
+    raise ValueError(f"joint_control.reference.kind must be one of sines, hold, got {kind!r}")
+
+
+def joint_control_scenario_from_dict(data: dict, source: str = "scenario") -> JointControlScenario:
+    """Build a :class:`JointControlScenario` from a file's tables (strict keys; errors name ``source``)."""
+    params = joint_chain_params_from_dict(data, source=source, name=Path(str(source)).stem,
+                                          extra_sections=("joint_control",))
+    try:
+        jc = v.table_of("joint_control", data.get("joint_control", {}), JOINT_CONTROL_KEYS)
+        ctrl = jc.get("controller", list(JOINT_CONTROLLERS))
+        ctrl = (ctrl,) if isinstance(ctrl, str) else ctrl
+        if not isinstance(ctrl, list | tuple) or not ctrl or not all(isinstance(c, str) for c in ctrl):
+            raise ValueError(f"joint_control.controller must be a name or a list of names, got {ctrl!r}")
+        n = len(params.chain.joints)
+        kw = {k: jc[k] for k in ("duration_s", "sample_time_s", "motor_encoder_counts", "settle_s", "rtol", "atol")
+              if k in jc}
+        for k in ("duration_s", "sample_time_s", "rtol", "atol"):
+            if k in kw:
+                kw[k] = v.positive(f"joint_control.{k}", kw[k])
+        if "settle_s" in kw:
+            kw["settle_s"] = v.nonnegative("joint_control.settle_s", kw["settle_s"])
+        if "motor_encoder_counts" in kw:
+            kw["motor_encoder_counts"] = v.whole("joint_control.motor_encoder_counts", kw["motor_encoder_counts"], 0)
+        opts = jc.get("options", {})
+        if not isinstance(opts, dict) or not all(isinstance(o, dict) for o in opts.values()):
+            raise ValueError(f"joint_control.options must hold one table per controller name, got {opts!r}")
+        reference = _reference(jc["reference"], n) if "reference" in jc else \
+            JointSines((math.radians(30.0),) * n, (1.0,) * n)
+        return JointControlScenario(params, tuple(ctrl), reference, options=dict(opts), **kw)
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def load_joint_control_scenario(path) -> JointControlScenario:
+    """Read a joint-control file (TOML; module docstring)."""
+    return joint_control_scenario_from_dict(read_toml(path), source=str(path))
+
+
+def _metrics_json(m: dict) -> dict:
+    return {k: (np.degrees(val).tolist() if k.endswith("_rad") else val) for k, val in m.items()}
+
+
+def _write_csv(res, path: Path) -> Path:
+    """One column per channel and axis (``joint_angle_pitch_rad``, ``voltage_m_pitch_V``, ...)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = {"joint": res.meta["joints"], "motor": res.meta["motors"], "tension": res.meta["tendons"]}
+    cols = {"time_s": res.channels["time"]}
+    for key, data in res.channels.items():
+        if key == "time":
+            continue
+        axes = names[key.split("_")[0] if key.split("_")[0] in names else "motor"]
+        for i, axis in enumerate(axes):
+            cols[f"{key}_{axis}_{res.units[key]}"] = data[:, i]
+    np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments="",
+               fmt="%.10g")
+    return path
+
+
+def run_joint_control_scenario(s: JointControlScenario, out_dir, *, overwrite: bool = False, echo=print) -> dict:
+    """Run each loop of ``s``, write one CSV per controller and ``metrics.json`` (per
+    controller and joint, in degrees: ``rms_error_deg``, ``max_error_deg``,
+    ``limit_cycle_deg`` over t >= settle_s) into ``out_dir``; return the metrics. A
+    diverged run is reported and then raised as a ``SimulationError`` after the others are written."""
+    metrics, failed = {}, {}
+    with staged(out_dir, overwrite=overwrite, command="simulate") as out:
+        for c in s.controllers:
+            try:
+                res = s.run(c)
+            except SimulationError as exc:
+                failed[c] = exc
+                metrics[c] = {"status": "diverged", "message": str(exc), "time_s": exc.time_s}
+                continue
+            m = joint_tracking_metrics(res, settle_s=s.settle_s)
+            metrics[c] = {**{k.replace("_rad", "_deg"): val for k, val in _metrics_json(m).items()},
+                          "joints": res.meta["joints"], "status": "ok"}
+            _write_csv(res, Path(out.path) / f"{c}.csv")
+        Path(out.path).mkdir(parents=True, exist_ok=True)
+        (Path(out.path) / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    for c, m in metrics.items():
+        if m["status"] == "ok":
+            joints = ", ".join(f"{j} {r:.4f}" for j, r in zip(m["joints"], m["rms_error_deg"], strict=True))
+            lc = ", ".join(f"{x:.4f}" for x in m["limit_cycle_deg"])
+            echo(f"{c}: rms joint error (deg) {joints}; half peak-to-peak {lc}")
+    echo(f"wrote {', '.join(sorted(p.name for p in out.files))} to {out.target}")
+    if failed:
+        c, exc = next(iter(failed.items()))
+        raise SimulationError(f"{c} diverged", exc.time_s, {})
+    return metrics
