@@ -271,6 +271,24 @@ class JointDynamicPlant(JointChainModel):
         dy[lay.theta] = om
         dy[lay.omega] = (self.k_torque * i - self.B_m * om - Tp @ self.R_m) / self.J_m
 
+    def compiled_rhs_factory(self, signal):
+        """f(t, y) as :meth:`rhs_factory` gives it, through the compiled
+        :func:`tsmdob.kernels.joints.joint_dynamic_rhs` (the same equations, about 30x faster
+        a call); ``signal.value(t)`` gives the motor voltages."""
+        from ..kernels.joints import joint_dynamic_rhs
+
+        R_m, R_q = np.ascontiguousarray(self.R_m), np.ascontiguousarray(self.R_q)
+        tendon = np.ascontiguousarray(np.vstack([self.k, self.T0, self.phi, self.mu_c, self.sigma,
+                                                 self.tension_only.astype(float)]))
+        joint = np.ascontiguousarray(np.vstack([self.J, self.B, self.env_stiffness_Nm_per_rad,
+                                                self.env_damping_Nms_per_rad]))
+        motor = np.ascontiguousarray(np.vstack([self.L, self.R, self.k_emf, self.k_torque, self.J_m, self.B_m]))
+
+        def rhs(t, y):
+            return joint_dynamic_rhs(y, np.asarray(signal.value(t), float), R_m, R_q, tendon, joint, motor)
+
+        return rhs
+
 
 #: joint-chain plant models by name (the ``coupling`` of a joint chain)
 JOINT_MODELS: dict[str, type[JointChainModel]] = {}

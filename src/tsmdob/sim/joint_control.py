@@ -126,7 +126,8 @@ class _Hold:
 def simulate_joint_control(params: JointChainParams, controller="motor_pid", reference=None,
                            duration_s: float = 2.0, *, sample_time_s: float = 1e-3, controller_options=None,
                            motor_encoder_counts: int = 4096, rtol: float = 1e-7, atol: float = 1e-10,
-                           method: str = "LSODA", max_joint_angle_rad: float = 2 * math.pi) -> SimulationResult:
+                           method: str = "LSODA", max_joint_angle_rad: float = 2 * math.pi,
+                           rhs: str = "compiled") -> SimulationResult:
     """Run a joint loop on the ``joint_dynamic`` plant (module docstring).
 
     Parameters
@@ -144,6 +145,9 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
         Counts per motor-shaft revolution (before the gearbox); 0: an ideal angle.
     rtol, atol, method
         ``solve_ivp``'s, per sample interval.
+    rhs : str
+        ``"compiled"`` (:meth:`~tsmdob.plant.joints.JointDynamicPlant.compiled_rhs_factory`,
+        the default) or ``"numpy"`` (the reference :meth:`rhs_factory`): the same equations.
     max_joint_angle_rad : float
         A joint beyond this is a diverged run.
 
@@ -175,7 +179,8 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
     n = int(round(duration_s / T))
     y = model.rest_state()
     hold = _Hold(np.zeros(lay.n_motors))
-    rhs = model.rhs_factory(hold)
+    v.choice("rhs", rhs, ("compiled", "numpy"))
+    f = model.compiled_rhs_factory(hold) if rhs == "compiled" else model.rhs_factory(hold)
     rec = {k: [] for k in ("time", "joint_angle", "joint_reference", "joint_encoder", "motor_angle",
                            "motor_reference", "motor_encoder", "voltage", "current", "tension_in", "tension_out")}
     nfev = 0
@@ -198,7 +203,7 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
         if k == n:
             break
         hold.u = u
-        sol = solve_ivp(rhs, (t, t + T), y, method=method, rtol=rtol, atol=atol)
+        sol = solve_ivp(f, (t, t + T), y, method=method, rtol=rtol, atol=atol)
         nfev += int(sol.nfev)
         if not sol.success:
             raise SimulationError(f"solve_ivp failed: {sol.message}", float(sol.t[-1]), _state(model, y))
@@ -212,7 +217,7 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
              "current": "A", "tension_in": "N", "tension_out": "N"}
     meta = {"coupling": model.name, "controller": ctrl.name, "joints": list(ch.joint_names),
             "motors": list(ch.motor_names), "tendons": list(ch.tendon_names), "sample_time_s": T,
-            "solver": method, "rtol": rtol, "atol": atol, "nfev": nfev, "motor_encoder_counts": counts}
+            "solver": method, "rhs": rhs, "rtol": rtol, "atol": atol, "nfev": nfev, "motor_encoder_counts": counts}
     return SimulationResult(channels, units, meta, final_state=y)
 
 
