@@ -17,8 +17,8 @@ A joint-control file holds the sections of a joint chain
     [joint_control.reference]     # kind = "sines" (one value per joint) ...
     kind = "sines"
     amplitude_deg = [30.0, 30.0]
-    frequency_Hz = [1.0, 0.7]
-    phase_deg = [0.0, 0.0]        # optional
+    frequency_Hz = [1.0, 1.0]
+    phase_deg = [0.0, -90.0]      # optional
     offset_deg = [0.0, 0.0]       # optional
     # ... or kind = "hold", angle_deg = [20.0, -10.0], ramp_s = 0.2
 
@@ -63,7 +63,8 @@ class JointControlScenario:
 
     params: JointChainParams
     controllers: tuple[str, ...] = ("joint_pid", "motor_pid", "motor_pid_hysteresis")
-    reference: object = field(default_factory=lambda: JointSines((math.radians(30.0),) * 2, (1.0, 0.7)))
+    reference: object = field(default_factory=lambda: JointSines((math.radians(30.0),) * 2, (1.0, 1.0),
+                                                                 (0.0, -math.pi / 2)))
     duration_s: float = 2.0
     sample_time_s: float = 1e-3
     motor_encoder_counts: int = 4096

@@ -1,0 +1,95 @@
+"""Joint-control scenarios (issue 27): docs/examples/wrist_control.toml reads back to
+planar_wrist() with its [joint_control] table, strict keys name what is wrong, and
+``tsmdob simulate`` runs a [joints] file into an output folder with metrics.json."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tsmdob.cli import main
+from tsmdob.params.joints import joint_chain_params_to_dict, planar_wrist
+from tsmdob.params.toml_io import ConfigError, read_toml
+from tsmdob.scenario.joints import (
+    JointControlScenario,
+    is_joint_file,
+    joint_control_scenario_from_dict,
+    load_joint_control_scenario,
+)
+from tsmdob.sim.joint_control import JointHold, JointSines
+
+EXAMPLE = Path(__file__).parents[2] / "docs" / "examples" / "wrist_control.toml"
+
+
+def test_the_example_is_the_planar_wrist_under_the_three_loops():
+    s = load_joint_control_scenario(EXAMPLE)
+    assert s.params.chain == planar_wrist().chain and s.params.friction == planar_wrist().friction
+    assert s.controllers == ("joint_pid", "motor_pid", "motor_pid_hysteresis")
+    assert isinstance(s.reference, JointSines)
+    np.testing.assert_allclose(s.reference.amplitude_rad, [math.radians(30.0)] * 2, rtol=1e-15)
+    assert s.reference.frequency_Hz == (1.0, 1.0)
+    np.testing.assert_allclose(s.reference.phase_rad, [0.0, -math.pi / 2], rtol=1e-15)
+    assert s.options == {"motor_pid_hysteresis": {"smoothing_rad_s": 0.05, "load_compensation": True}}
+    assert is_joint_file(read_toml(EXAMPLE)) and not is_joint_file({"simulation": {}})
+
+
+def base(**joint_control):
+    data = joint_chain_params_to_dict(planar_wrist())
+    data["joint_control"] = joint_control
+    return data
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"controler": "motor_pid"}, r"unknown key joint_control\.controler \(allowed: controller, duration_s"),
+    ({"controller": "pid"}, r"joint_control\.controller must name joint_pid, motor_pid, motor_pid_hysteresis, "
+                            r"got 'pid'"),
+    ({"controller": "motor_pid", "options": {"motor_pid": {"smoothing_rad_s": 1.0}}},
+     r"controller 'motor_pid' has no option 'smoothing_rad_s'.*its options: bandwidth_rad_s"),
+    ({"controller": "motor_pid", "options": {"joint_pid": {}}}, r"joint_control\.options\.joint_pid is for a "
+                                                                 r"controller the scenario does not run"),
+    ({"reference": {"kind": "sines", "amplitude_deg": [1.0], "frequency_Hz": [1.0, 1.0]}},
+     r"joint_control\.reference\.amplitude_deg must be a list of 2 values"),
+    ({"reference": {"kind": "hold", "angle_deg": [1.0, 2.0], "ramp": 0.1}},
+     r"unknown key joint_control\.reference\.ramp \(allowed: kind, angle_deg, ramp_s\)"),
+    ({"reference": {"kind": "square"}}, r"joint_control\.reference\.kind must be one of sines, hold"),
+    ({"duration_s": 1.0, "settle_s": 2.0}, r"joint_control\.settle_s must be in \[0, duration_s"),
+    ({"sample_time_s": -1.0}, r"joint_control\.sample_time_s"),
+])
+def test_bad_joint_control_tables_name_the_key(table, message):
+    with pytest.raises(ConfigError, match=r"^my\.toml: " + message):
+        joint_control_scenario_from_dict(base(**table), source="my.toml")
+
+
+def test_an_unknown_section_is_refused():
+    data = base()
+    data["simulation"] = {}
+    with pytest.raises(ConfigError, match=r"unknown section \[simulation\].*joint_control"):
+        joint_control_scenario_from_dict(data, source="my.toml")
+
+
+def test_a_hold_reference_reads_in_degrees():
+    s = joint_control_scenario_from_dict(base(reference={"kind": "hold", "angle_deg": [20.0, -15.0],
+                                                         "ramp_s": 0.1}))
+    assert isinstance(s.reference, JointHold) and s.reference.ramp_s == 0.1
+    np.testing.assert_allclose(s.reference.value(1.0), np.radians([20.0, -15.0]), rtol=1e-15)
+    assert isinstance(s, JointControlScenario)
+
+
+def test_tsmdob_simulate_runs_a_joints_file(tmp_path, capsys):
+    data = EXAMPLE.read_text().replace("duration_s = 2.0", "duration_s = 0.1").replace("settle_s = 1.0",
+                                                                                      "settle_s = 0.05")
+    data = data.replace('controller = ["joint_pid", "motor_pid", "motor_pid_hysteresis"]',
+                        'controller = ["motor_pid_hysteresis"]')
+    path = tmp_path / "wrist.toml"
+    path.write_text(data)
+    out = tmp_path / "out"
+    assert main(["simulate", str(path), "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    m = metrics["motor_pid_hysteresis"]
+    assert m["status"] == "ok" and m["joints"] == ["pitch", "grip"] and len(m["rms_error_deg"]) == 2
+    header = (out / "motor_pid_hysteresis.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["time_s", "joint_angle_pitch_rad", "joint_angle_grip_rad"]
+    assert "voltage_m_grip_V" in header and "tension_in_grip_b_N" in header
+    assert "motor_pid_hysteresis: rms joint error (deg) pitch" in capsys.readouterr().out
