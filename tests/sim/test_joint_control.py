@@ -194,3 +194,14 @@ def test_bad_references_and_settings_raise():
         simulate_joint_control(planar_wrist(), "motor_pid", None, 0.01, rhs="fortran")
     with pytest.raises(ValueError, match="has no option 'gain'"):
         simulate_joint_control(planar_wrist(), "motor_pid", None, 0.01, controller_options={"gain": 1.0})
+
+
+def test_simulate_runs_a_joint_loop_on_a_joint_chain():
+    from tsmdob.sim import simulate
+
+    p = planar_wrist()
+    res = simulate(p, "motor_pid", np.radians([2.0, 1.0]), 0.02)
+    direct = simulate_joint_control(p, "motor_pid", np.radians([2.0, 1.0]), 0.02)
+    np.testing.assert_array_equal(res.channels["joint_angle"], direct.channels["joint_angle"])
+    with pytest.raises(ValueError, match="a joint chain runs open loop .* or under a joint loop .*got 'pi'"):
+        simulate(p, "pi", [0.0, 0.0], 0.01)

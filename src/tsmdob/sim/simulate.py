@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.joint_control import JOINT_CONTROLLERS, JointLoopBase
 from ..params.groups import TSMParams
 from ..params.joints import JointChainParams
 from .engine import (
@@ -15,6 +16,7 @@ from .engine import (
     prepare,
     simulate_prepared,
 )
+from .joint_control import simulate_joint_control
 from .joints import simulate_joint_chain
 from .options import Adaptive, FixedStep, Recording, engine_keywords, recording_keywords
 from .result import SimulationResult
@@ -39,7 +41,10 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
         or a joint chain (``[joints]``, :mod:`tsmdob.params.joints`), which runs open loop
         under ``solve_ivp`` (:func:`~tsmdob.sim.joints.simulate_joint_chain`) with
         ``reference`` the motors' input (angles or voltages), ``coupling`` ``"joint_angle"``
-        or ``"joint_dynamic"`` and ``controller = "open_loop"``.
+        or ``"joint_dynamic"`` and ``controller = "open_loop"``; or, with ``controller`` a joint
+        loop (``"joint_pid"``, ``"motor_pid"``, ``"motor_pid_hysteresis"``), in the sampled joint
+        loop (:func:`~tsmdob.sim.joint_control.simulate_joint_control`, its defaults) with
+        ``reference`` the joints' (a ``JointSines``, ``JointHold`` or angles, rad).
     controller : str or object, default "pi"
         A registered name (``"open_loop"``: reference read as volts, ``"pi"``: eq. (18),
         ``"pi_dob"``: Figure 2 with Q of (20); see ``tsmdob.sim.CONTROLLERS``), or any
@@ -139,8 +144,11 @@ def simulate(params: TSMParams, controller="pi", reference=None, duration_s: flo
     (201,)
     """
     if isinstance(params, JointChainParams):  # a [joints] chain: its own plant models (tsmdob.plant.joints)
+        if isinstance(controller, JointLoopBase) or (isinstance(controller, str) and controller in JOINT_CONTROLLERS):
+            return simulate_joint_control(params, controller, reference, duration_s)
         if controller not in ("open_loop", None):
-            raise ValueError(f"a joint chain runs open loop so far (controller = 'open_loop'), got {controller!r}")
+            raise ValueError(f"a joint chain runs open loop (controller = 'open_loop') or under a joint loop "
+                             f"({', '.join(JOINT_CONTROLLERS)}), got {controller!r}")
         return simulate_joint_chain(params, reference, duration_s, coupling=coupling,
                                     output_dt_s=DEFAULT_OUTPUT_DT_S if output_dt_s is None else output_dt_s)
     eng = engine_keywords(engine, step_s=step_s, adaptive=adaptive, error_tol_N=error_tol_N, max_step_s=max_step_s)
