@@ -70,6 +70,13 @@ def deg(x):
 
 
 def main():
+    import platform
+
+    import numpy
+    import scipy
+
+    print(f"# {time.strftime('%Y-%m-%d')}; Python {platform.python_version()}, numpy {numpy.__version__}, scipy "
+          f"{scipy.__version__}, {platform.machine()}")
     ap = argparse.ArgumentParser()
     ap.add_argument("--plants", type=int, default=6)
     ap.add_argument("--pulley-draw", action="store_true")
@@ -80,15 +87,19 @@ def main():
     d = backlash_half_width_m(nominal.tendon.pretension_N, k, lam)
     print(f"lambda = {lam:.4f}; backlash half-width per tendon (T0/k) tanh(lambda/2) = {d * 1e6:.3f} um: "
           f"pitch {math.degrees(d / 0.004):.4f} deg, grip {math.degrees(d / 0.003):.4f} deg of joint")
+    print("loops at their default bandwidths: joint_pid 150 rad/s, motor_pid and motor_pid_hysteresis 250 rad/s")
     print("\n## nominal wrist, 30 deg 1 Hz sines (grip 90 deg behind), rtol 1e-7, atol 1e-10; joints pitch, grip")
-    print(f"{'controller':34s} {'rms deg':>17s} {'max deg':>17s}   wall s")
+    print(f"{'controller':44s} {'rms deg':>17s} {'max deg':>17s}   wall s")
     base = {}
-    for c, opts in [(c, {}) for c in CONTROLLERS] + [("motor_pid_hysteresis", {"load_compensation": False})]:
+    extra = [("motor_pid_hysteresis", {"load_compensation": False}), ("motor_pid", {"bandwidth_rad_s": 150.0}),
+             ("motor_pid_hysteresis", {"bandwidth_rad_s": 150.0})]
+    for c, opts in [(c, {}) for c in CONTROLLERS] + extra:
         ctrl = joint_controller(c, nominal, 1e-3, **opts)
         m = run(nominal, ctrl, SINE, 3.0, 1.0)
-        label = c + (" (backlash only)" if opts else "")
+        label = c + (" (backlash only)" if "load_compensation" in opts else "") + \
+            (" at 150 rad/s" if "bandwidth_rad_s" in opts else "")
         base[label] = m
-        print(f"{label:34s} {deg(m['rms_error_rad'])} {deg(m['max_error_rad'])}   {m['wall_s']:.1f}")
+        print(f"{label:44s} {deg(m['rms_error_rad'])} {deg(m['max_error_rad'])}   {m['wall_s']:.1f}")
     a, b, cc = (base[c]["rms_error_rad"] for c in CONTROLLERS)
     print(f"c / b = {np.round(cc / b, 3)} (target <= 1/3); c / a = {np.round(cc / a, 3)} (target <= 1)")
     print("\n## convergence: the same with rtol 5e-8, atol 5e-11 (rms deg, change)")

@@ -62,7 +62,8 @@ def test_the_joint_loop_decouples_through_the_reflected_inertia():
 
 def test_the_motor_pid_commands_the_same_on_the_motor_error():
     p = planar_wrist()
-    a, b = JointEncoderPID(p, feedforward=False), MotorPID(p, feedforward=False)
+    a, b = JointEncoderPID(p, feedforward=False, bandwidth_rad_s=200.0), MotorPID(p, feedforward=False,
+                                                                                  bandwidth_rad_s=200.0)
     q = np.array([2e-3, 1e-3])
     ua = a.step(0.0, q, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
     ub = b.step(0.0, q, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
@@ -75,6 +76,13 @@ def test_the_gains_place_a_triple_pole():
     np.testing.assert_allclose(np.sort_complex(np.roots([1.0, alpha + kd, kp, ki])), [-150.0] * 3, rtol=1e-4)
     with pytest.raises(ValueError, match="bandwidth_rad_s must be at least alpha / 3"):
         pid_gains(5.0, alpha)
+
+
+def test_each_loop_has_its_default_bandwidth():
+    p = planar_wrist()
+    assert JointEncoderPID(p).bandwidth_rad_s == 150.0 and MotorPID(p).bandwidth_rad_s == 250.0
+    assert HysteresisCompensatedMotorPID(p).kp == pytest.approx(3 * 250.0 ** 2, rel=1e-15)
+    assert MotorPID(p, bandwidth_rad_s=100.0).ki == pytest.approx(100.0 ** 3, rel=1e-15)
 
 
 def test_alpha_is_the_motors_damping_with_its_back_emf():

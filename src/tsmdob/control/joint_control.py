@@ -60,6 +60,13 @@ Table 2's tendon). The reference for the motor loop is
 theta_r = C^-1 q_r + d_theta, its rate C^-1 q_r' + d_theta' (d_theta' by the chain rule
 through q_r' and q_r'').
 
+**Bandwidths.** The defaults are each loop's best of those tried on the planar wrist's sine
+(``benchmarks/wrist_control.py``): the motor loops, collocated and read by a fine encoder
+(one count is 2.2e-5 rad of the motor pulley), at w_c = 250 rad/s (350 rad/s is past the
+1 kHz loop's reach: 4x the error); the joint loop at 150 rad/s, held back by its coarse
+encoder (one count is 1.5e-3 rad of the joint, differentiated every sample) and by the
+tendons' compliance inside its loop (100 rad/s: 1.3-1.8x its error at 150; 200 rad/s: 30x).
+
 Each controller's :meth:`~MotorPID.step` takes the sample's time, the joint reference and
 its first two derivatives, the joint encoder's and the motor encoder's readings, and
 returns the motor voltages (clipped at +/- ``v_max_V``); :meth:`~MotorPID.reset` clears
@@ -129,8 +136,10 @@ class JointLoopBase:
         The chain the loop is designed on (its motors, routing, tendons).
     sample_time_s : float
         T_s of the sampled loop, s.
-    bandwidth_rad_s : float
-        w_c, the triple closed-loop pole of each axis on the free motor.
+    bandwidth_rad_s : float, optional
+        w_c, the triple closed-loop pole of each axis on the free motor (default: the loop's
+        ``default_bandwidth_rad_s``, 250 rad/s for the motor loops, 150 rad/s for the joint
+        loop; module docstring).
     derivative_filter_s : float
         tau_d of the first-order low-pass on the measurement's backward difference, s (0: none).
     feedforward : bool
@@ -140,10 +149,12 @@ class JointLoopBase:
     """
 
     name = ""
+    #: w_c when ``bandwidth_rad_s`` is not given, rad/s
+    default_bandwidth_rad_s = 250.0
     #: the options the constructor takes after ``params`` and ``sample_time_s``
     options: tuple[str, ...] = ("bandwidth_rad_s", "derivative_filter_s", "feedforward", "v_max_V")
 
-    def __init__(self, params: JointChainParams, sample_time_s: float = 1e-3, *, bandwidth_rad_s: float = 150.0,
+    def __init__(self, params: JointChainParams, sample_time_s: float = 1e-3, *, bandwidth_rad_s: float | None = None,
                  derivative_filter_s: float = 1e-3, feedforward: bool = True, v_max_V: float = 24.0):
         if not isinstance(params, JointChainParams):
             raise ValueError(f"params must be a JointChainParams, got {type(params).__name__}")
@@ -165,8 +176,10 @@ class JointLoopBase:
         self.alpha = p.B_m / p.J_m + p.k_torque * p.k_emf / (p.R * p.J_m)  # per motor, 1/s
         if not np.allclose(self.alpha, self.alpha[0], rtol=1e-12):
             raise ValueError("the joint loops need motors of one model (the same alpha = B/J + k_t k_e/(R J))")
-        self.bandwidth_rad_s = float(bandwidth_rad_s)
+        if bandwidth_rad_s is None:
+            bandwidth_rad_s = self.default_bandwidth_rad_s
         self.kp, self.ki, self.kd = pid_gains(bandwidth_rad_s, float(self.alpha[0]))
+        self.bandwidth_rad_s = float(bandwidth_rad_s)
         self.volts_per_accel = p.R * p.J_m / p.k_torque  # (R_a / k_t) J_m, V s^2/rad per motor
         self._a = math.exp(-self.sample_time_s / self.derivative_filter_s) if self.derivative_filter_s > 0 else 0.0
         self.reset()
@@ -216,6 +229,7 @@ class JointEncoderPID(JointLoopBase):
     M_q a_q, to motor torques by C^T (static decoupling, module docstring)."""
 
     name = "joint_pid"
+    default_bandwidth_rad_s = 150.0
 
     def __init__(self, params, sample_time_s=1e-3, *, derivative_filter_s: float = 2e-3, **options):
         super().__init__(params, sample_time_s, derivative_filter_s=derivative_filter_s, **options)
