@@ -93,7 +93,7 @@ def discrete_pid_ss(p, ctrl, measure):
 @pytest.mark.parametrize("loop", ["motor_pid", "joint_pid"])
 def test_the_pid_on_a_frictionless_wrist_matches_the_linear_closed_loop(loop):
     p = frictionless_wrist()
-    step = np.radians([1.0, -0.5])
+    step = np.radians([0.5, -0.25])  # small enough for every tendon to stay taut
     res = simulate_joint_control(p, loop, step, 0.15, sample_time_s=T_S, motor_encoder_counts=0,
                                  controller_options={"feedforward": False, "v_max_V": 1e6}, rtol=1e-10, atol=1e-13)
     assert res.channels["tension_in"].min() > 0.0  # taut throughout: the linear model holds
