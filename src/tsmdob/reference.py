@@ -20,11 +20,13 @@ import re
 import textwrap
 
 from .control.discrete import SampledSettings
+from .control.joint_control import JOINT_CONTROLLERS
 from .design.tune import DESIGN_DEFAULTS
 from .params.groups import Arc, Drive, Environment
 from .params.toml_io import GROUPS
 from .robust.uncertainty import PHYSICAL_PARAMETERS, PLANT_PARAMETERS
 from .scenario.config import PIL_KEYS, SIM_KEYS
+from .scenario.joints import JOINT_CONTROL_KEYS, JointControlScenario
 from .scenario.model import Scenario
 from .sim.disturbance import Disturbance
 from .sim.references import KINDS
@@ -175,4 +177,23 @@ def scenario_reference() -> str:
                                 ("design", DESIGN_DEFAULTS, "For `tsmdob design` (`tsmdob design --help` says "
                                  "what each option does).")):
         out += [f"## `[{sec}]`", "", note, ""] + _rows(list(defaults), defaults, {}) + [""]
+    out += ["## Joint-chain files", "", "A file with a `[joints]` table is a tendon-driven joint chain "
+            "(`tsmdob.params.joints`: `[[joints.joint]]`, `[[joints.motor]]`, `[[joints.tendon]]` with the "
+            "`[motor]`, `[tendon]`, `[route]` and `[friction]` sections above) and takes one more table, "
+            "`[joint_control]`, which `tsmdob simulate` runs (`tsmdob.scenario.joints`, "
+            "`docs/examples/wrist_control.toml`). Its keys:", ""]
+    jc = JointControlScenario.__dataclass_fields__
+    jc_defaults = {k: _field_default(jc[k]) for k in JOINT_CONTROL_KEYS if k in jc}
+    jc_notes = {"controller": "one of " + ", ".join(f"`{c}`" for c in JOINT_CONTROLLERS)
+                              + ", or a list (left out: all three)",
+                "reference": "a table: `kind = \"sines\"` with `amplitude_deg`, `frequency_Hz`, `phase_deg`, "
+                             "`offset_deg` (one value per joint), or `kind = \"hold\"` with `angle_deg`, `ramp_s` "
+                             "(left out: 30 degrees at 1 Hz on every joint)",
+                "options": "`[joint_control.options.<controller>]`: that loop's options "
+                           "(`tsmdob.control.joint_control`)",
+                "settle_s": "the metrics' window starts here, s",
+                "motor_encoder_counts": "per motor-shaft revolution, before the gearbox; 0: ideal",
+                "rtol": "solve_ivp's, per sample interval", "atol": "solve_ivp's, per sample interval"}
+    out += _rows(list(JOINT_CONTROL_KEYS), {**jc_defaults, "reference": None, "options": None,
+                                            "controller": None}, jc_notes) + [""]
     return "\n".join(out)
