@@ -121,14 +121,26 @@ def test_the_pid_on_a_frictionless_wrist_matches_the_linear_closed_loop(loop):
     assert np.max(np.abs(q[-1] - step)) < 0.02 * np.max(np.abs(step))  # and it settles (a check of the test)
 
 
-def test_the_compensated_motor_loop_beats_the_uncompensated_one_on_the_sine():
+def test_the_compensated_motor_loop_beats_the_other_two_on_the_sine():
+    # issue 27's targets on a shorter run (one period after 0.5 s): c <= b / 3 and c <= a
     p = planar_wrist()
     ref = JointSines((math.radians(30.0),) * 2, (1.0, 1.0), (0.0, -math.pi / 2))
     rms = {}
-    for c in ("motor_pid", "motor_pid_hysteresis"):
+    for c in ("joint_pid", "motor_pid", "motor_pid_hysteresis"):
         res = simulate_joint_control(p, c, ref, 1.5)
         rms[c] = joint_tracking_metrics(res, settle_s=0.5)["rms_error_rad"]
     assert np.all(rms["motor_pid_hysteresis"] <= rms["motor_pid"] / 3)
+    assert np.all(rms["motor_pid_hysteresis"] <= rms["joint_pid"])
+
+
+def test_no_loop_limit_cycles_above_a_tenth_of_a_degree_at_a_hold():
+    p = planar_wrist()
+    ref = JointHold((math.radians(20.0), math.radians(-15.0)), 0.2)
+    for c in ("joint_pid", "motor_pid", "motor_pid_hysteresis"):
+        res = simulate_joint_control(p, c, ref, 1.5)
+        m = joint_tracking_metrics(res, settle_s=0.8)
+        assert np.all(m["limit_cycle_rad"] < math.radians(0.1)), (c, np.degrees(m["limit_cycle_rad"]))
+        assert np.all(m["max_error_rad"] < math.radians(0.1)), c
 
 
 def test_the_lumped_plants_sliding_lag_is_the_compensations_offset():
