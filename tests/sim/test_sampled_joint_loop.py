@@ -133,6 +133,7 @@ def test_the_compensated_motor_loop_beats_the_other_two_on_the_sine():
     assert np.all(rms["motor_pid_hysteresis"] <= rms["joint_pid"])
 
 
+@pytest.mark.slow
 def test_no_loop_limit_cycles_above_a_tenth_of_a_degree_at_a_hold():
     p = planar_wrist()
     ref = JointHold((math.radians(20.0), math.radians(-15.0)), 0.2)
@@ -141,6 +142,16 @@ def test_no_loop_limit_cycles_above_a_tenth_of_a_degree_at_a_hold():
         m = joint_tracking_metrics(res, settle_s=0.8)
         assert np.all(m["limit_cycle_rad"] < math.radians(0.1)), (c, np.degrees(m["limit_cycle_rad"]))
         assert np.all(m["max_error_rad"] < math.radians(0.1)), c
+
+
+@pytest.mark.slow
+def test_the_tracking_error_is_converged_in_the_integrators_tolerance():
+    # one halving of rtol and atol moves the rms error by a tiny part of itself
+    p = planar_wrist()
+    ref = JointSines((math.radians(30.0),) * 2, (1.0, 1.0), (0.0, -math.pi / 2))
+    rms = [joint_tracking_metrics(simulate_joint_control(p, "motor_pid_hysteresis", ref, 1.0, rtol=rtol, atol=atol),
+                                  settle_s=0.5)["rms_error_rad"] for rtol, atol in ((1e-7, 1e-10), (5e-8, 5e-11))]
+    np.testing.assert_allclose(rms[1], rms[0], rtol=1e-4)
 
 
 def test_the_lumped_plants_sliding_lag_is_the_compensations_offset():
