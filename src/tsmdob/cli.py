@@ -665,7 +665,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
     sp = cmd("simulate", "simulate a scenario from a TOML file", cmd_simulate)
     if full("simulate"):
-        sp.add_argument("config", help=SCENARIO_HELP)
+        sp.add_argument("config", help=SCENARIO_HELP + "; or a joint chain's file ([joints] and [joint_control], "
+                        "e.g. docs/examples/wrist_control.toml): its joint loops")
         sp.add_argument("--out", default="tsmdob-simulate", help="output folder")
         add_overwrite_argument(sp)
 
