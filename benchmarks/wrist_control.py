@@ -3,8 +3,8 @@ tendon and friction, Table 3's motor), for the three joint loops of
 :mod:`tsmdob.control.joint_control` in the sampled loop (1 kHz, ZOH, 4096-count encoders on
 the joints and on each motor shaft) of :func:`tsmdob.sim.joint_control.simulate_joint_control`.
 
-    python benchmarks/wrist_control.py            # everything (about 10 minutes on one core)
-    python benchmarks/wrist_control.py --plants 0 # the nominal wrist only
+    python benchmarks/wrist_control.py --plants 20 --pulley-draw  # the saved run (about 20 minutes)
+    python benchmarks/wrist_control.py --plants 0   # the nominal wrist only
 
 * tracking: a 30 degree sine at 1 Hz on each joint, the grip's 90 degrees behind the
   pitch's (both joints move all the time), 3 s; rms and worst joint error over t >= 1 s;
