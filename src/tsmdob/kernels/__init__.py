@@ -18,6 +18,7 @@ from the layers above is imported here; kernels compile on first call
 * the plant families: :mod:`.trapezoid` (the segment plants), :mod:`.pull_pull` (the
   pull-pull pair), :mod:`.play` (the reduced plant);
 * :mod:`.batch`: many plants in parallel, any family; :mod:`.rk4`: the explicit peer.
+* :mod:`.joints`: the voltage-driven joint chain's right-hand side for ``solve_ivp`` (issue 27).
 
 Two rules keep the hot loop as fast as one hand-written function (measured: without
 them the engine ran 1.8x slower). Kernels use ``error_model="numpy"`` (a float division

@@ -1,5 +1,6 @@
 """Tendon-driven joint chains (issue 27): the motors, one lumped tendon-sheath per tendon
-and the joints, as numpy right-hand sides for ``solve_ivp``.
+and the joints, as numpy right-hand sides for ``solve_ivp`` (and, for ``joint_dynamic``, the
+same equations compiled: :meth:`JointDynamicPlant.compiled_rhs_factory`).
 
 The routing (:mod:`tsmdob.routing`) gives each tendon's take-up at the motor,
 u_p = (R_m theta_m)_j, and at the joints, u_d = (R_q q)_j; its elongation is
