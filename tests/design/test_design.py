@@ -233,6 +233,7 @@ def test_a_certified_dob_on_the_dynamic_coupling_is_stable_where_table4_pi_is_no
         simulate(s.params, "pi", s.reference, 0.1, coupling="dynamic", step_s=2e-6)
 
 
+@pytest.mark.slow
 def test_analyze_certifies_every_controller_of_the_scenario(tmp_path, capsys):
     cfg = tmp_path / "s.toml"
     cfg.write_text('[simulation]\nplant = "lee2025-real"\nnominal = "lee2025-nominal"\n'
@@ -326,6 +327,7 @@ def test_the_gate_fails_a_hunting_pi_by_plant_and_passes_table4_pi(gate_config):
         validate_gate({**GATE_DEFAULTS, "verify_samples": 0})
 
 
+@pytest.mark.slow
 def test_design_writes_the_next_best_when_the_best_fails_the_gate(gate_config, tmp_path, monkeypatch):
     import tsmdob.design.tune as tune
 

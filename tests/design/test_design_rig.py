@@ -72,6 +72,7 @@ def test_the_search_admits_what_the_strictest_working_test_admits(rig_config):
     assert not cert.ok and not admitted(cert)
 
 
+@pytest.mark.slow
 def test_a_cascade_design_runs_the_sampled_loop_and_reloads(rig_config, tmp_path):
     out = tmp_path / "design"
     res = design(rig_config, "cascade_pi", samples=1, seed=2, maxiter=1, popsize=1, local_maxfev=1,

@@ -150,6 +150,7 @@ def test_dob_loop_transfer_functions():
     assert loop.gain_ratio() == pytest.approx((REAL.beta0 / 0.18e-3) / (NOM.beta0 / 0.2e-3))
 
 
+@pytest.mark.slow
 def test_analyze_json(capsys):
     assert main(["analyze", "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
@@ -168,6 +169,7 @@ def test_analyze_json(capsys):
     assert "Theorem 1 does not apply" in d["explanation"]
 
 
+@pytest.mark.slow
 def test_analyze_plots(tmp_path, capsys):
     assert main(["analyze", "--plots", str(tmp_path)]) == 0
     assert {p.name for p in tmp_path.iterdir()} == {"bode_dob.png", "root_locus_tau.png", ".tsmdob-run.json"}

@@ -32,6 +32,7 @@ def test_the_cascade_needs_the_sampled_loop():
         run_controllers(s)
 
 
+@pytest.mark.slow
 def test_analyze_leaves_out_what_only_the_sampled_loop_runs():
     # the limit-cycle prediction runs the continuous engine; before, analyze stopped on
     # cascade_pi's state_space()

@@ -140,6 +140,7 @@ def test_results_are_read_only_and_replace_gives_a_new_one():
     assert new.meta["note"] == "x" and "note" not in res.meta
 
 
+@pytest.mark.slow
 def test_analyze_returns_a_typed_result_that_the_plots_consume(tmp_path):
     res = analyze()
     assert isinstance(res, AnalysisResult)

@@ -40,6 +40,7 @@ def test_feedforward_alone_tracks_a_slow_ramp_on_an_exactly_known_plant():
     assert np.max(np.abs(r.reference[tail] - r.force[tail])) < 0.01 * 5.0
 
 
+@pytest.mark.slow
 def test_pi_plus_feedforward_beats_pi_when_the_model_is_right_and_not_when_it_is_wrong():
     # a finding, measured: on the reproduce scenario PI gives 0.053 N rms; PI + the
     # feedforward designed on the plant itself 0.044 N, designed on lee2025-nominal
@@ -106,6 +107,7 @@ def test_pi_plus_inverse_hysteresis_when_the_model_is_right():
     assert rms["hysteresis"] < rms["capstan"] < rms["pi"]
 
 
+@pytest.mark.slow
 def test_inverse_hysteresis_in_the_sampled_loop_matches_its_branch_state():
     from tsmdob.sim.feedforward import HysteresisInverse, branch_state
 

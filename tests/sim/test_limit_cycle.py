@@ -72,6 +72,7 @@ def test_analyze_says_when_the_certificate_holds_but_the_loop_hunts(capsys):
     assert "limit_cycle" not in json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_operating_point_from_the_analysis_table(tmp_path):
     s = scenario_from_dict({**scenario_to_dict(paper_scenario()), "analysis": {"operating_point_N": 2.0}})
     assert s.operating_point_N == 2.0 and scenario_from_dict(scenario_to_dict(s)) == s

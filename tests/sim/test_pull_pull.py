@@ -44,6 +44,7 @@ def test_at_rest_both_tendons_hold_the_pretension(coupling):
     assert np.all(np.abs(r.force) < 1e-9) and np.all(r.current == 0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("coupling", ["stall", "dynamic"])
 def test_slow_pulling_either_way_is_symmetric_and_follows_the_capstan(coupling):
     p = _pair()
@@ -73,6 +74,7 @@ def test_the_unloaded_tendon_goes_slack_when_it_cannot_push():
     assert linear.tension_in_b.min() < 0.0  # the paper's springs push instead
 
 
+@pytest.mark.slow
 def test_the_dead_band_of_the_pair_matches_the_closed_form():
     # From the pretensioned rest, turning the pulley by rho theta winds a on and lets b
     # off. In the play limit (sigma = 2e9 /m, as in test_tendon's backlash test) each
@@ -98,6 +100,7 @@ def test_the_dead_band_of_the_pair_matches_the_closed_form():
     assert np.all(np.abs(res.force[:j]) <= 1e-3 * p.link.force_per_tension * T0)
 
 
+@pytest.mark.slow
 def test_pull_pull_agrees_with_solve_ivp():
     # the dynamic coupling (the stall reading's massless pulley has no ODE form)
     p = _pair()

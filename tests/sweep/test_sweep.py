@@ -33,6 +33,7 @@ def serial(tmp_path_factory):
     return sweep(_scenario(), 6, out_dir=out, workers=1, seed=3, chunk_size=2, echo=lambda *a: None)
 
 
+@pytest.mark.slow
 def test_serial_process_pool_and_dask_agree(serial, tmp_path):
     pool = sweep(_scenario(), 6, out_dir=tmp_path / "pool", workers=2, seed=3, chunk_size=2)
     pd.testing.assert_frame_equal(_table(serial), _table(pool))

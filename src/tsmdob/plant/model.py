@@ -523,11 +523,17 @@ class SingleTendonODE(ODEReference):
             S[f + i, 2 * f + i] = True
             S[2 * f + i, f + i] = S[2 * f + i, 2 * f + i] = True
         S[f, lay.i] = S[f, lay.theta] = S[f + 1, lay.i] = S[f + 1, lay.theta] = True
-        S[lay.i, :] = True  # u depends on xc and q_f, back-EMF on v_1 / omega
+        # u = C x_c + D [r, F_ext] with F_ext from q_f at the fixed anchor; the back-EMF reads
+        # v_1 (stall) or omega (dynamic): the current's and the controller's rows read only
+        # these columns (a dense row would keep solve_ivp from grouping any two columns of
+        # its finite-difference Jacobian: one right-hand side per state for each Jacobian)
+        reads = np.r_[f - 1, f, lay.i, lay.theta, lay.omega, np.arange(lay.size)[lay.xc]]
+        S[lay.i, reads] = True
         S[lay.theta, lay.omega] = True
         S[lay.omega, [lay.i, lay.theta, lay.omega, 0]] = True
-        S[lay.xc, :] = True
-        if lay.joint:
+        S[lay.xc, reads] = True
+        if lay.joint:  # F_ext from the joint's state and the environment: kept dense
+            S[lay.i, :] = S[lay.xc, :] = True
             S[lay.theta_r, lay.omega_r] = True
             S[lay.omega_r, :] = True
             S[:, lay.theta_r] = S[:, lay.omega_r] = True
