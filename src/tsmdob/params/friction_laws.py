@@ -90,6 +90,8 @@ def friction_law(name: str) -> FrictionLaw:
 
 def _bounded_rate(sigma, z, v, bound):
     """sigma (v - z |v| / bound) where the bound is positive, else 0 (no friction)."""
+    if np.ndim(bound) == 0 and bound > 0:  # Dahl's one bound, mu_c: no masking needed
+        return sigma * (v - z * np.abs(v) / bound)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(bound > 0, sigma * (v - z * np.abs(v) / bound), 0.0)
 

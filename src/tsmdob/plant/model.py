@@ -138,6 +138,8 @@ def segment_forces_np(q, v, z, T_in, phi, k, b, *, T0=0.0, tension_only=False, q
     distal end at displacement ``qd`` and velocity ``vd`` (0 at the fixed anchor)."""
     q, v, z = np.asarray(q, float), np.asarray(v, float), np.asarray(z, float)
     qd, vd = np.asarray(qd, float), np.asarray(vd, float)
+    if q.ndim == 1 and qd.ndim == 0 and np.ndim(T_in) == 0:
+        return _segment_forces_1d(q, v, z, float(T_in), phi, k, b, T0, tension_only, float(qd), float(vd))
     T = np.empty_like(q)
     T[..., :-1] = T0 + k * (q[..., 1:] - q[..., :-1])
     T[..., -1] = T0 + k * (qd - q[..., -1])
@@ -147,6 +149,28 @@ def segment_forces_np(q, v, z, T_in, phi, k, b, *, T0=0.0, tension_only=False, q
     F = z * 0.5 * phi * (left + T)
     vl = np.concatenate([v[..., :1], v[..., :-1]], axis=-1)
     vr = np.concatenate([v[..., 1:], np.broadcast_to(vd, v[..., :1].shape[:-1])[..., None]], axis=-1)
+    G = b * (vr - 2 * v + vl) + T - left - F
+    return G, T, F
+
+
+def _segment_forces_1d(q, v, z, T_in, phi, k, b, T0, tension_only, qd, vd):
+    """:func:`segment_forces_np` for one state (the solve_ivp right-hand side's case): the
+    same operations in the same order, written with slices instead of concatenations."""
+    T = np.empty_like(q)
+    T[:-1] = T0 + k * (q[1:] - q[:-1])
+    T[-1] = T0 + k * (qd - q[-1])
+    if tension_only:
+        T = np.maximum(T, 0.0)
+    left = np.empty_like(q)
+    left[0] = T_in
+    left[1:] = T[:-1]
+    F = z * 0.5 * phi * (left + T)
+    vl = np.empty_like(v)
+    vl[0] = v[0]
+    vl[1:] = v[:-1]
+    vr = np.empty_like(v)
+    vr[:-1] = v[1:]
+    vr[-1] = vd
     G = b * (vr - 2 * v + vl) + T - left - F
     return G, T, F
 
@@ -484,26 +508,31 @@ class SingleTendonODE(ODEReference):
         m = g["m"]
         u_hold = self.holding_voltage()
 
+        # the layout's indices, read once (its properties build them on every access)
+        sq, sv, sz, ii, ith, iom, sxc = lay.q, lay.v, lay.z, lay.i, lay.theta, lay.omega, lay.xc
+        joint = lay.joint
+        ithr, iomr = (lay.theta_r, lay.omega_r) if joint else (None, None)
+
         def rhs(t, y):
-            q, v, z = y[lay.q], y[lay.v], y[lay.z]
-            i_a, th, om = y[lay.i], y[lay.theta], y[lay.omega]
-            xc = y[lay.xc]
-            thr, omr = (y[lay.theta_r], y[lay.omega_r]) if lay.joint else (0.0, 0.0)
+            q, v, z = y[sq], y[sv], y[sz]
+            i_a, th, om = y[ii], y[ith], y[iom]
+            xc = y[sxc]
+            thr, omr = (y[ithr], y[iomr]) if joint else (0.0, 0.0)
             T_in = self.tension_in(q[0], i_a, th)
             G, T, _ = self.forces_np(q, v, z, T_in, thr, omr)
             dy = np.zeros_like(y)
-            dy[lay.q] = v
-            dy[lay.v] = G / m
-            dy[lay.z] = self.friction_rate_np(g, z, v)
+            dy[sq] = v
+            dy[sv] = G / m
+            dy[sz] = self.friction_rate_np(g, z, v)
             F_ext = self.distal_force_np(q, thr, omr)
-            if lay.joint:  # the joint (3)
-                dy[lay.theta_r] = omr
-                dy[lay.omega_r] = (g["rho_r"] * T[-1] - g["h_c"] * F_ext - g["B_r"] * omr) / g["J_r"]
+            if joint:  # the joint (3)
+                dy[ithr] = omr
+                dy[iomr] = (g["rho_r"] * T[-1] - g["h_c"] * F_ext - g["B_r"] * omr) / g["J_r"]
             w = np.array([reference(t), F_ext])
             u = ctrl_C[0] @ xc + ctrl_D[0] @ w + u_hold
-            dy[lay.i] = (u - g["R"] * i_a - self._back_emf(g, v[0], om)) / g["L"]
-            dy[lay.theta], dy[lay.omega] = self._shaft_rates(g, i_a, om, T_in)
-            dy[lay.xc] = ctrl_A @ xc + ctrl_B @ w
+            dy[ii] = (u - g["R"] * i_a - self._back_emf(g, v[0], om)) / g["L"]
+            dy[ith], dy[iom] = self._shaft_rates(g, i_a, om, T_in)
+            dy[sxc] = ctrl_A @ xc + ctrl_B @ w
             return dy
 
         return rhs, lay
