@@ -4,6 +4,8 @@ so a CI run is reproducible and a failure can be re-run as it was; set
 ``test_default_step_is_stable_over_the_admissible_range`` was found)."""
 
 import os
+import pathlib
+import shutil
 
 # the tests draw into files: Agg, chosen here because the library never selects a backend
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -48,3 +50,25 @@ convergence_plants = 1
 def gate_scenario():
     """The text of :data:`GATE_SCENARIO`."""
     return GATE_SCENARIO
+
+
+@pytest.fixture
+def seeded_numba_cache(tmp_path):
+    """A private numba cache (``NUMBA_CACHE_DIR``) for a subprocess that compiles kernels for
+    a type the package does not know (the "add a ..." examples), seeded with a copy of what
+    the package has compiled so far: the subprocess compiles only its own variants, and they
+    never enter the package's cache (where another process could not unpickle them). The
+    copy is laid out as numba's ``UserProvidedCacheLocator`` looks for it."""
+    from numba.core.caching import UserProvidedCacheLocator
+
+    cache = tmp_path / "numba-cache"
+    src = pathlib.Path(__file__).parents[1] / "src" / "tsmdob"
+    for pycache in src.rglob("__pycache__"):
+        files = [f for f in pycache.iterdir() if f.suffix in (".nbi", ".nbc")]
+        if not files:
+            continue
+        dest = cache / UserProvidedCacheLocator.get_suitable_cache_subpath(str(pycache.parent / "x.py"))
+        dest.mkdir(parents=True, exist_ok=True)
+        for f in files:  # numba writes each file whole (a temporary, then a rename)
+            shutil.copy2(f, dest / f.name)
+    return cache

@@ -159,10 +159,10 @@ def test_the_registry_is_the_one_list_a_law_taken_out_is_unknown_everywhere():
 
 
 @pytest.mark.slow
-def test_the_documented_friction_law_runs_in_the_engine_and_in_solve_ivp(tmp_path):
+def test_the_documented_friction_law_runs_in_the_engine_and_in_solve_ivp(seeded_numba_cache):
     # docs/examples/add_a_friction_law.py follows docs/architecture.md; run it as a user
-    # would (its own numba cache, so its law never enters the package's cache)
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    # would (its own numba cache, a copy of the package's, so its law never enters the package's cache)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(seeded_numba_cache))
     out = subprocess.run([sys.executable, str(EXAMPLE)], capture_output=True, text=True, check=True, env=env).stdout
     engine_vs_ivp = float(re.search(r"engine vs solve_ivp: max \|dF\| / peak = (\S+)", out).group(1))
     viscous = float(re.search(r"mu_c = 0, sqrt_coulomb vs coulomb: max \|dF\| = (\S+) N", out).group(1))

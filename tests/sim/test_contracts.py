@@ -29,10 +29,10 @@ EXAMPLE = pathlib.Path(__file__).parents[2] / "docs" / "examples" / "add_a_plant
 
 
 @pytest.mark.slow
-def test_a_plant_variant_added_from_outside_matches_its_closed_form(tmp_path):
+def test_a_plant_variant_added_from_outside_matches_its_closed_form(seeded_numba_cache):
     # docs/examples/add_a_plant_variant.py follows docs/architecture.md; run it as a user
-    # would (its own numba cache, so the test's variant never enters the package's cache)
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    # would (its own numba cache, a copy of the package's, so the test's variant never enters the package's cache)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(seeded_numba_cache))
     out = subprocess.run([sys.executable, str(EXAMPLE)], capture_output=True, text=True, check=True, env=env).stdout
     err = float(re.search(r"i_final = (\S+)", out).group(1))
     # trapezoidal rule on L i' + R i = V at h = 1 us, L/R = 69 us: O((h R/L)^2) ~ 1e-4
