@@ -114,7 +114,13 @@ def cmd_analyze(args) -> int:
 
     s = None
     if args.config:
+        from .params.toml_io import read_toml
         from .scenario import load_scenario
+        from .scenario.joints import is_joint_file
+
+        data = read_toml(args.config)
+        if is_joint_file(data):
+            return _analyze_joints(args, data)
 
         s = load_scenario(args.config)
     if args.map:
@@ -148,6 +154,19 @@ def cmd_analyze(args) -> int:
             analysis_plots(res, plots)
     for path in plots.files if plots is not None else ():
         print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def _analyze_joints(args, data) -> int:
+    """``tsmdob analyze`` on a ``[joints]`` file: the sampled checks of its joint loops."""
+    from .scenario.joints import format_joint_certificates, joint_certificates, joint_control_scenario_from_dict
+
+    for flag, given in (("--map", args.map), ("--plots", args.plots)):
+        if given:
+            raise ValueError(f"{flag} is for a single-tendon scenario, not a [joints] file ({args.config})")
+    js = joint_control_scenario_from_dict(data, source=str(args.config))
+    certs = joint_certificates(js)
+    print(json.dumps({"joint_certificates": certs}, indent=2) if args.json else format_joint_certificates(certs))
     return 0
 
 
@@ -491,7 +510,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sp = cmd("analyze", "Theorem 1 verdicts over the uncertainty set, tau*, and the predicted limit cycle",
              cmd_analyze)
     if full("analyze"):
-        sp.add_argument("config", nargs="?", help=SCENARIO_HELP + " (default: the paper's presets)")
+        sp.add_argument("config", nargs="?", help=SCENARIO_HELP + " (default: the paper's presets); or a joint "
+                        "chain's file ([joints], e.g. docs/examples/wrist_control.toml): the sampled checks of "
+                        "its joint loops")
         sp.add_argument("--json", action="store_true", help="print the verdicts and predictions as JSON")
         sp.add_argument("--plots", metavar="DIR", help="write Bode and root-locus PNGs here")
         sp.add_argument("--linear-only", action="store_true",

@@ -77,6 +77,7 @@ its states. The sampled loop that runs them against the plant is
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -86,8 +87,8 @@ from ..plant.joints import JointDynamicPlant
 from ..routing import coupling_matrix
 from .registry import check_options
 
-__all__ = ["JointLoopBase", "JointEncoderPID", "MotorPID", "HysteresisCompensatedMotorPID", "JOINT_CONTROLLERS",
-           "joint_controller", "pid_gains", "hysteresis_offset", "backlash_half_width_m"]
+__all__ = ["JointLoopBase", "JointFeedback", "JointEncoderPID", "MotorPID", "HysteresisCompensatedMotorPID",
+           "JOINT_CONTROLLERS", "joint_controller", "pid_gains", "hysteresis_offset", "backlash_half_width_m"]
 
 
 def pid_gains(bandwidth_rad_s: float, alpha_per_s: float) -> tuple[float, float, float]:
@@ -126,6 +127,20 @@ def hysteresis_offset(plant: JointDynamicPlant, q_rate, q_acc=None, *, smoothing
     return np.linalg.solve(A, tau - plant.R_q.T @ (ginv * plant.T0))
 
 
+class JointFeedback(NamedTuple):
+    """A joint loop's feedback as a discrete state space at its sample time, reference held at
+    0 (:meth:`JointLoopBase.feedback`): x+ = A x + B y, u = C x + D y, y the measured angles
+    (``measures``: ``"joint"`` or ``"motor"``), u the motor voltages; x = [integrators,
+    filtered rates, previous measurement], one of each per axis."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    sample_time_s: float
+    measures: str
+
+
 class JointLoopBase:
     """What the three joint loops share: the motor model, the gains, the PID per axis on an
     error in motor or joint coordinates, the voltage (module docstring).
@@ -149,6 +164,8 @@ class JointLoopBase:
     """
 
     name = ""
+    #: the encoder the loop closes on: "joint" (the joint encoders) or "motor" (the motor encoders)
+    measures = "motor"
     #: w_c when ``bandwidth_rad_s`` is not given, rad/s
     default_bandwidth_rad_s = 250.0
     #: the options the constructor takes after ``params`` and ``sample_time_s``
@@ -191,6 +208,29 @@ class JointLoopBase:
         self._rate = np.zeros(n)
         self._prev = None
 
+    def accel_to_volts(self) -> np.ndarray:
+        """G, motors x axes: the voltages per unit desired acceleration of each axis
+        (diag((R_a / k_t) J_m) for the motor loops; the joint loop's static decoupling
+        diag(R_a / k_t) C^T M_q, which is diag((R_a / k_t) J_m) C^-1)."""
+        return np.diag(self.volts_per_accel)
+
+    def feedback(self) -> JointFeedback:
+        """The loop's linear feedback at its sample time with the reference at 0
+        (:class:`JointFeedback`), exactly what :meth:`step` does while the voltage is not
+        clipped: rate+ = a rate + (1 - a)(y - y_prev) / T_s, u = G (K_i int - K_p y - K_d rate+),
+        int+ = int - T_s y, y_prev+ = y (a = exp(-T_s / tau_d); G = :meth:`accel_to_volts`).
+        The reference's feedforwards (and the inverse hysteresis) act outside this loop."""
+        n = len(self.params.chain.motors)
+        T, a = self.sample_time_s, self._a
+        eye, zero = np.eye(n), np.zeros((n, n))
+        c = (1.0 - a) / T
+        A = np.block([[eye, zero, zero], [zero, a * eye, -c * eye], [zero, zero, zero]])
+        B = np.vstack([-T * eye, c * eye, eye])
+        G = self.accel_to_volts()
+        C = G @ np.hstack([self.ki * eye, -self.kd * a * eye, self.kd * c * eye])
+        D = G * (-self.kp - self.kd * c)
+        return JointFeedback(A, B, C, D, T, self.measures)
+
     def motor_reference(self, q_ref, q_rate, q_acc):
         """(theta_r, theta_r', theta_r'') of the motors for the joint reference: C^-1 q_r and
         its derivatives (the uncompensated map)."""
@@ -229,6 +269,7 @@ class JointEncoderPID(JointLoopBase):
     M_q a_q, to motor torques by C^T (static decoupling, module docstring)."""
 
     name = "joint_pid"
+    measures = "joint"
     default_bandwidth_rad_s = 150.0
 
     def __init__(self, params, sample_time_s=1e-3, *, derivative_filter_s: float = 2e-3, **options):
@@ -244,6 +285,10 @@ class JointEncoderPID(JointLoopBase):
         tau_q = self.joint_inertia @ a_q
         tau_m = self.C.T @ tau_q
         return self._volts(tau_m / self.plant.J_m, e)
+
+    def accel_to_volts(self) -> np.ndarray:
+        """G = diag(R_a / k_t) C^T M_q: the voltages per unit desired joint acceleration."""
+        return np.diag(self.volts_per_accel / self.plant.J_m) @ self.C.T @ self.joint_inertia
 
 
 class MotorPID(JointLoopBase):

@@ -48,7 +48,8 @@ from ..sim.joint_control import JointHold, JointSines, joint_tracking_metrics, s
 from ..sim.result import SimulationError
 
 __all__ = ["JointControlScenario", "joint_control_scenario_from_dict", "load_joint_control_scenario",
-           "run_joint_control_scenario", "is_joint_file", "JOINT_CONTROL_KEYS"]
+           "run_joint_control_scenario", "is_joint_file", "JOINT_CONTROL_KEYS", "joint_certificates",
+           "format_joint_certificates"]
 
 #: the keys of ``[joint_control]``
 JOINT_CONTROL_KEYS = ("controller", "duration_s", "sample_time_s", "motor_encoder_counts", "settle_s", "rtol",
@@ -214,3 +215,32 @@ def run_joint_control_scenario(s: JointControlScenario, out_dir, *, overwrite: b
         c, exc = next(iter(failed.items()))
         raise SimulationError(f"{c} diverged", exc.time_s, {})
     return metrics
+
+
+def joint_certificates(s: JointControlScenario, *, margin: float = 0.1, samples: int | None = None,
+                       seed: int = 0) -> dict:
+    """controller name -> the sampled check of its loop
+    (:func:`tsmdob.robust.joints.certify_joint_loop`, as a dict) for each of the scenario's
+    controllers with its options, at its ``sample_time_s``, over
+    :func:`~tsmdob.robust.joints.joint_uncertainty` (``margin``): what ``tsmdob analyze``
+    prints for a ``[joints]`` file. Never "certified" (module docstring of
+    :mod:`tsmdob.robust.joints`)."""
+    from ..robust.joints import JOINT_CHECK_DRAWS, certify_joint_loop, joint_uncertainty
+
+    unc = joint_uncertainty(margin)
+    n = JOINT_CHECK_DRAWS if samples is None else v.whole("samples", samples, 0)
+    out = {}
+    for c in s.controllers:
+        ctrl = joint_controller(c, s.params, s.sample_time_s, **s.options.get(c, {}))
+        out[c] = certify_joint_loop(ctrl, s.params, unc, samples=n, seed=seed).to_dict()
+    return out
+
+
+def format_joint_certificates(certs: dict) -> str:
+    """The joint loops' checks of :func:`joint_certificates` as text, one paragraph per loop."""
+    lines = ["Joint loops: the discrete closed loop with the linear chain (ZOH), sampled check over the "
+             "wrist's uncertainty set (tsmdob.robust.joints)"]
+    for name, c in certs.items():
+        conds = ", ".join(f"{k} {'yes' if ok else 'NO'}" for k, ok in c["conditions"].items())
+        lines.append(f"  {name}: {c['status']} ({conds})\n    {c['message']}")
+    return "\n".join(lines)
