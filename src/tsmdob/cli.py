@@ -645,9 +645,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                         help=f"--plan: seed of prbs and staircase (default {PLAN_DEFAULTS['seed']})")
         add_overwrite_argument(sp)
 
-    sp = cmd("export-c", "write the sampled-data controller as C99", cmd_export_c)
+    sp = cmd("export-c", "write the sampled-data controller (or a [joints] file's joint loops) as C99", cmd_export_c)
     if full("export-c"):
-        sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits")
+        sp.add_argument("config", help=SCENARIO_HELP + "; its [sampling] table sets T_s, method and limits; or a "
+                        "joint chain's file ([joints], e.g. docs/examples/wrist_control.toml): one folder per "
+                        "joint loop")
         sp.add_argument("--out", required=True, help="output folder")
         sp.add_argument("--float", action="store_true", help="single precision (default double)")
         add_overwrite_argument(sp)

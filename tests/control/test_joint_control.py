@@ -15,6 +15,7 @@ from tsmdob.control.joint_control import (
     MotorPID,
     backlash_half_width_m,
     hysteresis_offset,
+    hysteresis_offset_rate,
     joint_controller,
     pid_gains,
 )
@@ -135,6 +136,25 @@ def test_the_compensated_reference_leads_by_the_offset():
     h = 1e-5  # its rate: d_theta' by the chain rule through q' (a finite difference of the offset in time)
     fd = (c.offset(qd + h * qdd, qdd) - c.offset(qd - h * qdd, qdd)) / (2 * h)
     np.testing.assert_allclose(th_rate, c.C_inv @ qd + fd, rtol=1e-6)
+
+
+@pytest.mark.parametrize("qd", [(1.0, -0.5), (1e-3, -2e-3), (0.0, 0.04)])
+@pytest.mark.parametrize("load", [True, False])
+def test_the_offsets_rate_is_its_derivative_along_the_reference(qd, load):
+    """hysteresis_offset_rate's closed form against Richardson-extrapolated central differences of
+    hysteresis_offset (fourth order), including where the tanh switch is steep (q' near 0)."""
+    plant = JointDynamicPlant(planar_wrist())
+    qd, qa = np.array(qd), np.array([3.0, -2.0])
+    d0, rate = hysteresis_offset_rate(plant, qd, qa, load_compensation=load)
+    np.testing.assert_array_equal(d0, hysteresis_offset(plant, qd, qa, load_compensation=load))
+
+    def central(h):
+        return (hysteresis_offset(plant, qd + h * qa, qa, load_compensation=load)
+                - hysteresis_offset(plant, qd - h * qa, qa, load_compensation=load)) / (2 * h)
+
+    h = 2e-5
+    ref = (4 * central(h / 2) - central(h)) / 3
+    assert np.abs(rate - ref).max() <= 1e-7 * np.abs(ref).max() + 1e-13  # rad/s (a saturated switch: ~1e-11)
 
 
 def test_unknown_controllers_and_options_raise_naming_the_known_ones():

@@ -58,7 +58,7 @@ delta = (T_0 / k) sinh lambda / (1 + cosh lambda) = (T_0 / k) tanh(lambda / 2) p
 xi_B = (T_0 l / (E A)) (e^lambda - lambda - 1) / lambda for the same slip, 9 % more on
 Table 2's tendon). The reference for the motor loop is
 theta_r = C^-1 q_r + d_theta, its rate C^-1 q_r' + d_theta' (d_theta' by the chain rule
-through q_r' and q_r'').
+through q_r' and q_r'', in closed form: :func:`hysteresis_offset_rate`).
 
 **Bandwidths.** The defaults are each loop's best of those tried on the planar wrist's sine
 (``benchmarks/wrist_control.py``): the motor loops, collocated and read by a fine encoder
@@ -88,7 +88,8 @@ from ..routing import coupling_matrix
 from .registry import check_options
 
 __all__ = ["JointLoopBase", "JointFeedback", "JointEncoderPID", "MotorPID", "HysteresisCompensatedMotorPID",
-           "JOINT_CONTROLLERS", "joint_controller", "pid_gains", "hysteresis_offset", "backlash_half_width_m"]
+           "JOINT_CONTROLLERS", "joint_controller", "pid_gains", "hysteresis_offset", "hysteresis_offset_rate",
+           "backlash_half_width_m"]
 
 
 def pid_gains(bandwidth_rad_s: float, alpha_per_s: float) -> tuple[float, float, float]:
@@ -125,6 +126,31 @@ def hysteresis_offset(plant: JointDynamicPlant, q_rate, q_acc=None, *, smoothing
     A = plant.R_q.T @ (ginv[:, None] * plant.k[:, None] * plant.R_m)
     tau = plant.J * qa + plant.B * qd if load_compensation else np.zeros_like(qd)
     return np.linalg.solve(A, tau - plant.R_q.T @ (ginv * plant.T0))
+
+
+def hysteresis_offset_rate(plant: JointDynamicPlant, q_rate, q_acc=None, *, smoothing_rad_s: float = 0.05,
+                           load_compensation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(d_theta, d_theta'): :func:`hysteresis_offset` and its rate along the reference, the
+    derivative along q_r' in the direction q_r'' (q_r'' held: the jerk is not fed), in closed
+    form by the chain rule: with x_j = (R_q q_r')_j / s_j, z_j = mu_c,j tanh x_j,
+    E_j = exp(-phi_j z_j) and ginv_j = 2 E_j / (1 + E_j), dginv_j = 2 dE_j / (1 + E_j)^2,
+    dE_j = -phi_j E_j mu_c,j (1 - tanh^2 x_j) (R_q q_r'')_j / s_j, and
+    A d_theta' = B q_r'' - R_q^T (dginv T_0) - dA d_theta (dA = R_q^T diag(dginv k) R_m; B q_r''
+    only with ``load_compensation``)."""
+    qd = np.asarray(q_rate, float)
+    qa = np.zeros_like(qd) if q_acc is None else np.asarray(q_acc, float)
+    scale = smoothing_rad_s * np.max(np.abs(plant.R_q), axis=1)
+    x, dx = (plant.R_q @ qd) / scale, (plant.R_q @ qa) / scale
+    th = np.tanh(x)
+    E = np.exp(-plant.phi * (plant.mu_c * th))
+    ginv = 2.0 * E / (1.0 + E)
+    dginv = 2.0 * (-plant.phi * E * plant.mu_c * (1.0 - th * th) * dx) / (1.0 + E) ** 2
+    A = plant.R_q.T @ (ginv[:, None] * plant.k[:, None] * plant.R_m)
+    dA = plant.R_q.T @ (dginv[:, None] * plant.k[:, None] * plant.R_m)
+    tau = plant.J * qa + plant.B * qd if load_compensation else np.zeros_like(qd)
+    dtau = plant.B * qa if load_compensation else np.zeros_like(qd)
+    d0 = np.linalg.solve(A, tau - plant.R_q.T @ (ginv * plant.T0))
+    return d0, np.linalg.solve(A, dtau - plant.R_q.T @ (dginv * plant.T0) - dA @ d0)
 
 
 class JointFeedback(NamedTuple):
@@ -330,11 +356,10 @@ class HysteresisCompensatedMotorPID(MotorPID):
 
     def motor_reference(self, q_ref, q_rate, q_acc):
         """(theta_r, theta_r', theta_r''): C^-1 q_r + d_theta, its rate with d_theta' by the
-        chain rule through q_r' (central difference over 1e-6 s of q_r' + s q_r''), and C^-1 q_r''."""
+        chain rule through q_r' (:func:`hysteresis_offset_rate`, in closed form), and C^-1 q_r''."""
         r, rd, rdd = super().motor_reference(q_ref, q_rate, q_acc)
-        h = 1e-6
-        d0 = self.offset(q_rate, q_acc)
-        d_rate = (self.offset(q_rate + h * q_acc, q_acc) - self.offset(q_rate - h * q_acc, q_acc)) / (2 * h)
+        d0, d_rate = hysteresis_offset_rate(self.plant, q_rate, q_acc, smoothing_rad_s=self.smoothing_rad_s,
+                                            load_compensation=self.load_compensation)
         return r + d0, rd + d_rate, rdd
 
 

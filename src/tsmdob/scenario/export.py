@@ -7,7 +7,7 @@ from ..control.contract import capabilities_of
 from ..control.discrete import SampledSettings
 from .config import load_scenario
 
-__all__ = ["check_measurable", "export_controller_c", "current_amplifier",
+__all__ = ["check_measurable", "export_controller_c", "export_joint_controllers_c", "current_amplifier",
            "export_controller_fmu", "export_plant_fmu", "export_fmu", "exportable_controllers",
            "FMU_KINDS"]
 
@@ -29,7 +29,12 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
     from ..codegen import export_c
     from ..codegen.c import export_form, reads_encoder
     from ..outputs import staged
+    from ..params.toml_io import read_toml
+    from .joints import is_joint_file
 
+    data = read_toml(path)
+    if is_joint_file(data):
+        return export_joint_controllers_c(path, data, out_dir, real=real, overwrite=overwrite, echo=echo)
     s = load_scenario(path)
     ctrls = exportable_controllers(s, "export-c")
     sampling = s.sampling or SampledSettings()
@@ -48,6 +53,32 @@ def export_controller_c(path, out_dir, *, real="double", overwrite: bool = False
             reads = f"; tsmdob_step(&st, reference_N, force_N, motor_angle_rad): {inside} is in the C"
         echo(f"wrote {', '.join(names)} to {where} ({dc.kind} controller, T_s = {sampling.sample_time_s:g} s, "
              f"{sampling.method}, {real}{reads})")
+    return out.files
+
+
+def export_joint_controllers_c(path, data, out_dir, *, real="double", overwrite: bool = False, echo=print):
+    """``export-c`` on a ``[joints]`` file (:mod:`tsmdob.scenario.joints`): each of its joint
+    loops, with its options and the file's ``sample_time_s``, as C99
+    (:func:`tsmdob.codegen.joint_c.render_joint_c`) into ``out_dir/<controller>/`` (their C
+    symbols are the same). Returns the files written."""
+    from ..codegen.joint_c import render_joint_c
+    from ..control.joint_control import joint_controller
+    from ..outputs import staged
+    from .joints import joint_control_scenario_from_dict
+
+    js = joint_control_scenario_from_dict(data, source=str(path))
+    if real not in ("double", "float"):
+        raise ValueError(f"real must be 'double' or 'float', got {real!r}")
+    ctrls = {c: joint_controller(c, js.params, js.sample_time_s, **js.options.get(c, {})) for c in js.controllers}
+    files = {c: render_joint_c(ctrl, real=real) for c, ctrl in ctrls.items()}
+    with staged(out_dir, option="--out", overwrite=overwrite, command="export-c") as out:
+        for c, texts in files.items():
+            (out.path / c).mkdir(parents=True, exist_ok=True)
+            for fname, text in texts.items():
+                (out.path / c / fname).write_text(text)
+    for c, ctrl in ctrls.items():
+        echo(f"wrote {', '.join(sorted(files[c]))} to {out.target / c} (joint loop {c}, T_s = {js.sample_time_s:g} s, "
+             f"{real}; tsmdob_joint_step(&st, q_ref, q_rate, q_acc, measured {ctrl.measures} angles, u))")
     return out.files
 
 

@@ -1,0 +1,161 @@
+"""The joint loops exported to C (tsmdob.codegen.joint_c): compiled with the host's C compiler
+(the Cortex-M4F build's flags: -Wdouble-promotion -Werror) and run on the inputs the Python
+controller saw in a recorded sampled-loop run of the planar wrist, sample by sample; the float
+build cross-compiled with arm-none-eabi-gcc; ``tsmdob export-c`` on a [joints] file."""
+
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tsmdob.cli import main
+from tsmdob.codegen.joint_c import JOINT_SOURCE, export_joint_c, render_joint_c
+from tsmdob.control.joint_control import JOINT_CONTROLLERS, joint_controller
+from tsmdob.params.joints import planar_wrist
+from tsmdob.sim.joint_control import JointSines, simulate_joint_control
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "wrist_control.toml"
+SINE = JointSines((math.radians(30.0),) * 2, (1.0, 1.0), (0.0, -math.pi / 2))
+FLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion"]
+
+DRIVER = r"""#include <stdio.h>
+#include "tsmdob_joint.h"
+#define NJ TSMDOB_JOINT_N_JOINTS
+#define NM TSMDOB_JOINT_N_MOTORS
+int main(void)
+{
+    tsmdob_joint_state st;
+    double x;
+    tsmdob_real q[NJ], qd[NJ], qa[NJ], y[NM], u[NM];
+    int i;
+    tsmdob_joint_init(&st);
+    for (;;) {
+        for (i = 0; i < 3 * NJ + NM; ++i) {
+            if (scanf("%la", &x) != 1) return 0;
+            if (i < NJ) q[i] = (tsmdob_real)x;
+            else if (i < 2 * NJ) qd[i - NJ] = (tsmdob_real)x;
+            else if (i < 3 * NJ) qa[i - 2 * NJ] = (tsmdob_real)x;
+            else y[i - 3 * NJ] = (tsmdob_real)x;
+        }
+        tsmdob_joint_step(&st, q, qd, qa, y, u);
+        for (i = 0; i < NM; ++i) printf("%s%a", i ? " " : "", (double)u[i]);
+        printf("\n");
+    }
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """Per controller: (inputs rows [q_ref, q_rate, q_acc, measured], the Python voltages) of a
+    0.3 s sampled-loop run of the sine on the planar wrist."""
+    params = planar_wrist()
+    out = {}
+    for name in JOINT_CONTROLLERS:
+        ctrl = joint_controller(name, params, 1e-3)
+        rows, us = [], []
+        step = ctrl.step
+
+        def recording(t, r, rd, rdd, q_enc, th_enc, step=step, ctrl=ctrl, rows=rows, us=us):
+            u = step(t, r, rd, rdd, q_enc, th_enc)
+            rows.append(np.concatenate([r, rd, rdd, q_enc if ctrl.measures == "joint" else th_enc]))
+            us.append(np.copy(u))
+            return u
+
+        ctrl.step = recording
+        simulate_joint_control(params, ctrl, SINE, 0.3)
+        out[name] = (np.array(rows), np.array(us))
+    return out
+
+
+def compile_and_run(files: dict, rows, folder: Path) -> np.ndarray:
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no host C compiler (cc or gcc) on PATH: apt-get install gcc")
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in {**files, "driver.c": DRIVER}.items():
+        (folder / name).write_text(text)
+    subprocess.run([cc, *FLAGS, "-c", JOINT_SOURCE], cwd=folder, check=True)
+    subprocess.run([cc, "-std=c99", "-O2", "driver.c", "tsmdob_joint.o", "-o", "driver", "-lm"], cwd=folder,
+                   check=True)
+    text = "".join(" ".join(float(x).hex() for x in row) + "\n" for row in rows)
+    out = subprocess.run(["./driver"], cwd=folder, input=text, capture_output=True, text=True, check=True).stdout
+    return np.array([[float.fromhex(x) for x in line.split()] for line in out.splitlines()])
+
+
+def python_on(name, rows) -> np.ndarray:
+    """A fresh Python controller stepped on ``rows`` (the recorded inputs, or them rounded)."""
+    ctrl = joint_controller(name, planar_wrist(), 1e-3)
+    n = 2
+    return np.array([ctrl.step(k * 1e-3, r[:n], r[n:2 * n], r[2 * n:3 * n], r[3 * n:], r[3 * n:])
+                     for k, r in enumerate(rows)])
+
+
+#: the double C against the Python controller, of the largest |u| (24 V: the first samples saturate on the
+#: grip's initial step to -30 degrees); measured joint_pid 3e-16, motor_pid 1.4e-14, motor_pid_hysteresis 1.4e-14
+DOUBLE = 1e-12
+#: the float C's own arithmetic (inputs a float holds exactly on both sides) against Python in double, of the
+#: largest |u|: measured joint_pid 4.6e-7, motor_pid 9.6e-6, motor_pid_hysteresis 1.1e-5
+OWN = {"joint_pid": 1e-6, "motor_pid": 2e-5, "motor_pid_hysteresis": 2e-5}
+#: the float C on the loop's own (double) inputs, the inputs' rounding to float included: measured joint_pid
+#: 3.4e-6, motor_pid 1.4e-5, motor_pid_hysteresis 1.8e-5
+UNSPLIT = {"joint_pid": 1e-5, "motor_pid": 3e-5, "motor_pid_hysteresis": 3e-5}
+
+
+@pytest.mark.parametrize("name", list(JOINT_CONTROLLERS))
+def test_the_compiled_c_matches_the_python_controller_sample_by_sample(runs, name, tmp_path):
+    rows, us = runs[name]
+    ctrl = joint_controller(name, planar_wrist(), 1e-3)
+    scale = np.abs(us).max()
+    assert len(rows) == 301 and scale > 0.5
+    assert np.array_equal(python_on(name, rows), us)  # the fresh controller is the recorded one
+    got = compile_and_run(render_joint_c(ctrl, real="double"), rows, tmp_path / "double")
+    assert got.shape == us.shape
+    err = np.abs(got - us).max() / scale
+    print(f"{name} double: {err:.2g} of max |u| = {scale:.3g} V")
+    assert err <= DOUBLE
+    f32 = rows.astype(np.float32).astype(float)
+    got = compile_and_run(render_joint_c(ctrl, real="float"), rows, tmp_path / "float")
+    own = np.abs(got - python_on(name, f32)).max() / scale
+    unsplit = np.abs(got - us).max() / scale
+    print(f"{name} float: own {own:.2g}, on the loop's inputs {unsplit:.2g}")
+    assert own <= OWN[name] and unsplit <= UNSPLIT[name]
+
+
+def test_the_float_export_cross_compiles_for_a_cortex_m4f(tmp_path):
+    arm = shutil.which("arm-none-eabi-gcc")
+    if arm is None:
+        pytest.skip("arm-none-eabi-gcc is absent (Debian: apt-get install gcc-arm-none-eabi)")
+    for name in JOINT_CONTROLLERS:
+        files = render_joint_c(joint_controller(name, planar_wrist(), 1e-3), real="float")
+        folder = tmp_path / name
+        folder.mkdir()
+        for fname, text in files.items():
+            (folder / fname).write_text(text)
+        subprocess.run([arm, *FLAGS, "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-c",
+                        JOINT_SOURCE], cwd=folder, check=True)
+        nm = subprocess.run(["arm-none-eabi-nm", "tsmdob_joint.o"], cwd=folder, capture_output=True, text=True)
+        # no double-precision library call in the float build (no software double arithmetic)
+        assert not any(s in nm.stdout for s in ("__aeabi_d", " tanh\n", " exp\n")), nm.stdout
+
+
+def test_tsmdob_export_c_writes_each_joint_loop(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["export-c", str(EXAMPLE), "--out", str(out), "--float"]) == 0
+    for name in JOINT_CONTROLLERS:
+        header = (out / name / "tsmdob_joint.h").read_text()
+        assert "typedef float tsmdob_real;" in header and f'#define TSMDOB_JOINT_CONTROLLER "{name}"' in header
+        assert (out / name / JOINT_SOURCE).exists() and (out / name / "main.c").exists()
+    assert "joint loop" in capsys.readouterr().out
+    assert main(["export-c", str(EXAMPLE), "--out", str(out)]) == 2  # another run's outputs
+    assert "overwrite" in capsys.readouterr().err
+
+
+def test_bad_input_names_the_field(tmp_path):
+    with pytest.raises(ValueError, match="real must be 'double' or 'float', got 'half'"):
+        render_joint_c(joint_controller("motor_pid", planar_wrist(), 1e-3), real="half")
+    with pytest.raises(ValueError, match="ctrl must be a joint loop"):
+        export_joint_c("motor_pid", tmp_path / "x")
