@@ -161,7 +161,7 @@ def test_unknown_controllers_and_options_raise_naming_the_known_ones():
     p = planar_wrist()
     assert set(JOINT_CONTROLLERS) == {"joint_pid", "motor_pid", "motor_pid_hysteresis"}
     with pytest.raises(ValueError, match=r"joint controller must be one of joint_pid, motor_pid, "
-                                         r"motor_pid_hysteresis, got 'pid'"):
+                                         r"motor_pid_hysteresis, joint_torque, got 'pid'"):
         joint_controller("pid", p)
     with pytest.raises(ValueError, match=r"controller 'motor_pid' has no option 'bandwith_rad_s' "
                                          r"\(got bandwith_rad_s = 100\.0\); its options: bandwidth_rad_s, "

@@ -104,7 +104,7 @@ def test_tsmdob_analyze_checks_the_joint_loops_of_a_joints_file(tmp_path, capsys
     assert main(["analyze", str(path), "--json"]) == 0
     certs = json.loads(capsys.readouterr().out)["joint_certificates"]
     assert list(certs) == ["joint_pid", "motor_pid", "motor_pid_hysteresis"]
-    for name, c in certs.items():
+    for c in certs.values():
         assert not c["ok"] and c["method"] == "sampled_check" and c["status"].startswith("not certified: checked on")
     # the robust bandwidths pass on every checked plant; motor_pid at its default 250 rad/s does not
     assert certs["joint_pid"]["conditions"]["stable_on_checked_plants"]

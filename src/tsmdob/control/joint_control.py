@@ -88,8 +88,8 @@ from ..routing import coupling_matrix
 from .registry import check_options
 
 __all__ = ["JointLoopBase", "JointFeedback", "JointEncoderPID", "MotorPID", "HysteresisCompensatedMotorPID",
-           "JOINT_CONTROLLERS", "joint_controller", "pid_gains", "hysteresis_offset", "hysteresis_offset_rate",
-           "backlash_half_width_m"]
+           "JointTorqueLoop", "JOINT_CONTROLLERS", "JOINT_TORQUE_CONTROLLERS", "joint_controller", "pid_gains",
+           "hysteresis_offset", "hysteresis_offset_rate", "backlash_half_width_m"]
 
 
 def pid_gains(bandwidth_rad_s: float, alpha_per_s: float) -> tuple[float, float, float]:
@@ -363,9 +363,94 @@ class HysteresisCompensatedMotorPID(MotorPID):
         return r + d0, rd + d_rate, rdd
 
 
+class JointTorqueLoop(MotorPID):
+    """Joint torque control against an environment (issue 27): an outer integral loop on the
+    measured joint torques around the inner :class:`MotorPID`.
+
+    The reference is the joint torques tau_r (N m, one per joint). The joint-angle reference of
+    the inner motor loop is q_r = tau_r / K_q + K_I int (tau_r - tau_hat) dt, with K_q the
+    environment's stiffness at each joint on the design chain (h^2 K of its ``environment``) and
+    the torque measured as tau_hat = R_q^T T: the tendons' tensions at the motors (``torque_sensor
+    = "proximal"``, load cells at the motor pulleys) or at the joint (``"distal"``). Its rate,
+    for the inner loop's feedforward, is tau_r' / K_q + K_I (tau_r - tau_hat), its acceleration
+    tau_r'' / K_q. With the inner loop fast and tau_hat = K_q q the torque follows
+    tau' = w_t (tau_r - tau) + tau_r': a first-order lag of w_t = K_I K_q (``torque_bandwidth_rad_s``
+    = w_t, K_I = w_t / K_q); the integral makes the measured torque exact at a hold whatever the
+    environment's true stiffness. What the proximal sensor cannot see is the sheath's friction
+    between it and the joint: the joint's torque R_q^T T_d differs from the measured one by the
+    capstan's loss.
+
+    Extra options: ``torque_bandwidth_rad_s`` (w_t) and ``torque_sensor``. Needs an
+    environment on every joint."""
+
+    name = "joint_torque"
+    measures = "tension"
+    #: what the reference is: the joints' torques, N m
+    reference_kind = "torque"
+    options = (*JointLoopBase.options, "torque_bandwidth_rad_s", "torque_sensor")
+
+    def __init__(self, params, sample_time_s=1e-3, *, torque_bandwidth_rad_s: float = 30.0,
+                 torque_sensor: str = "proximal", **options):
+        super().__init__(params, sample_time_s, **options)
+        self.torque_bandwidth_rad_s = v.positive("torque_bandwidth_rad_s", torque_bandwidth_rad_s)
+        self.torque_sensor = v.choice("torque_sensor", torque_sensor, ("proximal", "distal"))
+        stiff = self.plant.env_stiffness_Nm_per_rad
+        missing = [j.name for j, k in zip(params.chain.joints, stiff, strict=True) if k <= 0.0]
+        if missing:
+            raise ValueError(f"joint_torque needs an environment with stiffness > 0 on every joint (joint.environment "
+                             f"and contact_length_m), got none on {', '.join(missing)}")
+        #: K_q = h^2 K of each joint's environment on the design chain, N m/rad
+        self.env_stiffness_Nm_per_rad = stiff
+        #: K_I = w_t / K_q, rad/(N m s)
+        self.torque_integral_gain = self.torque_bandwidth_rad_s / stiff
+
+    def reset(self):
+        """Clear the inner loop's states and the torque integrator."""
+        super().reset()
+        self._tau_int = np.zeros(len(self.params.chain.joints))
+        self._q_ref = np.zeros(len(self.params.chain.joints))
+
+    def torque_estimate(self, tension_in, tension_out):
+        """tau_hat = R_q^T T, N m, of the sensor's tensions (``torque_sensor``)."""
+        T = tension_in if self.torque_sensor == "proximal" else tension_out
+        return self.plant.R_q.T @ np.asarray(T, float)
+
+    def joint_reference(self, tau_ref, tau_rate, tau_acc, tau_hat):
+        """(q_r, q_r', q_r'') for the inner loop from the torque reference and the measured
+        torque (the class docstring); advances the torque integrator by one sample."""
+        e = np.asarray(tau_ref, float) - tau_hat
+        q_r = np.asarray(tau_ref, float) / self.env_stiffness_Nm_per_rad + self.torque_integral_gain * self._tau_int
+        q_rate = np.asarray(tau_rate, float) / self.env_stiffness_Nm_per_rad + self.torque_integral_gain * e
+        q_acc = np.asarray(tau_acc, float) / self.env_stiffness_Nm_per_rad
+        self._tau_int = self._tau_int + e * self.sample_time_s
+        self._q_ref = q_r
+        return q_r, q_rate, q_acc
+
+    def motor_reference(self, q_ref, q_rate, q_acc):
+        """(theta_r, theta_r', theta_r''): C^-1 of the inner loop's last joint-angle reference
+        (its rate and acceleration not kept: zeros), what the sampled loop records."""
+        n = len(self.params.chain.motors)
+        return self.C_inv @ self._q_ref, np.zeros(n), np.zeros(n)
+
+    def step(self, t, q_ref, q_rate, q_acc, joint_measured, motor_measured, tension_in=None, tension_out=None):
+        """The motor voltages [V] for the torque reference ``q_ref`` (N m, with its rate and
+        acceleration), from the sensor's tensions (``tension_in`` at the motors, ``tension_out``
+        at the joint, N per tendon) and the motor encoders."""
+        if (tension_in if self.torque_sensor == "proximal" else tension_out) is None:
+            raise ValueError(f"joint_torque with torque_sensor = {self.torque_sensor!r} needs the tendons' "
+                             f"{'tension_in' if self.torque_sensor == 'proximal' else 'tension_out'}")
+        tau_hat = self.torque_estimate(tension_in, tension_out)
+        qr, qrd, qra = self.joint_reference(q_ref, q_rate, q_acc, tau_hat)
+        r, rd, rdd = MotorPID.motor_reference(self, qr, qrd, qra)
+        a, e = self._pid(r, rd, rdd, np.asarray(motor_measured, float))
+        return self._volts(a, e)
+
+
 #: the joint loops by name
 JOINT_CONTROLLERS: dict[str, type[JointLoopBase]] = {
     cls.name: cls for cls in (JointEncoderPID, MotorPID, HysteresisCompensatedMotorPID)}
+#: the joint torque loops by name (their reference is the joints' torques)
+JOINT_TORQUE_CONTROLLERS: dict[str, type[JointLoopBase]] = {JointTorqueLoop.name: JointTorqueLoop}
 
 
 def joint_controller(name, params: JointChainParams, sample_time_s: float = 1e-3, **options) -> JointLoopBase:
@@ -377,8 +462,9 @@ def joint_controller(name, params: JointChainParams, sample_time_s: float = 1e-3
             raise ValueError(f"options are for a controller named by a string, got {sorted(options)} with "
                              f"{type(name).__name__}")
         return name
-    if name not in JOINT_CONTROLLERS:
-        raise ValueError(f"joint controller must be one of {', '.join(JOINT_CONTROLLERS)}, got {name!r}")
-    cls = JOINT_CONTROLLERS[name]
+    known = {**JOINT_CONTROLLERS, **JOINT_TORQUE_CONTROLLERS}
+    if name not in known:
+        raise ValueError(f"joint controller must be one of {', '.join(known)}, got {name!r}")
+    cls = known[name]
     check_options(name, options, cls.options)
     return cls(params, sample_time_s, **options)

@@ -135,7 +135,8 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
     params : JointChainParams
         The chain (``[joints]``); the plant and, unless ``controller`` is an object, the design.
     controller : str or JointLoopBase
-        A name of :data:`tsmdob.control.joint_control.JOINT_CONTROLLERS` (with
+        A name of :data:`tsmdob.control.joint_control.JOINT_CONTROLLERS` or of
+        :data:`~tsmdob.control.joint_control.JOINT_TORQUE_CONTROLLERS` (with
         ``controller_options``) or a loop object (designed on any parameters: a nominal plant).
     reference : JointSines, JointHold or array
         The joint reference, rad (default: a hold at 0).
@@ -157,8 +158,11 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
         At the sample instants: ``joint_angle``, ``joint_reference``, ``joint_encoder``
         (time x joints), ``motor_angle``, ``motor_reference`` (the controller's theta_r),
         ``motor_encoder``, ``voltage``, ``current`` (time x motors), ``tension_in``,
-        ``tension_out`` (time x tendons); ``meta`` names the joints, motors, tendons and the
-        controller.
+        ``tension_out`` (time x tendons), ``joint_torque`` (R_q^T T_out, the torque the tendons
+        put on each joint) and ``joint_torque_proximal`` (R_q^T T_in, what load cells at the
+        motors read; time x joints); ``meta`` names the joints, motors, tendons and the
+        controller. For a torque loop (``measures == "tension"``, which the loop passes the
+        tensions) the reference is the joints' torques, N m.
     """
     if not isinstance(params, JointChainParams):
         raise ValueError(f"params must be a JointChainParams, got {type(params).__name__}")
@@ -182,7 +186,8 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
     v.choice("rhs", rhs, ("compiled", "numpy"))
     f = model.compiled_rhs_factory(hold) if rhs == "compiled" else model.rhs_factory(hold)
     rec = {k: [] for k in ("time", "joint_angle", "joint_reference", "joint_encoder", "motor_angle",
-                           "motor_reference", "motor_encoder", "voltage", "current", "tension_in", "tension_out")}
+                           "motor_reference", "motor_encoder", "voltage", "current", "tension_in", "tension_out",
+                           "joint_torque", "joint_torque_proximal")}
     nfev = 0
     for k in range(n + 1):
         t = k * T
@@ -190,15 +195,17 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
         q_enc = np.array([q[i] if s == 0 else s * math.floor(q[i] / s + 0.5) for i, s in enumerate(joint_step)])
         th_enc = np.array([quantise_angle(th[i], s) for i, s in enumerate(motor_step)])
         r, rd, rdd = ref.value(t), ref.rate(t), ref.acceleration(t)
-        u = np.asarray(ctrl.step(t, r, rd, rdd, q_enc, th_enc), float)
+        Tp, Td, _, _ = model.tendon_forces(q, y[lay.qd], y[lay.z], th, y[lay.omega])
+        tensions = {"tension_in": Tp, "tension_out": Td} if ctrl.measures == "tension" else {}
+        u = np.asarray(ctrl.step(t, r, rd, rdd, q_enc, th_enc, **tensions), float)
         if u.shape != (lay.n_motors,) or not np.all(np.isfinite(u)):
             raise SimulationError(f"the controller gave voltages {u!r}, not {lay.n_motors} finite values", t,
                                   _state(model, y))
-        Tp, Td, _, _ = model.tendon_forces(q, y[lay.qd], y[lay.z], th, y[lay.omega])
         for key, val in (("time", t), ("joint_angle", q), ("joint_reference", r), ("joint_encoder", q_enc),
                          ("motor_angle", th), ("motor_reference", ctrl.motor_reference(r, rd, rdd)[0]),
                          ("motor_encoder", th_enc), ("voltage", u), ("current", y[lay.i]), ("tension_in", Tp),
-                         ("tension_out", Td)):
+                         ("tension_out", Td), ("joint_torque", Td @ model.R_q),
+                         ("joint_torque_proximal", Tp @ model.R_q)):
             rec[key].append(np.copy(val))
         if k == n:
             break
@@ -212,9 +219,10 @@ def simulate_joint_control(params: JointChainParams, controller="motor_pid", ref
             raise SimulationError(f"the joint loop diverged (state not finite or a joint beyond "
                                   f"+/-{max_joint_angle_rad:g} rad)", t + T, _state(model, y))
     channels = {k: np.asarray(val) for k, val in rec.items()}
-    units = {"time": "s", "joint_angle": "rad", "joint_reference": "rad", "joint_encoder": "rad",
-             "motor_angle": "rad", "motor_reference": "rad", "motor_encoder": "rad", "voltage": "V",
-             "current": "A", "tension_in": "N", "tension_out": "N"}
+    units = {"time": "s", "joint_angle": "rad", "joint_reference": "N m" if ctrl.measures == "tension" else "rad",
+             "joint_encoder": "rad", "motor_angle": "rad", "motor_reference": "rad", "motor_encoder": "rad",
+             "voltage": "V", "current": "A", "tension_in": "N", "tension_out": "N", "joint_torque": "N m",
+             "joint_torque_proximal": "N m"}
     meta = {"coupling": model.name, "controller": ctrl.name, "joints": list(ch.joint_names),
             "motors": list(ch.motor_names), "tendons": list(ch.tendon_names), "sample_time_s": T,
             "solver": method, "rhs": rhs, "rtol": rtol, "atol": atol, "nfev": nfev, "motor_encoder_counts": counts}
