@@ -58,7 +58,7 @@ delta = (T_0 / k) sinh lambda / (1 + cosh lambda) = (T_0 / k) tanh(lambda / 2) p
 xi_B = (T_0 l / (E A)) (e^lambda - lambda - 1) / lambda for the same slip, 9 % more on
 Table 2's tendon). The reference for the motor loop is
 theta_r = C^-1 q_r + d_theta, its rate C^-1 q_r' + d_theta' (d_theta' by the chain rule
-through q_r' and q_r'').
+through q_r' and q_r'', in closed form: :func:`hysteresis_offset_rate`).
 
 **Bandwidths.** The defaults are each loop's best of those tried on the planar wrist's sine
 (``benchmarks/wrist_control.py``): the motor loops, collocated and read by a fine encoder
@@ -77,6 +77,7 @@ its states. The sampled loop that runs them against the plant is
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -86,8 +87,9 @@ from ..plant.joints import JointDynamicPlant
 from ..routing import coupling_matrix
 from .registry import check_options
 
-__all__ = ["JointLoopBase", "JointEncoderPID", "MotorPID", "HysteresisCompensatedMotorPID", "JOINT_CONTROLLERS",
-           "joint_controller", "pid_gains", "hysteresis_offset", "backlash_half_width_m"]
+__all__ = ["JointLoopBase", "JointFeedback", "JointEncoderPID", "MotorPID", "HysteresisCompensatedMotorPID",
+           "JointTorqueLoop", "JOINT_CONTROLLERS", "JOINT_TORQUE_CONTROLLERS", "joint_controller", "pid_gains",
+           "hysteresis_offset", "hysteresis_offset_rate", "backlash_half_width_m"]
 
 
 def pid_gains(bandwidth_rad_s: float, alpha_per_s: float) -> tuple[float, float, float]:
@@ -126,6 +128,45 @@ def hysteresis_offset(plant: JointDynamicPlant, q_rate, q_acc=None, *, smoothing
     return np.linalg.solve(A, tau - plant.R_q.T @ (ginv * plant.T0))
 
 
+def hysteresis_offset_rate(plant: JointDynamicPlant, q_rate, q_acc=None, *, smoothing_rad_s: float = 0.05,
+                           load_compensation: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(d_theta, d_theta'): :func:`hysteresis_offset` and its rate along the reference, the
+    derivative along q_r' in the direction q_r'' (q_r'' held: the jerk is not fed), in closed
+    form by the chain rule: with x_j = (R_q q_r')_j / s_j, z_j = mu_c,j tanh x_j,
+    E_j = exp(-phi_j z_j) and ginv_j = 2 E_j / (1 + E_j), dginv_j = 2 dE_j / (1 + E_j)^2,
+    dE_j = -phi_j E_j mu_c,j (1 - tanh^2 x_j) (R_q q_r'')_j / s_j, and
+    A d_theta' = B q_r'' - R_q^T (dginv T_0) - dA d_theta (dA = R_q^T diag(dginv k) R_m; B q_r''
+    only with ``load_compensation``)."""
+    qd = np.asarray(q_rate, float)
+    qa = np.zeros_like(qd) if q_acc is None else np.asarray(q_acc, float)
+    scale = smoothing_rad_s * np.max(np.abs(plant.R_q), axis=1)
+    x, dx = (plant.R_q @ qd) / scale, (plant.R_q @ qa) / scale
+    th = np.tanh(x)
+    E = np.exp(-plant.phi * (plant.mu_c * th))
+    ginv = 2.0 * E / (1.0 + E)
+    dginv = 2.0 * (-plant.phi * E * plant.mu_c * (1.0 - th * th) * dx) / (1.0 + E) ** 2
+    A = plant.R_q.T @ (ginv[:, None] * plant.k[:, None] * plant.R_m)
+    dA = plant.R_q.T @ (dginv[:, None] * plant.k[:, None] * plant.R_m)
+    tau = plant.J * qa + plant.B * qd if load_compensation else np.zeros_like(qd)
+    dtau = plant.B * qa if load_compensation else np.zeros_like(qd)
+    d0 = np.linalg.solve(A, tau - plant.R_q.T @ (ginv * plant.T0))
+    return d0, np.linalg.solve(A, dtau - plant.R_q.T @ (dginv * plant.T0) - dA @ d0)
+
+
+class JointFeedback(NamedTuple):
+    """A joint loop's feedback as a discrete state space at its sample time, reference held at
+    0 (:meth:`JointLoopBase.feedback`): x+ = A x + B y, u = C x + D y, y the measured angles
+    (``measures``: ``"joint"`` or ``"motor"``), u the motor voltages; x = [integrators,
+    filtered rates, previous measurement], one of each per axis."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    sample_time_s: float
+    measures: str
+
+
 class JointLoopBase:
     """What the three joint loops share: the motor model, the gains, the PID per axis on an
     error in motor or joint coordinates, the voltage (module docstring).
@@ -149,6 +190,8 @@ class JointLoopBase:
     """
 
     name = ""
+    #: the encoder the loop closes on: "joint" (the joint encoders) or "motor" (the motor encoders)
+    measures = "motor"
     #: w_c when ``bandwidth_rad_s`` is not given, rad/s
     default_bandwidth_rad_s = 250.0
     #: the options the constructor takes after ``params`` and ``sample_time_s``
@@ -191,6 +234,29 @@ class JointLoopBase:
         self._rate = np.zeros(n)
         self._prev = None
 
+    def accel_to_volts(self) -> np.ndarray:
+        """G, motors x axes: the voltages per unit desired acceleration of each axis
+        (diag((R_a / k_t) J_m) for the motor loops; the joint loop's static decoupling
+        diag(R_a / k_t) C^T M_q, which is diag((R_a / k_t) J_m) C^-1)."""
+        return np.diag(self.volts_per_accel)
+
+    def feedback(self) -> JointFeedback:
+        """The loop's linear feedback at its sample time with the reference at 0
+        (:class:`JointFeedback`), exactly what :meth:`step` does while the voltage is not
+        clipped: rate+ = a rate + (1 - a)(y - y_prev) / T_s, u = G (K_i int - K_p y - K_d rate+),
+        int+ = int - T_s y, y_prev+ = y (a = exp(-T_s / tau_d); G = :meth:`accel_to_volts`).
+        The reference's feedforwards (and the inverse hysteresis) act outside this loop."""
+        n = len(self.params.chain.motors)
+        T, a = self.sample_time_s, self._a
+        eye, zero = np.eye(n), np.zeros((n, n))
+        c = (1.0 - a) / T
+        A = np.block([[eye, zero, zero], [zero, a * eye, -c * eye], [zero, zero, zero]])
+        B = np.vstack([-T * eye, c * eye, eye])
+        G = self.accel_to_volts()
+        C = G @ np.hstack([self.ki * eye, -self.kd * a * eye, self.kd * c * eye])
+        D = G * (-self.kp - self.kd * c)
+        return JointFeedback(A, B, C, D, T, self.measures)
+
     def motor_reference(self, q_ref, q_rate, q_acc):
         """(theta_r, theta_r', theta_r'') of the motors for the joint reference: C^-1 q_r and
         its derivatives (the uncompensated map)."""
@@ -229,6 +295,7 @@ class JointEncoderPID(JointLoopBase):
     M_q a_q, to motor torques by C^T (static decoupling, module docstring)."""
 
     name = "joint_pid"
+    measures = "joint"
     default_bandwidth_rad_s = 150.0
 
     def __init__(self, params, sample_time_s=1e-3, *, derivative_filter_s: float = 2e-3, **options):
@@ -244,6 +311,10 @@ class JointEncoderPID(JointLoopBase):
         tau_q = self.joint_inertia @ a_q
         tau_m = self.C.T @ tau_q
         return self._volts(tau_m / self.plant.J_m, e)
+
+    def accel_to_volts(self) -> np.ndarray:
+        """G = diag(R_a / k_t) C^T M_q: the voltages per unit desired joint acceleration."""
+        return np.diag(self.volts_per_accel / self.plant.J_m) @ self.C.T @ self.joint_inertia
 
 
 class MotorPID(JointLoopBase):
@@ -285,17 +356,101 @@ class HysteresisCompensatedMotorPID(MotorPID):
 
     def motor_reference(self, q_ref, q_rate, q_acc):
         """(theta_r, theta_r', theta_r''): C^-1 q_r + d_theta, its rate with d_theta' by the
-        chain rule through q_r' (central difference over 1e-6 s of q_r' + s q_r''), and C^-1 q_r''."""
+        chain rule through q_r' (:func:`hysteresis_offset_rate`, in closed form), and C^-1 q_r''."""
         r, rd, rdd = super().motor_reference(q_ref, q_rate, q_acc)
-        h = 1e-6
-        d0 = self.offset(q_rate, q_acc)
-        d_rate = (self.offset(q_rate + h * q_acc, q_acc) - self.offset(q_rate - h * q_acc, q_acc)) / (2 * h)
+        d0, d_rate = hysteresis_offset_rate(self.plant, q_rate, q_acc, smoothing_rad_s=self.smoothing_rad_s,
+                                            load_compensation=self.load_compensation)
         return r + d0, rd + d_rate, rdd
+
+
+class JointTorqueLoop(MotorPID):
+    """Joint torque control against an environment (issue 27): an outer integral loop on the
+    measured joint torques around the inner :class:`MotorPID`.
+
+    The reference is the joint torques tau_r (N m, one per joint). The joint-angle reference of
+    the inner motor loop is q_r = tau_r / K_q + K_I int (tau_r - tau_hat) dt, with K_q the
+    environment's stiffness at each joint on the design chain (h^2 K of its ``environment``) and
+    the torque measured as tau_hat = R_q^T T: the tendons' tensions at the motors (``torque_sensor
+    = "proximal"``, load cells at the motor pulleys) or at the joint (``"distal"``). Its rate,
+    for the inner loop's feedforward, is tau_r' / K_q + K_I (tau_r - tau_hat), its acceleration
+    tau_r'' / K_q. With the inner loop fast and tau_hat = K_q q the torque follows
+    tau' = w_t (tau_r - tau) + tau_r': a first-order lag of w_t = K_I K_q (``torque_bandwidth_rad_s``
+    = w_t, K_I = w_t / K_q); the integral makes the measured torque exact at a hold whatever the
+    environment's true stiffness. What the proximal sensor cannot see is the sheath's friction
+    between it and the joint: the joint's torque R_q^T T_d differs from the measured one by the
+    capstan's loss.
+
+    Extra options: ``torque_bandwidth_rad_s`` (w_t) and ``torque_sensor``. Needs an
+    environment on every joint."""
+
+    name = "joint_torque"
+    measures = "tension"
+    #: what the reference is: the joints' torques, N m
+    reference_kind = "torque"
+    options = (*JointLoopBase.options, "torque_bandwidth_rad_s", "torque_sensor")
+
+    def __init__(self, params, sample_time_s=1e-3, *, torque_bandwidth_rad_s: float = 30.0,
+                 torque_sensor: str = "proximal", **options):
+        super().__init__(params, sample_time_s, **options)
+        self.torque_bandwidth_rad_s = v.positive("torque_bandwidth_rad_s", torque_bandwidth_rad_s)
+        self.torque_sensor = v.choice("torque_sensor", torque_sensor, ("proximal", "distal"))
+        stiff = self.plant.env_stiffness_Nm_per_rad
+        missing = [j.name for j, k in zip(params.chain.joints, stiff, strict=True) if k <= 0.0]
+        if missing:
+            raise ValueError(f"joint_torque needs an environment with stiffness > 0 on every joint (joint.environment "
+                             f"and contact_length_m), got none on {', '.join(missing)}")
+        #: K_q = h^2 K of each joint's environment on the design chain, N m/rad
+        self.env_stiffness_Nm_per_rad = stiff
+        #: K_I = w_t / K_q, rad/(N m s)
+        self.torque_integral_gain = self.torque_bandwidth_rad_s / stiff
+
+    def reset(self):
+        """Clear the inner loop's states and the torque integrator."""
+        super().reset()
+        self._tau_int = np.zeros(len(self.params.chain.joints))
+        self._q_ref = np.zeros(len(self.params.chain.joints))
+
+    def torque_estimate(self, tension_in, tension_out):
+        """tau_hat = R_q^T T, N m, of the sensor's tensions (``torque_sensor``)."""
+        T = tension_in if self.torque_sensor == "proximal" else tension_out
+        return self.plant.R_q.T @ np.asarray(T, float)
+
+    def joint_reference(self, tau_ref, tau_rate, tau_acc, tau_hat):
+        """(q_r, q_r', q_r'') for the inner loop from the torque reference and the measured
+        torque (the class docstring); advances the torque integrator by one sample."""
+        e = np.asarray(tau_ref, float) - tau_hat
+        q_r = np.asarray(tau_ref, float) / self.env_stiffness_Nm_per_rad + self.torque_integral_gain * self._tau_int
+        q_rate = np.asarray(tau_rate, float) / self.env_stiffness_Nm_per_rad + self.torque_integral_gain * e
+        q_acc = np.asarray(tau_acc, float) / self.env_stiffness_Nm_per_rad
+        self._tau_int = self._tau_int + e * self.sample_time_s
+        self._q_ref = q_r
+        return q_r, q_rate, q_acc
+
+    def motor_reference(self, q_ref, q_rate, q_acc):
+        """(theta_r, theta_r', theta_r''): C^-1 of the inner loop's last joint-angle reference
+        (its rate and acceleration not kept: zeros), what the sampled loop records."""
+        n = len(self.params.chain.motors)
+        return self.C_inv @ self._q_ref, np.zeros(n), np.zeros(n)
+
+    def step(self, t, q_ref, q_rate, q_acc, joint_measured, motor_measured, tension_in=None, tension_out=None):
+        """The motor voltages [V] for the torque reference ``q_ref`` (N m, with its rate and
+        acceleration), from the sensor's tensions (``tension_in`` at the motors, ``tension_out``
+        at the joint, N per tendon) and the motor encoders."""
+        if (tension_in if self.torque_sensor == "proximal" else tension_out) is None:
+            raise ValueError(f"joint_torque with torque_sensor = {self.torque_sensor!r} needs the tendons' "
+                             f"{'tension_in' if self.torque_sensor == 'proximal' else 'tension_out'}")
+        tau_hat = self.torque_estimate(tension_in, tension_out)
+        qr, qrd, qra = self.joint_reference(q_ref, q_rate, q_acc, tau_hat)
+        r, rd, rdd = MotorPID.motor_reference(self, qr, qrd, qra)
+        a, e = self._pid(r, rd, rdd, np.asarray(motor_measured, float))
+        return self._volts(a, e)
 
 
 #: the joint loops by name
 JOINT_CONTROLLERS: dict[str, type[JointLoopBase]] = {
     cls.name: cls for cls in (JointEncoderPID, MotorPID, HysteresisCompensatedMotorPID)}
+#: the joint torque loops by name (their reference is the joints' torques)
+JOINT_TORQUE_CONTROLLERS: dict[str, type[JointLoopBase]] = {JointTorqueLoop.name: JointTorqueLoop}
 
 
 def joint_controller(name, params: JointChainParams, sample_time_s: float = 1e-3, **options) -> JointLoopBase:
@@ -307,8 +462,9 @@ def joint_controller(name, params: JointChainParams, sample_time_s: float = 1e-3
             raise ValueError(f"options are for a controller named by a string, got {sorted(options)} with "
                              f"{type(name).__name__}")
         return name
-    if name not in JOINT_CONTROLLERS:
-        raise ValueError(f"joint controller must be one of {', '.join(JOINT_CONTROLLERS)}, got {name!r}")
-    cls = JOINT_CONTROLLERS[name]
+    known = {**JOINT_CONTROLLERS, **JOINT_TORQUE_CONTROLLERS}
+    if name not in known:
+        raise ValueError(f"joint controller must be one of {', '.join(known)}, got {name!r}")
+    cls = known[name]
     check_options(name, options, cls.options)
     return cls(params, sample_time_s, **options)
