@@ -192,3 +192,66 @@ def test_a_scenario_names_the_servo_and_round_trips_its_weights():
     back = scenario_from_dict(data)
     ctrl = back.controllers()["lqg"]
     assert isinstance(ctrl, LQGServo) and ctrl.process_noise_V == 0.2 and ctrl.nominal.motor == NOM.motor
+
+
+def _branch_closed_form(r, width):
+    """The branch state along a reference from 0, each monotone run in closed form: from s0 at
+    the run's start, a run of total change D in direction sg gives s = sg - (sg - s0) exp(-D /
+    width) (the product of each sample's exp(-abs(dr) / width)); s = +1 before the first sample."""
+    s, out, s0, start, prev, sg_run = 1.0, [], 1.0, 0.0, 0.0, 1.0
+    for x in r:
+        dr = x - prev
+        sg = math.copysign(1.0, dr) if dr != 0.0 else sg_run
+        if sg != sg_run:  # a reversal: a new run from here
+            s0, start, sg_run = s, prev, sg
+        s = sg - (sg - s0) * math.exp(-abs(x - start) / width)
+        out.append(s)
+        prev = x
+    return np.array(out)
+
+
+def test_the_capstan_branch_moves_the_reference_input_only():
+    # r_eq = r exp(c lambda_n (s - 1)) with the branch state of a rise, a fall and a rise in closed
+    # form; the first step from reset differs from c = 0's by C_R (r_eq - r) alone (the same
+    # estimate, integrator and feedback), C_R = N_u + K_x N_x
+    d = LQGServo.from_params(NOM).design(TS, ENCODER_NOISE)
+    kappa = 0.2 * NOM.friction_exponent
+    r = np.r_[np.linspace(0.0, 5.0, 40), np.linspace(5.0, 4.0, 30)[1:], np.linspace(4.0, 4.03, 4)[1:]]
+    ctrl = LQGSampled(d, capstan_exponent=kappa)
+    got = np.array([ctrl.reference_input(x) for x in r])
+    s = _branch_closed_form(r, 0.05)
+    np.testing.assert_allclose(got, r * np.exp(kappa * (s - 1.0)), rtol=1e-12)
+    np.testing.assert_array_equal(got[:40], r[:40])  # the rise from rest: the pulling branch, r itself
+    assert got[68] == pytest.approx(4.0 * math.exp(-2 * kappa), rel=1e-8)  # the loosening branch
+    assert got[68] < got[-1] < r[-1]  # back towards the pulling branch after the reversal
+    plain, branch = LQGSampled(d), LQGSampled(d, capstan_exponent=kappa)
+    y = np.array([0.3, 1e-4])
+    r1 = -0.04  # a fall from rest
+    s1 = -1.0 + 2.0 * math.exp(-0.04 / 0.05)
+    C_R = d.N_u + float(d.K_x @ d.N_x)
+    du = branch.step(r1, y)[0] - plain.step(r1, y)[0]
+    assert du == pytest.approx(C_R * r1 * (math.exp(kappa * (s1 - 1.0)) - 1.0), rel=1e-9)
+    # 0 (the default) is r itself, and the loop the sampled check sees does not change
+    assert LQGSampled(d).reference_input(-3.0) == -3.0
+    st = SampledSettings()
+    K0, Kc = LQGServo(NOM).loop(st).discrete, LQGServo(NOM, capstan_ff_fraction=0.2).loop(st).discrete
+    for a, b in zip((K0.A, K0.B, K0.C, K0.D), (Kc.A, Kc.B, Kc.C, Kc.D), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    with pytest.raises(ValueError, match="controller.lqg_capstan_ff_fraction"):
+        LQGServo(NOM, capstan_ff_fraction=-0.1)
+
+
+def test_the_capstan_fraction_comes_from_the_controller_table_and_round_trips():
+    plant = REAL.replace(controller=dataclasses.replace(REAL.controller, lqg_capstan_ff_fraction=0.2))
+    s = Scenario(params=plant, reference=Ramp(5.0, 0.02), controller="lqg", coupling="dynamic", nominal=NOM,
+                 sampling=SampledSettings(noise_std_N=0.02), duration_s=0.03)
+    data = scenario_to_dict(s)
+    assert data["controller"]["lqg_capstan_ff_fraction"] == 0.2
+    assert "lqg_capstan_ff_fraction" not in scenario_to_dict(Scenario(
+        params=REAL, reference=Ramp(5.0, 0.02), controller="lqg", coupling="dynamic", nominal=NOM,
+        sampling=SampledSettings(), duration_s=0.03))["controller"]
+    ctrl = scenario_from_dict(data).controllers()["lqg"]
+    assert ctrl.capstan_ff_fraction == 0.2
+    sc = ctrl.sampled_controller(SampledSettings())
+    assert sc.capstan_exponent == pytest.approx(0.2 * NOM.friction_exponent, rel=1e-12)
+    assert LQGServo.from_params(NOM).sampled_controller(SampledSettings()).capstan_exponent == 0.0

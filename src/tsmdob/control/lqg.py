@@ -43,6 +43,24 @@ pole inside; the Dahl friction of the real plant damps it. Keeping that mode in 
 model (a cutoff above 7.5e4 rad/s) makes ``dlqe``'s Riccati equation fail (the mode is
 nearly undamped and not driven by the voltage noise).
 
+**The capstan's branch in the reference input** (``capstan_ff_fraction`` c, [controller]
+``lqg_capstan_ff_fraction``; 0, the default: off). The design model has the pulling
+branch's gain e^-lambda at the force; when the tendon loosens the tip force follows
+T_in e^+lambda (the capstan's backlash-like loop, (A16)), so after each fall of the reference the
+force stays high until the integrator has wound the motor back through the band. With c > 0
+the reference input (N_x, N_u) is applied to r_eq = r exp(c lambda_n (s - 1)) instead of r,
+where s in [-1, 1] is the branch state with memory of
+:class:`~tsmdob.control.feedforward.HysteresisInverse` (s+ = sg - (sg - s) exp(-abs(dr) /
+``transition_N``), sg = sign(dr), from s = +1, the pulling branch, and a reference of 0 before
+the first sample: a tendon's first motion from rest is a pull):
+the loosening branch (s = -1) asks for exp(-2 c lambda_n) of the pulling one's state and
+voltage. The integrator still acts on r - F and the feedback loop is unchanged, so the
+sampled check is that of c = 0, and a run whose reference only rises and holds (compare's
+hold and noise tests) is the same run, sample for sample (r_eq = r while s = +1). c = 1 is
+the whole band of the frictionless capstan and overshoots; the tuned scenario
+``docs/examples/rig_lqg_tuned.toml`` has c = 0.2 (0.3 tracks the high-friction plants better
+and overshoots on the low-friction ones; README, "200 plants on the sampled loop").
+
 The controller reads (``force_N``, ``motor_angle_rad``) and runs in the sampled-data loop
 only. ``export-c``, ``export-fmu`` and ``tsmdob pil`` write :class:`LQGSampled` as it is
 (:meth:`LQGServo.export_form`: the observer, the integrator and the state feedback with the
@@ -76,6 +94,10 @@ LQG_DEFAULTS = {"integral_weight_per_N2s2": 1e7, "voltage_weight_per_V2": 1e-3, 
 LQG_FIELDS = {"integral_weight_per_N2s2": "lqg_integral_weight_per_N2s2",
               "voltage_weight_per_V2": "lqg_voltage_weight_per_V2",
               "process_noise_V": "lqg_process_noise_V"}
+#: the [controller] field of the capstan-branch fraction of the reference input (0: off)
+CAPSTAN_FF_FIELD = "lqg_capstan_ff_fraction"
+#: the branch state's transition, N (:class:`~tsmdob.control.feedforward.HysteresisInverse`'s default)
+CAPSTAN_TRANSITION_N = 0.05
 _IDEAL_ANGLE_NOISE_RAD = 1e-7
 
 
@@ -240,6 +262,8 @@ class LQGServo:
         The Kalman filter's force-sensor noise std, N (the design's, not the run's).
     cutoff_rad_s : float, default 3e4
         The design model keeps the modes below this, rad/s.
+    capstan_ff_fraction : float, default 0
+        c >= 0 of the reference input on the capstan's branch (the module's docstring; 0: off).
 
     Raises
     ------
@@ -259,6 +283,7 @@ class LQGServo:
     process_noise_V: float = LQG_DEFAULTS["process_noise_V"]
     force_noise_N: float = LQG_DEFAULTS["force_noise_N"]
     cutoff_rad_s: float = 3e4
+    capstan_ff_fraction: float = 0.0
     kind = "lqg"
     #: the sampled loop only (it reads the encoder's angle); exportable (:meth:`export_form`,
     #: the design fixed at export); design may tune its weights
@@ -273,16 +298,19 @@ class LQGServo:
             object.__setattr__(self, name, v.positive(f"controller.{LQG_FIELDS[name]}", getattr(self, name)))
         object.__setattr__(self, "force_noise_N", v.positive("controller.force_noise_N", self.force_noise_N))
         object.__setattr__(self, "cutoff_rad_s", v.positive("controller.cutoff_rad_s", self.cutoff_rad_s))
+        object.__setattr__(self, "capstan_ff_fraction", v.nonnegative(f"controller.{CAPSTAN_FF_FIELD}",
+                                                                      self.capstan_ff_fraction))
 
     @classmethod
     def from_params(cls, p: TSMParams, q=None, **options) -> LQGServo:
         """The design model of ``p`` and the weights of ``p.controller``'s ``lqg_*`` fields
-        (0: :data:`LQG_DEFAULTS`); ``q`` is accepted and unused; no options."""
+        (0: :data:`LQG_DEFAULTS`) and ``lqg_capstan_ff_fraction``; ``q`` is accepted and unused;
+        no options."""
         check_options("lqg", options, ())
         if not isinstance(p, TSMParams):
             raise ValueError(f"params must be a TSMParams, got {p!r}")
         weights = {name: getattr(p.controller, fld, 0.0) or LQG_DEFAULTS[name] for name, fld in LQG_FIELDS.items()}
-        return cls(p, **weights)
+        return cls(p, **weights, capstan_ff_fraction=getattr(p.controller, CAPSTAN_FF_FIELD, 0.0))
 
     def design_model(self):
         """:func:`lqg_design_model` of the nominal plant."""
@@ -329,7 +357,8 @@ class LQGServo:
 
     def sampled_controller(self, settings) -> LQGSampled:
         """The discrete servo of :meth:`design_for` with the voltage limit of ``settings``."""
-        return LQGSampled(self.design_for(settings), settings.v_max_V, settings.anti_windup, self.kind)
+        return LQGSampled(self.design_for(settings), settings.v_max_V, settings.anti_windup, self.kind,
+                          capstan_exponent=self.capstan_ff_fraction * self.nominal.friction_exponent)
 
     def export_form(self, settings, gear_ratio: float) -> LQGSampled:
         """The controller ``export-c`` writes: :meth:`sampled_controller`, which reads the raw
@@ -343,19 +372,27 @@ class LQGServo:
 class LQGSampled:
     """The sampled LQG servo: ``step(r, [F, theta_l]) -> (u, 0)`` (the module's docstring);
     ``encoder_resolution_rad`` is one encoder count as an angle of theta_l, rad (0: an ideal
-    angle sensor), for the exported C's header."""
+    angle sensor), for the exported C's header; ``capstan_exponent`` is c lambda_n of the
+    reference input on the capstan's branch (0: r itself; the module's docstring), its branch
+    state's transition ``transition_N``."""
 
     design: LQGDesign
     v_max_V: float = math.inf
     anti_windup: bool = True
     kind: str = "lqg"
     encoder_resolution_rad: float = 0.0
+    capstan_exponent: float = 0.0
+    transition_N: float = CAPSTAN_TRANSITION_N
     #: what ``step`` reads, in this order (:data:`tsmdob.control.contract.MEASUREMENTS`)
     measurements = ("force_N", "motor_angle_rad")
     _x: np.ndarray = field(default=None, init=False, repr=False)
     _xi: float = field(default=0.0, init=False, repr=False)
+    _s: float = field(default=1.0, init=False, repr=False)
+    _r_prev: float = field(default=0.0, init=False, repr=False)
 
     def __post_init__(self):
+        self.capstan_exponent = v.nonnegative("capstan_exponent", self.capstan_exponent)
+        self.transition_N = v.positive("transition_N", self.transition_N)
         self.reset()
 
     @property
@@ -369,16 +406,32 @@ class LQGSampled:
         return self._x.copy()
 
     def reset(self):
-        """The estimate and the integrator to zero."""
+        """The estimate and the integrator to zero; the branch state to +1 (the pulling
+        branch) and the previous reference to 0."""
         self._x = np.zeros(self.design.A.shape[0])
         self._xi = 0.0
+        self._s = 1.0
+        self._r_prev = 0.0
+
+    def reference_input(self, r: float) -> float:
+        """Advance the branch state by the sample's reference ``r`` and return r_eq =
+        r exp(c lambda_n (s - 1)), N (r itself when ``capstan_exponent`` is 0)."""
+        if self.capstan_exponent == 0.0:
+            return r
+        dr = r - self._r_prev
+        if dr != 0.0:
+            sg = math.copysign(1.0, dr)
+            self._s = sg - (sg - self._s) * math.exp(-abs(dr) / self.transition_N)
+        self._r_prev = r
+        return r * math.exp(self.capstan_exponent * (self._s - 1.0))
 
     def step(self, r: float, y) -> tuple[float, float]:
         """One sample: (applied voltage, 0) from r and y = (F_ext, theta_l)."""
         d = self.design
         y = np.asarray(y, float)
         x_hat = self._x + d.M @ (y - d.C @ self._x)
-        u_lin = d.N_u * r - float(d.K_x @ (x_hat - d.N_x * r)) - d.K_I * self._xi
+        r_eq = self.reference_input(r)
+        u_lin = d.N_u * r_eq - float(d.K_x @ (x_hat - d.N_x * r_eq)) - d.K_I * self._xi
         u = min(max(u_lin, -self.v_max_V), self.v_max_V)
         e = r - float(y[0])
         # hold x_I where the voltage saturates and its next step (-K_I T_s e in u) pushes further
