@@ -591,15 +591,20 @@ def lqg_deviation_form(design) -> dict:
 
 
 #: the branch state and r_eq of :meth:`~tsmdob.control.lqg.LQGSampled.reference_input` in C
-BRANCH_C = """    /* the reference input on the capstan's branch: r_eq = r exp(-KAPPA q), q = 1 - s the
-       branch state's distance from the pulling branch (0 after reset) */
+BRANCH_C = """    /* the reference input on the capstan's branch, r_eq = r exp(-KAPPA q) with q = 1 - s the
+       branch state's distance from the pulling branch (0 after reset), and its change
+       dr = r_eq - r_eq_prev = (r - r_prev) g + r_prev g_prev expm1(-KAPPA dq) from small terms */
     d_in = reference - s->r_in_prev;
+    dq = (tsmdob_real)0;
     if (d_in != (tsmdob_real)0) {
         sg = d_in > (tsmdob_real)0 ? (tsmdob_real)1 : (tsmdob_real)-1;
-        s->q_branch = (tsmdob_real)1 - sg + (sg - (tsmdob_real)1 + s->q_branch) * EXP(-FABS(d_in) / TRANSITION);
+        dq = (s->q_branch - (tsmdob_real)1 + sg) * EXPM1(-FABS(d_in) / TRANSITION);
     }
+    g_prev = EXP(-KAPPA * s->q_branch);
+    g = g_prev * EXP(-KAPPA * dq);
+    dr = d_in * g + s->r_in_prev * g_prev * EXPM1(-KAPPA * dq);
+    s->q_branch += dq;
     s->r_in_prev = reference;
-    r_eq = reference * EXP(-KAPPA * s->q_branch);
 """
 
 
@@ -612,7 +617,10 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
     :meth:`LQGSampled.step`, stepped in the deviation form of :func:`lqg_deviation_form` (which
     float needs: the design's own coordinates cancel hundreds of volts to a few), the design's
     matrices fixed at export. The example main runs against the design model itself (its ZOH
-    matrices), its angle read by the encoder."""
+    matrices), its angle read by the encoder. With the capstan's branch in the reference input
+    (``ctrl.capstan_exponent`` > 0) the branch state is kept as q = 1 - s (0 after reset, the
+    pulling branch) and the change of r_eq is formed from small terms (:data:`BRANCH_C`); with
+    0 the C is the plain servo's, unchanged."""
     if real not in ("double", "float"):
         raise ValueError(f"real must be 'double' or 'float', got {real!r}")
     d = ctrl.design
@@ -622,9 +630,13 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
     aw = ctrl.anti_windup and lim
     kappa = float(getattr(ctrl, "capstan_exponent", 0.0))
     branch_state = ", q_branch, r_in_prev" if kappa > 0.0 else ""
-    branch_vars = "    tsmdob_real r_eq, d_in, sg;\n" if kappa > 0.0 else ""
-    fns = {"EXP": "expf", "FABS": "fabsf"} if real == "float" else {"EXP": "exp", "FABS": "fabs"}
-    branch_c = BRANCH_C.replace("EXP", fns["EXP"]).replace("FABS", fns["FABS"]) if kappa > 0.0 else ""
+    branch_vars = "    tsmdob_real d_in, dq, sg, g, g_prev;\n" if kappa > 0.0 else ""
+    dr_line = "" if kappa > 0.0 else "    dr = reference - s->r_prev;\n"
+    suffix = "f" if real == "float" else ""
+    branch_c = ""
+    if kappa > 0.0:
+        branch_c = (BRANCH_C.replace("EXPM1", f"expm1{suffix}").replace("EXP", f"exp{suffix}")
+                    .replace("FABS", f"fabs{suffix}"))
     branch_doc = (f"""
    The reference input is on the capstan's branch: r_eq = r exp({kappa!r} (s - 1)), the branch
    state s stepped by s = sg - (sg - s) exp(-abs(dr) / {ctrl.transition_N!r}) on each change dr
@@ -685,8 +697,7 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
         h[i] = dl[i] + corr[i];
     }}
     /* u = N_u r - K_x (x_hat - N_x r) - K_I x_I = C_R (r - r_prev) - z - K_x M (y - C x_p) */
-    dr = {"r_eq" if kappa > 0.0 else "reference"} - s->r_prev;
-    u_lin = (C_R * dr - s->z) - (KM[0] * inn_f + KM[1] * inn_t);
+{dr_line}    u_lin = (C_R * dr - s->z) - (KM[0] * inn_f + KM[1] * inn_t);
     u = u_lin;
 """
     if lim:
@@ -711,7 +722,7 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
         body += "    acc += K_I_TS * e;\n"
     body += f"""    s->z += acc - C_R * dr;
     s->theta_prev = motor_angle_rad;
-    s->r_prev = {"r_eq" if kappa > 0.0 else "reference"};
+    s->r_prev = reference;
     s->d_hat = {zero};
     return u;
 """
