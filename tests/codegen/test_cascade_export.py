@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_driver import run_driver
 
 from tsmdob.cli import main
 from tsmdob.codegen.c import export_form, render_c
@@ -71,17 +72,8 @@ def rig_run():
 
 
 def run_c(files: dict, rows, folder: Path) -> np.ndarray:
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no host C compiler (cc or gcc) on PATH: apt-get install gcc")
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, text in {**files, "driver.c": DRIVER}.items():
-        (folder / name).write_text(text)
-    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "driver.c", "tsmdob_controller.c",
-                    "-o", "driver", "-lm"], cwd=folder, check=True)
-    text = "".join(f"{r.hex()} {f.hex()} {a.hex()}\n" for r, f, a in rows[:, :3])
-    out = subprocess.run(["./driver"], cwd=folder, input=text, capture_output=True, text=True, check=True).stdout
-    return np.array([[float.fromhex(x) for x in line.split()] for line in out.splitlines()])
+    return run_driver(files, DRIVER, rows[:, :3], folder, source="tsmdob_controller.c",
+                      flags=["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror"])
 
 
 def test_the_python_encoder_form_is_the_sampled_loop(rig_run):

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_driver import run_driver
 
 from tsmdob.cli import main
 from tsmdob.codegen.joint_c import JOINT_SOURCE, export_joint_c, render_joint_c
@@ -72,18 +73,7 @@ def runs():
 
 
 def compile_and_run(files: dict, rows, folder: Path) -> np.ndarray:
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no host C compiler (cc or gcc) on PATH: apt-get install gcc")
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, text in {**files, "driver.c": DRIVER}.items():
-        (folder / name).write_text(text)
-    subprocess.run([cc, *FLAGS, "-c", JOINT_SOURCE], cwd=folder, check=True)
-    subprocess.run([cc, "-std=c99", "-O2", "driver.c", "tsmdob_joint.o", "-o", "driver", "-lm"], cwd=folder,
-                   check=True)
-    text = "".join(" ".join(float(x).hex() for x in row) + "\n" for row in rows)
-    out = subprocess.run(["./driver"], cwd=folder, input=text, capture_output=True, text=True, check=True).stdout
-    return np.array([[float.fromhex(x) for x in line.split()] for line in out.splitlines()])
+    return run_driver(files, DRIVER, rows, folder, source=JOINT_SOURCE, flags=FLAGS)
 
 
 def python_on(name, rows) -> np.ndarray:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_driver import run_driver
 
 from tsmdob.cli import main
 from tsmdob.codegen.c import deviation_form, export_form, lqg_deviation_form, reads_encoder, render_c
@@ -76,20 +77,9 @@ def runs():
 
 
 def compile_and_run(files: dict, inputs, folder: Path) -> np.ndarray:
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no host C compiler (cc or gcc) on PATH: apt-get install gcc")
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, text in {**files, "driver.c": DRIVER}.items():
-        (folder / name).write_text(text)
     # the export's own flags for a Cortex-M4F: no double arithmetic hidden in the float build
-    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-c",
-                    "tsmdob_controller.c"], cwd=folder, check=True)
-    subprocess.run([cc, "-std=c99", "-O2", "driver.c", "tsmdob_controller.o", "-o", "driver", "-lm"],
-                   cwd=folder, check=True)
-    text = "".join(f"{r.hex()} {f.hex()} {a.hex()}\n" for r, f, a in inputs)
-    out = subprocess.run(["./driver"], cwd=folder, input=text, capture_output=True, text=True, check=True).stdout
-    return np.array([[float.fromhex(x) for x in line.split()] for line in out.splitlines()])
+    return run_driver(files, DRIVER, inputs, folder, source="tsmdob_controller.c",
+                      flags=["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion"])
 
 
 @pytest.mark.parametrize("name", NAMES)
