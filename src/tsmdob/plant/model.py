@@ -138,39 +138,23 @@ def segment_forces_np(q, v, z, T_in, phi, k, b, *, T0=0.0, tension_only=False, q
     distal end at displacement ``qd`` and velocity ``vd`` (0 at the fixed anchor)."""
     q, v, z = np.asarray(q, float), np.asarray(v, float), np.asarray(z, float)
     qd, vd = np.asarray(qd, float), np.asarray(vd, float)
-    if q.ndim == 1 and qd.ndim == 0 and np.ndim(T_in) == 0:
-        return _segment_forces_1d(q, v, z, float(T_in), phi, k, b, T0, tension_only, float(qd), float(vd))
     T = np.empty_like(q)
     T[..., :-1] = T0 + k * (q[..., 1:] - q[..., :-1])
     T[..., -1] = T0 + k * (qd - q[..., -1])
     if tension_only:
         T = np.maximum(T, 0.0)
-    left = np.concatenate([np.asarray(T_in, float)[..., None], T[..., :-1]], axis=-1)
-    F = z * 0.5 * phi * (left + T)
-    vl = np.concatenate([v[..., :1], v[..., :-1]], axis=-1)
-    vr = np.concatenate([v[..., 1:], np.broadcast_to(vd, v[..., :1].shape[:-1])[..., None]], axis=-1)
-    G = b * (vr - 2 * v + vl) + T - left - F
-    return G, T, F
-
-
-def _segment_forces_1d(q, v, z, T_in, phi, k, b, T0, tension_only, qd, vd):
-    """:func:`segment_forces_np` for one state (the solve_ivp right-hand side's case): the
-    same operations in the same order, written with slices instead of concatenations."""
-    T = np.empty_like(q)
-    T[:-1] = T0 + k * (q[1:] - q[:-1])
-    T[-1] = T0 + k * (qd - q[-1])
-    if tension_only:
-        T = np.maximum(T, 0.0)
-    left = np.empty_like(q)
-    left[0] = T_in
-    left[1:] = T[:-1]
+    # the neighbours' tensions and velocities by slices (no concatenation: solve_ivp calls
+    # this once per right-hand side)
+    left = np.empty_like(T)
+    left[..., 0] = T_in
+    left[..., 1:] = T[..., :-1]
     F = z * 0.5 * phi * (left + T)
     vl = np.empty_like(v)
-    vl[0] = v[0]
-    vl[1:] = v[:-1]
+    vl[..., 0] = v[..., 0]
+    vl[..., 1:] = v[..., :-1]
     vr = np.empty_like(v)
-    vr[:-1] = v[1:]
-    vr[-1] = vd
+    vr[..., :-1] = v[..., 1:]
+    vr[..., -1] = vd
     G = b * (vr - 2 * v + vl) + T - left - F
     return G, T, F
 
