@@ -87,17 +87,21 @@ def main():
     d = backlash_half_width_m(nominal.tendon.pretension_N, k, lam)
     print(f"lambda = {lam:.4f}; backlash half-width per tendon (T0/k) tanh(lambda/2) = {d * 1e6:.3f} um: "
           f"pitch {math.degrees(d / 0.004):.4f} deg, grip {math.degrees(d / 0.003):.4f} deg of joint")
-    print("loops at their default bandwidths: joint_pid 150 rad/s, motor_pid and motor_pid_hysteresis 250 rad/s")
+    bw = {c: joint_controller(c, nominal, 1e-3).bandwidth_rad_s for c in CONTROLLERS}
+    print("loops at their default bandwidths (stable over the box, benchmarks/wrist_loops.py):",
+          ", ".join(f"{c} {w:g} rad/s" for c, w in bw.items()))
     print("\n## nominal wrist, 30 deg 1 Hz sines (grip 90 deg behind), rtol 1e-7, atol 1e-10; joints pitch, grip")
     print(f"{'controller':44s} {'rms deg':>17s} {'max deg':>17s}   wall s")
     base = {}
-    extra = [("motor_pid_hysteresis", {"load_compensation": False}), ("motor_pid", {"bandwidth_rad_s": 150.0}),
-             ("motor_pid_hysteresis", {"bandwidth_rad_s": 150.0})]
+    # the bandwidths that track best on the design wrist but are unstable on part of the box
+    extra = [("motor_pid_hysteresis", {"load_compensation": False}), ("joint_pid", {"bandwidth_rad_s": 150.0}),
+             ("motor_pid", {"bandwidth_rad_s": 250.0}), ("motor_pid_hysteresis", {"bandwidth_rad_s": 250.0})]
     for c, opts in [(c, {}) for c in CONTROLLERS] + extra:
         ctrl = joint_controller(c, nominal, 1e-3, **opts)
         m = run(nominal, ctrl, SINE, 3.0, 1.0)
-        label = c + (" (backlash only)" if "load_compensation" in opts else "") + \
-            (" at 150 rad/s" if "bandwidth_rad_s" in opts else "")
+        label = c + (" (backlash only)" if "load_compensation" in opts else "")
+        if "bandwidth_rad_s" in opts:
+            label += f" at {opts['bandwidth_rad_s']:g} rad/s (unstable on part of the box)"
         base[label] = m
         print(f"{label:44s} {deg(m['rms_error_rad'])} {deg(m['max_error_rad'])}   {m['wall_s']:.1f}")
     a, b, cc = (base[c]["rms_error_rad"] for c in CONTROLLERS)

@@ -79,10 +79,12 @@ def test_the_gains_place_a_triple_pole():
         pid_gains(5.0, alpha)
 
 
-def test_each_loop_has_its_default_bandwidth():
+def test_each_loop_has_its_default_bandwidth_and_a_given_one_sets_the_gains():
     p = planar_wrist()
-    assert JointEncoderPID(p).bandwidth_rad_s == 150.0 and MotorPID(p).bandwidth_rad_s == 250.0
-    assert HysteresisCompensatedMotorPID(p).kp == pytest.approx(3 * 250.0 ** 2, rel=1e-15)
+    # the defaults are the ones the sampled check finds stable over the box (tests/robust/test_joint_loops.py)
+    for loop in (JointEncoderPID(p), MotorPID(p), HysteresisCompensatedMotorPID(p)):
+        assert loop.bandwidth_rad_s == type(loop).default_bandwidth_rad_s
+        assert loop.kp == pytest.approx(3 * loop.bandwidth_rad_s ** 2, rel=1e-15)
     assert MotorPID(p, bandwidth_rad_s=100.0).ki == pytest.approx(100.0 ** 3, rel=1e-15)
 
 

@@ -144,28 +144,33 @@ def test_the_closed_loops_poles_are_python_controls_feedback(name, lin):
     assert math.isclose(np.abs(got).max(), np.abs(ref).max(), rel_tol=1e-10)
 
 
-def test_the_check_is_never_a_certificate_and_passes_robust_gains():
+def test_the_check_is_never_a_certificate_and_passes_the_default_gains():
     params = planar_wrist()
-    for name, bw in (("joint_pid", 100.0), ("motor_pid", 150.0), ("motor_pid_hysteresis", 150.0)):
-        c = certify_joint_loop(name, params, samples=50, bandwidth_rad_s=bw)
+    for name in ("joint_pid", "motor_pid", "motor_pid_hysteresis"):
+        c = certify_joint_loop(name, params, samples=50)
         assert c.conditions == {"nominal_stable": True, "stable_on_checked_plants": True}, c.message
         assert not c.ok and c.method == "sampled_check" and c.plants_checked == 8192 + 50
         assert c.status == "not certified: checked on 8242 plants"
         assert "certified" not in c.message.replace("not certified", "")
 
 
-def test_the_defaults_are_stable_nominally_and_unstable_at_box_corners_as_the_nonlinear_plant_is():
-    """The defaults (tuned for tracking: 150 and 250 rad/s) are stable on the design chain but
-    not at the corners where the loop gain is highest (the check's verdict), and the frictionless
-    nonlinear plant at the worst corner diverges under solve_ivp while the design chain holds."""
+#: the bandwidths that track best on the design wrist (the defaults of an earlier version), rad/s
+TRACKING_TUNED = {"joint_pid": 150.0, "motor_pid": 250.0, "motor_pid_hysteresis": 250.0}
+
+
+def test_faster_loops_are_stable_nominally_and_unstable_at_box_corners_as_the_nonlinear_plant_is():
+    """The bandwidths tuned for tracking alone (150 and 250 rad/s) are stable on the design
+    chain but not at the corners where the loop gain is highest (the check's verdict), and the
+    frictionless nonlinear plant at the worst corner diverges under solve_ivp while the design
+    chain holds."""
     params = planar_wrist()
     unc = joint_uncertainty()
     sets = joint_plants(unc, 0)
     for name in JOINT_CONTROLLERS:
-        c = certify_joint_loop(name, params, unc, samples=0)
+        c = certify_joint_loop(name, params, unc, samples=0, bandwidth_rad_s=TRACKING_TUNED[name])
         assert c.conditions["nominal_stable"] and not c.conditions["stable_on_checked_plants"]
         assert "unstable on" in c.message and c.status == "not certified: checked on 8192 plants"
-    ctrl = joint_controller("motor_pid", params, 1e-3)
+    ctrl = joint_controller("motor_pid", params, 1e-3, bandwidth_rad_s=250.0)
     r = closed_loop_radius(ctrl, params, sets, "frictionless")
     worst = sets[int(np.argmax(r))]
     assert 1.01 < r.max() < 1.05  # the sticking linearisation's worst corner is 1.07
@@ -173,8 +178,8 @@ def test_the_defaults_are_stable_nominally_and_unstable_at_box_corners_as_the_no
     runs = {}
     for key, plant in (("worst", chain_at_factors(planar_wrist(coulomb_coefficient=0.0), worst)),
                        ("design", planar_wrist(coulomb_coefficient=0.0))):
-        res = simulate_joint_control(plant, joint_controller("motor_pid", params, 1e-3), hold, 0.5,
-                                     motor_encoder_counts=0, rtol=1e-9, atol=1e-12)
+        loop = joint_controller("motor_pid", params, 1e-3, bandwidth_rad_s=250.0)
+        res = simulate_joint_control(plant, loop, hold, 0.5, motor_encoder_counts=0, rtol=1e-9, atol=1e-12)
         e = res.channels["joint_angle"] - res.channels["joint_reference"]
         runs[key] = np.abs(e[res.channels["time"] > 0.4]).max()
     # the worst corner does not settle (it grows into a sustained oscillation, measured 0.0147 rad, held
@@ -196,7 +201,7 @@ def test_a_bandwidth_that_destabilises_the_joint_loop_fails_and_the_plant_oscill
         e = res.channels["joint_angle"] - res.channels["joint_reference"]
         tails[bw] = np.abs(e[res.channels["time"] >= 0.15]).max()
     # 250 rad/s oscillates (measured 0.024 rad over the last 0.1 s: grown, then held by the slack tendons and the
-    # voltage limit); the default 150 rad/s holds within its joint encoder's hunting (0.00096 rad)
+    # voltage limit); 150 rad/s holds within its joint encoder's hunting (0.00096 rad)
     assert tails[250.0] > 0.01 and tails[150.0] < 2e-3, tails
 
 

@@ -97,8 +97,8 @@ def test_tsmdob_simulate_runs_a_joints_file(tmp_path, capsys):
 
 def test_tsmdob_analyze_checks_the_joint_loops_of_a_joints_file(tmp_path, capsys):
     data = EXAMPLE.read_text().replace("[joint_control.options.motor_pid_hysteresis]",
-                                       "[joint_control.options.joint_pid]\nbandwidth_rad_s = 100.0\n\n"
-                                       "[joint_control.options.motor_pid_hysteresis]\nbandwidth_rad_s = 150.0")
+                                       "[joint_control.options.joint_pid]\nbandwidth_rad_s = 150.0\n\n"
+                                       "[joint_control.options.motor_pid_hysteresis]")
     path = tmp_path / "wrist.toml"
     path.write_text(data)
     assert main(["analyze", str(path), "--json"]) == 0
@@ -106,12 +106,13 @@ def test_tsmdob_analyze_checks_the_joint_loops_of_a_joints_file(tmp_path, capsys
     assert list(certs) == ["joint_pid", "motor_pid", "motor_pid_hysteresis"]
     for c in certs.values():
         assert not c["ok"] and c["method"] == "sampled_check" and c["status"].startswith("not certified: checked on")
-    # the robust bandwidths pass on every checked plant; motor_pid at its default 250 rad/s does not
-    assert certs["joint_pid"]["conditions"]["stable_on_checked_plants"]
+    # the default bandwidths pass on every checked plant; joint_pid at 150 rad/s (an option) does not
+    assert not certs["joint_pid"]["conditions"]["stable_on_checked_plants"]
+    assert certs["motor_pid"]["conditions"]["stable_on_checked_plants"]
     assert certs["motor_pid_hysteresis"]["conditions"]["stable_on_checked_plants"]
-    assert not certs["motor_pid"]["conditions"]["stable_on_checked_plants"]
     assert main(["analyze", str(EXAMPLE)]) == 0
     text = capsys.readouterr().out
-    assert "joint_pid: not certified: checked on 8692 plants" in text and "unstable on" in text
+    assert "joint_pid: not certified: checked on 8692 plants" in text and "all stable" in text
+    assert "unstable on" not in text
     assert main(["analyze", str(EXAMPLE), "--plots", str(tmp_path / "p")]) == 2
     assert "--plots is for a single-tendon scenario" in capsys.readouterr().err

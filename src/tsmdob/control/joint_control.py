@@ -60,12 +60,14 @@ Table 2's tendon). The reference for the motor loop is
 theta_r = C^-1 q_r + d_theta, its rate C^-1 q_r' + d_theta' (d_theta' by the chain rule
 through q_r' and q_r'', in closed form: :func:`hysteresis_offset_rate`).
 
-**Bandwidths.** The defaults are each loop's best of those tried on the planar wrist's sine
-(``benchmarks/wrist_control.py``): the motor loops, collocated and read by a fine encoder
-(one count is 2.2e-5 rad of the motor pulley), at w_c = 250 rad/s (350 rad/s is past the
-1 kHz loop's reach: 4x the error); the joint loop at 150 rad/s, held back by its coarse
-encoder (one count is 1.5e-3 rad of the joint, differentiated every sample) and by the
-tendons' compliance inside its loop (100 rad/s: 1.3-1.8x its error at 150; 200 rad/s: 30x).
+**Bandwidths.** The defaults are the fastest of those tried on the planar wrist that the
+sampled stability check (:func:`tsmdob.robust.joints.certify_joint_loop`) finds stable on
+every plant of the wrist's uncertainty box (8192 vertices and 500 draws, frictionless and
+sticking; ``benchmarks/wrist_loops.py``): the motor loops at w_c = 150 rad/s (200 rad/s is
+unstable on 32 of those plants, 250 rad/s on 905), the joint loop at 100 rad/s (125 rad/s
+unstable on 20, 150 rad/s on 337). Faster loops track better on the design wrist (the motor
+loops at 250 rad/s: 0.3-0.9x the error, ``benchmarks/wrist_control.py``) and are an option
+(``bandwidth_rad_s``), not the default: a default must hold over the set it is meant for.
 
 Each controller's :meth:`~MotorPID.step` takes the sample's time, the joint reference and
 its first two derivatives, the joint encoder's and the motor encoder's readings, and
@@ -179,8 +181,8 @@ class JointLoopBase:
         T_s of the sampled loop, s.
     bandwidth_rad_s : float, optional
         w_c, the triple closed-loop pole of each axis on the free motor (default: the loop's
-        ``default_bandwidth_rad_s``, 250 rad/s for the motor loops, 150 rad/s for the joint
-        loop; module docstring).
+        ``default_bandwidth_rad_s``, 150 rad/s for the motor loops, 100 rad/s for the joint
+        loop: stable over the wrist's uncertainty box; module docstring).
     derivative_filter_s : float
         tau_d of the first-order low-pass on the measurement's backward difference, s (0: none).
     feedforward : bool
@@ -193,7 +195,7 @@ class JointLoopBase:
     #: the encoder the loop closes on: "joint" (the joint encoders) or "motor" (the motor encoders)
     measures = "motor"
     #: w_c when ``bandwidth_rad_s`` is not given, rad/s
-    default_bandwidth_rad_s = 250.0
+    default_bandwidth_rad_s = 150.0
     #: the options the constructor takes after ``params`` and ``sample_time_s``
     options: tuple[str, ...] = ("bandwidth_rad_s", "derivative_filter_s", "feedforward", "v_max_V")
 
@@ -296,7 +298,7 @@ class JointEncoderPID(JointLoopBase):
 
     name = "joint_pid"
     measures = "joint"
-    default_bandwidth_rad_s = 150.0
+    default_bandwidth_rad_s = 100.0
 
     def __init__(self, params, sample_time_s=1e-3, *, derivative_filter_s: float = 2e-3, **options):
         super().__init__(params, sample_time_s, derivative_filter_s=derivative_filter_s, **options)
