@@ -157,9 +157,12 @@ def hysteresis_offset_rate(plant: JointDynamicPlant, q_rate, q_acc=None, *, smoo
 
 class JointFeedback(NamedTuple):
     """A joint loop's feedback as a discrete state space at its sample time, reference held at
-    0 (:meth:`JointLoopBase.feedback`): x+ = A x + B y, u = C x + D y, y the measured angles
-    (``measures``: ``"joint"`` or ``"motor"``), u the motor voltages; x = [integrators,
-    filtered rates, previous measurement], one of each per axis."""
+    0 (:meth:`JointLoopBase.feedback`): x+ = A x + B y, u = C x + D y, u the motor voltages,
+    y what the loop measures (``measures``): the joint angles (``"joint"``), the motor angles
+    (``"motor"``), or the motor angles then the tendons' tensions at the motors or at the joint
+    (``"motor+tension_in"``, ``"motor+tension_out"``: the torque loop); x = [integrators,
+    filtered rates, previous measurement], one of each per axis (and the torque loop's
+    integrators, one per joint)."""
 
     A: np.ndarray
     B: np.ndarray
@@ -427,6 +430,32 @@ class JointTorqueLoop(MotorPID):
         self._tau_int = self._tau_int + e * self.sample_time_s
         self._q_ref = q_r
         return q_r, q_rate, q_acc
+
+    def feedback(self) -> JointFeedback:
+        """The loop's linear feedback with the torque reference at 0 (:class:`JointFeedback`,
+        ``measures`` ``"motor+tension_in"`` or ``"motor+tension_out"`` by ``torque_sensor``),
+        exactly what :meth:`step` does while the voltage is not clipped. With P = C^-1 K_I and
+        tau_hat = R_q^T T: q_r = K_I z, q_r' = -K_I tau_hat, z+ = z - T_s tau_hat, and the motor
+        PID of :meth:`JointLoopBase.feedback` on the error P z - theta with the rate reference
+        -P tau_hat (its feedforward adds alpha times that rate)."""
+        base = super().feedback()
+        nm, nj = len(self.params.chain.motors), len(self.params.chain.joints)
+        T = self.sample_time_s
+        P = self.C_inv @ np.diag(self.torque_integral_gain)
+        Rq_T = self.plant.R_q.T  # tau_hat = R_q^T T (the design chain's pulleys)
+        nt = Rq_T.shape[1]
+        G = self.accel_to_volts()
+        A = np.zeros((3 * nm + nj, 3 * nm + nj))
+        A[:3 * nm, :3 * nm] = base.A
+        A[:nm, 3 * nm:] = T * P  # int+ = int + T_s (P z - theta)
+        A[3 * nm:, 3 * nm:] = np.eye(nj)
+        B = np.zeros((3 * nm + nj, nm + nt))
+        B[:3 * nm, :nm] = base.B
+        B[3 * nm:, nm:] = -T * Rq_T
+        ff = np.diag(self.alpha) if self.feedforward else np.zeros((nm, nm))
+        C = np.hstack([base.C, G @ (self.kp * P)])
+        D = np.hstack([base.D, -G @ (self.kd * np.eye(nm) + ff) @ P @ Rq_T])
+        return JointFeedback(A, B, C, D, T, f"motor+tension_{'in' if self.torque_sensor == 'proximal' else 'out'}")
 
     def motor_reference(self, q_ref, q_rate, q_acc):
         """(theta_r, theta_r', theta_r''): C^-1 of the inner loop's last joint-angle reference

@@ -54,13 +54,13 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sl
 
 from ..control.joint_control import JointLoopBase, joint_controller
 from ..params import validate as v
 from ..params.joints import JointChainParams
 from ..plant.joints import JointDynamicPlant
 from .certify import Certificate
+from .discretise import zoh_batch
 
 __all__ = ["JOINT_FACTORS", "LINEARISATIONS", "JointUncertainty", "joint_uncertainty", "joint_linear_model",
            "joint_plants", "chain_at_factors", "joint_closed_loop", "closed_loop_radius", "certify_joint_loop",
@@ -70,7 +70,7 @@ __all__ = ["JOINT_FACTORS", "LINEARISATIONS", "JointUncertainty", "joint_uncerta
 JOINT_FACTORS = ("efficiency", "gear_ratio", "torque_constant_Nm_per_A", "inductance_H", "resistance_ohm",
                  "motor_inertia_kg_m2", "motor_damping_Nms_per_rad", "wrap_rad", "motor_pulley_radius_m",
                  "joint_pulley_radius_m", "tendon_stiffness_N_per_m", "joint_inertia_kg_m2",
-                 "joint_damping_Nms_per_rad")
+                 "joint_damping_Nms_per_rad", "environment_stiffness")
 #: the linearisations of the joint-chain plant about rest
 LINEARISATIONS = ("frictionless", "sticking")
 #: random plants the check draws beyond the box's vertices
@@ -122,12 +122,13 @@ class JointUncertainty:
                 for _ in range(v.whole("samples", samples, 0))]
 
 
-def joint_uncertainty(margin: float = 0.1, box=None) -> JointUncertainty:
+def joint_uncertainty(margin: float = 0.1, box=None, *, environment: bool = False) -> JointUncertainty:
     """The joint chain's uncertainty set (module docstring) from the physical box ``box``
     (default: ``PhysicalUncertainty.around(lee2025-real, lee2025-nominal, margin=margin)``):
     each of its intervals that a chain has, divided by the box's base value; the motor's
     inertia and damping, the tendons' stiffness and the joints' inertia and damping
-    +-``margin``."""
+    +-``margin``; with ``environment`` (a chain against springs) the environments' stiffness
+    +-``margin`` too."""
     from ..params.presets import load_preset
     from .uncertainty import PhysicalUncertainty, _value
 
@@ -146,8 +147,9 @@ def joint_uncertainty(margin: float = 0.1, box=None) -> JointUncertainty:
         ref = float(_value(box.base, name))
         # the wrap is length / radius: its factor runs the other way
         factors[factor] = (ref / hi, ref / lo) if name == "route_radius_m" else (lo / ref, hi / ref)
-    for name in ("motor_inertia_kg_m2", "motor_damping_Nms_per_rad", "tendon_stiffness_N_per_m",
-                 "joint_inertia_kg_m2", "joint_damping_Nms_per_rad"):
+    relative = ("motor_inertia_kg_m2", "motor_damping_Nms_per_rad", "tendon_stiffness_N_per_m",
+                "joint_inertia_kg_m2", "joint_damping_Nms_per_rad")
+    for name in relative + (("environment_stiffness",) if environment else ()):
         factors[name] = (1.0 - margin, 1.0 + margin)
     return JointUncertainty(factors)
 
@@ -174,6 +176,7 @@ def _scaled(a: dict, f: dict) -> dict:
     out["k"] = a["k"] * g["tendon_stiffness_N_per_m"]
     out["J"] = a["J"] * g["joint_inertia_kg_m2"]
     out["B"] = a["B"] * g["joint_damping_Nms_per_rad"]
+    out["K_env"] = a["K_env"] * g["environment_stiffness"]
     return out
 
 
@@ -209,21 +212,28 @@ def _linear(a: dict, sticking: bool):
     Cq, Cth = np.zeros((nj, n)), np.zeros((nm, n))
     Cq[:, q] = np.eye(nj)
     Cth[:, th] = np.eye(nm)
-    return A, Bv, Cq, Cth
+    # the tensions' deviations from T_0: at the motors T_p (+S) and at the joint T_d (-S)
+    Cin, Cout = np.zeros((nt, n)), np.zeros((nt, n))
+    Cin[:, q], Cin[:, th] = -(K - S) @ Rq, (K + S) @ Rm
+    Cout[:, q], Cout[:, th] = -(K + S) @ Rq, (K - S) @ Rm
+    return A, Bv, Cq, Cth, Cin, Cout
 
 
-def joint_linear_model(params, factors: dict | None = None, linearisation: str = "frictionless"):
+def joint_linear_model(params, factors: dict | None = None, linearisation: str = "frictionless", *,
+                       tensions: bool = False):
     """(A, B, C_joint, C_motor) of the ``joint_dynamic`` chain linearised about rest
     (module docstring): states [q, q', i_a, theta_m, omega_m], input the motor voltages,
-    outputs the joint angles (C_joint) and the motor angles (C_motor). ``params`` is a
-    :class:`~tsmdob.params.joints.JointChainParams` or its ``JointDynamicPlant``;
-    ``factors`` multiply its values (names of :data:`JOINT_FACTORS`)."""
+    outputs the joint angles (C_joint) and the motor angles (C_motor); with ``tensions``
+    also (C_in, C_out), the tendons' tensions at the motors and at the joint less T_0.
+    ``params`` is a :class:`~tsmdob.params.joints.JointChainParams` or its
+    ``JointDynamicPlant``; ``factors`` multiply its values (names of :data:`JOINT_FACTORS`)."""
     v.choice("linearisation", linearisation, LINEARISATIONS)
     plant = params if isinstance(params, JointDynamicPlant) else JointDynamicPlant(_chain_params(params))
     for name in factors or {}:
         if name not in JOINT_FACTORS:
             raise ValueError(f"factors must name {', '.join(JOINT_FACTORS)}, got {name!r}")
-    return _linear(_scaled(_arrays(plant), factors or {}), linearisation == "sticking")
+    out = _linear(_scaled(_arrays(plant), factors or {}), linearisation == "sticking")
+    return out if tensions else out[:4]
 
 
 def _chain_params(params) -> JointChainParams:
@@ -267,10 +277,16 @@ def chain_at_factors(params: JointChainParams, factors: dict) -> JointChainParam
 
     ch = params.chain
     fj = g["joint_pulley_radius_m"]
+    def environment(e):
+        if e is None:
+            return None
+        return dataclasses.replace(e, stiffness_N_per_m=e.stiffness_N_per_m * g["environment_stiffness"])
+
     joints = tuple(dataclasses.replace(j, inertia_kg_m2=j.inertia_kg_m2 * g["joint_inertia_kg_m2"],
                                        damping_Nms_per_rad=j.damping_Nms_per_rad * g["joint_damping_Nms_per_rad"],
                                        pulley_radius_m=j.pulley_radius_m * fj,
-                                       idler_radii_m=tuple(r * fj for r in j.idler_radii_m)) for j in ch.joints)
+                                       idler_radii_m=tuple(r * fj for r in j.idler_radii_m),
+                                       environment=environment(j.environment)) for j in ch.joints)
     motors = tuple(dataclasses.replace(m, pulley_radius_m=m.pulley_radius_m * g["motor_pulley_radius_m"],
                                        motor=motor(m.motor)) for m in ch.motors)
     tendons = tuple(dataclasses.replace(t, tendon=tendon(t.tendon), route=route(t.route)) for t in ch.tendons)
@@ -291,22 +307,18 @@ _DISCRETE_SIZE = 4
 
 
 def _discrete_models(plant: JointDynamicPlant, sets: list, T: float, linearisation: str):
-    """(Ad, Bd, C_joint, C_motor) stacked over the factor ``sets``: :func:`joint_linear_model`
-    of each, discretised with a zero-order hold at ``T`` (one batched matrix exponential)."""
+    """(Ad, Bd, C_joint, C_motor, C_in, C_out) stacked over the factor ``sets``:
+    :func:`joint_linear_model` of each (with its tensions), discretised with a zero-order hold
+    at ``T`` (one batched matrix exponential)."""
     key = (repr(plant.params.chain), repr(plant.params.motor), repr(plant.params.tendon),
            repr(plant.params.route), repr(plant.params.friction),
            tuple(tuple(sorted(f.items())) for f in sets), float(T), linearisation)
     if key not in _DISCRETE:
-        models = [joint_linear_model(plant, f, linearisation) for f in sets]
-        n, m = models[0][1].shape
-        M = np.zeros((len(models), n + m, n + m))
-        for j, (A, B, *_) in enumerate(models):
-            M[j, :n, :n], M[j, :n, n:] = A, B
-        E = sl.expm(M * T)
+        models = [joint_linear_model(plant, f, linearisation, tensions=True) for f in sets]
+        Ad, Bd = zoh_batch(np.array([x[0] for x in models]), np.array([x[1] for x in models]), T)
         if len(_DISCRETE) >= _DISCRETE_SIZE:
             _DISCRETE.pop(next(iter(_DISCRETE)))
-        _DISCRETE[key] = (E[:, :n, :n], E[:, :n, n:], np.array([x[2] for x in models]),
-                          np.array([x[3] for x in models]))
+        _DISCRETE[key] = (Ad, Bd, *(np.array([x[j] for x in models]) for j in range(2, 6)))
     return _DISCRETE[key]
 
 
@@ -321,8 +333,9 @@ def joint_closed_loop(ctrl: JointLoopBase, params=None, factors=None, linearisat
     many = isinstance(factors, list | tuple)
     sets = list(factors) if many else [factors or {}]
     K = ctrl.feedback()
-    Ad, Bd, Cq, Cth = _discrete_models(plant, sets, K.sample_time_s, linearisation)
-    Cy = Cq if K.measures == "joint" else Cth
+    Ad, Bd, Cq, Cth, Cin, Cout = _discrete_models(plant, sets, K.sample_time_s, linearisation)
+    Cy = {"joint": Cq, "motor": Cth, "motor+tension_in": np.concatenate([Cth, Cin], axis=1),
+          "motor+tension_out": np.concatenate([Cth, Cout], axis=1)}[K.measures]
     n, nk = Ad.shape[1], K.A.shape[0]
     Acl = np.zeros((len(sets), n + nk, n + nk))
     Acl[:, :n, :n] = Ad + Bd @ K.D @ Cy
@@ -347,7 +360,8 @@ def certify_joint_loop(ctrl, params: JointChainParams | None = None, unc: JointU
     """The sampled check of a joint loop (module docstring): ``ctrl`` a loop object or a name
     of :data:`~tsmdob.control.joint_control.JOINT_CONTROLLERS` (built on ``params`` at
     ``sample_time_s`` with ``options``), the plants ``unc``'s vertices and ``samples`` draws
-    (default :func:`joint_uncertainty`), each in both :data:`LINEARISATIONS`. Conditions:
+    (default :func:`joint_uncertainty`, with the environments' stiffness for a chain against
+    springs), each in both :data:`LINEARISATIONS`. Conditions:
     ``nominal_stable`` (the design chain, both linearisations) and
     ``stable_on_checked_plants``; ``ok`` is always False: "not certified: checked on N plants"."""
     if isinstance(ctrl, str):
@@ -356,7 +370,8 @@ def certify_joint_loop(ctrl, params: JointChainParams | None = None, unc: JointU
         raise ValueError(f"options are for a controller named by a string, got {sorted(options)}")
     if not isinstance(ctrl, JointLoopBase):
         raise ValueError(f"ctrl must be a joint loop or the name of one, got {type(ctrl).__name__}")
-    unc = joint_uncertainty() if unc is None else unc
+    if unc is None:
+        unc = joint_uncertainty(environment=bool(np.any(ctrl.plant.env_stiffness_Nm_per_rad > 0.0)))
     if not isinstance(unc, JointUncertainty):
         raise ValueError(f"unc must be a JointUncertainty, got {type(unc).__name__}")
     sets = joint_plants(unc, samples, seed)

@@ -34,6 +34,7 @@ import numpy as np
 from ..control.plant_tf import dynamic_model_outputs
 from ..params.groups import TSMParams
 from .certify import Certificate, theorem1_conditions, vertex_box
+from .discretise import zoh_batch
 from .polynomials import is_hurwitz, polytope_is_hurwitz
 from .uncertainty import PhysicalUncertainty, with_physical_values
 
@@ -266,19 +267,13 @@ def zoh_models(plants, sample_time_s: float) -> tuple:
     """(Ad, Bd, C) stacked over ``plants``: the zero-order-hold discretisation of
     :func:`dynamic_model_ss` at T_s (one batched matrix exponential; kept for the plants of
     :func:`box_plants`)."""
-    import scipy.linalg as sl
-
     key = (id(plants), float(sample_time_s))
     cached = _ZOH_MODELS.get(key)
     if cached is not None and cached[0] is plants:
         return cached[1]
     mats = [dynamic_model_ss(p) for p in plants]
-    n = mats[0][0].shape[0]
-    M = np.zeros((len(plants), n + 1, n + 1))
-    for j, (A, B, _) in enumerate(mats):
-        M[j, :n, :n], M[j, :n, n:] = A, B
-    E = sl.expm(M * sample_time_s)
-    out = (E[:, :n, :n], E[:, :n, n:], np.array([C for _, _, C in mats]))
+    Ad, Bd = zoh_batch(np.array([A for A, _, _ in mats]), np.array([B for _, B, _ in mats]), sample_time_s)
+    out = (Ad, Bd, np.array([C for _, _, C in mats]))
     if isinstance(plants, tuple):  # kept with the plants themselves, so a reused id is not mistaken for them
         _ZOH_MODELS.pop(key, None)
         _remember(_ZOH_MODELS, key, lambda: (plants, out))
