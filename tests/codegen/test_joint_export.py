@@ -3,6 +3,7 @@
 controller saw in a recorded sampled-loop run of the planar wrist, sample by sample; the float
 build cross-compiled with arm-none-eabi-gcc; ``tsmdob export-c`` on a [joints] file."""
 
+import dataclasses
 import math
 import shutil
 import subprocess
@@ -15,10 +16,12 @@ from c_driver import run_driver
 from tsmdob.cli import main
 from tsmdob.codegen.joint_c import JOINT_SOURCE, export_joint_c, render_joint_c
 from tsmdob.control.joint_control import JOINT_CONTROLLERS, joint_controller
+from tsmdob.params.groups import Environment
 from tsmdob.params.joints import planar_wrist
-from tsmdob.sim.joint_control import JointSines, simulate_joint_control
+from tsmdob.sim.joint_control import JointHold, JointSines, simulate_joint_control
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "wrist_control.toml"
+TORQUE_EXAMPLE = EXAMPLE.with_name("wrist_torque.toml")
 SINE = JointSines((math.radians(30.0),) * 2, (1.0, 1.0), (0.0, -math.pi / 2))
 FLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion"]
 
@@ -26,15 +29,16 @@ DRIVER = r"""#include <stdio.h>
 #include "tsmdob_joint.h"
 #define NJ TSMDOB_JOINT_N_JOINTS
 #define NM TSMDOB_JOINT_N_MOTORS
+#define NY TSMDOB_JOINT_N_MEASURED
 int main(void)
 {
     tsmdob_joint_state st;
     double x;
-    tsmdob_real q[NJ], qd[NJ], qa[NJ], y[NM], u[NM];
+    tsmdob_real q[NJ], qd[NJ], qa[NJ], y[NY], u[NM];
     int i;
     tsmdob_joint_init(&st);
     for (;;) {
-        for (i = 0; i < 3 * NJ + NM; ++i) {
+        for (i = 0; i < 3 * NJ + NY; ++i) {
             if (scanf("%la", &x) != 1) return 0;
             if (i < NJ) q[i] = (tsmdob_real)x;
             else if (i < 2 * NJ) qd[i - NJ] = (tsmdob_real)x;
@@ -115,12 +119,65 @@ def test_the_compiled_c_matches_the_python_controller_sample_by_sample(runs, nam
     assert own <= OWN[name] and unsplit <= UNSPLIT[name]
 
 
+def wrist_env():
+    """planar_wrist() with a 1000 N/m spring (and 1 N s/m) at 2 cm on each joint."""
+    w = planar_wrist()
+    joints = tuple(dataclasses.replace(j, environment=Environment(1000.0, 1.0), contact_length_m=0.02)
+                   for j in w.chain.joints)
+    return w.replace(chain=dataclasses.replace(w.chain, joints=joints))
+
+
+@pytest.mark.parametrize("sensor", ["proximal", "distal"])
+def test_the_torque_loop_in_c_matches_python_sample_by_sample(sensor, tmp_path):
+    """joint_torque on a hold of (10, -8) mN m reached in 0.1 s, 0.3 s: measured = the motor
+    encoders then the sensor's tensions. Measured (proximal / distal): double 2.5e-15 / 9.3e-15 of
+    max |u| (5.99 / 0.65 V); float, its own arithmetic 7.2e-5 / 6.1e-5 V, on the loop's own inputs
+    7.9e-5 / 7.4e-5 V: about 3e-6 of the 24 V limit in both, the same in volts whatever the loop's
+    swing (the motor PID's K_p e on float angles, as for the motor loops)."""
+    params = wrist_env()
+    opts = {"torque_sensor": sensor}
+    ctrl = joint_controller("joint_torque", params, 1e-3, **opts)
+    rows, us = [], []
+    step = ctrl.step
+    key = "tension_in" if sensor == "proximal" else "tension_out"
+
+    def recording(t, r, rd, rdd, q_enc, th_enc, **tensions):
+        u = step(t, r, rd, rdd, q_enc, th_enc, **tensions)
+        rows.append(np.concatenate([r, rd, rdd, th_enc, tensions[key]]))
+        us.append(np.copy(u))
+        return u
+
+    ctrl.step = recording
+    simulate_joint_control(params, ctrl, JointHold((0.01, -0.008), 0.1), 0.3)
+    rows, us = np.array(rows), np.array(us)
+
+    def python(rows_):
+        c = joint_controller("joint_torque", params, 1e-3, **opts)
+        return np.array([c.step(k * 1e-3, r[:2], r[2:4], r[4:6], np.zeros(2), r[6:8],
+                                **{key: r[8:]}) for k, r in enumerate(rows_)])
+
+    assert np.array_equal(python(rows), us)
+    scale = np.abs(us).max()
+    got = compile_and_run(render_joint_c(joint_controller("joint_torque", params, 1e-3, **opts)), rows,
+                          tmp_path / "double")
+    err = np.abs(got - us).max() / scale
+    f32 = rows.astype(np.float32).astype(float)
+    gotf = compile_and_run(render_joint_c(joint_controller("joint_torque", params, 1e-3, **opts), real="float"),
+                           rows, tmp_path / "float")
+    own, unsplit = np.abs(gotf - python(f32)).max(), np.abs(gotf - us).max()
+    print(f"joint_torque {sensor}: double {err:.2g} of max |u| = {scale:.3g} V; float own {own:.2g} V, on the "
+          f"loop's inputs {unsplit:.2g} V")
+    assert err <= DOUBLE and own <= 1.5e-4 and unsplit <= 2e-4
+
+
 def test_the_float_export_cross_compiles_for_a_cortex_m4f(tmp_path):
     arm = shutil.which("arm-none-eabi-gcc")
     if arm is None:
         pytest.skip("arm-none-eabi-gcc is absent (Debian: apt-get install gcc-arm-none-eabi)")
-    for name in JOINT_CONTROLLERS:
-        files = render_joint_c(joint_controller(name, planar_wrist(), 1e-3), real="float")
+    loops = [joint_controller(name, planar_wrist(), 1e-3) for name in JOINT_CONTROLLERS]
+    for ctrl in [*loops, joint_controller("joint_torque", wrist_env(), 1e-3)]:
+        name = ctrl.name
+        files = render_joint_c(ctrl, real="float")
         folder = tmp_path / name
         folder.mkdir()
         for fname, text in files.items():
@@ -142,6 +199,11 @@ def test_tsmdob_export_c_writes_each_joint_loop(tmp_path, capsys):
     assert "joint loop" in capsys.readouterr().out
     assert main(["export-c", str(EXAMPLE), "--out", str(out)]) == 2  # another run's outputs
     assert "overwrite" in capsys.readouterr().err
+    assert main(["export-c", str(TORQUE_EXAMPLE), "--out", str(tmp_path / "t")]) == 0
+    header = (tmp_path / "t" / "joint_torque" / "tsmdob_joint.h").read_text()
+    assert '#define TSMDOB_JOINT_MEASURES "motor+tension_out"' in header
+    assert "#define TSMDOB_JOINT_N_MEASURED 6" in header
+    assert "tau_int[2]" in header and "tensions at the joint" in capsys.readouterr().out
 
 
 def test_bad_input_names_the_field(tmp_path):

@@ -44,7 +44,7 @@ def base(**joint_control):
 @pytest.mark.parametrize("table, message", [
     ({"controler": "motor_pid"}, r"unknown key joint_control\.controler \(allowed: controller, duration_s"),
     ({"controller": "pid"}, r"joint_control\.controller must name joint_pid, motor_pid, motor_pid_hysteresis, "
-                            r"got 'pid'"),
+                            r"joint_torque, got 'pid'"),
     ({"controller": "motor_pid", "options": {"motor_pid": {"smoothing_rad_s": 1.0}}},
      r"controller 'motor_pid' has no option 'smoothing_rad_s'.*its options: bandwidth_rad_s"),
     ({"controller": "motor_pid", "options": {"joint_pid": {}}}, r"joint_control\.options\.joint_pid is for a "
@@ -116,3 +116,46 @@ def test_tsmdob_analyze_checks_the_joint_loops_of_a_joints_file(tmp_path, capsys
     assert "unstable on" not in text
     assert main(["analyze", str(EXAMPLE), "--plots", str(tmp_path / "p")]) == 2
     assert "--plots is for a single-tendon scenario" in capsys.readouterr().err
+
+
+TORQUE_EXAMPLE = EXAMPLE.with_name("wrist_torque.toml")
+
+
+def test_a_torque_file_runs_the_torque_loop_checks_it_and_reports_in_newton_metres(tmp_path, capsys):
+    s = load_joint_control_scenario(TORQUE_EXAMPLE)
+    assert s.controllers == ("joint_torque",) and s.torque
+    assert isinstance(s.reference, JointHold) and s.reference.angle_rad == (0.01, -0.008)  # N m for a torque loop
+    assert all(j.environment.stiffness_N_per_m == 1000.0 for j in s.params.chain.joints)
+    assert main(["simulate", str(TORQUE_EXAMPLE), "--out", str(tmp_path / "o")]) == 0
+    assert "rms joint torque error (mN m)" in capsys.readouterr().out
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())["joint_torque"]
+    # the distal sensor holds the joints' torque to within 1 % of the reference over the settled window
+    assert m["status"] == "ok" and max(m["max_error_Nm"]) < 1e-4 and "rms_error_deg" not in m
+    header = (tmp_path / "o" / "joint_torque.csv").read_text().splitlines()[0]
+    assert "joint_reference_pitch_Nm" in header and "joint_torque_grip_Nm" in header
+    assert main(["analyze", str(TORQUE_EXAMPLE), "--json"]) == 0
+    c = json.loads(capsys.readouterr().out)["joint_certificates"]["joint_torque"]
+    # the environments' stiffness is one more factor of the box: 2^14 vertices and the 500 draws
+    assert c["status"] == "not certified: checked on 16884 plants" and c["conditions"]["stable_on_checked_plants"]
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    ({"controller": ["joint_torque", "motor_pid"]}, "mixes angle loops and torque loops"),
+    ({"reference": None}, "a torque loop needs \\[joint_control.reference\\]"),
+    ({"reference": {"kind": "hold", "angle_deg": [1.0, 2.0]}},
+     "unknown key joint_control.reference.angle_deg \\(allowed: kind, torque_Nm, ramp_s\\)"),
+    ({"reference": {"kind": "hold", "torque_Nm": [0.01]}}, "torque_Nm must be a list of 2 values"),
+    ({"reference": {"kind": "sines", "amplitude_Nm": [0.01, 0.01]}},
+     "missing key joint_control.reference.frequency_Hz"),
+])
+def test_bad_torque_tables_name_the_key(edit, message):
+    data = read_toml(TORQUE_EXAMPLE)
+    for k, val in edit.items():
+        if val is None:
+            data["joint_control"].pop(k)
+        else:
+            data["joint_control"][k] = val
+    if "motor_pid" in edit.get("controller", []):
+        data["joint_control"].pop("options")
+    with pytest.raises(ConfigError, match=message):
+        joint_control_scenario_from_dict(data, "t.toml")

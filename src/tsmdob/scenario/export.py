@@ -77,8 +77,14 @@ def export_joint_controllers_c(path, data, out_dir, *, real="double", overwrite:
             for fname, text in texts.items():
                 (out.path / c / fname).write_text(text)
     for c, ctrl in ctrls.items():
+        if ctrl.measures == "tension":
+            measured = ("measured motor angles then tensions "
+                        + ("at the motors" if ctrl.torque_sensor == "proximal" else "at the joint"))
+        else:
+            measured = f"measured {ctrl.measures} angles"
+        ref = "tau_ref, tau_rate, tau_acc" if ctrl.measures == "tension" else "q_ref, q_rate, q_acc"
         echo(f"wrote {', '.join(sorted(files[c]))} to {out.target / c} (joint loop {c}, T_s = {js.sample_time_s:g} s, "
-             f"{real}; tsmdob_joint_step(&st, q_ref, q_rate, q_acc, measured {ctrl.measures} angles, u))")
+             f"{real}; tsmdob_joint_step(&st, {ref}, {measured}, u))")
     return out.files
 
 

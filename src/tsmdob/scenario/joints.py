@@ -27,7 +27,16 @@ A joint-control file holds the sections of a joint chain
 
 Options (:mod:`tsmdob.control.joint_control`): ``bandwidth_rad_s``, ``derivative_filter_s``,
 ``feedforward``, ``v_max_V`` for every loop, ``smoothing_rad_s`` and ``load_compensation``
-for ``motor_pid_hysteresis``; an unknown one raises naming it and the known ones.
+for ``motor_pid_hysteresis``, ``torque_bandwidth_rad_s`` and ``torque_sensor`` for
+``joint_torque``; an unknown one raises naming it and the known ones.
+
+**Torque control.** ``controller = "joint_torque"`` (every joint with an ``environment`` and a
+``contact_length_m`` in ``[joints]``) takes a reference in the joints' torques, N m:
+``kind = "hold"`` with ``torque_Nm = [...]`` (and ``ramp_s``), or ``kind = "sines"`` with
+``amplitude_Nm``, ``frequency_Hz``, ``phase_deg``, ``offset_Nm``. A file runs angle loops or
+torque loops, not both (their references differ). Its metrics are of the torque the tendons
+put on each joint (R_q^T T_out) less the reference: ``rms_error_Nm``, ``max_error_Nm``,
+``limit_cycle_Nm``; ``docs/examples/wrist_torque.toml`` is one such file.
 """
 
 from __future__ import annotations
@@ -39,7 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.joint_control import JOINT_CONTROLLERS, joint_controller
+from ..control.joint_control import JOINT_CONTROLLERS, JOINT_TORQUE_CONTROLLERS, joint_controller
 from ..outputs import staged
 from ..params import validate as v
 from ..params.joints import JointChainParams, joint_chain_params_from_dict
@@ -56,6 +65,8 @@ JOINT_CONTROL_KEYS = ("controller", "duration_s", "sample_time_s", "motor_encode
                       "atol", "reference", "options")
 _SINE_KEYS = ("kind", "amplitude_deg", "frequency_Hz", "phase_deg", "offset_deg")
 _HOLD_KEYS = ("kind", "angle_deg", "ramp_s")
+_TORQUE_SINE_KEYS = ("kind", "amplitude_Nm", "frequency_Hz", "phase_deg", "offset_Nm")
+_TORQUE_HOLD_KEYS = ("kind", "torque_Nm", "ramp_s")
 
 
 @dataclass(frozen=True)
@@ -75,9 +86,14 @@ class JointControlScenario:
     options: dict = field(default_factory=dict)  # controller name -> its options
 
     def __post_init__(self):
+        known = (*JOINT_CONTROLLERS, *JOINT_TORQUE_CONTROLLERS)
         for c in self.controllers:
-            if c not in JOINT_CONTROLLERS:
-                raise ValueError(f"joint_control.controller must name {', '.join(JOINT_CONTROLLERS)}, got {c!r}")
+            if c not in known:
+                raise ValueError(f"joint_control.controller must name {', '.join(known)}, got {c!r}")
+        torque = [c in JOINT_TORQUE_CONTROLLERS for c in self.controllers]
+        if any(torque) and not all(torque):
+            raise ValueError(f"joint_control.controller mixes angle loops and torque loops "
+                             f"({', '.join(self.controllers)}): their references differ; one kind per file")
         for c, opts in self.options.items():
             if c not in self.controllers:
                 raise ValueError(f"joint_control.options.{c} is for a controller the scenario does not run "
@@ -86,6 +102,11 @@ class JointControlScenario:
         if not 0.0 <= self.settle_s < self.duration_s:
             raise ValueError(f"joint_control.settle_s must be in [0, duration_s = {self.duration_s!r}), got "
                              f"{self.settle_s!r}")
+
+    @property
+    def torque(self) -> bool:
+        """Whether the scenario's loops are torque loops (a reference in N m)."""
+        return self.controllers[0] in JOINT_TORQUE_CONTROLLERS
 
     def run(self, controller: str):
         """One controller's :func:`~tsmdob.sim.joint_control.simulate_joint_control` run."""
@@ -101,31 +122,38 @@ def is_joint_file(data: dict) -> bool:
     return isinstance(data, dict) and "joints" in data
 
 
-def _degrees(where, values, n):
+def _values(where, values, n, to=float):
     if not isinstance(values, list) or len(values) != n:
         raise ValueError(f"{where} must be a list of {n} values (one per joint), got {values!r}")
-    return tuple(math.radians(v.real(f"{where}[{i}]", x)) for i, x in enumerate(values))
+    return tuple(to(v.real(f"{where}[{i}]", x)) for i, x in enumerate(values))
 
 
-def _reference(t, n: int):
+def _degrees(where, values, n):
+    return _values(where, values, n, math.radians)
+
+
+def _reference(t, n: int, torque: bool = False):
+    """The reference of ``[joint_control.reference]``: joint angles (degree keys) or, for a
+    torque loop, joint torques (``_Nm`` keys), module docstring."""
     kind = t.get("kind", "sines") if isinstance(t, dict) else None
+    where = "joint_control.reference"
+    amp, off, hold = ("amplitude_Nm", "offset_Nm", "torque_Nm") if torque else ("amplitude_deg", "offset_deg",
+                                                                               "angle_deg")
+    conv = _values if torque else _degrees
     if kind == "sines":
-        t = v.table_of("joint_control.reference", t, _SINE_KEYS)
-        for key in ("amplitude_deg", "frequency_Hz"):
+        t = v.table_of(where, t, _TORQUE_SINE_KEYS if torque else _SINE_KEYS)
+        for key in (amp, "frequency_Hz"):
             if key not in t:
-                raise ValueError(f"missing key joint_control.reference.{key}")
-        freq = t["frequency_Hz"]
-        if not isinstance(freq, list) or len(freq) != n:
-            raise ValueError(f"joint_control.reference.frequency_Hz must be a list of {n} values, got {freq!r}")
-        return JointSines(_degrees("joint_control.reference.amplitude_deg", t["amplitude_deg"], n), tuple(freq),
-                          _degrees("joint_control.reference.phase_deg", t.get("phase_deg", [0.0] * n), n),
-                          _degrees("joint_control.reference.offset_deg", t.get("offset_deg", [0.0] * n), n))
+                raise ValueError(f"missing key {where}.{key}")
+        return JointSines(conv(f"{where}.{amp}", t[amp], n), _values(f"{where}.frequency_Hz", t["frequency_Hz"], n),
+                          _degrees(f"{where}.phase_deg", t.get("phase_deg", [0.0] * n), n),
+                          conv(f"{where}.{off}", t.get(off, [0.0] * n), n))
     if kind == "hold":
-        t = v.table_of("joint_control.reference", t, _HOLD_KEYS)
-        if "angle_deg" not in t:
-            raise ValueError("missing key joint_control.reference.angle_deg")
-        return JointHold(_degrees("joint_control.reference.angle_deg", t["angle_deg"], n), t.get("ramp_s", 0.2))
-    raise ValueError(f"joint_control.reference.kind must be one of sines, hold, got {kind!r}")
+        t = v.table_of(where, t, _TORQUE_HOLD_KEYS if torque else _HOLD_KEYS)
+        if hold not in t:
+            raise ValueError(f"missing key {where}.{hold}")
+        return JointHold(conv(f"{where}.{hold}", t[hold], n), t.get("ramp_s", 0.2))
+    raise ValueError(f"{where}.kind must be one of sines, hold, got {kind!r}")
 
 
 def joint_control_scenario_from_dict(data: dict, source: str = "scenario") -> JointControlScenario:
@@ -151,8 +179,14 @@ def joint_control_scenario_from_dict(data: dict, source: str = "scenario") -> Jo
         opts = jc.get("options", {})
         if not isinstance(opts, dict) or not all(isinstance(o, dict) for o in opts.values()):
             raise ValueError(f"joint_control.options must hold one table per controller name, got {opts!r}")
-        reference = _reference(jc["reference"], n) if "reference" in jc else \
-            JointSines((math.radians(30.0),) * n, (1.0,) * n)
+        torque = bool(ctrl) and ctrl[0] in JOINT_TORQUE_CONTROLLERS
+        if "reference" in jc:
+            reference = _reference(jc["reference"], n, torque)
+        elif torque:
+            raise ValueError("a torque loop needs [joint_control.reference] (kind = \"hold\" with torque_Nm, or "
+                             "kind = \"sines\" with amplitude_Nm and frequency_Hz)")
+        else:
+            reference = JointSines((math.radians(30.0),) * n, (1.0,) * n)
         return JointControlScenario(params, tuple(ctrl), reference, options=dict(opts), **kw)
     except ValueError as exc:
         if isinstance(exc, ConfigError):
@@ -166,7 +200,7 @@ def load_joint_control_scenario(path) -> JointControlScenario:
 
 
 def _metrics_json(m: dict) -> dict:
-    return {k: (np.degrees(val).tolist() if k.endswith("_rad") else val) for k, val in m.items()}
+    return {k: (np.degrees(val).tolist() if k.endswith("_rad") else np.asarray(val).tolist()) for k, val in m.items()}
 
 
 def _write_csv(res, path: Path) -> Path:
@@ -179,7 +213,7 @@ def _write_csv(res, path: Path) -> Path:
             continue
         axes = names[key.split("_")[0] if key.split("_")[0] in names else "motor"]
         for i, axis in enumerate(axes):
-            cols[f"{key}_{axis}_{res.units[key]}"] = data[:, i]
+            cols[f"{key}_{axis}_{res.units[key].replace(' ', '')}"] = data[:, i]
     np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments="",
                fmt="%.10g")
     return path
@@ -188,7 +222,8 @@ def _write_csv(res, path: Path) -> Path:
 def run_joint_control_scenario(s: JointControlScenario, out_dir, *, overwrite: bool = False, echo=print) -> dict:
     """Run each loop of ``s``, write one CSV per controller and ``metrics.json`` (per
     controller and joint, in degrees: ``rms_error_deg``, ``max_error_deg``,
-    ``limit_cycle_deg`` over t >= settle_s) into ``out_dir``; return the metrics. A
+    ``limit_cycle_deg`` over t >= settle_s; a torque loop's in N m, ``rms_error_Nm``, ...)
+    into ``out_dir``; return the metrics. A
     diverged run is reported and then raised as a ``SimulationError`` after the others are written."""
     metrics, failed = {}, {}
     with staged(out_dir, overwrite=overwrite, command="simulate") as out:
@@ -205,11 +240,12 @@ def run_joint_control_scenario(s: JointControlScenario, out_dir, *, overwrite: b
             _write_csv(res, Path(out.path) / f"{c}.csv")
         Path(out.path).mkdir(parents=True, exist_ok=True)
         (Path(out.path) / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    unit, scale, what = ("Nm", 1e3, "joint torque error (mN m)") if s.torque else ("deg", 1.0, "joint error (deg)")
     for c, m in metrics.items():
         if m["status"] == "ok":
-            joints = ", ".join(f"{j} {r:.4f}" for j, r in zip(m["joints"], m["rms_error_deg"], strict=True))
-            lc = ", ".join(f"{x:.4f}" for x in m["limit_cycle_deg"])
-            echo(f"{c}: rms joint error (deg) {joints}; half peak-to-peak {lc}")
+            joints = ", ".join(f"{j} {r * scale:.4f}" for j, r in zip(m["joints"], m[f"rms_error_{unit}"], strict=True))
+            lc = ", ".join(f"{x * scale:.4f}" for x in m[f"limit_cycle_{unit}"])
+            echo(f"{c}: rms {what} {joints}; half peak-to-peak {lc}")
     echo(f"wrote {', '.join(sorted(p.name for p in out.files))} to {out.target}")
     if failed:
         c, exc = next(iter(failed.items()))
@@ -227,7 +263,7 @@ def joint_certificates(s: JointControlScenario, *, margin: float = 0.1, samples:
     :mod:`tsmdob.robust.joints`)."""
     from ..robust.joints import JOINT_CHECK_DRAWS, certify_joint_loop, joint_uncertainty
 
-    unc = joint_uncertainty(margin)
+    unc = joint_uncertainty(margin, environment=any(j.environment is not None for j in s.params.chain.joints))
     n = JOINT_CHECK_DRAWS if samples is None else v.whole("samples", samples, 0)
     out = {}
     for c in s.controllers:

@@ -238,15 +238,20 @@ def _state(model, y) -> dict:
 def joint_tracking_metrics(result: SimulationResult, *, settle_s: float = 1.0) -> dict:
     """Per joint, over t >= ``settle_s``: ``rms_error_rad``, ``max_error_rad`` of joint angle
     minus reference, and ``limit_cycle_rad`` (:func:`tsmdob.sim.metrics.limit_cycle`'s
-    amplitude, half the peak-to-peak of the error after its mean, over that window)."""
+    amplitude, half the peak-to-peak of the error after its mean, over that window). For a
+    torque loop's run (its reference in N m) the same of the torque the tendons put on the
+    joint (``joint_torque``, R_q^T T_out) minus the reference: ``rms_error_Nm``,
+    ``max_error_Nm``, ``limit_cycle_Nm``."""
     from .metrics import limit_cycle
 
     t = result.channels["time"]
-    e = result.channels["joint_angle"] - result.channels["joint_reference"]
+    torque = result.units.get("joint_reference") == "N m"
+    e = result.channels["joint_torque" if torque else "joint_angle"] - result.channels["joint_reference"]
+    unit = "Nm" if torque else "rad"
     w = t >= settle_s - 1e-12
     if w.sum() < 2:
         raise ValueError(f"settle_s = {settle_s!r} leaves fewer than 2 samples of a {t[-1]:g} s run")
     tail = e[w]
     amp, _ = limit_cycle(t[w], tail.T, tail_fraction=1.0)
-    return {"rms_error_rad": np.sqrt(np.mean(tail ** 2, axis=0)), "max_error_rad": np.max(np.abs(tail), axis=0),
-            "limit_cycle_rad": np.asarray(amp)}
+    return {f"rms_error_{unit}": np.sqrt(np.mean(tail ** 2, axis=0)), f"max_error_{unit}": np.max(np.abs(tail), axis=0),
+            f"limit_cycle_{unit}": np.asarray(amp)}
