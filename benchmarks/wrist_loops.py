@@ -53,7 +53,7 @@ def main():
           f"{joint_controller('joint_pid', p).bandwidth_rad_s:g}, motor loops "
           f"{joint_controller('motor_pid', p).bandwidth_rad_s:g} rad/s")
     for name, bw in (("joint_pid", 150.0), ("joint_pid", 125.0), ("joint_pid", 100.0), ("motor_pid", 250.0),
-                     ("motor_pid", 200.0), ("motor_pid", 150.0)):
+                     ("motor_pid", 200.0), ("motor_pid", 190.0), ("motor_pid", 150.0)):
         ctrl = joint_controller(name, p, 1e-3, bandwidth_rad_s=bw)
         c = certify_joint_loop(ctrl, p)
         print(f"{name} {bw:g} rad/s: {c.status}; {c.conditions}; gain margin {gain_margin(ctrl, p):.2f}")

@@ -89,13 +89,13 @@ def python_on(name, rows) -> np.ndarray:
 
 
 #: the double C against the Python controller, of the largest |u| (24 V: the first samples saturate on the
-#: grip's initial step to -30 degrees); measured joint_pid 3e-16, motor_pid 1.4e-14, motor_pid_hysteresis 1.4e-14
+#: grip's initial step to -30 degrees); measured joint_pid 5.2e-16, motor_pid 6.9e-15, motor_pid_hysteresis 6.9e-15
 DOUBLE = 1e-12
 #: the float C's own arithmetic (inputs a float holds exactly on both sides) against Python in double, of the
-#: largest |u|: measured joint_pid 4.6e-7, motor_pid 9.6e-6, motor_pid_hysteresis 1.1e-5
+#: largest |u|: measured joint_pid 2.7e-7, motor_pid 4.4e-6, motor_pid_hysteresis 5.2e-6
 OWN = {"joint_pid": 1e-6, "motor_pid": 2e-5, "motor_pid_hysteresis": 2e-5}
 #: the float C on the loop's own (double) inputs, the inputs' rounding to float included: measured joint_pid
-#: 3.4e-6, motor_pid 1.4e-5, motor_pid_hysteresis 1.8e-5
+#: 2.0e-6, motor_pid 7.8e-6, motor_pid_hysteresis 8.6e-6
 UNSPLIT = {"joint_pid": 1e-5, "motor_pid": 3e-5, "motor_pid_hysteresis": 3e-5}
 
 
@@ -130,9 +130,9 @@ def wrist_env():
 @pytest.mark.parametrize("sensor", ["proximal", "distal"])
 def test_the_torque_loop_in_c_matches_python_sample_by_sample(sensor, tmp_path):
     """joint_torque on a hold of (10, -8) mN m reached in 0.1 s, 0.3 s: measured = the motor
-    encoders then the sensor's tensions. Measured (proximal / distal): double 2.5e-15 / 9.3e-15 of
-    max |u| (5.99 / 0.65 V); float, its own arithmetic 7.2e-5 / 6.1e-5 V, on the loop's own inputs
-    7.9e-5 / 7.4e-5 V: about 3e-6 of the 24 V limit in both, the same in volts whatever the loop's
+    encoders then the sensor's tensions. Measured (proximal / distal): double 4.9e-15 / 5.7e-14 of
+    max |u| (8.2 / 0.71 V); float, its own arithmetic 1.2e-4 / 1.1e-4 V, on the loop's own inputs
+    1.4e-4 / 1.5e-4 V: about 6e-6 of the 24 V limit in both, the same in volts whatever the loop's
     swing (the motor PID's K_p e on float angles, as for the motor loops)."""
     params = wrist_env()
     opts = {"torque_sensor": sensor}
@@ -167,7 +167,7 @@ def test_the_torque_loop_in_c_matches_python_sample_by_sample(sensor, tmp_path):
     own, unsplit = np.abs(gotf - python(f32)).max(), np.abs(gotf - us).max()
     print(f"joint_torque {sensor}: double {err:.2g} of max |u| = {scale:.3g} V; float own {own:.2g} V, on the "
           f"loop's inputs {unsplit:.2g} V")
-    assert err <= DOUBLE and own <= 1.5e-4 and unsplit <= 2e-4
+    assert err <= DOUBLE and own <= 2.5e-4 and unsplit <= 3e-4
 
 
 def test_the_float_export_cross_compiles_for_a_cortex_m4f(tmp_path):

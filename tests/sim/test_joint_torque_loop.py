@@ -34,7 +34,7 @@ def test_the_integral_corrects_a_stiffer_environment_as_a_first_order_lag():
     from scipy.integrate import solve_ivp
 
     # the closed form takes the inner loop as fast (q = q_r): 250 rad/s, 8x the torque loop's 30 rad/s
-    # (measured 2.2 % of tau_r off the lag; at the default 150 rad/s, 5x, the inner loop's own lag makes it 3.3 %)
+    # (measured 2.2 % of tau_r off the lag; at 150 rad/s, 5x, the inner loop's own lag makes it 3.3 %)
     ctrl = joint_controller("joint_torque", wrist_env(), 1e-3, bandwidth_rad_s=250.0)
     assert np.allclose(ctrl.env_stiffness_Nm_per_rad, 0.4) and ctrl.torque_bandwidth_rad_s == 30.0
     hold = JointHold(tuple(TAU), 0.1)

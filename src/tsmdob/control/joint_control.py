@@ -63,10 +63,11 @@ through q_r' and q_r'', in closed form: :func:`hysteresis_offset_rate`).
 **Bandwidths.** The defaults are the fastest of those tried on the planar wrist that the
 sampled stability check (:func:`tsmdob.robust.joints.certify_joint_loop`) finds stable on
 every plant of the wrist's uncertainty box (8192 vertices and 500 draws, frictionless and
-sticking; ``benchmarks/wrist_loops.py``): the motor loops at w_c = 150 rad/s (200 rad/s is
-unstable on 32 of those plants, 250 rad/s on 905), the joint loop at 100 rad/s (125 rad/s
-unstable on 20, 150 rad/s on 337). Faster loops track better on the design wrist (the motor
-loops at 250 rad/s: 0.3-0.9x the error, ``benchmarks/wrist_control.py``) and are an option
+sticking; ``benchmarks/wrist_loops.py``): the motor loops at w_c = 190 rad/s (largest abs(z)
+0.990 over the box, gain margin 2.05 in K_t on the design wrist; 200 rad/s is unstable on 32
+of those plants, 250 rad/s on 905), the joint loop at 100 rad/s (125 rad/s unstable on 20,
+150 rad/s on 337). Faster loops track better on the design wrist (the motor loops at
+250 rad/s: 0.3-0.9x the error, ``benchmarks/wrist_control.py``) and are an option
 (``bandwidth_rad_s``), not the default: a default must hold over the set it is meant for.
 
 Each controller's :meth:`~MotorPID.step` takes the sample's time, the joint reference and
@@ -184,7 +185,7 @@ class JointLoopBase:
         T_s of the sampled loop, s.
     bandwidth_rad_s : float, optional
         w_c, the triple closed-loop pole of each axis on the free motor (default: the loop's
-        ``default_bandwidth_rad_s``, 150 rad/s for the motor loops, 100 rad/s for the joint
+        ``default_bandwidth_rad_s``, 190 rad/s for the motor loops, 100 rad/s for the joint
         loop: stable over the wrist's uncertainty box; module docstring).
     derivative_filter_s : float
         tau_d of the first-order low-pass on the measurement's backward difference, s (0: none).
@@ -198,7 +199,7 @@ class JointLoopBase:
     #: the encoder the loop closes on: "joint" (the joint encoders) or "motor" (the motor encoders)
     measures = "motor"
     #: w_c when ``bandwidth_rad_s`` is not given, rad/s
-    default_bandwidth_rad_s = 150.0
+    default_bandwidth_rad_s = 190.0
     #: the options the constructor takes after ``params`` and ``sample_time_s``
     options: tuple[str, ...] = ("bandwidth_rad_s", "derivative_filter_s", "feedforward", "v_max_V")
 
