@@ -170,6 +170,51 @@ def _analyze_joints(args, data) -> int:
     return 0
 
 
+def _joint_file(config):
+    """The file's tables if ``config`` is a ``[joints]`` file, else None."""
+    if not config:
+        return None
+    from .params.toml_io import read_toml
+    from .scenario.joints import is_joint_file
+
+    data = read_toml(config)
+    return data if is_joint_file(data) else None
+
+
+def _compare_joints(args, config, data, command: str) -> int:
+    """``tsmdob compare`` / ``sweep`` on a ``[joints]`` file: its joint loops on the design chain
+    and ``--samples`` draws of its uncertainty set (:mod:`tsmdob.sweep.joints`)."""
+    import matplotlib.pyplot as plt
+
+    from .outputs import OutputFolder
+    from .plots.joints import joint_compare_figure
+    from .scenario.joints import joint_control_scenario_from_dict
+    from .sweep.joints import format_joint_compare, joint_compare, joint_compare_summary
+
+    for flag, given in (("--step", getattr(args, "step", None)), ("--engine", getattr(args, "engine", None)),
+                        ("--scheduler", getattr(args, "scheduler", None)), ("--method", getattr(args, "method", None)),
+                        ("--resume", getattr(args, "resume", False))):
+        if given:
+            raise ValueError(f"{flag} is for a single-tendon scenario, not a [joints] file ({config}): its loops "
+                             f"run in the sampled joint loop (solve_ivp per sample)")
+    js = joint_control_scenario_from_dict(data, source=str(config))
+    names = getattr(args, "controllers", None)
+    names = names.split(",") if names else None
+    df = joint_compare(js, args.samples, seed=args.seed or 0, controllers=names, workers=args.workers or 1)
+    table = joint_compare_summary(df)
+    text = format_joint_compare(table, df["sample_id"].nunique())
+    print(text)
+    with OutputFolder(args.out, overwrite=args.overwrite, command=command) as out:
+        df.to_csv(out.path / "runs.csv", index=False)
+        table.to_csv(out.path / "summary.csv")
+        (out.path / "summary.md").write_text(text + "\n")
+        fig = joint_compare_figure(df)
+        fig.savefig(out.path / "compare_cdf.png", dpi=110)
+        plt.close(fig)
+    print(f"wrote {', '.join(sorted(p.name for p in out.files))} to {out.target}")
+    return 0
+
+
 def cmd_export_c(args) -> int:
     """``tsmdob export-c FILE``: the scenario's sampled-data controller as C99 into ``--out``."""
     from .scenario import export_controller_c
@@ -203,6 +248,8 @@ def cmd_sweep(args) -> int:
     from . import sweep as sw
 
     rest = args.rest
+    if len(rest) == 1 and (data := _joint_file(rest[0])) is not None:
+        return _compare_joints(args, rest[0], data, "sweep")
     if rest and rest[0] == "replay":
         if len(rest) != 3:
             raise ValueError("usage: tsmdob sweep replay DIR SAMPLE_ID")
@@ -241,6 +288,8 @@ def cmd_compare(args) -> int:
     from .sweep.compare import SUMMARY_METRICS, compare, compare_summary, compare_traces, format_compare
     from .sweep.store import DATA_DIR, has_chunks
 
+    if (data := _joint_file(args.config)) is not None:
+        return _compare_joints(args, args.config, data, "compare")
     names = args.controllers.split(",") if args.controllers is not None else None
     if names is not None and any(not n.strip() for n in names):
         raise ValueError(f"--controllers must name registered controllers, separated by commas (see tsmdob "
