@@ -326,8 +326,16 @@ def cmd_design(args) -> int:
     from .design import design, design_figures, format_design
     from .outputs import OutputFolder
 
+    if (data := _joint_file(args.config)) is not None:
+        return _design_joints(args, data)
+    from .design.joints import JOINT_STRUCTURES
+
+    if args.structure in JOINT_STRUCTURES:
+        raise ValueError(f"--structure {args.structure} is a joint loop: it needs a [joints] file "
+                         f"(e.g. docs/examples/wrist_control.toml), got {args.config or 'the paper scenario'}")
     with OutputFolder(args.out, overwrite=args.overwrite, command="design") as out:
-        res = design(args.config, args.structure, objective=args.objective, samples=args.samples, seed=args.seed,
+        samples = 16 if args.samples is None else args.samples
+        res = design(args.config, args.structure, objective=args.objective, samples=samples, seed=args.seed,
                      model=args.model, out_dir=out, maxiter=args.maxiter, popsize=args.popsize,
                      screen_samples=args.screen_samples, verify_samples=args.verify_samples,
                      verify_step_s=args.verify_step, keep_failing=args.keep_failing, weights=args.weights,
@@ -341,6 +349,43 @@ def cmd_design(args) -> int:
         print("design: no candidate passed the verification gate; no tuned.toml was written"
               + (" (the best is kept as unverified.toml, for study only)" if args.keep_failing else
                  " (--keep-failing keeps the best for study)"), file=sys.stderr)
+        return 1
+    return 0
+
+
+def _design_joints(args, data) -> int:
+    """``tsmdob design`` on a ``[joints]`` file (:mod:`tsmdob.design.joints`): scan the loop's
+    speed with its sampled check, verify on ``--verify-samples`` fresh plants, write only a
+    design that passed."""
+    from .design.joints import JOINT_STRUCTURES, design_joint_loop, format_joint_design, write_joint_design
+    from .outputs import OutputFolder
+    from .scenario.joints import joint_control_scenario_from_dict
+
+    if args.structure not in JOINT_STRUCTURES:
+        raise ValueError(f"--structure must be one of {', '.join(JOINT_STRUCTURES)} for a [joints] file "
+                         f"({args.config}), got {args.structure!r}")
+    for flag, given in (("--objective", args.objective), ("--model", args.model), ("--maxiter", args.maxiter),
+                        ("--popsize", args.popsize), ("--screen-samples", args.screen_samples),
+                        ("--verify-step", args.verify_step), ("--weights", args.weights), ("--pareto", args.pareto),
+                        ("--keep-failing", args.keep_failing)):
+        if given:
+            raise ValueError(f"{flag} is for a single-tendon scenario, not a [joints] file ({args.config}): a joint "
+                             f"loop's design scans its speed (tsmdob.design.joints)")
+    js = joint_control_scenario_from_dict(data, source=str(args.config))
+    command = "tsmdob design " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "tsmdob design"
+    settings = dict(js.design)  # [joint_control.design]; the command line wins
+    if args.samples is not None:
+        settings["check_samples"] = args.samples
+    if args.verify_samples is not None:
+        settings["verify_samples"] = args.verify_samples
+    res = design_joint_loop(js, args.structure, seed=args.seed, workers=os.cpu_count() or 1, **settings)
+    with OutputFolder(args.out, overwrite=args.overwrite, command="design") as out:
+        write_joint_design(res, args.config, out.path, command)
+    print(format_joint_design(res, command))
+    for path in out.files:
+        print(f"wrote {path}")
+    if not res.verified:
+        print("design: no candidate passed the verification gate; no tuned.toml was written", file=sys.stderr)
         return 1
     return 0
 
@@ -619,14 +664,18 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
         sp.add_argument("config", nargs="?", help=SCENARIO_HELP + "; optional [design], [compare] and [sweep] "
                         "tables (default: the paper's scenario)")
-        sp.add_argument("--structure", required=True, choices=list(STRUCTURES), help="the structure to tune")
+        from .design.joints import JOINT_STRUCTURES
+
+        sp.add_argument("--structure", required=True, choices=[*STRUCTURES, *JOINT_STRUCTURES],
+                        help="the structure to tune (a joint loop for a [joints] file)")
         sp.add_argument("--objective", choices=["rms", "worst"], default=None,
                         help="median or worst rms tracking error over the plants (default "
                         f"{DESIGN_DEFAULTS['objective']})")
         sp.add_argument("--model", choices=list(DESIGN_MODELS), default=None,
                         help="design model of the certificate (default: first_order, or dynamic for a structure that "
                              "reads the motor)")
-        sp.add_argument("--samples", type=int, default=16, help="plants drawn from the uncertainty set")
+        sp.add_argument("--samples", type=int, default=None, help="plants drawn from the uncertainty set (default "
+                        "16; a [joints] file: the sampled check's draws beyond the box's vertices, default 500)")
         sp.add_argument("--seed", type=int, default=0, help="seed of the plants and of the optimiser")
         sp.add_argument("--maxiter", type=int, default=None,
                         help=f"differential-evolution generations (default {DESIGN_DEFAULTS['maxiter']})")

@@ -25,6 +25,13 @@ A joint-control file holds the sections of a joint chain
     [joint_control.options.motor_pid_hysteresis]   # a controller's options, by its name
     smoothing_rad_s = 0.05
 
+    [joint_control.design]        # optional: tsmdob design's scan and gate (tsmdob.design.joints)
+    low = 50.0                    # the scanned speed's range, rad/s, and its grid's ratio
+    high = 400.0
+    grid_ratio = 1.05
+    check_samples = 500           # the sampled check's draws beyond the box's vertices
+    verify_samples = 200          # the gate's plants
+
 Options (:mod:`tsmdob.control.joint_control`): ``bandwidth_rad_s``, ``derivative_filter_s``,
 ``feedforward``, ``v_max_V`` for every loop, ``smoothing_rad_s`` and ``load_compensation``
 for ``motor_pid_hysteresis``, ``torque_bandwidth_rad_s`` and ``torque_sensor`` for
@@ -57,12 +64,15 @@ from ..sim.joint_control import JointHold, JointSines, joint_tracking_metrics, s
 from ..sim.result import SimulationError
 
 __all__ = ["JointControlScenario", "joint_control_scenario_from_dict", "load_joint_control_scenario",
-           "run_joint_control_scenario", "is_joint_file", "JOINT_CONTROL_KEYS", "joint_certificates",
-           "format_joint_certificates"]
+           "run_joint_control_scenario", "is_joint_file", "JOINT_CONTROL_KEYS", "JOINT_DESIGN_KEYS",
+           "joint_certificates", "format_joint_certificates"]
 
 #: the keys of ``[joint_control]``
 JOINT_CONTROL_KEYS = ("controller", "duration_s", "sample_time_s", "motor_encoder_counts", "settle_s", "rtol",
-                      "atol", "reference", "options")
+                      "atol", "reference", "options", "design")
+#: the keys of ``[joint_control.design]`` (``tsmdob design`` on the file: :mod:`tsmdob.design.joints`)
+JOINT_DESIGN_KEYS = ("low", "high", "grid_ratio", "check_samples", "verify_samples", "candidates", "limit_cycle_deg",
+                     "converged_rel")
 _SINE_KEYS = ("kind", "amplitude_deg", "frequency_Hz", "phase_deg", "offset_deg")
 _HOLD_KEYS = ("kind", "angle_deg", "ramp_s")
 _TORQUE_SINE_KEYS = ("kind", "amplitude_Nm", "frequency_Hz", "phase_deg", "offset_Nm")
@@ -84,6 +94,7 @@ class JointControlScenario:
     rtol: float = 1e-7
     atol: float = 1e-10
     options: dict = field(default_factory=dict)  # controller name -> its options
+    design: dict = field(default_factory=dict)  # [joint_control.design]: tsmdob design's settings
 
     def __post_init__(self):
         known = (*JOINT_CONTROLLERS, *JOINT_TORQUE_CONTROLLERS)
@@ -176,6 +187,11 @@ def joint_control_scenario_from_dict(data: dict, source: str = "scenario") -> Jo
             kw["settle_s"] = v.nonnegative("joint_control.settle_s", kw["settle_s"])
         if "motor_encoder_counts" in kw:
             kw["motor_encoder_counts"] = v.whole("joint_control.motor_encoder_counts", kw["motor_encoder_counts"], 0)
+        design = v.table_of("joint_control.design", jc.get("design", {}), JOINT_DESIGN_KEYS)
+        for k, x in design.items():
+            design[k] = (v.whole(f"joint_control.design.{k}", x, 0) if k in ("check_samples", "verify_samples",
+                                                                             "candidates")
+                         else v.positive(f"joint_control.design.{k}", x))
         opts = jc.get("options", {})
         if not isinstance(opts, dict) or not all(isinstance(o, dict) for o in opts.values()):
             raise ValueError(f"joint_control.options must hold one table per controller name, got {opts!r}")
@@ -187,7 +203,7 @@ def joint_control_scenario_from_dict(data: dict, source: str = "scenario") -> Jo
                              "kind = \"sines\" with amplitude_Nm and frequency_Hz)")
         else:
             reference = JointSines((math.radians(30.0),) * n, (1.0,) * n)
-        return JointControlScenario(params, tuple(ctrl), reference, options=dict(opts), **kw)
+        return JointControlScenario(params, tuple(ctrl), reference, options=dict(opts), design=dict(design), **kw)
     except ValueError as exc:
         if isinstance(exc, ConfigError):
             raise
