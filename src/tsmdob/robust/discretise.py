@@ -12,9 +12,9 @@ D^-1 exp(M) D). The balancing matters here: the chains' models mix amperes, radi
 rad/s, their 1-norm times T_s is about 6e4 (14 squarings), balanced about 15 (2), and
 without it the result was 1e-9 off a tight ODE solution where balanced it is 3e-14, as
 scipy's. ``scipy.linalg.expm`` runs the same method with more care per matrix (a lower
-degree where the norm allows it) and loops over a stack one matrix at a time; on the checks'
-12-17-state models this is 50-60x faster and agrees with it to about 1e-13 of the result's
-largest entry (``tests/robust/test_discretise.py``). Matrices that need the same number of
+degree where the norm allows it) and loops over a stack one matrix at a time; on 2000 of the
+wrist's 12-state models this is 9.4x faster (``benchmarks/wrist_loops.py``, saved run) and
+agrees with it to about 1e-13 of the result's largest entry (``tests/robust/test_discretise.py``). Matrices that need the same number of
 squarings are done together.
 """
 
