@@ -194,3 +194,19 @@ def test_the_cascade_with_its_speed_estimator_runs_on_the_target_like_python(tmp
     print(f"cascade_pi on the Cortex-M4F: {rep['max_command_difference_V']:.3g} V "
           f"({rep['max_command_difference_relative']:.2g}), {bud['instructions_min']}-{bud['instructions_max']} "
           f"instructions per step")
+
+
+def test_lqg_with_the_capstan_branch_runs_on_the_target_through_the_sines_fall():
+    """rig_lqg_tuned.toml (c = 0.2) past the sine's first peak (0.25 s), where the branch's state
+    machine switches to the loosening branch: the float C on the emulated MCU against Python."""
+    need_toolchain()
+    tuned = RIG.with_name("rig_lqg_tuned.toml")
+    rep = run_pil(tuned, controller="lqg", duration_s=0.32, echo=lambda *a: None)["lqg"]
+    print(f"lqg + capstan branch on the target: {rep['samples']} samples, max difference "
+          f"{rep['max_command_difference_relative']:.2g} (relative), {rep['budget']['instructions_max']} instructions")
+    # measured 1.5e-4 of the largest |u| (c = 0 on the same file: 7.4e-6), at t = 0.2518 s where the branch
+    # switches to loosening: the float inputs move the switch by a sample; the host's float C on the loop's
+    # unrounded inputs gives the same 1.5e-4 there (its own arithmetic 8.4e-6: test_rig_structures_export.py)
+    assert rep["samples"] == 3200 and rep["max_command_difference_relative"] < 3e-4
+    # expf on the M4F: 441 instructions measured, against 219 without the branch
+    assert rep["budget"]["fits"] and 5 < rep["budget"]["instructions_max"] < 600

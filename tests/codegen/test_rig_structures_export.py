@@ -383,3 +383,28 @@ def test_the_rig_structures_run_on_the_emulated_cortex_m4f(tmp_path):
         assert bud["fits"] and 20 < bud["instructions_max"] < 400 and bud["budget_fraction"] < 0.1
         main_c = (tmp_path / name / name / "firmware" / "pil_main.c").read_text()
         assert "from_bits(ab)" in main_c
+
+
+def test_the_fmu_of_lqg_with_the_capstan_branch_matches_the_sampled_loop(tmp_path, capsys):
+    """rig_lqg_tuned.toml's lqg (c = 0.2) as an FMU on the loop's own inputs through the sine's
+    first fall: the branch's state machine runs in the FMU's C as in Python."""
+    fmpy = _fmpy()
+    from fmpy.validation import validate_fmu
+
+    s = load_scenario(TUNED)
+    ctrl = s.controllers()["lqg"]
+    rec = Recorder(ctrl, s.sampling)
+    simulate_sampled(s.params, rec, s.reference, TUNED_S, settings=s.sampling, coupling=s.coupling,
+                     step_s=s.step_s, output_dt_s=s.output_dt_s)
+    rows = np.asarray(rec.rows)
+    assert main(["export-fmu", str(TUNED), "--out", str(tmp_path / "f")]) == 0
+    assert "lqg controller" in capsys.readouterr().out
+    path = tmp_path / "f" / "tsmdob_lqg.fmu"
+    assert validate_fmu(str(path)) == []
+    Ts = s.sampling.sample_time_s
+    res = fmpy.simulate_fmu(str(path), start_time=0.0, stop_time=len(rows) * Ts, step_size=Ts, output_interval=Ts,
+                            input=_signals(rows, Ts), output=["voltage_V"])
+    scale = np.abs(rows[:, 4]).max()
+    diff = np.abs(res["voltage_V"][1:] - rows[:, 4]).max()
+    print(f"lqg with the capstan branch, FMU against the sampled loop: {diff / scale:.2g} of the largest |u|")
+    assert diff <= 1e-9 * scale

@@ -216,7 +216,7 @@ def build_pil(ctrl: DiscreteController | EncoderCascade | LQGSampled, folder, *,
         (folder / name).write_text(text)
     cmd = [cc, "-std=c99", "-O2", *CPU_FLAGS, "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
            "--specs=rdimon.specs", "-T", "pil.ld", "pil_startup.c", "pil_main.c", "tsmdob_controller.c",
-           "-o", ELF]
+           "-o", ELF, "-lm"]  # libm last: a controller's float expf / powf (lqg's capstan branch) resolve there
     done = subprocess.run(cmd, cwd=folder, capture_output=True, text=True)
     if done.returncode != 0:
         err = done.stderr.strip().splitlines()
