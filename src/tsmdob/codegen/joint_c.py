@@ -160,6 +160,20 @@ def _hysteresis_code(ctrl: HysteresisCompensatedMotorPID, real: str, nj: int, nt
     return consts, code
 
 
+def _motor_map(nm: int, nj: int, src: tuple[str, str, str], indent: str) -> str:
+    """C: the motor reference r, rd, rdd = C^-1 times the joint arrays ``src`` (value, rate, acceleration)."""
+    q, qd, qa = src
+    i = indent
+    return (f"{i}for (m = 0; m < {nm}; ++m) {{\n"
+            f"{i}    r[m] = (tsmdob_real)0; rd[m] = (tsmdob_real)0; rdd[m] = (tsmdob_real)0;\n"
+            f"{i}    for (k = 0; k < {nj}; ++k) {{\n"
+            f"{i}        r[m] += CINV[m * {nj} + k] * {q}[k];\n"
+            f"{i}        rd[m] += CINV[m * {nj} + k] * {qd}[k];\n"
+            f"{i}        rdd[m] += CINV[m * {nj} + k] * {qa}[k];\n"
+            f"{i}    }}\n"
+            f"{i}}}\n")
+
+
 def _solver(n: int) -> str:
     return f"""/* x = A^-1 b, A n x n row-major (copied), Gaussian elimination with partial pivoting */
 #define ABS(x) ((x) < 0 ? -(x) : (x))
@@ -247,28 +261,12 @@ def render_joint_c(ctrl: JointLoopBase, *, real: str = "double", steps: int = 20
             qra[k] = q_acc[k] / KQ[k];
             s->tau_int[k] = s->tau_int[k] + err * T_S;
         }}
-        for (m = 0; m < {nm}; ++m) {{
-            r[m] = (tsmdob_real)0; rd[m] = (tsmdob_real)0; rdd[m] = (tsmdob_real)0;
-            for (k = 0; k < {nj}; ++k) {{
-                r[m] += CINV[m * {nj} + k] * qr[k];
-                rd[m] += CINV[m * {nj} + k] * qrd[k];
-                rdd[m] += CINV[m * {nj} + k] * qra[k];
-            }}
-        }}
-    }}
+{_motor_map(nm, nj, ("qr", "qrd", "qra"), "        ")}    }}
 """
         volts = f"    for (m = 0; m < {nm}; ++m) v[m] = VPA[m] * acc[m];\n"
     else:
         consts += _arr("CINV", ctrl.C_inv, real)
-        ref = f"""    for (m = 0; m < {nm}; ++m) {{
-        r[m] = (tsmdob_real)0; rd[m] = (tsmdob_real)0; rdd[m] = (tsmdob_real)0;
-        for (k = 0; k < {nj}; ++k) {{
-            r[m] += CINV[m * {nj} + k] * q_ref[k];
-            rd[m] += CINV[m * {nj} + k] * q_rate[k];
-            rdd[m] += CINV[m * {nj} + k] * q_acc[k];
-        }}
-    }}
-"""
+        ref = _motor_map(nm, nj, ("q_ref", "q_rate", "q_acc"), "    ")
         volts = f"    for (m = 0; m < {nm}; ++m) v[m] = VPA[m] * acc[m];\n"
     hyst_consts, hyst = ("", "")
     if isinstance(ctrl, HysteresisCompensatedMotorPID):

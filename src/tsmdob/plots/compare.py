@@ -5,7 +5,21 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compare_cdf_figure", "compare_trace_figure"]
+__all__ = ["compare_cdf_figure", "compare_trace_figure", "cdf_axes"]
+
+
+def cdf_axes(ax, curves: dict, xlabel: str, title: str):
+    """Draw on ``ax`` the fraction of plants at or below each value, one line per label of
+    ``curves`` (label -> values; NaN left out), log x, and label the axes."""
+    for label, values in curves.items():
+        x = np.asarray(values, float)
+        x = np.sort(x[np.isfinite(x)])
+        if x.size:
+            ax.step(x, np.arange(1, x.size + 1) / x.size, where="post", label=label)
+    ax.set_xscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_title(title, fontsize="small")
+    ax.grid(True, which="both", lw=0.3)
 
 
 def compare_cdf_figure(df, metrics):
@@ -18,15 +32,8 @@ def compare_cdf_figure(df, metrics):
 
     fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.2), squeeze=False)
     for ax, (test, metric, head) in zip(axes[0], metrics, strict=True):
-        for name in dict.fromkeys(df["controller"]):
-            x = df.loc[(df["controller"] == name) & (df["test"] == test), metric].to_numpy(float)
-            x = np.sort(x[np.isfinite(x)])
-            if x.size:
-                ax.step(x, np.arange(1, x.size + 1) / x.size, where="post", label=controller_label(name))
-        ax.set_xscale("log")
-        ax.set_xlabel(head)
-        ax.set_title(test, fontsize="small")
-        ax.grid(True, which="both", lw=0.3)
+        cdf_axes(ax, {controller_label(name): df.loc[(df["controller"] == name) & (df["test"] == test), metric]
+                      for name in dict.fromkeys(df["controller"])}, head, test)
     axes[0, 0].set_ylabel("fraction of plants")
     axes[0, -1].legend(fontsize="x-small")
     fig.tight_layout()

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-import numpy as np
+from .compare import cdf_axes
 
 __all__ = ["joint_compare_figure"]
 
@@ -17,15 +17,8 @@ def joint_compare_figure(df):
     fig, axes = plt.subplots(1, len(joints), figsize=(4.2 * len(joints), 3.4), squeeze=False)
     unit = df.attrs.get("unit", "deg")
     for ax, j in zip(axes[0], joints, strict=True):
-        for c in dict.fromkeys(df["controller"]):
-            x = df.loc[(df["controller"] == c) & (df["joint"] == j) & (df["status"] == "ok"), "rms_error"]
-            x = np.sort(x.to_numpy(float))
-            if x.size:
-                ax.step(x, np.arange(1, x.size + 1) / x.size, where="post", label=c)
-        ax.set_xscale("log")
-        ax.set_xlabel(f"rms error [{unit}]")
-        ax.set_title(j, fontsize="small")
-        ax.grid(True, which="both", lw=0.3)
+        cdf_axes(ax, {c: df.loc[(df["controller"] == c) & (df["joint"] == j) & (df["status"] == "ok"), "rms_error"]
+                      for c in dict.fromkeys(df["controller"])}, f"rms error [{unit}]", j)
     axes[0, 0].set_ylabel("fraction of plants")
     axes[0, -1].legend(fontsize="small")
     fig.tight_layout()

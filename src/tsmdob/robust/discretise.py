@@ -14,8 +14,9 @@ without it the result was 1e-9 off a tight ODE solution where balanced it is 3e-
 scipy's. ``scipy.linalg.expm`` runs the same method with more care per matrix (a lower
 degree where the norm allows it) and loops over a stack one matrix at a time; on 2000 of the
 wrist's 12-state models this is 9.4x faster (``benchmarks/wrist_loops.py``, saved run) and
-agrees with it to about 1e-13 of the result's largest entry (``tests/robust/test_discretise.py``). Matrices that need the same number of
-squarings are done together.
+agrees with it to about 1e-13 of the result's largest entry
+(``tests/robust/test_discretise.py``). Matrices that need the same number of squarings are
+done together.
 """
 
 from __future__ import annotations
