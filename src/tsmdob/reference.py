@@ -180,20 +180,25 @@ def scenario_reference() -> str:
     out += ["## Joint-chain files", "", "A file with a `[joints]` table is a tendon-driven joint chain "
             "(`tsmdob.params.joints`: `[[joints.joint]]`, `[[joints.motor]]`, `[[joints.tendon]]` with the "
             "`[motor]`, `[tendon]`, `[route]` and `[friction]` sections above) and takes one more table, "
-            "`[joint_control]`, which `tsmdob simulate` runs (`tsmdob.scenario.joints`, "
-            "`docs/examples/wrist_control.toml`). Its keys:", ""]
+            "`[joint_control]`, which `tsmdob simulate`, `analyze`, `compare`, `sweep`, `design` and `export-c` "
+            "take (`tsmdob.scenario.joints`, `docs/examples/wrist_control.toml`, `wrist_torque.toml`). Its keys:", ""]
     jc = JointControlScenario.__dataclass_fields__
     jc_defaults = {k: _field_default(jc[k]) for k in JOINT_CONTROL_KEYS if k in jc}
     jc_notes = {"controller": "one of " + ", ".join(f"`{c}`" for c in JOINT_CONTROLLERS)
-                              + ", or a list (left out: all three)",
+                              + ", or a list (left out: all three); or `joint_torque` (a torque loop, alone: "
+                              "every joint needs an `environment`)",
                 "reference": "a table: `kind = \"sines\"` with `amplitude_deg`, `frequency_Hz`, `phase_deg`, "
                              "`offset_deg` (one value per joint), or `kind = \"hold\"` with `angle_deg`, `ramp_s` "
-                             "(left out: 30 degrees at 1 Hz on every joint)",
+                             "(left out: 30 degrees at 1 Hz on every joint); for `joint_torque` in N m: "
+                             "`amplitude_Nm`, `offset_Nm`, `torque_Nm` in place of the degrees (required)",
                 "options": "`[joint_control.options.<controller>]`: that loop's options "
                            "(`tsmdob.control.joint_control`)",
+                "design": "`[joint_control.design]`: `tsmdob design`'s scan and gate on the file (`low`, `high`, "
+                          "`grid_ratio`, `check_samples`, `verify_samples`, `candidates`, `limit_cycle_deg`, "
+                          "`converged_rel`; `tsmdob.design.joints`)",
                 "settle_s": "the metrics' window starts here, s",
                 "motor_encoder_counts": "per motor-shaft revolution, before the gearbox; 0: ideal",
                 "rtol": "solve_ivp's, per sample interval", "atol": "solve_ivp's, per sample interval"}
     out += _rows(list(JOINT_CONTROL_KEYS), {**jc_defaults, "reference": None, "options": None,
-                                            "controller": None}, jc_notes) + [""]
+                                            "controller": None, "design": None}, jc_notes) + [""]
     return "\n".join(out)
