@@ -25,7 +25,7 @@ def short():
 
 @pytest.fixture(scope="module")
 def designed(short):
-    return design_joint_loop(short, "motor_pid", low=150.0, high=260.0, check_samples=20, verify_samples=1,
+    return design_joint_loop(short, "motor_pid", low=170.0, high=230.0, check_samples=20, verify_samples=1,
                              echo=lambda *_: None)
 
 
@@ -54,7 +54,7 @@ def test_the_tuned_file_reloads_to_the_chosen_loop_and_a_refused_design_writes_n
     assert t.params.chain == short.params.chain
     # a hold with a 1e-6 degree limit-cycle threshold: every candidate is refused, nothing is written
     hold = dataclasses.replace(short, reference=JointHold((0.2, -0.1), 0.1))
-    bad = design_joint_loop(hold, "motor_pid", low=150.0, high=200.0, check_samples=0, verify_samples=0,
+    bad = design_joint_loop(hold, "motor_pid", low=160.0, high=190.0, check_samples=0, verify_samples=0,
                             candidates=2, limit_cycle_deg=1e-6, echo=lambda *_: None)
     assert not bad.verified and len(bad.refused) == 2 and all("hold limit cycle" in why for _, why in bad.refused)
     (tmp_path / "bad").mkdir()
@@ -66,7 +66,7 @@ def test_the_tuned_file_reloads_to_the_chosen_loop_and_a_refused_design_writes_n
 def test_tsmdob_design_on_a_joints_file(tmp_path, capsys):
     text = EXAMPLE.read_text().replace("duration_s = 2.0", "duration_s = 0.3").replace("settle_s = 1.0",
                                                                                       "settle_s = 0.1")
-    text += "\n[joint_control.design]\nlow = 170.0\nhigh = 200.0\nverify_samples = 1\n"
+    text += "\n[joint_control.design]\nlow = 180.0\nhigh = 200.0\nverify_samples = 1\n"
     path = tmp_path / "w.toml"
     path.write_text(text)
     assert main(["design", str(path), "--structure", "motor_pid_hysteresis", "--samples", "10", "--out",

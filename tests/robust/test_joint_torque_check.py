@@ -119,12 +119,11 @@ def test_the_check_passes_a_sensor_at_the_joint_and_fails_load_cells_at_the_moto
     distal = certify_joint_loop("joint_torque", params, samples=20, torque_sensor="distal")
     assert distal.conditions == {"nominal_stable": True, "stable_on_checked_plants": True}, distal.message
     assert distal.plants_checked == 2 ** 14 + 20 and not distal.ok
-    proximal = certify_joint_loop("joint_torque", params, samples=20, torque_sensor="proximal")
-    assert not proximal.conditions["nominal_stable"] and not proximal.conditions["stable_on_checked_plants"]
+    # at the motors the design wrist itself fails (the check's nominal condition): its sticking linearisation
     ctrls = [joint_controller("joint_torque", params, 1e-3, torque_sensor=s) for s in ("proximal", "distal")]
     radii = [closed_loop_radius(c, params, {}, "frictionless") for c in ctrls]
     assert radii[0] == pytest.approx(radii[1], rel=1e-12) and radii[0] < 1.0
     assert closed_loop_radius(ctrls[0], params, {}, "sticking") > 1.0
-    # a faster torque loop at the joint fails too (w_t = 300 rad/s against the inner loop's 150)
-    fast = certify_joint_loop("joint_torque", params, samples=0, torque_sensor="distal", torque_bandwidth_rad_s=300.0)
-    assert not fast.conditions["nominal_stable"]
+    # a faster torque loop at the joint fails on the design wrist too (w_t = 300 rad/s against the inner 190)
+    fast = joint_controller("joint_torque", params, 1e-3, torque_sensor="distal", torque_bandwidth_rad_s=300.0)
+    assert max(closed_loop_radius(fast, params, {}, lin) for lin in LINEARISATIONS) > 1.0

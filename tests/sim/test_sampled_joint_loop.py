@@ -146,12 +146,18 @@ def test_no_loop_limit_cycles_above_a_tenth_of_a_degree_at_a_hold():
 
 @pytest.mark.slow
 def test_the_tracking_error_is_converged_in_the_integrators_tolerance():
-    # one halving of rtol and atol moves the rms error by a tiny part of itself
+    """With ideal encoders one halving of rtol and atol moves the rms error by a tiny part of
+    itself (measured 3e-8). The encoders' counts make the loop discontinuous in its state: a
+    tolerance can flip one reading by a count, and the run then differs by that count's effect
+    (measured at the defaults: 0.6 % on the grip from 1e-7 to 5e-8, then under 2e-7 for every
+    halving down to 6e-9), so there the bound is the 1 % that the design gate uses."""
     p = planar_wrist()
     ref = JointSines((math.radians(30.0),) * 2, (1.0, 1.0), (0.0, -math.pi / 2))
-    rms = [joint_tracking_metrics(simulate_joint_control(p, "motor_pid_hysteresis", ref, 1.0, rtol=rtol, atol=atol),
-                                  settle_s=0.5)["rms_error_rad"] for rtol, atol in ((1e-7, 1e-10), (5e-8, 5e-11))]
-    np.testing.assert_allclose(rms[1], rms[0], rtol=1e-4)
+    for counts, bound in ((0, 1e-6), (4096, 1e-2)):
+        rms = [joint_tracking_metrics(simulate_joint_control(p, "motor_pid_hysteresis", ref, 1.0, rtol=rtol, atol=atol,
+                                                             motor_encoder_counts=counts),
+                                      settle_s=0.5)["rms_error_rad"] for rtol, atol in ((1e-7, 1e-10), (5e-8, 5e-11))]
+        np.testing.assert_allclose(rms[1], rms[0], rtol=bound, err_msg=f"{counts} counts")
 
 
 def test_the_lumped_plants_sliding_lag_is_the_compensations_offset():
