@@ -170,6 +170,31 @@ def test_the_torque_loop_in_c_matches_python_sample_by_sample(sensor, tmp_path):
     assert err <= DOUBLE and own <= 2.5e-4 and unsplit <= 3e-4
 
 
+def test_the_joint_loop_with_an_integrator_deadband_in_c_is_the_python_step(tmp_path):
+    """joint_pid with a deadband of half a joint count on a hold, where the error sits inside it:
+    the C holds its integrators as the Python step does (double, to the same 1e-12)."""
+    params = planar_wrist()
+    band = math.pi / 4096  # half of one count of the 4096-count joint encoder
+    ctrl = joint_controller("joint_pid", params, 1e-3, integrator_deadband_rad=band)
+    rows, us = [], []
+    step = ctrl.step
+
+    def recording(t, r, rd, rdd, q_enc, th_enc):
+        u = step(t, r, rd, rdd, q_enc, th_enc)
+        rows.append(np.concatenate([r, rd, rdd, q_enc]))
+        us.append(np.copy(u))
+        return u
+
+    ctrl.step = recording
+    simulate_joint_control(params, ctrl, JointHold((0.2, -0.1), 0.1), 0.4)
+    rows, us = np.array(rows), np.array(us)
+    e = rows[:, :2] - rows[:, 6:8]
+    assert np.any(np.abs(e[200:]) <= band) and np.any(np.abs(e) > band)  # both sides of the band are exercised
+    got = compile_and_run(render_joint_c(joint_controller("joint_pid", params, 1e-3, integrator_deadband_rad=band)),
+                          rows, tmp_path / "double")
+    assert np.abs(got - us).max() <= DOUBLE * np.abs(us).max()
+
+
 def test_the_float_export_cross_compiles_for_a_cortex_m4f(tmp_path):
     arm = shutil.which("arm-none-eabi-gcc")
     if arm is None:

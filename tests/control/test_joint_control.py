@@ -178,3 +178,16 @@ def test_unknown_controllers_and_options_raise_naming_the_known_ones():
     with pytest.raises(ValueError, match="options are for a controller named by a string"):
         joint_controller(c, p, bandwidth_rad_s=1.0)
     assert joint_controller(c, p) is c
+
+
+def test_the_integrator_deadband_holds_the_integrators_inside_the_band():
+    p = planar_wrist()
+    band = 1e-3
+    ctrl = JointEncoderPID(p, integrator_deadband_rad=band)
+    ctrl.reset()
+    z = np.zeros(2)
+    ctrl.step(0.0, np.array([0.5 * band, -2.0 * band]), z, z, z, z)
+    # the first axis is inside the band (held), the second outside (integrated by e T_s)
+    np.testing.assert_array_equal(ctrl._int, [0.0, -2.0 * band * 1e-3])
+    with pytest.raises(ValueError, match="integrator_deadband_rad"):
+        JointEncoderPID(p, integrator_deadband_rad=-1.0)

@@ -234,3 +234,20 @@ def test_simulate_runs_a_joint_loop_on_a_joint_chain():
     np.testing.assert_array_equal(res.channels["joint_angle"], direct.channels["joint_angle"])
     with pytest.raises(ValueError, match="a joint chain runs open loop .* or under a joint loop .*got 'pi'"):
         simulate(p, "pi", [0.0, 0.0], 0.01)
+
+
+def test_half_a_count_of_integrator_deadband_stops_the_joint_loops_hunting_at_a_hold():
+    """joint_pid at a hold hunts across its encoder's counts (the integral winds until the joint
+    slips a count); with the integrators held inside half a count it settles (README: measured
+    0 half peak-to-peak on the nominal wrist and on the two worst of 20 draws, against 0.024-0.105
+    degrees), within one count of the reference."""
+    p = planar_wrist()
+    hold = JointHold((math.radians(20.0), math.radians(-15.0)), 0.2)
+    count = 2 * math.pi / 4096
+    tails = {}
+    for band in (0.0, count / 2):
+        res = simulate_joint_control(p, "joint_pid", hold, 1.5, controller_options={"integrator_deadband_rad": band})
+        m = joint_tracking_metrics(res, settle_s=1.0)
+        tails[band] = (m["limit_cycle_rad"], m["max_error_rad"])
+    assert np.all(tails[0.0][0] > 0.1 * count)  # it hunts without the band
+    assert np.all(tails[count / 2][0] < 1e-3 * count) and np.all(tails[count / 2][1] <= count)

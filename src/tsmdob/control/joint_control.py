@@ -193,6 +193,12 @@ class JointLoopBase:
         Add the motor model's r'' + alpha r' (True) or not.
     v_max_V : float
         Voltage limit per motor (the integrator stops while the output is clipped).
+    integrator_deadband_rad : float
+        The integrators hold while the axis's error is at most this, rad (0: off). Half an
+        encoder count stops the hunting of an integral loop across the counts at a hold (the
+        joint loop on the planar wrist: 0.105 degrees half peak-to-peak on one plant of 20,
+        none with the deadband) at the price of a static error within that band and a larger
+        tracking error (README); the linear :meth:`feedback` is the loop outside the band.
     """
 
     name = ""
@@ -201,10 +207,12 @@ class JointLoopBase:
     #: w_c when ``bandwidth_rad_s`` is not given, rad/s
     default_bandwidth_rad_s = 190.0
     #: the options the constructor takes after ``params`` and ``sample_time_s``
-    options: tuple[str, ...] = ("bandwidth_rad_s", "derivative_filter_s", "feedforward", "v_max_V")
+    options: tuple[str, ...] = ("bandwidth_rad_s", "derivative_filter_s", "feedforward", "v_max_V",
+                                "integrator_deadband_rad")
 
     def __init__(self, params: JointChainParams, sample_time_s: float = 1e-3, *, bandwidth_rad_s: float | None = None,
-                 derivative_filter_s: float = 1e-3, feedforward: bool = True, v_max_V: float = 24.0):
+                 derivative_filter_s: float = 1e-3, feedforward: bool = True, v_max_V: float = 24.0,
+                 integrator_deadband_rad: float = 0.0):
         if not isinstance(params, JointChainParams):
             raise ValueError(f"params must be a JointChainParams, got {type(params).__name__}")
         self.params = params
@@ -216,6 +224,7 @@ class JointLoopBase:
         self.sample_time_s = v.positive("sample_time_s", sample_time_s)
         self.derivative_filter_s = v.nonnegative("derivative_filter_s", derivative_filter_s)
         self.v_max_V = v.positive("v_max_V", v_max_V)
+        self.integrator_deadband_rad = v.nonnegative("integrator_deadband_rad", integrator_deadband_rad)
         if not isinstance(feedforward, bool):
             raise ValueError(f"feedforward must be true or false, got {feedforward!r}")
         self.feedforward = feedforward
@@ -286,7 +295,8 @@ class JointLoopBase:
     def _volts(self, accel_motor, e):
         u = self.volts_per_accel * accel_motor
         clipped = np.clip(u, -self.v_max_V, self.v_max_V)
-        self._int = self._int + np.where(clipped == u, e, 0.0) * self.sample_time_s
+        active = (clipped == u) & (np.abs(e) > self.integrator_deadband_rad)
+        self._int = self._int + np.where(active, e, 0.0) * self.sample_time_s
         return clipped
 
     def step(self, t, q_ref, q_rate, q_acc, joint_measured, motor_measured):

@@ -33,7 +33,7 @@ A joint-control file holds the sections of a joint chain
     verify_samples = 200          # the gate's plants
 
 Options (:mod:`tsmdob.control.joint_control`): ``bandwidth_rad_s``, ``derivative_filter_s``,
-``feedforward``, ``v_max_V`` for every loop, ``smoothing_rad_s`` and ``load_compensation``
+``feedforward``, ``v_max_V``, ``integrator_deadband_rad`` for every loop, ``smoothing_rad_s`` and ``load_compensation``
 for ``motor_pid_hysteresis``, ``torque_bandwidth_rad_s`` and ``torque_sensor`` for
 ``joint_torque``; an unknown one raises naming it and the known ones.
 
