@@ -111,7 +111,8 @@ def test_a_factor_set_is_the_chain_it_stands_for():
 
 @pytest.mark.parametrize("name", list(JOINT_CONTROLLERS))
 def test_the_feedback_form_is_the_controllers_step(name):
-    ctrl = joint_controller(name, planar_wrist(), 1e-3)
+    # the linear feedback is the loop outside the integrators' deadband (joint_pid's default: half a count)
+    ctrl = joint_controller(name, planar_wrist(), 1e-3, integrator_deadband_rad=0.0)
     K = ctrl.feedback()
     rng = np.random.default_rng(3)
     ys = 1e-6 * rng.standard_normal((40, 2))  # small: the voltage is never clipped

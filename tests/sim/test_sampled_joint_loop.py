@@ -237,10 +237,10 @@ def test_simulate_runs_a_joint_loop_on_a_joint_chain():
 
 
 def test_half_a_count_of_integrator_deadband_stops_the_joint_loops_hunting_at_a_hold():
-    """joint_pid at a hold hunts across its encoder's counts (the integral winds until the joint
-    slips a count); with the integrators held inside half a count it settles (README: measured
-    0 half peak-to-peak on the nominal wrist and on the two worst of 20 draws, against 0.024-0.105
-    degrees), within one count of the reference."""
+    """joint_pid at a hold hunts across its encoder's counts without a deadband (the integral
+    winds until the joint slips a count); with its default, the integrators held inside half a
+    count, it settles (README: measured 0 half peak-to-peak on the nominal wrist and 20 draws,
+    against up to 0.105 degrees), within one count of the reference."""
     p = planar_wrist()
     hold = JointHold((math.radians(20.0), math.radians(-15.0)), 0.2)
     count = 2 * math.pi / 4096

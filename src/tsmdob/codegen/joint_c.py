@@ -229,7 +229,7 @@ def render_joint_c(ctrl: JointLoopBase, *, real: str = "double", steps: int = 20
               f"static const tsmdob_real KD = {_lit(ctrl.kd, real)};\n"
               + _arr("ALPHA", ctrl.alpha, real) + _arr("VPA", ctrl.volts_per_accel, real)
               + f"#define FEEDFORWARD {1 if ctrl.feedforward else 0}\n"
-              + f"static const tsmdob_real DEADBAND = {_lit(ctrl.integrator_deadband_rad, real)};\n")
+              + _arr("DEADBAND", ctrl.integrator_deadband_rad, real))
     if joint:
         consts += (_arr("MQ", ctrl.joint_inertia, real) + _arr("CT", ctrl.C.T, real)
                    + _arr("JM", ctrl.plant.J_m, real))
@@ -303,7 +303,7 @@ void tsmdob_joint_step(tsmdob_joint_state *s, const tsmdob_real *q_ref, const ts
 {volts}    for (m = 0; m < {nm}; ++m) {{
         tsmdob_real c = v[m] > TSMDOB_JOINT_V_MAX ? TSMDOB_JOINT_V_MAX
                         : (v[m] < -TSMDOB_JOINT_V_MAX ? -TSMDOB_JOINT_V_MAX : v[m]);
-        if (c == v[m] && (e[m] > DEADBAND || e[m] < -DEADBAND)) s->integ[m] = s->integ[m] + e[m] * T_S;
+        if (c == v[m] && (e[m] > DEADBAND[m] || e[m] < -DEADBAND[m])) s->integ[m] = s->integ[m] + e[m] * T_S;
         u[m] = c;
     }}
 }}

@@ -193,12 +193,14 @@ class JointLoopBase:
         Add the motor model's r'' + alpha r' (True) or not.
     v_max_V : float
         Voltage limit per motor (the integrator stops while the output is clipped).
-    integrator_deadband_rad : float
-        The integrators hold while the axis's error is at most this, rad (0: off). Half an
-        encoder count stops the hunting of an integral loop across the counts at a hold (the
-        joint loop on the planar wrist: 0.105 degrees half peak-to-peak on one plant of 20,
-        none with the deadband) at the price of a static error within that band and a larger
-        tracking error (README); the linear :meth:`feedback` is the loop outside the band.
+    integrator_deadband_rad : float or array, optional
+        The integrators hold while the axis's error is at most this, rad (one value, or one
+        per axis; 0: off). Half an encoder count stops the hunting of an integral loop across
+        the counts at a hold (the joint loop on the planar wrist: up to 0.105 degrees half
+        peak-to-peak on 20 plants without it, none with it) at the price of a static error
+        within about a count and a larger tracking error (README); the linear :meth:`feedback`
+        is the loop outside the band. Default: 0 for the motor loops (their encoder is the
+        run's, not the chain's), half of each joint encoder's count for ``joint_pid``.
     """
 
     name = ""
@@ -212,7 +214,7 @@ class JointLoopBase:
 
     def __init__(self, params: JointChainParams, sample_time_s: float = 1e-3, *, bandwidth_rad_s: float | None = None,
                  derivative_filter_s: float = 1e-3, feedforward: bool = True, v_max_V: float = 24.0,
-                 integrator_deadband_rad: float = 0.0):
+                 integrator_deadband_rad=0.0):
         if not isinstance(params, JointChainParams):
             raise ValueError(f"params must be a JointChainParams, got {type(params).__name__}")
         self.params = params
@@ -224,7 +226,13 @@ class JointLoopBase:
         self.sample_time_s = v.positive("sample_time_s", sample_time_s)
         self.derivative_filter_s = v.nonnegative("derivative_filter_s", derivative_filter_s)
         self.v_max_V = v.positive("v_max_V", v_max_V)
-        self.integrator_deadband_rad = v.nonnegative("integrator_deadband_rad", integrator_deadband_rad)
+        band = np.broadcast_to(np.asarray(integrator_deadband_rad, float), (n_m,)).copy() \
+            if np.ndim(integrator_deadband_rad) <= 1 and np.size(integrator_deadband_rad) in (1, n_m) else None
+        if band is None or not np.all(np.isfinite(band)) or np.any(band < 0.0):
+            raise ValueError(f"integrator_deadband_rad must be >= 0, one value or one per axis ({n_m}), got "
+                             f"{integrator_deadband_rad!r}")
+        #: the integrators' deadband per axis, rad
+        self.integrator_deadband_rad = band
         if not isinstance(feedforward, bool):
             raise ValueError(f"feedforward must be true or false, got {feedforward!r}")
         self.feedforward = feedforward
@@ -314,8 +322,15 @@ class JointEncoderPID(JointLoopBase):
     measures = "joint"
     default_bandwidth_rad_s = 100.0
 
-    def __init__(self, params, sample_time_s=1e-3, *, derivative_filter_s: float = 2e-3, **options):
-        super().__init__(params, sample_time_s, derivative_filter_s=derivative_filter_s, **options)
+    def __init__(self, params, sample_time_s=1e-3, *, derivative_filter_s: float = 2e-3,
+                 integrator_deadband_rad=None, **options):
+        if integrator_deadband_rad is None and isinstance(params, JointChainParams):
+            # half of each joint encoder's count (0 for a joint read ideally)
+            integrator_deadband_rad = [0.0 if j.encoder_counts is None else math.pi / j.encoder_counts
+                                       for j in params.chain.joints]
+        super().__init__(params, sample_time_s, derivative_filter_s=derivative_filter_s,
+                         integrator_deadband_rad=0.0 if integrator_deadband_rad is None else integrator_deadband_rad,
+                         **options)
         Jm = np.diag(self.plant.J_m)
         #: M_q = C^-T J_m C^-1, the motors' inertia seen at the joints, kg m^2
         self.joint_inertia = self.C_inv.T @ Jm @ self.C_inv
