@@ -261,7 +261,16 @@ def test_the_dynamic_coupling_example_is_a_valid_design_scenario():
     assert tables["design"]["model"] == "dynamic"
 
 
-@pytest.mark.parametrize("name", ["pi", "pi_dob", "p_dob", "dyn"])
+def test_a_design_that_failed_the_gate_is_not_shipped():
+    # docs/designs/p_dob, redone with the gate: no candidate passed it, so it holds the report and no tuned.toml
+    from pathlib import Path
+
+    folder = Path(__file__).parents[2] / "docs" / "designs" / "p_dob"
+    assert not (folder / "tuned.toml").exists() and not (folder / "unverified.toml").exists()
+    assert "FAILED the verification gate" in (folder / "report.md").read_text()
+
+
+@pytest.mark.parametrize("name", ["pi", "pi_dob", "dyn"])
 def test_the_shipped_designs_reload_with_their_certificate(name):
     # docs/designs/*: the README's tuned designs, as tsmdob design wrote them
     import re
