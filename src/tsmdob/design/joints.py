@@ -43,7 +43,7 @@ from ..params import validate as v
 from ..params.toml_io import dumps_toml, read_toml
 from ..robust.joints import certify_joint_loop
 from ..scenario.joints import JointControlScenario, joint_control_scenario_from_dict
-from ..sim.joint_control import JointHold, joint_tracking_metrics, simulate_joint_control
+from ..sim.joint_control import JointHold, joint_tracking_metrics
 from ..sweep.joints import joint_compare, joint_compare_summary
 
 __all__ = ["JointDesign", "design_joint_loop", "format_joint_design", "write_joint_design", "JOINT_STRUCTURES"]
@@ -138,7 +138,7 @@ def design_joint_loop(s: JointControlScenario, controller: str, *, low: float | 
             failures.append(f"{n_div} of {df['sample_id'].nunique()} plants diverged")
         if hold and not s.torque and float(table["limit_cycle_worst"].max()) > limit_cycle_deg:
             failures.append(f"hold limit cycle {table['limit_cycle_worst'].max():.4g} deg > {limit_cycle_deg:g}")
-        conv = _convergence(trial, controller, opts)
+        conv = _convergence(trial, controller)
         if conv > converged_rel:
             failures.append(f"rms error moved by {conv:.2%} with rtol and atol halved (> {converged_rel:.0%})")
         if failures:
@@ -157,14 +157,11 @@ def design_joint_loop(s: JointControlScenario, controller: str, *, low: float | 
     return out
 
 
-def _convergence(s: JointControlScenario, controller: str, opts: dict) -> float:
+def _convergence(s: JointControlScenario, controller: str) -> float:
     """The largest relative change of the nominal run's rms errors with rtol and atol halved."""
     rms = []
     for k in (1.0, 0.5):
-        ctrl = joint_controller(controller, s.params, s.sample_time_s, **opts)
-        res = simulate_joint_control(s.params, ctrl, s.reference, s.duration_s, sample_time_s=s.sample_time_s,
-                                     motor_encoder_counts=s.motor_encoder_counts, rtol=s.rtol * k, atol=s.atol * k)
-        m = joint_tracking_metrics(res, settle_s=s.settle_s)
+        m = joint_tracking_metrics(replace(s, rtol=s.rtol * k, atol=s.atol * k).run(controller), settle_s=s.settle_s)
         rms.append(next(val for key, val in m.items() if key.startswith("rms_error")))
     return float(np.max(np.abs(rms[1] - rms[0]) / np.maximum(np.abs(rms[0]), 1e-300)))
 

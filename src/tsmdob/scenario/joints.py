@@ -119,11 +119,12 @@ class JointControlScenario:
         """Whether the scenario's loops are torque loops (a reference in N m)."""
         return self.controllers[0] in JOINT_TORQUE_CONTROLLERS
 
-    def run(self, controller: str):
-        """One controller's :func:`~tsmdob.sim.joint_control.simulate_joint_control` run."""
-        return simulate_joint_control(self.params, controller, self.reference, self.duration_s,
+    def run(self, controller: str, plant: JointChainParams | None = None):
+        """One controller's :func:`~tsmdob.sim.joint_control.simulate_joint_control` run: the
+        loop designed on the scenario's chain, run on it or on ``plant`` (another chain)."""
+        ctrl = joint_controller(controller, self.params, self.sample_time_s, **self.options.get(controller, {}))
+        return simulate_joint_control(self.params if plant is None else plant, ctrl, self.reference, self.duration_s,
                                       sample_time_s=self.sample_time_s,
-                                      controller_options=self.options.get(controller),
                                       motor_encoder_counts=self.motor_encoder_counts, rtol=self.rtol,
                                       atol=self.atol)
 

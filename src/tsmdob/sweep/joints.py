@@ -51,15 +51,10 @@ def _plants(s: JointControlScenario, samples: int, seed: int, margin: float, geo
 def _run(args) -> list[dict]:
     s, sample_id, factors, controller = args
     plant = chain_at_factors(s.params, factors) if factors else s.params
-    from ..control.joint_control import joint_controller
-    from ..sim.joint_control import simulate_joint_control
-
-    ctrl = joint_controller(controller, s.params, s.sample_time_s, **s.options.get(controller, {}))
     base = {"sample_id": sample_id, "controller": controller, **{f"factor_{k}": float(x) for k, x in factors.items()}}
     joints = list(s.params.chain.joint_names)
     try:
-        res = simulate_joint_control(plant, ctrl, s.reference, s.duration_s, sample_time_s=s.sample_time_s,
-                                     motor_encoder_counts=s.motor_encoder_counts, rtol=s.rtol, atol=s.atol)
+        res = s.run(controller, plant)
     except SimulationError as exc:
         return [{**base, "joint": j, "status": "diverged", "diverged_at_s": exc.time_s, "rms_error": np.nan,
                  "max_error": np.nan, "limit_cycle": np.nan} for j in joints]
