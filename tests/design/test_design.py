@@ -175,7 +175,7 @@ def test_cli_design_writes_its_outputs(tmp_path, capsys, gate_config, monkeypatc
     # may rightly refuse them; this test checks what a passing design writes, so the gate is
     # given Table 4's PI after the search's best
     table4 = {k: getattr(NOM.controller, k) for k in HUNTING_PI}
-    monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n: [best, table4])
+    monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n, sep: [best, table4])
     out = tmp_path / "d"
     assert main(["design", str(gate_config), "--structure", "pi", "--samples", "1", "--maxiter", "1", "--popsize",
                  "2", "--screen-samples", "2", "--out", str(out), "--pareto",
@@ -342,7 +342,7 @@ def test_design_writes_the_next_best_when_the_best_fails_the_gate(gate_config, t
 
     table4 = {k: getattr(NOM.controller, k) for k in HUNTING_PI}
     # the search's ranking is replaced (the gate's verdicts are real): the hunting PI first
-    monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n: [HUNTING_PI, table4])
+    monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n, sep: [HUNTING_PI, table4])
     out = tmp_path / "d"
     res = design(gate_config, "pi", samples=1, seed=0, maxiter=1, popsize=2, local_maxfev=2, screen_samples=1,
                  out_dir=out, echo=lambda *a: None, progress=None)
@@ -368,3 +368,67 @@ def test_cli_design_writes_no_tuned_design_when_none_passes(gate_scenario, tmp_p
     assert not (out / "tuned.toml").exists()
     assert "FAILED the verification gate" in (out / "unverified.toml").read_text().splitlines()[0]
     assert json.loads((out / "report.json").read_text())["verified"] is False
+
+
+def test_gate_candidates_are_distinct_and_screened_first():
+    # the gate's candidates: the result, then designs that passed the divergence screen,
+    # then the rest, each at least separation_dex decades from those before it
+    from tsmdob.design.tune import UNCERTIFIED, gate_candidates
+
+    def h(kp, ki, score, screened):
+        return {"values": {"kp": kp, "ki": ki}, "score": score, "screen_diverged": screened}
+
+    best = {"kp": 0.1, "ki": 600.0}
+    history = [h(0.1005, 603.0, 0.010, 0),  # a 0.5 % near-copy of the result: skipped
+               h(0.2, 600.0, 0.030, None),  # never reached the screen: after the screened ones
+               h(0.1, 900.0, 0.020, 0),  # 0.18 decades off in k_I
+               h(0.5, 100.0, UNCERTIFIED, None),  # uncertified: never
+               h(0.05, 300.0, 0.025, 0)]
+    got = gate_candidates(best, history, 4, 0.05)
+    assert got == [best, {"kp": 0.1, "ki": 900.0}, {"kp": 0.05, "ki": 300.0}, {"kp": 0.2, "ki": 600.0}]
+    # without a separation the near-copy comes second (its score is the best after the result)
+    assert gate_candidates(best, history, 2, 0.0)[1] == {"kp": 0.1005, "ki": 603.0}
+
+
+def test_the_search_refuses_a_design_the_gates_chain_screen_refuses_before_any_run():
+    # README, "Findings": k_P = 0.407 V/N, tau = 0.73 ms passes the chain screen on the
+    # search plants but fails it on 32 of the box's 1024 vertices; the search now screens
+    # the vertices too, so it scores the candidate as uncertified without simulating it
+    from tsmdob.design.gate import screen_plants
+    from tsmdob.design.tune import DESIGN_DEFAULTS, UNCERTIFIED, Search, SearchProblem, design_settings
+    from tsmdob.sim.chain_stability import chain_screen
+    from tsmdob.sweep.compare import COMPARE_DEFAULTS
+    from tsmdob.sweep.runner import scenario_and_options
+
+    scn, opts, tables = scenario_and_options(None, {"compare": COMPARE_DEFAULTS, "design": DESIGN_DEFAULTS})
+    d, w = design_settings(tables["design"], {"model": "first_order"})
+    pb = SearchProblem.build(scn, opts, tables["compare"], "p_dob", d, w, 1, 0, None)
+    vertices, what = screen_plants(scn, scn.uncertainty_set(pb.spec["margin"]), [])
+    assert what == "the 1024 vertices of the box" and len(pb.chain_plants) == 2 + len(vertices)
+    vals = {"proportional_gain_V_per_N": 0.407, "q_time_constant_s": 7.3e-4}
+    cand = pb.candidate(vals)
+    ctrl = cand.controllers()["p_dob"]
+    kw = {"coupling": scn.coupling, "operating_point_N": pb.settings["hold_N"], "nominal": cand.nominal}
+    assert chain_screen([scn.params, *pb.plants], ctrl, **kw)["ok"]
+    assert not chain_screen(vertices, ctrl, **kw)["ok"]
+    search = Search(pb, progress=None)
+    assert search._score(vals) == UNCERTIFIED
+    assert search.history[-1]["scored_on"] is None and search.history[-1]["chain_growth_per_s"] > 1e3
+
+
+def test_a_finer_steps_hunting_enters_the_score_at_the_penalty_rate():
+    # the penalty is PENALTY_PER_N per newton above limit_cycle_N, taken at the larger of
+    # the full-plant step's and the half step's amplitudes (a closed form of the two)
+    from types import SimpleNamespace
+
+    from tsmdob.design.tune import PENALTY_PER_N, UNCERTIFIED, SearchProblem
+
+    pb = SimpleNamespace(d={"limit_cycle_N": 0.01})
+    summ = {"disturbance.limit_cycle_amplitude_N.worst": 0.004}
+    rescore = SearchProblem.rescore_hunting
+    assert rescore(pb, 0.05, summ, 0.030) == pytest.approx(0.05 + PENALTY_PER_N * 0.020, rel=1e-12)
+    assert rescore(pb, 0.05, summ, 0.002) == 0.05  # the finer run hunts less: the score stands
+    summ_over = {"disturbance.limit_cycle_amplitude_N.worst": 0.015}  # already penalised for 5 mN
+    assert rescore(pb, 0.10, summ_over, 0.025) == pytest.approx(0.10 + PENALTY_PER_N * 0.010, rel=1e-12)
+    assert rescore(pb, 0.05, summ, float("inf")) == UNCERTIFIED  # the finer run diverged
+    assert rescore(pb, 0.05, summ, float("nan")) == 0.05  # no plants checked

@@ -9,14 +9,18 @@ The search (common random numbers: the same plants for every candidate):
    the exact test of delta(s; tau) with one); otherwise it scores :data:`UNCERTIFIED`;
    so does a certified candidate whose linear chain (:mod:`tsmdob.sim.chain_stability`,
    ``chain_screen``: frictionless by default) has a mode growing faster than
-   ``chain_growth_limit_per_s`` on the search plants: the first-order model has no chain;
+   ``chain_growth_limit_per_s`` on the search plants or on the gate's chain-screen plants
+   (the box's vertices): the first-order model has no chain;
 2. a certified candidate runs the tracking test (the scenario's reference) and the hold
    test of :mod:`tsmdob.sweep.compare` (a hold and an input-disturbance step) on every
    drawn plant, on the fast path (the reduced plant at 10 us when the scenario's
    coupling is ``stall``, else the scenario's own plant); a candidate that beats the
    best score so far is scored again on the full plant and keeps that score (the reduced
    plant has no chain dynamics and misses the hunting of high-gain designs, so only
-   full-plant scores can win), and must then run the tracking test on ``screen_samples``
+   full-plant scores can win). After that re-score, its hold test runs again on
+   ``hunting_check_plants`` search plants at half the full-plant step, and the
+   limit-cycle penalty takes the larger amplitude (a coarse step under-reads hunting).
+   It must then run the tracking test on ``screen_samples``
    more plants of the set (full plant) without diverging (the first-order certificate
    does not see the chain's modes, which high gains destabilise); its score is the median
    (``objective = "rms"``) or the worst (``"worst"``) rms tracking error, plus
@@ -30,7 +34,10 @@ The search (common random numbers: the same plants for every candidate):
    plant in all three tests of ``tsmdob compare``, at ``confirm_step_s`` (1 us);
 5. the best candidates go through the verification gate (:mod:`tsmdob.design.gate`: the
    chain screen on the box's vertices, then all three tests on plants drawn apart from
-   the search at a converged step); only a design that passes is written.
+   the search at a converged step); only a design that passes is written. The candidates
+   are the search's result, then those that passed the divergence screen, then the
+   rest, each at least ``gate_separation_dex`` decades from those before it in some
+   tuned value (:func:`gate_candidates`).
 
 The search on the reduced plant runs at ``design_step_s`` (10 us); the full-plant
 re-scores and the divergence screen of step 2 run at ``full_step_s`` and the confirmation
@@ -114,7 +121,8 @@ STRUCTURES = {
 DESIGN_DEFAULTS = {"objective": "worst", "model": "auto", "limit_cycle_N": 0.01, "voltage_limit_V": 24.0,
                    "current_limit_A": math.inf, "maxiter": 10, "popsize": 5, "local_maxfev": 30,
                    "design_step_s": 1e-5, "full_step_s": 1e-6, "confirm_step_s": 1e-6,
-                   "screen_samples": 32, **GATE_DEFAULTS, **WEIGHT_DEFAULTS, "pareto": False, "pareto_max": 6}
+                   "screen_samples": 32, "hunting_check_plants": 2, "gate_separation_dex": 0.05, **GATE_DEFAULTS,
+                   **WEIGHT_DEFAULTS, "pareto": False, "pareto_max": 6}
 
 
 def candidate_scenario(scn, structure: str, values: dict):
@@ -241,6 +249,8 @@ def design_settings(table: dict, overrides: dict, weights: str | None = None) ->
     v.choice("design.model", d["model"], (*DESIGN_MODELS, "auto"))
     for key in ("maxiter", "popsize", "local_maxfev", "screen_samples"):
         d[key] = v.whole(f"design.{key}", d[key], 1)
+    d["hunting_check_plants"] = v.whole("design.hunting_check_plants", d["hunting_check_plants"], 0)
+    d["gate_separation_dex"] = v.nonnegative("design.gate_separation_dex", d["gate_separation_dex"])
     for key in ("limit_cycle_N", "voltage_limit_V", "current_limit_A", "design_step_s", "full_step_s",
                 "confirm_step_s"):
         d[key] = v.positive(f"design.{key}", d[key], allow_inf=key.endswith("limit_V") or key.endswith("limit_A"))
@@ -253,7 +263,10 @@ class SearchProblem:
     and structure, the settings ``d`` and weights ``w``, the sweep spec of the search
     plants, the three tests' settings, the search plants, the divergence screen's plants
     (the scenario's plant and ``screen_samples`` more draws), the chain screen's plants,
-    the fast-path coupling, the tuned fields with their log10 bounds and the noise seed."""
+    the fast-path coupling, the tuned fields with their log10 bounds and the noise seed.
+    The chain screen's plants are the scenario's, the search plants and the gate's
+    (:func:`~tsmdob.design.gate.screen_plants`: the box's vertices, 0.4 s a candidate for
+    1024), so a candidate the gate's chain screen would refuse is never simulated."""
 
     scn: object
     structure: str
@@ -296,8 +309,11 @@ class SearchProblem:
         if _TAU in bounds:  # the engine must resolve the Q-filter: tau >= 4 steps of the search and the confirmation
             t_min = 4.0 * max(d["design_step_s"], d["confirm_step_s"])
             bounds[_TAU] = (max(bounds[_TAU][0], t_min), bounds[_TAU][1])
+        searched = [scn.params, *plants]
+        vertices, _ = screen_plants(scn, scn.uncertainty_set(spec["margin"]), searched)
+        chain_plants = searched + ([] if vertices is searched else list(vertices))
         return cls(scn, structure, d, w, spec, compare_settings(compare_table, scn), plants, screen,
-                   [scn.params, *plants], _fast_coupling(scn), names, np.log10([bounds[n][0] for n in names]),
+                   chain_plants, _fast_coupling(scn), names, np.log10([bounds[n][0] for n in names]),
                    np.log10([bounds[n][1] for n in names]), noise_seed(spec))
 
     @property
@@ -345,6 +361,29 @@ class SearchProblem:
         J += PENALTY_PER_N * max(0.0, summ["tracking.peak_current_A.worst"] / d["current_limit_A"] - 1.0)
         return J, summ
 
+    def hunting_at_half_step(self, cand) -> float:
+        """The worst hold limit cycle (N) of the first ``hunting_check_plants`` search plants
+        at half of ``full_step_s`` on the full plant (inf if a run diverged; NaN with no
+        plants to check): a step too coarse under-reads a high-gain design's hunting by up
+        to 10x, and the gate judges it at a converged step."""
+        k = min(self.d["hunting_check_plants"], len(self.plants))
+        if k == 0:
+            return math.nan
+        ev = evaluate_controller(cand, cand.controllers()[self.structure], self.plants[:k], self.settings,
+                                 engine={"coupling": self.scn.coupling, "step_s": self.d["full_step_s"] / 2.0},
+                                 noise_seed=self.nseed, tests=("disturbance",))
+        status, _, m = ev["disturbance"]
+        return math.inf if np.any(status != 0) else float(np.max(m["limit_cycle_amplitude_N"]))
+
+    def rescore_hunting(self, J: float, summ: dict, lc_fine: float) -> float:
+        """The score ``J`` with the limit-cycle penalty taken at the larger of the summary's
+        worst hold limit cycle and ``lc_fine`` (:meth:`hunting_at_half_step`);
+        :data:`UNCERTIFIED` if the finer runs diverged."""
+        if not math.isfinite(lc_fine):
+            return UNCERTIFIED if lc_fine == math.inf else J
+        lc, limit = summ["disturbance.limit_cycle_amplitude_N.worst"], self.d["limit_cycle_N"]
+        return J + PENALTY_PER_N * (max(0.0, lc_fine - limit) - max(0.0, lc - limit)) if lc_fine > lc else J
+
     def screen_diverged(self, cand) -> int:
         """How many of the divergence screen's plants diverge in the tracking test (full plant)."""
         ev = evaluate_controller(cand, cand.controllers()[self.structure], self.screen, self.settings,
@@ -353,7 +392,7 @@ class SearchProblem:
         return int(np.sum(ev["tracking"][0] != 0))
 
     def chain(self, cand) -> dict | None:
-        """The chain screen of a candidate on the search plants (None when
+        """The chain screen of a candidate on :attr:`chain_plants` (None when
         ``chain_screen = "none"``): a gain that destabilises the tendon's modes is
         rejected before any simulation (:mod:`tsmdob.sim.chain_stability`)."""
         if self.d["chain_screen"] == "none" or not capabilities_of(cand.controllers()[self.structure]).continuous:
@@ -389,7 +428,7 @@ class Search:
         cand = pb.candidate(vals)
         cert = certify_scenario(cand, pb.structure, pb.d["model"], pb.spec["margin"])
         chain = pb.chain(cand) if admitted(cert) else None
-        J, summ, path, screened = UNCERTIFIED, {}, None, None
+        J, summ, path, screened, lc_fine = UNCERTIFIED, {}, None, None, None
         if admitted(cert) and (chain is None or chain["ok"]):
             J, summ = pb.evaluate(cand, pb.fast, pb.d["design_step_s"])
             path = pb.fast
@@ -399,6 +438,10 @@ class Search:
                 J, summ = pb.evaluate(cand, full, pb.d["full_step_s"])
                 path = full
             if path == full and J < self.best_full:
+                # and its hunting again at half the step, where a coarse step under-reads it
+                lc_fine = pb.hunting_at_half_step(cand)
+                J = pb.rescore_hunting(J, summ, lc_fine)
+            if path == full and J < self.best_full:
                 screened = pb.screen_diverged(cand)
                 if screened:
                     J = UNCERTIFIED
@@ -406,7 +449,8 @@ class Search:
                     self.best_full = J
         self.history.append({"values": vals, "certified": cert.ok, "screen_diverged": screened, "score": J,
                              "scored_on": path,
-                             "chain_growth_per_s": None if chain is None else chain["worst_growth_per_s"], **summ})
+                             "chain_growth_per_s": None if chain is None else chain["worst_growth_per_s"],
+                             "limit_cycle_half_step_N": lc_fine, **summ})
         return J
 
     def report_progress(self, xk, convergence=None):
@@ -468,7 +512,7 @@ def run_gate(problem: SearchProblem, gate: GatePlants, best: dict, history: list
     verification, rejected) of the first that passes, or of the best with its failing
     verification when none does (then ``rejected`` holds the others)."""
     rejected = []
-    for vals in gate_candidates(best, history, problem.d["gate_candidates"]):
+    for vals in gate_candidates(best, history, problem.d["gate_candidates"], problem.d["gate_separation_dex"]):
         echo(f"gate: verifying {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())} on {len(gate.plants)} "
              f"plants (full {problem.scn.coupling} plant, step from {problem.d['verify_step_s']:g} s, converged "
              f"by halving)")
@@ -606,14 +650,21 @@ def pareto_designs(history: list, coupling: str, statistic: str, n: int) -> list
     return members[:n]
 
 
-def gate_candidates(best: dict, history: list, n: int) -> list[dict]:
+def gate_candidates(best: dict, history: list, n: int, separation_dex: float = 0.0) -> list[dict]:
     """The ``n`` designs the gate tries: the search's result, then the other certified,
-    non-diverging candidates of ``history`` by score (each set of values once)."""
-    out, seen = [best], {tuple(np.round(list(best.values()), 9))}
-    for h in sorted((h for h in history if h["score"] < UNCERTIFIED), key=lambda h: h["score"]):
-        key = tuple(np.round(list(h["values"].values()), 9))
-        if key not in seen and len(out) < n:
-            seen.add(key)
+    non-diverging candidates of ``history``: first those that passed the divergence screen
+    on the full plant (``screen_diverged == 0``), by score, then the rest by score. Each
+    differs from every one before it by at least ``separation_dex`` decades in some tuned
+    value (a near-copy of a design the gate refused fails the same way)."""
+    out = [best]
+
+    def far(vals):
+        x = np.log10(list(vals.values()))
+        return all(np.max(np.abs(x - np.log10(list(o.values())))) > max(separation_dex, 1e-9) for o in out)
+
+    scored = [h for h in history if h["score"] < UNCERTIFIED]
+    for h in sorted(scored, key=lambda h: (h.get("screen_diverged") != 0, h["score"])):
+        if len(out) < n and far(h["values"]):
             out.append(h["values"])
     return out
 
