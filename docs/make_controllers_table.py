@@ -3,10 +3,14 @@ field's compensators and the tuned designs of ``tsmdob design`` on the same plan
 default uncertainty set (common random numbers), in the three tests of ``tsmdob compare``.
 
     python docs/make_controllers_table.py DESIGNS_DIR [--samples 200] [--dynamic-samples 50]
+    python docs/make_controllers_table.py DESIGNS_DIR --step 1e-6 --only "tuned PI,tuned P+DOB"
 
 DESIGNS_DIR holds the ``tsmdob design`` output folders (``pi``, ``p_dob``, ``pi_dob`` on
 the paper's scenario; ``dyn`` on the dynamic coupling); each folder's ``tuned.toml`` is
-loaded. Writes docs/controllers_table.md and docs/controllers_cdf.png.
+loaded. Writes docs/controllers_table.md and docs/controllers_cdf.png. With ``--only``
+(row labels, comma-separated) it runs just those stall-coupling rows on the same plants
+(the draws depend only on the seed and the count) and prints their lines, for a table
+whose other rows have not changed; it writes nothing.
 """
 
 from __future__ import annotations
@@ -69,23 +73,32 @@ def main():
     ap.add_argument("--samples", type=int, default=200)
     ap.add_argument("--dynamic-samples", type=int, default=50)
     ap.add_argument("--step", type=float, default=STEP_S, help="the full plant's fixed step, s")
+    ap.add_argument("--only", default=None, help="comma-separated row labels: run and print just these")
     args = ap.parse_args()
     step = args.step
     d = Path(args.designs)
     base = paper_scenario()
     settings = compare_settings({}, base)
     plants, nseed = plants_of(base, args.samples)
-    rows = []
-    for name in ("pi", "pi_dob", "p_dob", "pi_capstan_ff", "pi_hysteresis_ff"):
-        rows.append(rows_for(("Table 4 " if name in ("pi", "pi_dob") else "") + controller_label(name),
-                             base.replace_controller((name,)), name, plants, settings, nseed, step))
+    runs = [(("Table 4 " if name in ("pi", "pi_dob") else "") + controller_label(name),
+             base.replace_controller((name,)), name)
+            for name in ("pi", "pi_dob", "p_dob", "pi_capstan_ff", "pi_hysteresis_ff")]
     for folder in ("pi", "pi_dob", "p_dob"):
         f = d / folder / "tuned.toml"
         if f.exists():
             s = load_scenario(f)
-            rows.append(rows_for(f"tuned {controller_label(s.controller_names[0])}", s, s.controller_names[0],
-                                 plants, settings, nseed, step))
+            runs.append((f"tuned {controller_label(s.controller_names[0])}", s, s.controller_names[0]))
+    if args.only is not None:
+        wanted = [w.strip() for w in args.only.split(",")]
+        unknown = sorted(set(wanted) - {label for label, _, _ in runs})
+        if unknown:
+            raise SystemExit(f"--only: no row {unknown}; the rows: {[label for label, _, _ in runs]}")
+        runs = [r for r in runs if r[0] in wanted]
+    rows = [rows_for(label, scn, name, plants, settings, nseed, step) for label, scn, name in runs]
     text = [table(rows, args.samples, f"Stall coupling (the paper's model), full segment plant at {step * 1e6:g} us")]
+    if args.only is not None:
+        print(text[0])
+        return
     f = d / "dyn" / "tuned.toml"
     if f.exists():
         s = load_scenario(f)
