@@ -261,16 +261,23 @@ def test_the_dynamic_coupling_example_is_a_valid_design_scenario():
     assert tables["design"]["model"] == "dynamic"
 
 
-def test_a_design_that_failed_the_gate_is_not_shipped():
-    # docs/designs/p_dob, redone with the gate: no candidate passed it, so it holds the report and no tuned.toml
+def test_a_shipped_design_made_with_the_gate_passed_it():
+    # docs/designs/*: a folder whose report.json has the gate's verdict ships tuned.toml
+    # exactly when the verdict is "passed"; a failing one keeps only its report
     from pathlib import Path
 
-    folder = Path(__file__).parents[2] / "docs" / "designs" / "p_dob"
-    assert not (folder / "tuned.toml").exists() and not (folder / "unverified.toml").exists()
-    assert "FAILED the verification gate" in (folder / "report.md").read_text()
+    folders = [f.parent for f in (Path(__file__).parents[2] / "docs" / "designs").glob("*/report.json")]
+    assert {"p_dob", "pi", "rig_lqg"} <= {f.name for f in folders}
+    for folder in folders:
+        report = json.loads((folder / "report.json").read_text())
+        assert report["verification"] is not None, folder.name
+        assert (folder / "tuned.toml").exists() is report["verified"] is report["verification"]["passed"], folder.name
+        assert not (folder / "unverified.toml").exists()
+        if report["verified"]:
+            assert "PASSED" in (folder / "report.md").read_text()
 
 
-@pytest.mark.parametrize("name", ["pi", "pi_dob", "dyn"])
+@pytest.mark.parametrize("name", ["pi", "pi_dob", "p_dob", "dyn"])
 def test_the_shipped_designs_reload_with_their_certificate(name):
     # docs/designs/*: the README's tuned designs, as tsmdob design wrote them
     import re
