@@ -309,12 +309,10 @@ class SearchProblem:
         if _TAU in bounds:  # the engine must resolve the Q-filter: tau >= 4 steps of the search and the confirmation
             t_min = 4.0 * max(d["design_step_s"], d["confirm_step_s"])
             bounds[_TAU] = (max(bounds[_TAU][0], t_min), bounds[_TAU][1])
-        searched = [scn.params, *plants]
-        vertices, _ = screen_plants(scn, scn.uncertainty_set(spec["margin"]), searched)
-        chain_plants = searched + ([] if vertices is searched else list(vertices))
+        vertices, _ = screen_plants(scn, scn.uncertainty_set(spec["margin"]), [])  # [] where the box has too many
         return cls(scn, structure, d, w, spec, compare_settings(compare_table, scn), plants, screen,
-                   chain_plants, _fast_coupling(scn), names, np.log10([bounds[n][0] for n in names]),
-                   np.log10([bounds[n][1] for n in names]), noise_seed(spec))
+                   [scn.params, *plants, *vertices], _fast_coupling(scn), names,
+                   np.log10([bounds[n][0] for n in names]), np.log10([bounds[n][1] for n in names]), noise_seed(spec))
 
     @property
     def statistic(self) -> str:
