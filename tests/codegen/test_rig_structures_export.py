@@ -221,6 +221,38 @@ def test_the_lqg_capstan_branch_in_c_is_the_python_step(tmp_path):
     assert 0 < own <= 1e-5 * scale
 
 
+def test_the_lqg_integral_dead_zone_in_c_is_the_python_step(tmp_path):
+    """rig_lqg_tuned.toml's lqg with an integral dead zone of 0.02 N on the loop's own
+    measurements through the ramp, the hold and the sine's first fall: the double C is the
+    Python step's map, the float C's own arithmetic within issue 23's 1e-5 of the largest |u|,
+    and the band acts (samples inside it; u differs from the servo without it)."""
+    s = load_scenario(TUNED)
+    ctrl = dataclasses.replace(s.controllers()["lqg"], integral_deadband_N=0.02)
+    rec = Recorder(ctrl, s.sampling)
+    simulate_sampled(s.params, rec, s.reference, TUNED_S, settings=s.sampling, coupling=s.coupling,
+                     step_s=s.step_s, output_dt_s=s.output_dt_s)
+    rows = np.asarray(rec.rows)
+    u_loop = rows[:, 4]
+    scale = np.abs(u_loop).max()
+    assert np.sum(np.abs(rows[:, 0] - rows[:, 1]) <= 0.02) > 100
+    form = export_form(ctrl, s.sampling, s.params)
+    assert form.integral_deadband_N == 0.02
+    assert np.array_equal(np.array([form.step(r, (f, a))[0] for r, f, a in rows[:, :3]]), u_loop)
+    plain = export_form(dataclasses.replace(ctrl, integral_deadband_N=0.0), s.sampling, s.params)
+    assert np.abs(np.array([plain.step(r, (f, a))[0] for r, f, a in rows[:, :3]]) - u_loop).max() > 1e-3
+    files = render_c(form, real="double")
+    assert "DEADBAND" in files["tsmdob_controller.c"] and "DEADBAND" not in render_c(plain)["tsmdob_controller.c"]
+    dbl = compile_and_run(files, rows[:, :3], tmp_path / "double")
+    assert np.abs(dbl[:, 0] - u_loop).max() <= 1e-12 * scale
+    as_float = rows[:, :3].astype(np.float32).astype(float)
+    py = export_form(ctrl, s.sampling, s.params)
+    u_py = np.array([py.step(r, (f, a))[0] for r, f, a in as_float])
+    own = np.abs(compile_and_run(render_c(form, real="float"), as_float, tmp_path / "float")[:, 0] - u_py).max()
+    print(f"lqg with the dead zone: double {np.abs(dbl[:, 0] - u_loop).max() / scale:.2g}, float's own "
+          f"arithmetic {own / scale:.2g} of the largest |u| {scale:.3g} V")
+    assert 0 < own <= 1e-5 * scale
+
+
 def test_deviation_form_is_the_same_map():
     rng = np.random.default_rng(1)
     A = np.diag([0.998, 0.95])

@@ -255,3 +255,55 @@ def test_the_capstan_fraction_comes_from_the_controller_table_and_round_trips():
     sc = ctrl.sampled_controller(SampledSettings())
     assert sc.capstan_exponent == pytest.approx(0.2 * NOM.friction_exponent, rel=1e-12)
     assert LQGServo.from_params(NOM).sampled_controller(SampledSettings()).capstan_exponent == 0.0
+
+
+def test_the_integral_dead_zone_holds_the_integrator_inside_the_band():
+    # with abs(r - F) <= d from reset the integrator never moves, so u is that of the same servo
+    # with K_I = 0 (the estimate and the feedback only) sample for sample; one sample outside the
+    # band (e = r - F) makes x_I = T_s e, so the next u differs from K_I = 0's by -K_I T_s e; the
+    # servo without the dead zone integrates from the first sample
+    d = LQGServo.from_params(NOM).design(TS, ENCODER_NOISE)
+    band = 0.02
+    rng = np.random.default_rng(3)
+    r = 5.0
+    inside = [(r + rng.uniform(-band, band), 1e-3 + rng.normal(0.0, 1e-6)) for _ in range(10)]
+    outside, after = (r - 0.05, 1e-3), (r - 0.01, 1e-3)
+    dead = LQGSampled(d, integral_deadband_N=band)
+    no_int = LQGSampled(dataclasses.replace(d, K_I=0.0))
+    plain = LQGSampled(d)
+    u_dead = [dead.step(r, y)[0] for y in (*inside, outside, after)]
+    u_none = [no_int.step(r, y)[0] for y in (*inside, outside, after)]
+    u_plain = [plain.step(r, y)[0] for y in (*inside, outside, after)]
+    assert u_dead[:11] == u_none[:11]
+    assert u_dead[11] - u_none[11] == pytest.approx(-d.K_I * TS * 0.05, rel=1e-6)
+    assert abs(u_plain[1] - u_dead[1]) > 0  # without the band x_I moves from the first sample
+    # 0 (the default) is the plain servo, bit for bit; the band at the edge holds (abs(e) <= d)
+    zero = LQGSampled(d, integral_deadband_N=0.0)
+    plain.reset()
+    ys = [(r + x, 1e-3) for x in rng.normal(0.0, 0.05, 50)]
+    assert [zero.step(r, y)[0] for y in ys] == [plain.step(r, y)[0] for y in ys]
+    edge, ref = LQGSampled(d, integral_deadband_N=0.25), LQGSampled(dataclasses.replace(d, K_I=0.0))
+    ys = [(4.75, 0.0), (5.0, 0.0)]  # e = 0.25 exactly on the first sample
+    assert [edge.step(5.0, y)[0] for y in ys] == [ref.step(5.0, y)[0] for y in ys]
+
+
+def test_the_dead_zone_comes_from_the_controller_table_and_leaves_the_linear_loop():
+    plant = REAL.replace(controller=dataclasses.replace(REAL.controller, lqg_integral_deadband_N=0.02))
+    s = Scenario(params=plant, reference=Ramp(5.0, 0.02), controller="lqg", coupling="dynamic", nominal=NOM,
+                 sampling=SampledSettings(noise_std_N=0.02), duration_s=0.03)
+    data = scenario_to_dict(s)
+    assert data["controller"]["lqg_integral_deadband_N"] == 0.02
+    assert "lqg_integral_deadband_N" not in scenario_to_dict(Scenario(
+        params=REAL, reference=Ramp(5.0, 0.02), controller="lqg", coupling="dynamic", nominal=NOM,
+        sampling=SampledSettings(), duration_s=0.03))["controller"]
+    ctrl = scenario_from_dict(data).controllers()["lqg"]
+    assert ctrl.integral_deadband_N == 0.02
+    assert ctrl.sampled_controller(SampledSettings()).integral_deadband_N == 0.02
+    st = SampledSettings()
+    K0, Kd = LQGServo(NOM).loop(st).discrete, LQGServo(NOM, integral_deadband_N=0.02).loop(st).discrete
+    for a, b in zip((K0.A, K0.B, K0.C, K0.D), (Kd.A, Kd.B, Kd.C, Kd.D), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    with pytest.raises(ValueError, match="controller.lqg_integral_deadband_N"):
+        LQGServo(NOM, integral_deadband_N=-0.01)
+    with pytest.raises(ValueError, match="lqg_integral_deadband_N"):
+        dataclasses.replace(REAL.controller, lqg_integral_deadband_N=float("nan"))

@@ -61,6 +61,20 @@ the whole band of the frictionless capstan and overshoots; the tuned scenario
 ``docs/examples/rig_lqg_tuned.toml`` has c = 0.2 (0.3 tracks the high-friction plants better
 and overshoots on the low-friction ones; README, "200 plants on the sampled loop").
 
+**The integrator's dead zone** (``integral_deadband_N`` d, [controller]
+``lqg_integral_deadband_N``; 0, the default: off). The integrator holds on a sample where
+abs(r - F) <= d and integrates r - F itself otherwise: the remedy for an integrator that hunts
+against stiction of Armstrong-Helouvry, Dupont and Canudas de Wit (*A survey of models,
+analysis tools and compensation methods for the control of machines with friction*,
+Automatica 30(7), 1083-1138, 1994, on hunting under integral control: a dead band on the
+integral action stops the hunting at the price of a steady error up to the band). At the
+rig's hold the integrator winds against the tendon's stick in the sheath until the chain
+slips, a sawtooth of about one encoder count's force (README, "200 plants on the sampled
+loop"); with d = 0.02 N (the load cell's noise std) the force settles inside the band
+instead. The linear loop (:meth:`LQGServo.loop`, the sampled check, ``analyze``) is that of
+d = 0: the dead zone is a nonlinearity of the integrator's input, zero inside the band and
+the identity outside it.
+
 The controller reads (``force_N``, ``motor_angle_rad``) and runs in the sampled-data loop
 only. ``export-c``, ``export-fmu`` and ``tsmdob pil`` write :class:`LQGSampled` as it is
 (:meth:`LQGServo.export_form`: the observer, the integrator and the state feedback with the
@@ -96,6 +110,8 @@ LQG_FIELDS = {"integral_weight_per_N2s2": "lqg_integral_weight_per_N2s2",
               "process_noise_V": "lqg_process_noise_V"}
 #: the [controller] field of the capstan-branch fraction of the reference input (0: off)
 CAPSTAN_FF_FIELD = "lqg_capstan_ff_fraction"
+#: the [controller] field of the integrator's dead zone (0: off)
+DEADBAND_FIELD = "lqg_integral_deadband_N"
 #: the branch state's transition, N (:class:`~tsmdob.control.feedforward.HysteresisInverse`'s default)
 CAPSTAN_TRANSITION_N = 0.05
 _IDEAL_ANGLE_NOISE_RAD = 1e-7
@@ -264,6 +280,8 @@ class LQGServo:
         The design model keeps the modes below this, rad/s.
     capstan_ff_fraction : float, default 0
         c >= 0 of the reference input on the capstan's branch (the module's docstring; 0: off).
+    integral_deadband_N : float, default 0
+        d >= 0, N: the integrator holds while abs(r - F) <= d (the module's docstring; 0: off).
 
     Raises
     ------
@@ -284,6 +302,7 @@ class LQGServo:
     force_noise_N: float = LQG_DEFAULTS["force_noise_N"]
     cutoff_rad_s: float = 3e4
     capstan_ff_fraction: float = 0.0
+    integral_deadband_N: float = 0.0
     kind = "lqg"
     #: the sampled loop only (it reads the encoder's angle); exportable (:meth:`export_form`,
     #: the design fixed at export); design may tune its weights
@@ -300,17 +319,20 @@ class LQGServo:
         object.__setattr__(self, "cutoff_rad_s", v.positive("controller.cutoff_rad_s", self.cutoff_rad_s))
         object.__setattr__(self, "capstan_ff_fraction", v.nonnegative(f"controller.{CAPSTAN_FF_FIELD}",
                                                                       self.capstan_ff_fraction))
+        object.__setattr__(self, "integral_deadband_N", v.nonnegative(f"controller.{DEADBAND_FIELD}",
+                                                                      self.integral_deadband_N))
 
     @classmethod
     def from_params(cls, p: TSMParams, q=None, **options) -> LQGServo:
         """The design model of ``p`` and the weights of ``p.controller``'s ``lqg_*`` fields
-        (0: :data:`LQG_DEFAULTS`) and ``lqg_capstan_ff_fraction``; ``q`` is accepted and unused;
-        no options."""
+        (0: :data:`LQG_DEFAULTS`), ``lqg_capstan_ff_fraction`` and ``lqg_integral_deadband_N``;
+        ``q`` is accepted and unused; no options."""
         check_options("lqg", options, ())
         if not isinstance(p, TSMParams):
             raise ValueError(f"params must be a TSMParams, got {p!r}")
         weights = {name: getattr(p.controller, fld, 0.0) or LQG_DEFAULTS[name] for name, fld in LQG_FIELDS.items()}
-        return cls(p, **weights, capstan_ff_fraction=getattr(p.controller, CAPSTAN_FF_FIELD, 0.0))
+        return cls(p, **weights, capstan_ff_fraction=getattr(p.controller, CAPSTAN_FF_FIELD, 0.0),
+                   integral_deadband_N=getattr(p.controller, DEADBAND_FIELD, 0.0))
 
     def design_model(self):
         """:func:`lqg_design_model` of the nominal plant."""
@@ -358,7 +380,8 @@ class LQGServo:
     def sampled_controller(self, settings) -> LQGSampled:
         """The discrete servo of :meth:`design_for` with the voltage limit of ``settings``."""
         return LQGSampled(self.design_for(settings), settings.v_max_V, settings.anti_windup, self.kind,
-                          capstan_exponent=self.capstan_ff_fraction * self.nominal.friction_exponent)
+                          capstan_exponent=self.capstan_ff_fraction * self.nominal.friction_exponent,
+                          integral_deadband_N=self.integral_deadband_N)
 
     def export_form(self, settings, gear_ratio: float) -> LQGSampled:
         """The controller ``export-c`` writes: :meth:`sampled_controller`, which reads the raw
@@ -374,7 +397,8 @@ class LQGSampled:
     ``encoder_resolution_rad`` is one encoder count as an angle of theta_l, rad (0: an ideal
     angle sensor), for the exported C's header; ``capstan_exponent`` is c lambda_n of the
     reference input on the capstan's branch (0: r itself; the module's docstring), its branch
-    state's transition ``transition_N``."""
+    state's transition ``transition_N``; ``integral_deadband_N`` is the integrator's dead zone,
+    N (0: none; the module's docstring)."""
 
     design: LQGDesign
     v_max_V: float = math.inf
@@ -383,6 +407,7 @@ class LQGSampled:
     encoder_resolution_rad: float = 0.0
     capstan_exponent: float = 0.0
     transition_N: float = CAPSTAN_TRANSITION_N
+    integral_deadband_N: float = 0.0
     #: what ``step`` reads, in this order (:data:`tsmdob.control.contract.MEASUREMENTS`)
     measurements = ("force_N", "motor_angle_rad")
     _x: np.ndarray = field(default=None, init=False, repr=False)
@@ -393,6 +418,7 @@ class LQGSampled:
     def __post_init__(self):
         self.capstan_exponent = v.nonnegative("capstan_exponent", self.capstan_exponent)
         self.transition_N = v.positive("transition_N", self.transition_N)
+        self.integral_deadband_N = v.nonnegative("integral_deadband_N", self.integral_deadband_N)
         self.reset()
 
     @property
@@ -434,6 +460,8 @@ class LQGSampled:
         u_lin = d.N_u * r_eq - float(d.K_x @ (x_hat - d.N_x * r_eq)) - d.K_I * self._xi
         u = min(max(u_lin, -self.v_max_V), self.v_max_V)
         e = r - float(y[0])
+        if abs(e) <= self.integral_deadband_N:
+            e = 0.0  # the dead zone: the integrator holds (with d = 0 only e = 0 itself, which adds nothing)
         # hold x_I where the voltage saturates and its next step (-K_I T_s e in u) pushes further
         if not (self.anti_windup and u != u_lin and np.sign(-d.K_I * e) == np.sign(u_lin - u)):
             self._xi += d.sample_time_s * e

@@ -372,6 +372,7 @@ class Controller:
     lqg_voltage_weight_per_V2: float = 0.0  # rho of the LQG cost (0: the default)
     lqg_process_noise_V: float = 0.0  # the Kalman filter's process noise std at the voltage (0: the default)
     lqg_capstan_ff_fraction: float = 0.0  # lqg's reference input on the capstan's branch, c (0: off)
+    lqg_integral_deadband_N: float = 0.0  # lqg's integrator holds while abs(r - F) is at most this, N (0: off)
     proximal_tension_proportional_gain_V_per_N: float = 0.0  # proximal_pi's K_P on T_ref - T_in (0, 0: by bandwidth)
     proximal_tension_integral_gain_V_per_Ns: float = 0.0  # its K_I
 
@@ -389,6 +390,7 @@ class Controller:
             "lqg_voltage_weight_per_V2": v.nonnegative,
             "lqg_process_noise_V": v.nonnegative,
             "lqg_capstan_ff_fraction": v.nonnegative,
+            "lqg_integral_deadband_N": v.nonnegative,
             "proximal_tension_proportional_gain_V_per_N": v.nonnegative,
             "proximal_tension_integral_gain_V_per_Ns": v.nonnegative,
         })
