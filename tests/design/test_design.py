@@ -108,6 +108,17 @@ def test_design_is_reproducible_from_its_seed(tuned, quick_config):
 
 
 @pytest.mark.slow
+def test_the_report_says_where_the_design_spent_its_time(tuned):
+    out, res = tuned
+    assert list(res.phases_s) == ["setup", "search", "gate", "confirmation", "pareto"]
+    assert all(t >= 0.0 for t in res.phases_s.values())
+    assert sum(res.phases_s.values()) <= res.wall_time_s
+    assert res.phases_s["search"] > 0.0 and res.phases_s["gate"] > 0.0
+    assert json.loads((out / "report.json").read_text())["phases_s"] == res.phases_s
+    assert f"search {res.phases_s['search']:.0f} s" in (out / "report.md").read_text()
+
+
+@pytest.mark.slow
 def test_tuned_scenario_reloads_and_reproduces_its_report(tuned):
     out, res = tuned
     s = load_scenario(out / "tuned.toml")

@@ -185,6 +185,9 @@ class DesignResult:
     verification: Verification | None = None
     rejected: list = dataclasses.field(default_factory=list)
     pareto: list = dataclasses.field(default_factory=list)
+    #: wall time of each step of :func:`design`, s: ``setup`` (settings and plants), ``search``,
+    #: ``gate`` (the verification gate), ``confirmation`` and ``pareto`` (the front's gate runs)
+    phases_s: dict = dataclasses.field(default_factory=dict)
 
     @property
     def verified(self) -> bool:
@@ -195,7 +198,7 @@ class DesignResult:
         """The JSON form written to ``report.json`` (the history as a count)."""
         return {"structure": self.structure, "values": self.values, "certificate": self.certificate.to_dict(),
                 "score": self.score, "confirmation": self.confirmation, "settings": self.settings,
-                "evaluations": len(self.history), "wall_time_s": self.wall_time_s,
+                "evaluations": len(self.history), "wall_time_s": self.wall_time_s, "phases_s": self.phases_s,
                 "verified": self.verified,
                 "verification": None if self.verification is None else self.verification.to_dict(),
                 "rejected": [{"values": vals, "verification": ver.to_dict()} for vals, ver in self.rejected],
@@ -550,6 +553,19 @@ def verified_front(problem: SearchProblem, gate: GatePlants, history: list, echo
     return front
 
 
+class Stopwatch:
+    """Wall time by phase, s: :meth:`lap` books the time since the previous lap (or the start)."""
+
+    def __init__(self, start: float):
+        self.phases: dict = {}
+        self._last = start
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.phases[name] = now - self._last
+        self._last = now
+
+
 def design(config=None, structure: str = "p_dob", *, objective: str | None = None, samples: int = 16,
            seed: int = 0, model: str | None = None, out_dir=None, maxiter: int | None = None,
            popsize: int | None = None, local_maxfev: int | None = None, margin: float | None = None,
@@ -600,10 +616,13 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
             write_design(res, out.path)
         return res
 
+    watch = Stopwatch(t_start)
     problem = SearchProblem.build(scn, opts, tables["compare"], structure, d, w, samples, seed, margin)
     echo(problem.describe())
+    watch.lap("setup")
     search = Search(problem, progress)
     best, J_best = search.run(seed)
+    watch.lap("search")
     if J_best >= UNCERTIFIED:
         raise ValueError(f"design: no certified, non-diverging {structure} design was found within the bounds "
                          f"{STRUCTURES[structure].bounds} on the {d['model']} model; widen the search or choose "
@@ -612,19 +631,22 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
 
     gate = GatePlants.build(problem)
     vals, verification, rejected = run_gate(problem, gate, best, search.history, echo)
+    watch.lap("gate")
     tuned = problem.candidate(vals)
     cert = certify_scenario(tuned, structure, d["model"], problem.spec["margin"])
     echo(f"{'best' if verification.passed else 'best (FAILED verification)'}: "
          f"{', '.join(f'{k} = {val:.5g}' for k, val in vals.items())}; certificate: {certificate_verdict(cert)}")
     confirmation = confirm(problem, tuned)
+    watch.lap("confirmation")
     front = verified_front(problem, gate, search.history, echo)
+    watch.lap("pareto")
     J_chosen = search.score_of(vals)
     settings = {**d, "samples": problem.spec["samples"], "seed": seed, "margin": problem.spec["margin"],
                 "fast_coupling": problem.fast, "confirm_coupling": scn.coupling, "compare": problem.settings,
                 "baseline_controller": scn.params.controller, "screen_plants": len(problem.screen),
                 "screen_diverged": problem.screen_diverged(tuned), "keep_failing": bool(keep_failing)}
     return DesignResult(structure, vals, tuned, cert, J_chosen, confirmation, search.history, settings,
-                        time.perf_counter() - t_start, verification, rejected, front)
+                        time.perf_counter() - t_start, verification, rejected, front, watch.phases)
 
 
 def pareto_designs(history: list, coupling: str, statistic: str, n: int) -> list[dict]:
@@ -687,7 +709,9 @@ def format_design(res: DesignResult) -> str:
              f"certificate ({res.certificate.model} model, whole box): {certificate_verdict(res.certificate)}",
              f"{res.settings['samples']} plants, seed {res.settings['seed']}; search on the "
              f"{res.settings['fast_coupling']} plant, confirmation on the {res.settings['confirm_coupling']} plant "
-             f"at {res.settings['confirm_step_s']:g} s; {len(res.history)} evaluations, {res.wall_time_s:.0f} s", "",
+             f"at {res.settings['confirm_step_s']:g} s; {len(res.history)} evaluations, {res.wall_time_s:.0f} s"
+             + (" (" + ", ".join(f"{k} {t:.0f} s" for k, t in res.phases_s.items()) + ")" if res.phases_s else ""),
+             "",
              "| metric (median / worst over the plants) | Table 4 PI | tuned |", "|---|---|---|"]
     for key, head in REPORT_ROWS:
         cells = [f"{c[k][key + '.median']:.4g} / {c[k][key + '.worst']:.4g}" for k in ("table4_pi", "tuned")]
