@@ -561,6 +561,7 @@ class Stopwatch:
         self._last = start
 
     def lap(self, name: str) -> None:
+        """Book the wall time since the previous lap as the phase ``name``."""
         now = time.perf_counter()
         self.phases[name] = now - self._last
         self._last = now
