@@ -187,20 +187,37 @@ TUNED = STRUCTURES.parent / "rig_lqg_tuned.toml"
 TUNED_S = 0.32  # past the sine's first peak (0.25 s) into its fall: the loosening branch
 
 
+def tuned_lqg_rows(ctrl):
+    """The sampled loop of rig_lqg_tuned.toml with ``ctrl`` for TUNED_S: (scenario, recorded
+    rows (r, force, angle, speed, u, d_hat), the largest |u|)."""
+    s = load_scenario(TUNED)
+    rec = Recorder(ctrl, s.sampling)
+    simulate_sampled(s.params, rec, s.reference, TUNED_S, settings=s.sampling, coupling=s.coupling,
+                     step_s=s.step_s, output_dt_s=s.output_dt_s)
+    rows = np.asarray(rec.rows)
+    return s, rows, np.abs(rows[:, 4]).max()
+
+
+def c_against_python(ctrl, s, rows, files, folder):
+    """(the double C's largest |u - u_loop|, the float C's own arithmetic: its largest |u| difference
+    from the Python step on the same float-rounded inputs) of ``ctrl``'s export."""
+    dbl = compile_and_run(files, rows[:, :3], folder / "double")
+    as_float = rows[:, :3].astype(np.float32).astype(float)
+    form = export_form(ctrl, s.sampling, s.params)
+    u_py = np.array([form.step(r, (f, a))[0] for r, f, a in as_float])
+    flt = compile_and_run(render_c(form, real="float"), as_float, folder / "float")
+    return np.abs(dbl[:, 0] - rows[:, 4]).max(), np.abs(flt[:, 0] - u_py).max()
+
+
 def test_the_lqg_capstan_branch_in_c_is_the_python_step(tmp_path):
     """lqg with the capstan's branch in its reference input (rig_lqg_tuned.toml, c = 0.2) on the
     loop's own measurements, through the sine's first fall: the double C is the Python step's
     map and the float C's own arithmetic stays within issue 23's 1e-5 of the largest |u|; the
     branch acts (u differs from c = 0's on the same inputs after the peak, not before it)."""
-    s = load_scenario(TUNED)
-    ctrl = s.controllers()["lqg"]
+    ctrl = load_scenario(TUNED).controllers()["lqg"]
     assert ctrl.capstan_ff_fraction == 0.2
-    rec = Recorder(ctrl, s.sampling)
-    simulate_sampled(s.params, rec, s.reference, TUNED_S, settings=s.sampling, coupling=s.coupling,
-                     step_s=s.step_s, output_dt_s=s.output_dt_s)
-    rows = np.asarray(rec.rows)
+    s, rows, scale = tuned_lqg_rows(ctrl)
     u_loop = rows[:, 4]
-    scale = np.abs(u_loop).max()
     form = export_form(ctrl, s.sampling, s.params)
     assert form.capstan_exponent == pytest.approx(0.2 * s.nominal.friction_exponent, rel=1e-12)
     assert np.array_equal(np.array([form.step(r, (f, a))[0] for r, f, a in rows[:, :3]]), u_loop)
@@ -208,13 +225,9 @@ def test_the_lqg_capstan_branch_in_c_is_the_python_step(tmp_path):
     du = np.abs(np.array([plain.step(r, (f, a))[0] for r, f, a in rows[:, :3]]) - u_loop)
     k_peak = round(0.25 / s.sampling.sample_time_s)
     assert du[:k_peak].max() == 0.0 and du[k_peak:].max() > 0.1  # the rise is the pulling branch
-    dbl = compile_and_run(render_c(form, real="double"), rows[:, :3], tmp_path / "double")
-    assert np.abs(dbl[:, 0] - u_loop).max() <= 1e-12 * scale
-    as_float = rows[:, :3].astype(np.float32).astype(float)
-    py = export_form(ctrl, s.sampling, s.params)
-    u_py = np.array([py.step(r, (f, a))[0] for r, f, a in as_float])
-    own = np.abs(compile_and_run(render_c(form, real="float"), as_float, tmp_path / "float")[:, 0] - u_py).max()
-    print(f"lqg with the capstan's branch: double {np.abs(dbl[:, 0] - u_loop).max() / scale:.2g}, float's own "
+    dbl, own = c_against_python(ctrl, s, rows, render_c(form, real="double"), tmp_path)
+    assert dbl <= 1e-12 * scale
+    print(f"lqg with the capstan's branch: double {dbl / scale:.2g}, float's own "
           f"arithmetic {own / scale:.2g} of the largest |u| {scale:.3g} V")
     # measured 8.4e-6 (c = 0 on the same inputs: 5.9e-7): the branch state q = 1 - s is a float
     # accumulator over the fall (ulp(q) ~ 2.4e-7 per sample) and r_eq's rounding meets C_R = 110 V/N
@@ -226,14 +239,9 @@ def test_the_lqg_integral_dead_zone_in_c_is_the_python_step(tmp_path):
     measurements through the ramp, the hold and the sine's first fall: the double C is the
     Python step's map, the float C's own arithmetic within issue 23's 1e-5 of the largest |u|,
     and the band acts (samples inside it; u differs from the servo without it)."""
-    s = load_scenario(TUNED)
-    ctrl = dataclasses.replace(s.controllers()["lqg"], integral_deadband_N=0.02)
-    rec = Recorder(ctrl, s.sampling)
-    simulate_sampled(s.params, rec, s.reference, TUNED_S, settings=s.sampling, coupling=s.coupling,
-                     step_s=s.step_s, output_dt_s=s.output_dt_s)
-    rows = np.asarray(rec.rows)
+    ctrl = dataclasses.replace(load_scenario(TUNED).controllers()["lqg"], integral_deadband_N=0.02)
+    s, rows, scale = tuned_lqg_rows(ctrl)
     u_loop = rows[:, 4]
-    scale = np.abs(u_loop).max()
     assert np.sum(np.abs(rows[:, 0] - rows[:, 1]) <= 0.02) > 100
     form = export_form(ctrl, s.sampling, s.params)
     assert form.integral_deadband_N == 0.02
@@ -242,13 +250,9 @@ def test_the_lqg_integral_dead_zone_in_c_is_the_python_step(tmp_path):
     assert np.abs(np.array([plain.step(r, (f, a))[0] for r, f, a in rows[:, :3]]) - u_loop).max() > 1e-3
     files = render_c(form, real="double")
     assert "DEADBAND" in files["tsmdob_controller.c"] and "DEADBAND" not in render_c(plain)["tsmdob_controller.c"]
-    dbl = compile_and_run(files, rows[:, :3], tmp_path / "double")
-    assert np.abs(dbl[:, 0] - u_loop).max() <= 1e-12 * scale
-    as_float = rows[:, :3].astype(np.float32).astype(float)
-    py = export_form(ctrl, s.sampling, s.params)
-    u_py = np.array([py.step(r, (f, a))[0] for r, f, a in as_float])
-    own = np.abs(compile_and_run(render_c(form, real="float"), as_float, tmp_path / "float")[:, 0] - u_py).max()
-    print(f"lqg with the dead zone: double {np.abs(dbl[:, 0] - u_loop).max() / scale:.2g}, float's own "
+    dbl, own = c_against_python(ctrl, s, rows, files, tmp_path)
+    assert dbl <= 1e-12 * scale
+    print(f"lqg with the dead zone: double {dbl / scale:.2g}, float's own "
           f"arithmetic {own / scale:.2g} of the largest |u| {scale:.3g} V")
     assert 0 < own <= 1e-5 * scale
 

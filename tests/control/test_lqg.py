@@ -210,6 +210,14 @@ def _branch_closed_form(r, width):
     return np.array(out)
 
 
+def assert_same_linear_loop(a, b):
+    """The loop the sampled check sees (u = K(z) [F, theta_l]) is the same for servos a and b."""
+    st = SampledSettings()
+    Ka, Kb = a.loop(st).discrete, b.loop(st).discrete
+    for x, y in zip((Ka.A, Ka.B, Ka.C, Ka.D), (Kb.A, Kb.B, Kb.C, Kb.D), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
 def test_the_capstan_branch_moves_the_reference_input_only():
     # r_eq = r exp(c lambda_n (s - 1)) with the branch state of a rise, a fall and a rise in closed
     # form; the first step from reset differs from c = 0's by C_R (r_eq - r) alone (the same
@@ -233,24 +241,27 @@ def test_the_capstan_branch_moves_the_reference_input_only():
     assert du == pytest.approx(C_R * r1 * (math.exp(kappa * (s1 - 1.0)) - 1.0), rel=1e-9)
     # 0 (the default) is r itself, and the loop the sampled check sees does not change
     assert LQGSampled(d).reference_input(-3.0) == -3.0
-    st = SampledSettings()
-    K0, Kc = LQGServo(NOM).loop(st).discrete, LQGServo(NOM, capstan_ff_fraction=0.2).loop(st).discrete
-    for a, b in zip((K0.A, K0.B, K0.C, K0.D), (Kc.A, Kc.B, Kc.C, Kc.D), strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert_same_linear_loop(LQGServo(NOM), LQGServo(NOM, capstan_ff_fraction=0.2))
     with pytest.raises(ValueError, match="controller.lqg_capstan_ff_fraction"):
         LQGServo(NOM, capstan_ff_fraction=-0.1)
 
 
-def test_the_capstan_fraction_comes_from_the_controller_table_and_round_trips():
-    plant = REAL.replace(controller=dataclasses.replace(REAL.controller, lqg_capstan_ff_fraction=0.2))
+def lqg_from_a_round_trip(field: str, value: float):
+    """The lqg of a scenario whose [controller] ``field`` is ``value``, written to its dict and
+    read back; the field is written only when set."""
+    plant = REAL.replace(controller=dataclasses.replace(REAL.controller, **{field: value}))
     s = Scenario(params=plant, reference=Ramp(5.0, 0.02), controller="lqg", coupling="dynamic", nominal=NOM,
                  sampling=SampledSettings(noise_std_N=0.02), duration_s=0.03)
     data = scenario_to_dict(s)
-    assert data["controller"]["lqg_capstan_ff_fraction"] == 0.2
-    assert "lqg_capstan_ff_fraction" not in scenario_to_dict(Scenario(
+    assert data["controller"][field] == value
+    assert field not in scenario_to_dict(Scenario(
         params=REAL, reference=Ramp(5.0, 0.02), controller="lqg", coupling="dynamic", nominal=NOM,
         sampling=SampledSettings(), duration_s=0.03))["controller"]
-    ctrl = scenario_from_dict(data).controllers()["lqg"]
+    return scenario_from_dict(data).controllers()["lqg"]
+
+
+def test_the_capstan_fraction_comes_from_the_controller_table_and_round_trips():
+    ctrl = lqg_from_a_round_trip("lqg_capstan_ff_fraction", 0.2)
     assert ctrl.capstan_ff_fraction == 0.2
     sc = ctrl.sampled_controller(SampledSettings())
     assert sc.capstan_exponent == pytest.approx(0.2 * NOM.friction_exponent, rel=1e-12)
@@ -288,21 +299,10 @@ def test_the_integral_dead_zone_holds_the_integrator_inside_the_band():
 
 
 def test_the_dead_zone_comes_from_the_controller_table_and_leaves_the_linear_loop():
-    plant = REAL.replace(controller=dataclasses.replace(REAL.controller, lqg_integral_deadband_N=0.02))
-    s = Scenario(params=plant, reference=Ramp(5.0, 0.02), controller="lqg", coupling="dynamic", nominal=NOM,
-                 sampling=SampledSettings(noise_std_N=0.02), duration_s=0.03)
-    data = scenario_to_dict(s)
-    assert data["controller"]["lqg_integral_deadband_N"] == 0.02
-    assert "lqg_integral_deadband_N" not in scenario_to_dict(Scenario(
-        params=REAL, reference=Ramp(5.0, 0.02), controller="lqg", coupling="dynamic", nominal=NOM,
-        sampling=SampledSettings(), duration_s=0.03))["controller"]
-    ctrl = scenario_from_dict(data).controllers()["lqg"]
+    ctrl = lqg_from_a_round_trip("lqg_integral_deadband_N", 0.02)
     assert ctrl.integral_deadband_N == 0.02
     assert ctrl.sampled_controller(SampledSettings()).integral_deadband_N == 0.02
-    st = SampledSettings()
-    K0, Kd = LQGServo(NOM).loop(st).discrete, LQGServo(NOM, integral_deadband_N=0.02).loop(st).discrete
-    for a, b in zip((K0.A, K0.B, K0.C, K0.D), (Kd.A, Kd.B, Kd.C, Kd.D), strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert_same_linear_loop(LQGServo(NOM), LQGServo(NOM, integral_deadband_N=0.02))
     with pytest.raises(ValueError, match="controller.lqg_integral_deadband_N"):
         LQGServo(NOM, integral_deadband_N=-0.01)
     with pytest.raises(ValueError, match="lqg_integral_deadband_N"):
