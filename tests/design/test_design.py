@@ -288,7 +288,7 @@ def test_a_shipped_design_made_with_the_gate_passed_it():
             assert "PASSED" in (folder / "report.md").read_text()
 
 
-@pytest.mark.parametrize("name", ["pi", "pi_dob", "p_dob", "dyn"])
+@pytest.mark.parametrize("name", ["pi", "pi_dob", "p_dob", "p_dob_disturbance", "dyn"])
 def test_the_shipped_designs_reload_with_their_certificate(name):
     # docs/designs/*: the README's tuned designs, as tsmdob design wrote them
     import re
