@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from tsmdob.control.contract import Capabilities
-from tsmdob.control.lqg import LQGDesign, LQGSampled, LQGServo, modal_truncation
+from tsmdob.control.lqg import LQGSampled, LQGServo, modal_truncation
 from tsmdob.control.sensors import encoder_resolution_rad
 from tsmdob.plant import plant_model
 from tsmdob.sweep.compare import compared_scenario, evaluate_controller, noise_seed
@@ -60,23 +60,18 @@ def design_model(nominal, cutoff_rad_s):
 
 
 def design(model, Ts, servo, angle_noise_rad, design_N, bias_N):
-    """lqg_design's servo with the three readings (and the bias state when bias_N > 0)."""
+    """lqg's servo (its regulator, integrator and reference input: :meth:`LQGServo.design`)
+    with a Kalman filter on the three readings of ``model`` (and the bias state when bias_N >
+    0). The truncation's modal coordinates come from A alone, so ``model``'s A and B are
+    those of lqg's own design model, and its first two outputs are lqg's."""
     import control
 
-    Pd = control.c2d(control.ss(model.A, model.B, model.C, np.zeros((3, 1))), Ts, "zoh")
-    A, B, C = (np.asarray(x, float) for x in (Pd.A, Pd.B, Pd.C))
+    base = servo.design(Ts, angle_noise_rad)
+    A, B = base.A, base.B
+    C = np.asarray(model.C, float)  # ZOH leaves C as it is
+    np.testing.assert_array_equal(C[:2], base.C)
     n = A.shape[0]
-    CF = C[:1]
-    Aa = np.block([[A, np.zeros((n, 1))], [-Ts * CF, np.ones((1, 1))]])
-    Qa = np.zeros((n + 1, n + 1))
-    Qa[:n, :n] = CF.T @ CF
-    Qa[n, n] = servo.integral_weight_per_N2s2
-    K, _, E = control.dlqr(Aa, np.vstack([B, [[0.0]]]), Qa, [[servo.voltage_weight_per_V2]])
-    K = np.asarray(K, float)
-    ss = np.linalg.solve(np.block([[A - np.eye(n), B], [CF, np.zeros((1, 1))]]), np.r_[np.zeros(n), 1.0])
-    Kx, Nx = K[0, :n].copy(), ss[:n]
-    G = B
-    W = np.array([[servo.process_noise_V ** 2]])
+    G, W, Kx, Nx = B, np.array([[servo.process_noise_V ** 2]]), base.K_x, base.N_x
     if bias_N > 0:  # b[k+1] = b[k] + w_b, read on T_in only; the regulator ignores it
         A = np.block([[A, np.zeros((n, 1))], [np.zeros((1, n)), np.ones((1, 1))]])
         B = np.vstack([B, [[0.0]]])
@@ -86,7 +81,7 @@ def design(model, Ts, servo, angle_noise_rad, design_N, bias_N):
         Kx, Nx = np.r_[Kx, 0.0], np.r_[Nx, 0.0]
     L, _, Eo = control.dlqe(A, G, C, W, np.diag([servo.force_noise_N ** 2, angle_noise_rad ** 2, design_N ** 2]))
     M = np.linalg.solve(A, np.asarray(L, float))
-    return LQGDesign(A, B, C, Kx, float(K[0, n]), M, Nx, float(ss[n]), Ts, np.asarray(E), np.asarray(Eo))
+    return dataclasses.replace(base, A=A, B=B, C=C, K_x=Kx, M=M, N_x=Nx, observer_poles=np.asarray(Eo))
 
 
 class ProximalSampled(LQGSampled):

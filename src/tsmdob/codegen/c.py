@@ -635,7 +635,7 @@ def render_lqg_c(ctrl: LQGSampled, *, real: str = "double", reference: float = 5
     branch_vars = "    tsmdob_real d_in, dq, sg, g, g_prev;\n" if kappa > 0.0 else ""
     dr_line = "" if kappa > 0.0 else "    dr = reference - s->r_prev;\n"
     suffix = "f" if real == "float" else ""
-    deadband = float(getattr(ctrl, "integral_deadband_N", 0.0))
+    deadband = float(ctrl.integral_deadband_N)
     branch_c = ""
     if kappa > 0.0:
         branch_c = (BRANCH_C.replace("EXPM1", f"expm1{suffix}").replace("EXP", f"exp{suffix}")
