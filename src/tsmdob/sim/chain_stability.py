@@ -29,6 +29,7 @@ the box: the growth rate is not shown to be largest at a vertex.
 
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -48,13 +49,9 @@ CHAIN_MODELS = ("frictionless", "sticking")
 def closed_loop_matrix(P, K) -> np.ndarray:
     """A_cl of the SISO plant ``P`` (a ``control.StateSpace`` with D = 0) under u = K y for
     the SISO controller block ``K`` (a ``control.StateSpace``)."""
-    Ap, Bp, Cp, Dp = (np.asarray(m, float) for m in (P.A, P.B, P.C, P.D))
-    Ak, Bk, Ck, Dk = (np.asarray(m, float) for m in (K.A, K.B, K.C, K.D))
-    if np.any(Dp != 0.0):
+    if np.any(np.asarray(P.D, float) != 0.0):
         raise ValueError("closed_loop_matrix needs a strictly proper plant (D = 0)")
-    top = np.hstack([Ap + Bp @ Dk @ Cp, Bp @ Ck])
-    bottom = np.hstack([Bk @ Cp, Ak])
-    return np.vstack([top, bottom])
+    return _closed_loop(tuple(np.asarray(m, float) for m in (P.A, P.B, P.C)), K)
 
 
 def chain_growth_rate(params, controller, *, chain: str = "frictionless", coupling: str = "stall",
@@ -95,19 +92,46 @@ def box_vertices(base, unc) -> list:
             for u in itertools.product((0.0, 1.0), repeat=n)]
 
 
+@functools.lru_cache(maxsize=4096)
+def _open_loop(params, chain, coupling, operating_point_N) -> tuple:
+    """(A_p, B_p, C_p) of a plant's linear chain, read-only: a design screens the same
+    plants (the box's vertices) for every candidate, so each is linearised once."""
+    P = _linear_chain(params, chain, coupling, operating_point_N)
+    if np.any(np.asarray(P.D, float) != 0.0):
+        raise ValueError("the chain screen needs a strictly proper plant (D = 0)")
+    mats = tuple(np.array(m, float) for m in (P.A, P.B, P.C))
+    for m in mats:
+        m.setflags(write=False)
+    return mats
+
+
 def chain_screen(plants, controller, *, chain: str = "frictionless", coupling: str = "stall",
                  operating_point_N: float = 5.0, nominal=None,
                  growth_limit_per_s: float = GROWTH_LIMIT_PER_S) -> dict:
     """The chain screen on ``plants``: ``ok`` when no plant's loop has a mode growing
     faster than ``growth_limit_per_s``; the worst growth rate, its frequency and the
-    indices of the plants over the limit."""
+    indices of the plants over the limit.
+
+    The loops' A_cl (:func:`closed_loop_matrix`) go to one stacked ``numpy.linalg.eigvals``
+    call, which runs LAPACK's geev on each as the single-matrix call does."""
     # a controller object's y -> u block does not depend on the plant: built once
     K = None if isinstance(controller, str) else as_state_space(controller).ss()[0, 1]
-    rates = [_growth(_linear_chain(p, chain, coupling, operating_point_N),
-                     as_state_space(controller, p, nominal).ss()[0, 1] if K is None else K) for p in plants]
-    growth = np.array([r[0] for r in rates])
+    a_cl = np.stack([_closed_loop(_open_loop(p, chain, coupling, float(operating_point_N)),
+                                  as_state_space(controller, p, nominal).ss()[0, 1] if K is None else K)
+                     for p in plants])
+    poles = np.linalg.eigvals(a_cl)
+    fastest = np.argmax(poles.real, axis=1)
+    growth = poles.real[np.arange(len(plants)), fastest]
     worst = int(np.argmax(growth))
     over = [int(i) for i in np.flatnonzero(growth > growth_limit_per_s)]
     return {"ok": not over, "chain": chain, "plants": len(plants), "growth_limit_per_s": float(growth_limit_per_s),
-            "worst_growth_per_s": float(growth[worst]), "worst_frequency_Hz": float(rates[worst][1]),
+            "worst_growth_per_s": float(growth[worst]),
+            "worst_frequency_Hz": float(abs(poles[worst, fastest[worst]].imag) / (2.0 * np.pi)),
             "worst_plant": worst, "over_limit": over}
+
+
+def _closed_loop(plant_abc, K) -> np.ndarray:
+    """A_cl of :func:`closed_loop_matrix` from the plant's (A_p, B_p, C_p)."""
+    Ap, Bp, Cp = plant_abc
+    Ak, Bk, Ck, Dk = (np.asarray(m, float) for m in (K.A, K.B, K.C, K.D))
+    return np.vstack([np.hstack([Ap + Bp @ Dk @ Cp, Bp @ Ck]), np.hstack([Bk @ Cp, Ak])])
