@@ -7,7 +7,8 @@ default uncertainty set (common random numbers), in the three tests of ``tsmdob 
 
 DESIGNS_DIR holds the ``tsmdob design`` output folders (``pi``, ``p_dob``, ``pi_dob`` on
 the paper's scenario; ``dyn`` on the dynamic coupling); each folder's ``tuned.toml`` is
-loaded. Writes docs/controllers_table.md and docs/controllers_cdf.png. With ``--only``
+loaded, or its ``withdrawn.toml`` (a design made before the gate that fails it, kept as
+the record of its row). Writes docs/controllers_table.md and docs/controllers_cdf.png. With ``--only``
 (row labels, comma-separated) it runs just those stall-coupling rows on the same plants
 (the draws depend only on the seed and the count) and prints their lines, for a table
 whose other rows have not changed; it writes nothing.
@@ -67,6 +68,14 @@ def plants_of(scn, samples):
     return [sample_plant(scn.params, v) for _, v, _ in draw_samples(spec, range(samples))], noise_seed(spec)
 
 
+def design_file(folder):
+    """(the folder's tuned.toml, ""), or (its withdrawn.toml, a row-label note), or (None, "")."""
+    for name, note in (("tuned.toml", ""), ("withdrawn.toml", " (before the gate, withdrawn)")):
+        if (folder / name).exists():
+            return folder / name, note
+    return None, ""
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("designs")
@@ -84,10 +93,10 @@ def main():
              base.replace_controller((name,)), name)
             for name in ("pi", "pi_dob", "p_dob", "pi_capstan_ff", "pi_hysteresis_ff")]
     for folder in ("pi", "pi_dob", "p_dob"):
-        f = d / folder / "tuned.toml"
-        if f.exists():
+        f, note = design_file(d / folder)
+        if f is not None:
             s = load_scenario(f)
-            runs.append((f"tuned {controller_label(s.controller_names[0])}", s, s.controller_names[0]))
+            runs.append((f"tuned {controller_label(s.controller_names[0])}{note}", s, s.controller_names[0]))
     if args.only is not None:
         wanted = [w.strip() for w in args.only.split(",")]
         unknown = sorted(set(wanted) - {label for label, _, _ in runs})
@@ -99,13 +108,14 @@ def main():
     if args.only is not None:
         print(text[0])
         return
-    f = d / "dyn" / "tuned.toml"
-    if f.exists():
+    f, note = design_file(d / "dyn")
+    if f is not None:
         s = load_scenario(f)
         dplants, dseed = plants_of(s, args.dynamic_samples)
         drows = [rows_for("Table 4 PI", dataclasses.replace(s, controller=("pi",), params=s.params.replace(
             controller=base.params.controller)), "pi", dplants, settings, dseed, s.step_s),
-                 rows_for(f"tuned {controller_label(s.controller_names[0])} (dynamic P_n, Q of relative degree 3)",
+                 rows_for(f"tuned {controller_label(s.controller_names[0])} (dynamic P_n, Q of relative degree 3)"
+                          f"{note}",
                           s, s.controller_names[0], dplants, settings, dseed, s.step_s)]
         text.append(table(drows, args.dynamic_samples, f"Dynamic coupling (motor inertia kept), at {s.step_s:g} s"))
     (HERE / "controllers_table.md").write_text("\n\n".join(text) + "\n")

@@ -288,7 +288,24 @@ def test_a_shipped_design_made_with_the_gate_passed_it():
             assert "PASSED" in (folder / "report.md").read_text()
 
 
-@pytest.mark.parametrize("name", ["pi", "pi_dob", "p_dob", "p_dob_disturbance", "dyn"])
+def test_no_shipped_design_is_called_tuned_without_passing_the_gate():
+    # a tuned.toml in docs/designs is what a user puts on a rig: each sits beside the
+    # report.json of a gate that passed it; a design made before the gate that fails it is
+    # kept only as withdrawn.toml, its report saying why
+    from pathlib import Path
+
+    designs = Path(__file__).parents[2] / "docs" / "designs"
+    for tuned in designs.glob("*/tuned.toml"):
+        report = tuned.parent / "report.json"
+        assert report.exists(), f"{tuned.parent.name}: tuned.toml without the gate's report.json"
+        assert json.loads(report.read_text())["verification"]["passed"], tuned.parent.name
+    for withdrawn in designs.glob("*/withdrawn.toml"):
+        assert not (withdrawn.parent / "tuned.toml").exists(), withdrawn.parent.name
+        assert withdrawn.read_text().startswith("# WITHDRAWN")
+        assert "**Withdrawn**" in (withdrawn.parent / "report.md").read_text()
+
+
+@pytest.mark.parametrize("name", ["pi", "p_dob", "p_dob_disturbance"])
 def test_the_shipped_designs_reload_with_their_certificate(name):
     # docs/designs/*: the README's tuned designs, as tsmdob design wrote them
     import re
