@@ -18,48 +18,6 @@ settings.register_profile("explore", derandomize=False)
 settings.load_profile(os.environ.get("TSMDOB_HYPOTHESIS", "reproducible"))
 
 
-def share_numba_compiles():
-    """Under pytest-xdist, let one worker compile each cached kernel specialisation while
-    another that needs the same one waits and then loads it from numba's on-disk cache.
-
-    The workers share the package's numba cache but not its in-memory overloads, so at the
-    start of a cold run both compiled the same engine kernels side by side. Each
-    ``Dispatcher.compile`` of a cached function for a new signature now holds an exclusive
-    ``flock`` named by the function and signature; numba's own ``compile`` looks in the
-    disk cache first, so the second worker finds the first one's result there. Locks are
-    taken along the call graph of the kernels (a caller's before its callees'), which has
-    no cycles, so two workers cannot wait on each other; the OS drops a crashed worker's
-    lock."""
-    import fcntl
-    import hashlib
-    import tempfile
-
-    from numba.core import sigutils
-    from numba.core.caching import NullCache
-    from numba.core.dispatcher import Dispatcher
-
-    lock_dir = pathlib.Path(tempfile.gettempdir()) / f"tsmdob-numba-compile-{os.getuid()}"
-    lock_dir.mkdir(exist_ok=True)
-    compile_here = Dispatcher.compile
-
-    def compile_once(self, sig):
-        args, _ = sigutils.normalize_signature(sig)
-        if isinstance(self._cache, NullCache) or tuple(args) in self.overloads:
-            return compile_here(self, sig)
-        code = self.py_func.__code__  # the file too: two checkouts have two caches
-        key = f"{code.co_filename}:{self.py_func.__qualname__}{tuple(args)}"
-        name = hashlib.sha1(key.encode()).hexdigest() + ".lock"
-        with open(lock_dir / name, "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            return compile_here(self, sig)
-
-    Dispatcher.compile = compile_once
-
-
-if os.environ.get("PYTEST_XDIST_WORKER"):
-    share_numba_compiles()
-
-
 #: a short step scenario for tsmdob design's gate and objectives tests: a 0.2 s tracking
 #: run, a 0.3 s hold (its limit cycle over 0.1-0.2 s), the search, re-scores and gate from
 #: 10 us on the scenario's plant + 2 draws. Tests append [design] keys it does not set.
