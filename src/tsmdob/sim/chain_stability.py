@@ -49,9 +49,7 @@ CHAIN_MODELS = ("frictionless", "sticking")
 def closed_loop_matrix(P, K) -> np.ndarray:
     """A_cl of the SISO plant ``P`` (a ``control.StateSpace`` with D = 0) under u = K y for
     the SISO controller block ``K`` (a ``control.StateSpace``)."""
-    if np.any(np.asarray(P.D, float) != 0.0):
-        raise ValueError("closed_loop_matrix needs a strictly proper plant (D = 0)")
-    return _closed_loop(tuple(np.asarray(m, float) for m in (P.A, P.B, P.C)), K)
+    return _closed_loop(_plant_abc(P), K)
 
 
 def chain_growth_rate(params, controller, *, chain: str = "frictionless", coupling: str = "stall",
@@ -61,7 +59,9 @@ def chain_growth_rate(params, controller, *, chain: str = "frictionless", coupli
     operating point ``operating_point_N`` of F_ext) under ``controller`` (an object or a
     registered name)."""
     K = as_state_space(controller, params, nominal).ss()[0, 1]
-    return _growth(_linear_chain(params, chain, coupling, operating_point_N), K)
+    growth, freq = _fastest(np.linalg.eigvals(closed_loop_matrix(_linear_chain(params, chain, coupling,
+                                                                               operating_point_N), K))[None])
+    return float(growth[0]), float(freq[0])
 
 
 def _linear_chain(params, chain, coupling, operating_point_N):
@@ -74,12 +74,6 @@ def _linear_chain(params, chain, coupling, operating_point_N):
     if chain == "frictionless":
         return model.linear_frictionless()
     return model.linear_sticking(operating_point_N / model.params.link.force_per_tension)
-
-
-def _growth(P, K) -> tuple[float, float]:
-    poles = np.linalg.eigvals(closed_loop_matrix(P, K))
-    z = poles[np.argmax(poles.real)]
-    return float(z.real), float(abs(z.imag) / (2.0 * np.pi))
 
 
 def box_vertices(base, unc) -> list:
@@ -96,10 +90,7 @@ def box_vertices(base, unc) -> list:
 def _open_loop(params, chain, coupling, operating_point_N) -> tuple:
     """(A_p, B_p, C_p) of a plant's linear chain, read-only: a design screens the same
     plants (the box's vertices) for every candidate, so each is linearised once."""
-    P = _linear_chain(params, chain, coupling, operating_point_N)
-    if np.any(np.asarray(P.D, float) != 0.0):
-        raise ValueError("the chain screen needs a strictly proper plant (D = 0)")
-    mats = tuple(np.array(m, float) for m in (P.A, P.B, P.C))
+    mats = _plant_abc(_linear_chain(params, chain, coupling, operating_point_N))
     for m in mats:
         m.setflags(write=False)
     return mats
@@ -119,15 +110,25 @@ def chain_screen(plants, controller, *, chain: str = "frictionless", coupling: s
     a_cl = np.stack([_closed_loop(_open_loop(p, chain, coupling, float(operating_point_N)),
                                   as_state_space(controller, p, nominal).ss()[0, 1] if K is None else K)
                      for p in plants])
-    poles = np.linalg.eigvals(a_cl)
-    fastest = np.argmax(poles.real, axis=1)
-    growth = poles.real[np.arange(len(plants)), fastest]
+    growth, freq = _fastest(np.linalg.eigvals(a_cl))
     worst = int(np.argmax(growth))
     over = [int(i) for i in np.flatnonzero(growth > growth_limit_per_s)]
     return {"ok": not over, "chain": chain, "plants": len(plants), "growth_limit_per_s": float(growth_limit_per_s),
-            "worst_growth_per_s": float(growth[worst]),
-            "worst_frequency_Hz": float(abs(poles[worst, fastest[worst]].imag) / (2.0 * np.pi)),
+            "worst_growth_per_s": float(growth[worst]), "worst_frequency_Hz": float(freq[worst]),
             "worst_plant": worst, "over_limit": over}
+
+
+def _plant_abc(P) -> tuple:
+    """(A_p, B_p, C_p) of a strictly proper SISO plant, as new float arrays."""
+    if np.any(np.asarray(P.D, float) != 0.0):
+        raise ValueError("closed_loop_matrix needs a strictly proper plant (D = 0)")
+    return tuple(np.array(m, float) for m in (P.A, P.B, P.C))
+
+
+def _fastest(poles) -> tuple:
+    """(growth rate [1/s], frequency [Hz]) of each row's pole of largest real part."""
+    z = poles[np.arange(poles.shape[0]), np.argmax(poles.real, axis=1)]
+    return z.real, np.abs(z.imag) / (2.0 * np.pi)
 
 
 def _closed_loop(plant_abc, K) -> np.ndarray:
