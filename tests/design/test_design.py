@@ -274,10 +274,12 @@ def test_the_dynamic_coupling_example_is_a_valid_design_scenario():
 
 def test_a_shipped_design_made_with_the_gate_passed_it():
     # docs/designs/*: a folder whose report.json has the gate's verdict ships tuned.toml
-    # exactly when the verdict is "passed"; a failing one keeps only its report
+    # exactly when the verdict is "passed"; a failing one keeps only its report. Every
+    # tuned.toml is in such a folder
     from pathlib import Path
 
-    folders = [f.parent for f in (Path(__file__).parents[2] / "docs" / "designs").glob("*/report.json")]
+    designs = Path(__file__).parents[2] / "docs" / "designs"
+    folders = [f.parent for f in designs.glob("*/report.json")]
     assert {"p_dob", "pi", "rig_lqg"} <= {f.name for f in folders}
     for folder in folders:
         report = json.loads((folder / "report.json").read_text())
@@ -286,19 +288,11 @@ def test_a_shipped_design_made_with_the_gate_passed_it():
         assert not (folder / "unverified.toml").exists()
         if report["verified"]:
             assert "PASSED" in (folder / "report.md").read_text()
-
-
-def test_no_shipped_design_is_called_tuned_without_passing_the_gate():
-    # a tuned.toml in docs/designs is what a user puts on a rig: each sits beside the
-    # report.json of a gate that passed it; a design made before the gate that fails it is
-    # kept only as withdrawn.toml, its report saying why
-    from pathlib import Path
-
-    designs = Path(__file__).parents[2] / "docs" / "designs"
+    # a tuned.toml is what a user puts on a rig: none without the report of a gate that
+    # passed it; a design made before the gate that fails it is kept only as withdrawn.toml,
+    # its report saying why
     for tuned in designs.glob("*/tuned.toml"):
-        report = tuned.parent / "report.json"
-        assert report.exists(), f"{tuned.parent.name}: tuned.toml without the gate's report.json"
-        assert json.loads(report.read_text())["verification"]["passed"], tuned.parent.name
+        assert tuned.parent in folders, f"{tuned.parent.name}: tuned.toml without the gate's report.json"
     for withdrawn in designs.glob("*/withdrawn.toml"):
         assert not (withdrawn.parent / "tuned.toml").exists(), withdrawn.parent.name
         assert withdrawn.read_text().startswith("# WITHDRAWN")
