@@ -56,7 +56,7 @@ def test_the_loop_is_the_one_the_certificate_was_given_before():
 
 def test_design_tunes_only_what_the_controller_declares_tunable():
     for name, st in STRUCTURES.items():
-        ctrl = BUILT[name] if name in BUILT else CONTROLLERS[name].factory(NOM)
+        ctrl = BUILT[st.controller] if st.controller in BUILT else CONTROLLERS[st.controller].factory(NOM)
         assert set(st.bounds) <= set(ctrl.capabilities.tunable), name
 
 

@@ -171,8 +171,9 @@ def test_every_structure_is_certified_at_table4_gains():
     # the paper's gains and tau on the first-order model: Theorem 1 holds (the paper's claim)
     s = paper_scenario()
     for name in STRUCTURES:
-        cand = s.replace_controller((name,))
-        if not capabilities_of(cand.controllers()[name]).continuous:
+        ctrl = STRUCTURES[name].controller
+        cand = s.replace_controller((ctrl,))
+        if not capabilities_of(cand.controllers()[ctrl]).continuous:
             continue  # the rig structures read the encoder: tests/design/test_design_rig.py
         assert certify_scenario(cand, name, "first_order", 0.1).ok, name
 

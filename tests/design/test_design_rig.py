@@ -43,13 +43,24 @@ def rig_config(tmp_path_factory):
     return path
 
 
-@pytest.mark.parametrize("structure", ["cascade_pi", "cascade_pi_dob", "lqg"])
+@pytest.mark.parametrize("structure", ["cascade_pi", "cascade_pi_dob", "lqg", "lqg_capstan"])
 def test_the_rig_structures_are_design_structures(structure, rig_config):
-    s = load_scenario(rig_config).replace_controller((structure,))
-    assert STRUCTURES[structure].controller == structure
+    s = load_scenario(rig_config).replace_controller((STRUCTURES[structure].controller,))
     # the first-order model has no motor: not applicable, and the search's runs decide
     cert = certify_scenario(s, structure, "first_order", 0.1)
     assert cert.status == "not applicable" and admitted(cert)
+
+
+def test_lqg_capstan_tunes_lqg_with_its_capstan_branch(rig_config):
+    from tsmdob.design.tune import candidate_scenario, controller_of
+
+    # the structure's key is not a controller: its candidates run lqg with the fraction c set
+    s = load_scenario(rig_config)
+    cand = candidate_scenario(s, "lqg_capstan", {"lqg_capstan_ff_fraction": 0.2, "lqg_integral_weight_per_N2s2": 2e6})
+    assert cand.controller_names == ("lqg",)
+    ctrl = controller_of(cand)
+    assert ctrl.kind == "lqg" and ctrl.capstan_ff_fraction == 0.2 and ctrl.integral_weight_per_N2s2 == 2e6
+    assert set(STRUCTURES["lqg_capstan"].bounds) - set(STRUCTURES["lqg"].bounds) == {"lqg_capstan_ff_fraction"}
 
 
 def test_the_search_admits_what_the_strictest_working_test_admits(rig_config):

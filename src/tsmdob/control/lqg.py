@@ -305,9 +305,10 @@ class LQGServo:
     integral_deadband_N: float = 0.0
     kind = "lqg"
     #: the sampled loop only (it reads the encoder's angle); exportable (:meth:`export_form`,
-    #: the design fixed at export); design may tune its weights
+    #: the design fixed at export); design may tune its weights and the capstan branch's fraction
     capabilities = Capabilities(continuous=False, sampled=True, exportable=True,
-                                measurements=("force_N", "motor_angle_rad"), tunable=tuple(LQG_FIELDS.values()))
+                                measurements=("force_N", "motor_angle_rad"),
+                                tunable=(*LQG_FIELDS.values(), CAPSTAN_FF_FIELD))
 
     def __post_init__(self):
         if not isinstance(self.nominal, TSMParams):

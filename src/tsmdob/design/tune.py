@@ -100,7 +100,10 @@ class Structure:
 _KP, _KI, _TAU = "proportional_gain_V_per_N", "integral_gain_V_per_Ns", "q_time_constant_s"
 _KPF, _KPW, _KIW = ("force_to_speed_proportional_gain_rad_per_Ns", "speed_proportional_gain_Vs_per_rad",
                     "speed_integral_gain_V_per_rad")
-#: Structures ``tsmdob design`` tunes.
+_LQG_BOUNDS = {"lqg_integral_weight_per_N2s2": (1e3, 1e10), "lqg_voltage_weight_per_V2": (1e-6, 1.0),
+               "lqg_process_noise_V": (1e-3, 10.0)}
+#: Structures ``tsmdob design`` tunes (a key of this table is ``--structure``; its
+#: :attr:`Structure.controller` is the registered controller it tunes).
 STRUCTURES = {
     "pi": Structure("pi", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4)}, dob=False, integral=True),
     "pi_dob": Structure("pi_dob", {_KP: (1e-3, 3.0), _KI: (1e-1, 3e4), _TAU: (1e-5, 5e-2)}, dob=True,
@@ -113,8 +116,12 @@ STRUCTURES = {
                             integral=True),
     "cascade_pi_dob": Structure("cascade_pi_dob", {_KPF: (1e-2, 10.0), _KPW: (1.0, 1e3), _KIW: (1e2, 1e6),
                                                    _TAU: (1e-4, 5e-2)}, dob=True, integral=True),
-    "lqg": Structure("lqg", {"lqg_integral_weight_per_N2s2": (1e3, 1e10), "lqg_voltage_weight_per_V2": (1e-6, 1.0),
-                             "lqg_process_noise_V": (1e-3, 10.0)}, dob=False, integral=True),
+    "lqg": Structure("lqg", _LQG_BOUNDS, dob=False, integral=True),
+    # lqg with the capstan's branch in its reference input (lqg_capstan_ff_fraction c,
+    # tsmdob.control.lqg) tuned too; c on the log scale from 0.01 (a hundredth of the
+    # branch's exponent) to 1 (the whole capstan model)
+    "lqg_capstan": Structure("lqg", {**_LQG_BOUNDS, "lqg_capstan_ff_fraction": (1e-2, 1.0)}, dob=False,
+                             integral=True),
 }
 
 #: The ``[design]`` table's keys and defaults.
@@ -125,11 +132,24 @@ DESIGN_DEFAULTS = {"objective": "worst", "model": "auto", "limit_cycle_N": 0.01,
                    **WEIGHT_DEFAULTS, "pareto": False, "pareto_max": 6}
 
 
+def controller_name(structure: str) -> str:
+    """The registered controller a structure tunes (``lqg_capstan`` tunes ``lqg``); a name
+    that is not a structure (``"pi"`` for Table 4's baseline) is a controller itself."""
+    return STRUCTURES[structure].controller if structure in STRUCTURES else structure
+
+
+def controller_of(scn):
+    """The controller object of a candidate scenario (:func:`candidate_scenario`: one controller)."""
+    return scn.controllers()[scn.controller_names[0]]
+
+
 def candidate_scenario(scn, structure: str, values: dict):
-    """The scenario with ``structure`` as its controller and the ``[controller]`` fields of
-    ``values`` (names of :class:`tsmdob.params.Controller`)."""
+    """The scenario with the controller of ``structure`` (:func:`controller_name`) as its
+    only controller and the ``[controller]`` fields of ``values`` (names of
+    :class:`tsmdob.params.Controller`)."""
     ctl = dataclasses.replace(scn.params.controller, **values)
-    return dataclasses.replace(scn, params=scn.params.replace(controller=ctl), controller=(structure,))
+    return dataclasses.replace(scn, params=scn.params.replace(controller=ctl),
+                               controller=(controller_name(structure),))
 
 
 def certify_scenario(scn, structure: str, model: str, margin: float) -> Certificate:
@@ -139,7 +159,7 @@ def certify_scenario(scn, structure: str, model: str, margin: float) -> Certific
     :func:`admitted` lets it through to the runs and the gate, and the report says so."""
     from ..scenario.analysis import controller_certificate
 
-    cert = controller_certificate(scn, scn.controllers()[structure], model, margin)
+    cert = controller_certificate(scn, controller_of(scn), model, margin)
     if cert is None:
         return Certificate(False, model, {}, f"not applicable: {structure} has no loop to certify; the search's "
                            f"runs and the verification gate are its only checks", "not_applicable")
@@ -293,7 +313,7 @@ class SearchProblem:
         its controller does not declare tunable."""
         base = candidate_scenario(scn, structure, {})
         names = list(STRUCTURES[structure].bounds)
-        tunable = capabilities_of(base.controllers()[structure]).tunable  # the controller says what may be tuned
+        tunable = capabilities_of(controller_of(base)).tunable  # the controller says what may be tuned
         if set(names) - set(tunable):
             raise ValueError(f"design.structure {structure!r} would tune {sorted(set(names) - set(tunable))}, "
                              f"which its controller does not declare tunable (its tunable parameters: "
@@ -351,7 +371,7 @@ class SearchProblem:
         ``coupling`` plant at ``step``: the weighted objective plus the penalties
         (:data:`UNCERTIFIED` if any run diverged)."""
         d = self.d
-        ev = evaluate_controller(cand, cand.controllers()[self.structure], self.plants, self.settings,
+        ev = evaluate_controller(cand, controller_of(cand), self.plants, self.settings,
                                  engine={"coupling": coupling, "step_s": step}, noise_seed=self.nseed)
         summ = _summary(ev)
         if summ["diverged"]:
@@ -370,7 +390,7 @@ class SearchProblem:
         k = min(self.d["hunting_check_plants"], len(self.plants))
         if k == 0:
             return math.nan
-        ev = evaluate_controller(cand, cand.controllers()[self.structure], self.plants[:k], self.settings,
+        ev = evaluate_controller(cand, controller_of(cand), self.plants[:k], self.settings,
                                  engine={"coupling": self.scn.coupling, "step_s": self.d["full_step_s"] / 2.0},
                                  noise_seed=self.nseed, tests=("disturbance",))
         status, _, m = ev["disturbance"]
@@ -387,7 +407,7 @@ class SearchProblem:
 
     def screen_diverged(self, cand) -> int:
         """How many of the divergence screen's plants diverge in the tracking test (full plant)."""
-        ev = evaluate_controller(cand, cand.controllers()[self.structure], self.screen, self.settings,
+        ev = evaluate_controller(cand, controller_of(cand), self.screen, self.settings,
                                  engine={"coupling": self.scn.coupling, "step_s": self.d["full_step_s"]},
                                  noise_seed=self.nseed, tests=("tracking",))
         return int(np.sum(ev["tracking"][0] != 0))
@@ -396,9 +416,9 @@ class SearchProblem:
         """The chain screen of a candidate on :attr:`chain_plants` (None when
         ``chain_screen = "none"``): a gain that destabilises the tendon's modes is
         rejected before any simulation (:mod:`tsmdob.sim.chain_stability`)."""
-        if self.d["chain_screen"] == "none" or not capabilities_of(cand.controllers()[self.structure]).continuous:
+        if self.d["chain_screen"] == "none" or not capabilities_of(controller_of(cand)).continuous:
             return None  # the screen closes the chain with the controller's continuous y -> u block
-        return chain_screen(self.chain_plants, cand.controllers()[self.structure], chain=self.d["chain_screen"],
+        return chain_screen(self.chain_plants, controller_of(cand), chain=self.d["chain_screen"],
                             coupling=self.scn.coupling, operating_point_N=self.settings["hold_N"],
                             nominal=cand.nominal, growth_limit_per_s=self.d["chain_growth_limit_per_s"])
 
@@ -504,8 +524,8 @@ class GatePlants:
 
     def verify(self, problem: SearchProblem, vals: dict) -> Verification:
         """The gate's verdict on the structure at ``vals``."""
-        return verify(problem.candidate(vals), problem.structure, self.plants, self.values, problem.settings,
-                      self.limits, problem.d, problem.nseed, _summary, self.chain)
+        return verify(problem.candidate(vals), controller_name(problem.structure), self.plants, self.values,
+                      problem.settings, self.limits, problem.d, problem.nseed, _summary, self.chain)
 
 
 def run_gate(problem: SearchProblem, gate: GatePlants, best: dict, history: list, echo) -> tuple:
@@ -531,8 +551,8 @@ def confirm(problem: SearchProblem, tuned) -> dict:
     the search plants, full plant at ``confirm_step_s``: their summaries by label."""
     confirmation = {}
     pi_base = candidate_scenario(problem.scn, "pi", {})
-    for label, sc, name in (("table4_pi", pi_base, "pi"), ("tuned", tuned, problem.structure)):
-        ev = evaluate_controller(sc, sc.controllers()[name], problem.plants, problem.settings,
+    for label, sc in (("table4_pi", pi_base), ("tuned", tuned)):
+        ev = evaluate_controller(sc, controller_of(sc), problem.plants, problem.settings,
                                  engine={"coupling": sc.coupling, "step_s": problem.d["confirm_step_s"]},
                                  noise_seed=problem.nseed)
         confirmation[label] = _summary(ev)
@@ -606,7 +626,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
                                       verify_samples, verify_step_s, pareto), strict=True))
     d, w = design_settings(tables["design"], overrides, weights)
     if d["model"] == "auto":  # a structure that reads the motor is certified on the model that has one
-        force_only = capabilities_of(candidate_scenario(scn, structure, {}).controllers()[structure]).force_only
+        force_only = capabilities_of(controller_of(candidate_scenario(scn, structure, {}))).force_only
         d["model"] = "first_order" if force_only else "dynamic"
     if out_dir is not None:  # checked before the work, written at its end (tsmdob.outputs)
         with staged(out_dir, option="out_dir", overwrite=overwrite, command="design") as out:
@@ -778,7 +798,7 @@ def design_figures(res: DesignResult, out_dir=None) -> dict:
     s = res.scenario
     pi_base = candidate_scenario(s, "pi", dataclasses.asdict(res.settings["baseline_controller"]))
     runs = {"Table 4 PI": (pi_base, pi_base.controllers()["pi"]),
-            f"tuned {controller_label(res.structure)}": (s, s.controllers()[res.structure])}
+            f"tuned {controller_label(controller_name(res.structure))}": (s, controller_of(s))}
     figs = {}
     engine = {"engine": "fixed", "step_s": res.settings["confirm_step_s"], "error_tol_N": None, "max_step_s": None}
     for test, results in trace_runs(runs, res.settings["compare"], engine=engine,
