@@ -40,9 +40,13 @@ def test_the_choice_is_a_step_below_the_fastest_that_passes_and_passes_itself(sh
     assert max(ok) == values[i + 1]
     # independently: the check on the chosen loop passes, one grid step above the fastest passing it fails
     ctrl = joint_controller("motor_pid", short.params, 1e-3, bandwidth_rad_s=d.value)
-    assert certify_joint_loop(ctrl, short.params, samples=20).conditions["stable_on_checked_plants"]
+    chosen = certify_joint_loop(ctrl, short.params, samples=20)
+    assert chosen.conditions["stable_on_checked_plants"]
     over = joint_controller("motor_pid", short.params, 1e-3, bandwidth_rad_s=values[i + 2])
-    assert not certify_joint_loop(over, short.params, samples=20).conditions["stable_on_checked_plants"]
+    too_fast = certify_joint_loop(over, short.params, samples=20)
+    assert not too_fast.conditions["stable_on_checked_plants"]
+    # the scan records each check's largest |z| (the certificate's field): inside the unit circle where it passed
+    assert d.scan[i][2] == chosen.largest_abs_z < 1.0 <= too_fast.largest_abs_z == d.scan[i + 2][2]
     assert d.gate["plants"] == 2 and d.gate["convergence_rel"] < 0.01
 
 

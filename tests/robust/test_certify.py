@@ -119,7 +119,8 @@ def test_certificate_to_dict():
     cert = Certificate(False, "dynamic", {"a": True, "b": False}, "fails: b")
     d = cert.to_dict()
     assert d == {"ok": False, "status": "not certified", "model": "dynamic", "method": "",
-                 "conditions": {"a": True, "b": False}, "message": "fails: b", "plants_checked": 0, "equivalent": ""}
+                 "conditions": {"a": True, "b": False}, "message": "fails: b", "plants_checked": 0, "equivalent": "",
+                 "largest_abs_z": None}  # no sampled check: no pole modulus (null in JSON, not NaN)
     d["conditions"]["a"] = False
     assert cert.conditions["a"] is True  # a copy
 

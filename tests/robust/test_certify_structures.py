@@ -232,6 +232,8 @@ def test_lqg_is_checked_on_plants_and_never_certified():
     verdict = sampled_check(loop, hot[:8])
     assert verdict.conditions["stable_on_checked_plants"] == (max(radii) < 1.0)
     assert f"largest |z| = {max(radii):.6f}" in verdict.message
+    assert verdict.largest_abs_z == pytest.approx(max(radii), rel=1e-9)  # the field, not only the message
+    assert verdict.to_dict()["largest_abs_z"] == verdict.largest_abs_z
     nom = sampled_check(loop, [NOM, REAL])
     assert nom.conditions["stable_on_checked_plants"] and max(_lqg_radius(p, loop.discrete) for p in (NOM, REAL)) < 1
     for v in (verdict, nom):

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import time
 import tomllib
 from dataclasses import dataclass, field, replace
@@ -117,9 +116,7 @@ def design_joint_loop(s: JointControlScenario, controller: str, *, low: float | 
             continue
         c = certify_joint_loop(ctrl, s.params, samples=check_samples, seed=seed)
         ok = bool(c.conditions["stable_on_checked_plants"])
-        found = re.search(r"largest \|z\| = ([0-9.eE+-]+)\)", c.message)
-        largest = float(found.group(1)) if found else math.nan
-        out.scan.append((w, ok, largest))
+        out.scan.append((w, ok, c.largest_abs_z))
     echo(f"design {controller}: scanned {option} over {len(grid)} values ({low:g}-{high:g}, x{ratio:g}); "
          f"{sum(ok for _, ok, _ in out.scan)} stable on every checked plant")
     passing = [i for i, (_, ok, _) in enumerate(out.scan) if ok]

@@ -22,6 +22,7 @@ The rig's structures, which read more than the force, are certified in
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import control
@@ -110,7 +111,9 @@ class Certificate:
 
     ``method`` (:data:`METHODS`) is the test; ``plants_checked`` the number of plants of a
     sampled check (whose ``ok`` is always False: it certifies nothing); ``equivalent`` what
-    the certified loop stands for (a continuous equivalent of a sampled controller)."""
+    the certified loop stands for (a continuous equivalent of a sampled controller);
+    ``largest_abs_z`` a sampled check's largest closed-loop pole modulus over its plants
+    (>= 1: unstable on one of them; NaN for the other tests)."""
 
     ok: bool
     model: str
@@ -119,6 +122,7 @@ class Certificate:
     method: str = ""
     plants_checked: int = 0
     equivalent: str = ""
+    largest_abs_z: float = float("nan")
 
     def __post_init__(self):
         if self.method and self.method not in METHODS:
@@ -141,7 +145,8 @@ class Certificate:
         """The certificate as a JSON-ready dict."""
         return {"ok": self.ok, "status": self.status, "model": self.model, "method": self.method,
                 "conditions": dict(self.conditions), "message": self.message,
-                "plants_checked": self.plants_checked, "equivalent": self.equivalent}
+                "plants_checked": self.plants_checked, "equivalent": self.equivalent,
+                "largest_abs_z": None if math.isnan(self.largest_abs_z) else self.largest_abs_z}
 
 
 def theorem1_conditions(unc: CoefficientUncertainty, Pn, C, Q: QFilter, prefix: str = "") -> dict:

@@ -387,4 +387,4 @@ def certify_joint_loop(ctrl, params: JointChainParams | None = None, unc: JointU
               f"unstable on {unstable} of them (largest |z| = {worst:.6f})")
            + f"; nominal largest |z| = {nominal:.6f}")
     return Certificate(False, "joint_linear", conds, msg, "sampled_check", plants_checked=n_pl,
-                       equivalent=f"{ctrl.name} at T_s = {ctrl.sample_time_s:g} s, ZOH")
+                       equivalent=f"{ctrl.name} at T_s = {ctrl.sample_time_s:g} s, ZOH", largest_abs_z=worst)

@@ -304,7 +304,7 @@ def sampled_check(loop, plants, *, drive: str = "voltage") -> Certificate:
            + (f"all stable (largest |z| = {worst:.6f})" if not unstable else
               f"unstable on {unstable} of them (largest |z| = {worst:.6f})"))
     return Certificate(False, "dynamic", {"stable_on_checked_plants": not unstable}, msg, "sampled_check",
-                       plants_checked=n_pl, equivalent=loop.equivalent)
+                       plants_checked=n_pl, equivalent=loop.equivalent, largest_abs_z=worst)
 
 
 def not_applicable(model: str, measurements) -> Certificate:
