@@ -132,6 +132,8 @@ def test_a_certificate_says_what_kind_of_verdict_it_is():
     assert Certificate(False, "first_order", {}, "x", "not_applicable").status == "not applicable"
     checked = Certificate(False, "dynamic", {}, "x", "sampled_check", plants_checked=12)
     assert checked.status == "not certified: checked on 12 plants" and checked.to_dict()["plants_checked"] == 12
+    radius = Certificate(False, "dynamic", {}, "x", "sampled_check", plants_checked=12, largest_abs_z=0.97)
+    assert radius.to_dict()["largest_abs_z"] == 0.97  # a checked radius is kept; NaN (no check) is null
     # a sampled check or a model without the structure certifies nothing
     for method in ("sampled_check", "not_applicable"):
         with pytest.raises(ValueError, match=f"a {method} certifies nothing"):
