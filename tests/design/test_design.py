@@ -367,22 +367,44 @@ def test_the_gate_fails_a_hunting_pi_by_plant_and_passes_table4_pi(gate_config):
 
 
 @pytest.mark.slow
-def test_design_writes_the_next_best_when_the_best_fails_the_gate(gate_config, tmp_path, monkeypatch):
+def test_design_writes_the_next_that_passes_when_the_best_fails_the_gate(gate_config, tmp_path, monkeypatch):
     import tsmdob.design.tune as tune
 
     table4 = {k: getattr(NOM.controller, k) for k in HUNTING_PI}
-    # the search's ranking is replaced (the gate's verdicts are real): the hunting PI first
-    monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n, sep: [HUNTING_PI, table4])
+    # the search's ranking is replaced (the gate's verdicts are real): the hunting PI is the only searched
+    # candidate; it fails, and the scenario's own gains (Table 4's, the search's start) come last and pass
+    monkeypatch.setattr(tune, "gate_candidates", lambda best, history, n, sep: [HUNTING_PI])
     out = tmp_path / "d"
     res = design(gate_config, "pi", samples=1, seed=0, maxiter=1, popsize=2, local_maxfev=2, screen_samples=1,
                  out_dir=out, echo=lambda *a: None, progress=None)
-    assert res.verified and res.values == table4
-    assert [vals for vals, _ in res.rejected] == [HUNTING_PI]
+    assert res.verified and res.values == pytest.approx(table4, rel=1e-12)
+    assert [vals for vals, _ in res.rejected] == [HUNTING_PI] and res.settings["gate_result"] == "start"
     s = load_scenario(out / "tuned.toml")
     assert s.params.controller.integral_gain_V_per_Ns == pytest.approx(table4["integral_gain_V_per_Ns"], rel=1e-12)
     report = (out / "report.md").read_text()
-    assert "PASSED" in report and "rejected by the gate before it" in report
+    assert "PASSED" in report and "rejected by the gate before it" in report and "the scenario's own gains" in report
     assert json.loads((out / "report.json").read_text())["verified"] is True
+
+
+def test_the_gates_last_candidate_is_the_scenarios_own_gains_if_not_tried_and_admitted():
+    from types import SimpleNamespace
+
+    from tsmdob.design.tune import UNCERTIFIED, start_fallback
+
+    x0 = np.log10([0.3, 900.0])
+
+    def problem(**d):
+        return SimpleNamespace(d={"gate_start": True, "gate_separation_dex": 0.05, **d}, start=lambda: x0,
+                               values_at=lambda x: {"kp": float(10 ** x[0]), "ki": float(10 ** x[1])})
+
+    start = {"kp": 0.3, "ki": 900.0}
+    history = [{"values": {"kp": 0.1, "ki": 600.0}, "score": 0.02}, {"values": dict(start), "score": 0.05}]
+    got = start_fallback(problem(), [{"kp": 0.1, "ki": 600.0}], history)
+    assert got == pytest.approx(start, rel=1e-12)
+    assert start_fallback(problem(gate_start=False), [{"kp": 0.1, "ki": 600.0}], history) is None
+    assert start_fallback(problem(), [{"kp": 0.31, "ki": 900.0}], history) is None  # 0.014 decades: tried already
+    refused = [history[0], {"values": dict(start), "score": UNCERTIFIED}]
+    assert start_fallback(problem(), [{"kp": 0.1, "ki": 600.0}], refused) is None  # uncertified or diverged
 
 
 @pytest.mark.slow

@@ -45,7 +45,7 @@ __all__ = ["GATE_DEFAULTS", "MAX_VERTICES", "Verification", "verification_plants
 
 #: The gate's ``[design]`` keys and defaults.
 GATE_DEFAULTS = {"verify_samples": 200, "verify_step_s": 1e-6, "min_step_s": 1.25e-7, "convergence_plants": 4,
-                 "convergence_rtol": 0.05, "gate_candidates": 3, "chain_screen": "frictionless",
+                 "convergence_rtol": 0.05, "gate_candidates": 3, "gate_start": True, "chain_screen": "frictionless",
                  "chain_growth_limit_per_s": GROWTH_LIMIT_PER_S}
 #: Boxes with more vertices than this are chain-screened on the verification plants instead.
 MAX_VERTICES = 4096
@@ -58,6 +58,7 @@ def validate_gate(d: dict) -> dict:
         out[key] = v.whole(f"design.{key}", d[key], 1)
     for key in ("verify_step_s", "min_step_s", "convergence_rtol"):
         out[key] = v.positive(f"design.{key}", d[key])
+    out["gate_start"] = v.flag("design.gate_start", d["gate_start"])
     v.choice("design.chain_screen", d["chain_screen"], (*CHAIN_MODELS, "none"))
     out["chain_growth_limit_per_s"] = v.positive("design.chain_growth_limit_per_s", d["chain_growth_limit_per_s"],
                                                  allow_inf=True)

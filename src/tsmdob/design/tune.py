@@ -528,22 +528,45 @@ class GatePlants:
                       problem.settings, self.limits, problem.d, problem.nseed, _summary, self.chain)
 
 
+def start_fallback(problem: SearchProblem, candidates: list, history: list) -> dict | None:
+    """The scenario's own gains (the search's start, clipped to the bounds) as the gate's
+    last candidate, with ``gate_start``: when every searched candidate fails, the design is
+    still never worse than what it was given, if that passes. None when ``gate_start`` is
+    off, when the start is one of ``candidates`` already (within ``gate_separation_dex``),
+    or when the search found it uncertified or diverging."""
+    if not problem.d["gate_start"]:
+        return None
+    x0 = problem.start()
+    sep = max(problem.d["gate_separation_dex"], 1e-9)
+    if any(np.max(np.abs(x0 - np.log10(list(c.values())))) <= sep for c in candidates):
+        return None
+    scored = [h for h in history if np.max(np.abs(x0 - np.log10(list(h["values"].values())))) <= 1e-9]
+    if not scored or scored[0]["score"] >= UNCERTIFIED:
+        return None
+    return problem.values_at(x0)
+
+
 def run_gate(problem: SearchProblem, gate: GatePlants, best: dict, history: list, echo) -> tuple:
-    """The gate on the best candidates (:func:`gate_candidates`, best first): (values,
-    verification, rejected) of the first that passes, or of the best with its failing
-    verification when none does (then ``rejected`` holds the others)."""
+    """The gate on the best candidates (:func:`gate_candidates`, best first, then
+    :func:`start_fallback`): (values, verification, rejected, fallback) of the first that
+    passes, or of the best with its failing verification when none does (then ``rejected``
+    holds the others); ``fallback`` is True when the design that passed is the start tried
+    after every searched candidate failed."""
     rejected = []
-    for vals in gate_candidates(best, history, problem.d["gate_candidates"], problem.d["gate_separation_dex"]):
-        echo(f"gate: verifying {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())} on {len(gate.plants)} "
-             f"plants (full {problem.scn.coupling} plant, step from {problem.d['verify_step_s']:g} s, converged "
-             f"by halving)")
+    cands = gate_candidates(best, history, problem.d["gate_candidates"], problem.d["gate_separation_dex"])
+    start = start_fallback(problem, cands, history)
+    for vals in cands + ([start] if start is not None else []):
+        what = "the scenario's own gains (the search's start)" if vals is start else "candidate"
+        echo(f"gate: verifying {what} {', '.join(f'{k} = {val:.5g}' for k, val in vals.items())} on "
+             f"{len(gate.plants)} plants (full {problem.scn.coupling} plant, step from "
+             f"{problem.d['verify_step_s']:g} s, converged by halving)")
         ver = gate.verify(problem, vals)
         echo(ver.message())
         if ver.passed:
-            return vals, ver, rejected
+            return vals, ver, rejected, vals is start
         rejected.append((vals, ver))
     (vals, ver), rejected = rejected[0], rejected[1:]  # none passed: the best candidate, reported as failing
-    return vals, ver, rejected
+    return vals, ver, rejected, False
 
 
 def confirm(problem: SearchProblem, tuned) -> dict:
@@ -651,7 +674,7 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     echo(f"search: best score {J_best:.5g} after {len(search.history)} evaluations")
 
     gate = GatePlants.build(problem)
-    vals, verification, rejected = run_gate(problem, gate, best, search.history, echo)
+    vals, verification, rejected, fallback = run_gate(problem, gate, best, search.history, echo)
     watch.lap("gate")
     tuned = problem.candidate(vals)
     cert = certify_scenario(tuned, structure, d["model"], problem.spec["margin"])
@@ -665,7 +688,8 @@ def design(config=None, structure: str = "p_dob", *, objective: str | None = Non
     settings = {**d, "samples": problem.spec["samples"], "seed": seed, "margin": problem.spec["margin"],
                 "fast_coupling": problem.fast, "confirm_coupling": scn.coupling, "compare": problem.settings,
                 "baseline_controller": scn.params.controller, "screen_plants": len(problem.screen),
-                "screen_diverged": problem.screen_diverged(tuned), "keep_failing": bool(keep_failing)}
+                "screen_diverged": problem.screen_diverged(tuned), "keep_failing": bool(keep_failing),
+                "gate_result": "start" if fallback else "search"}
     return DesignResult(structure, vals, tuned, cert, J_chosen, confirmation, search.history, settings,
                         time.perf_counter() - t_start, verification, rejected, front, watch.phases)
 
@@ -724,6 +748,9 @@ def format_design(res: DesignResult) -> str:
         verdict.insert(1, "**This design FAILED the verification gate: do not put it on a rig.**")
     verdict += [f"rejected by the gate before it: {', '.join(f'{k} = {x:.5g}' for k, x in vals.items())} "
                 f"({ver.short()})" for vals, ver in res.rejected]
+    if res.settings.get("gate_result") == "start" and res.verified:
+        verdict += ["", "No searched candidate passed the gate: these are the scenario's own gains (the search's "
+                        "start, `gate_start`), which passed it."]
     lines = [f"# tsmdob design: {res.structure}", "",
              "tuned: " + ", ".join(f"{k} = {val:.5g}" for k, val in res.values.items()),
              *verdict,
