@@ -53,3 +53,29 @@ def test_the_sensor_keys_of_sampling_are_strict():
         scenario_from_dict({**data, "sampling": {**data["sampling"], "encoder_counts_per_rev": 4096.5}})
     with pytest.raises(ConfigError, match="sampling.speed_filter_time_constant_s.*-0.001"):
         scenario_from_dict({**data, "sampling": {**data["sampling"], "speed_filter_time_constant_s": -1e-3}})
+
+
+PROXIMAL = EXAMPLE.parent / "rig_proximal.toml"
+
+
+def test_the_proximal_rig_runs_the_proximal_cascade_and_its_gains_round_trip(tmp_path):
+    from tsmdob.params.toml_io import dumps_toml
+    from tsmdob.scenario.config import scenario_to_dict
+
+    s = load_scenario(PROXIMAL)
+    assert s.controller == "proximal_cascade" and s.sampling.proximal_noise_std_N == 0.02
+    results, _ = run_controllers(dataclasses.replace(s, duration_s=0.15))
+    res = results["proximal_cascade"]
+    assert res.meta["measurements"] == ["proximal_tension_N", "motor_speed_rad_per_s"]
+    assert np.all(np.isfinite(res.channels["proximal_measurement"]))
+    # the user's own gains: written to TOML and read back to the same loop
+    ctl = dataclasses.replace(s.params.controller, tension_to_speed_proportional_gain_rad_per_Ns=0.006,
+                              tension_to_speed_integral_gain_rad_per_Ns2=1.2, speed_proportional_gain_Vs_per_rad=8.8,
+                              speed_integral_gain_V_per_rad=0.0, tension_speed_feedforward_rad_per_N=1e-4)
+    own = dataclasses.replace(s, params=s.params.replace(controller=ctl))
+    path = tmp_path / "own.toml"
+    path.write_text(dumps_toml(scenario_to_dict(own)))
+    back = load_scenario(path)
+    assert back.params.controller == ctl
+    loop = back.controllers()["proximal_cascade"]
+    assert loop.gains == (0.006, 1.2, 8.8, 0.0) and loop.poles is None

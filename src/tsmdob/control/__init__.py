@@ -34,6 +34,7 @@ from .plant_tf import (
     stretch_inductance_H,
 )
 from .proximal import ProximalTensionPI
+from .proximal_cascade import ProximalCascade
 from .qfilter import QFilter, pi_controller
 from .registry import (
     CONTROLLERS,
@@ -54,4 +55,5 @@ __all__ = ["FirstOrderCoefficients", "first_order_coefficients", "first_order_pl
            "controller_from_name", "resolve_controller", "as_state_space",
            "SampledSettings", "DiscreteController", "METHODS", "discretise", "sampled_controller",
            "Controller", "Capabilities", "MEASUREMENTS", "CascadePI", "LoopParts", "MeasurementLoop", "capabilities_of",
-           "loop_of", "LQGServo", "CascadePIDOB", "HinfMixsyn", "ProximalTensionPI"]
+           "loop_of", "LQGServo", "CascadePIDOB", "HinfMixsyn", "ProximalTensionPI",
+           "ProximalCascade"]

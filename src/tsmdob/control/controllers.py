@@ -39,6 +39,7 @@ from .hinf import HinfMixsyn
 from .lqg import LQGServo
 from .plant_tf import compliance_aware_coefficients, dynamic_model_polys, first_order_coefficients
 from .proximal import ProximalTensionPI
+from .proximal_cascade import ProximalCascade
 from .qfilter import QFilter, pi_controller
 from .registry import check_options, register_controller
 
@@ -408,6 +409,10 @@ register_controller("cascade_pi_dob", CascadePIDOB.from_params, label="cascade+D
 register_controller("proximal_pi", ProximalTensionPI.from_params, label="proximal tension PI",
                     description="PI on a proximal load cell's tension at the motor end, the capstan model with memory "
                                 "outside (no distal sensor; sampled loop only)")
+register_controller("proximal_cascade", ProximalCascade.from_params, label="proximal tension/speed cascade",
+                    description="the proximal tension loop with a PI speed loop inside it on the encoder's speed "
+                                "estimate, the capstan model with memory outside (no distal sensor; dynamic coupling, "
+                                "sampled loop only)")
 register_controller("hinf", HinfMixsyn.from_params, label="H-infinity",
                     description="mixed-sensitivity H-infinity force controller (control.mixsyn on the reduced dynamic "
                                 "model; needs the [hinf] extra, slycot)")

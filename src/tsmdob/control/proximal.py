@@ -38,7 +38,7 @@ from .discrete import discretise
 from .feedforward import HysteresisInverse
 from .registry import check_options
 
-__all__ = ["ProximalTensionPI", "ProximalSampled", "DEFAULT_BANDWIDTH_HZ"]
+__all__ = ["ProximalTensionPI", "ProximalSampled", "TensionReference", "DEFAULT_BANDWIDTH_HZ"]
 
 #: the inner tension loop's crossover when [controller] sets no gains, Hz
 DEFAULT_BANDWIDTH_HZ = 200.0
@@ -128,6 +128,28 @@ class ProximalTensionPI:
 
 
 @dataclass
+class TensionReference:
+    """T_ref from the sampled reference: the capstan model's branch state advanced by each
+    sample's r (backward differences, as the sampled feedforwards), then
+    T_ref = (h / rho_r) r exp(lambda_n s) (:class:`HysteresisInverse`)."""
+
+    model: HysteresisInverse
+    sample_time_s: float
+    branch: float = 0.0
+    previous: float | None = None
+
+    def reset(self):
+        """No branch (s = 0), no previous reference."""
+        self.branch, self.previous = 0.0, None
+
+    def __call__(self, r: float) -> float:
+        """Advance the branch state by ``r`` and return T_ref, N."""
+        self.branch = self.model.branch_step(self.branch, self.previous, r, self.sample_time_s)
+        self.previous = r
+        return float(self.model.tension_on_branch(r, self.branch))
+
+
+@dataclass
 class ProximalSampled:
     """The sampled proximal loop: ``step(r, [T_in])`` -> (u, 0). The branch state and T_ref
     from the sampled reference (backward differences, as the sampled feedforwards), the
@@ -145,18 +167,13 @@ class ProximalSampled:
     state: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        self.tension_reference = TensionReference(self.model, self.sample_time_s)
         self.reset()
 
     def reset(self):
         """The integrator and the branch state to zero, no previous reference."""
-        self.state = {"x": np.zeros(self.pi[0].shape[0]), "s": 0.0, "r": None, "i": None}
-
-    def tension_reference(self, r: float) -> float:
-        """Advance the branch state by the sample's reference ``r`` and return T_ref, N."""
-        st = self.state
-        st["s"] = self.model.branch_step(st["s"], st["r"], r, self.sample_time_s)
-        st["r"] = r
-        return float(self.model.tension_on_branch(r, st["s"]))
+        self.state = {"x": np.zeros(self.pi[0].shape[0]), "i": None}
+        self.tension_reference.reset()
 
     def step(self, r: float, y) -> tuple[float, float]:
         """One sample: (the voltage or current command, 0) from r and y = (T_in measured,)."""

@@ -358,7 +358,9 @@ class Controller:
     only when set); the LQG servo's weights (``lqg``, :mod:`tsmdob.control.lqg`; 0: the
     module's default, written to TOML only when set); the proximal tension loop's gains
     (``proximal_pi``, :mod:`tsmdob.control.proximal`; both 0: designed by bandwidth, written
-    only when set)."""
+    only when set); the proximal cascade's tension gains (``proximal_cascade``,
+    :mod:`tsmdob.control.proximal_cascade`, with the speed loop's gains above; both 0: by pole
+    placement, written only when set)."""
 
     proportional_gain_V_per_N: float  # k_P
     integral_gain_V_per_Ns: float  # k_I
@@ -375,6 +377,9 @@ class Controller:
     lqg_integral_deadband_N: float = 0.0  # lqg's integrator holds while abs(r - F) is at most this, N (0: off)
     proximal_tension_proportional_gain_V_per_N: float = 0.0  # proximal_pi's K_P on T_ref - T_in (0, 0: by bandwidth)
     proximal_tension_integral_gain_V_per_Ns: float = 0.0  # its K_I
+    tension_to_speed_proportional_gain_rad_per_Ns: float = 0.0  # proximal_cascade's K_Pt (0, 0: by pole placement)
+    tension_to_speed_integral_gain_rad_per_Ns2: float = 0.0  # its K_It
+    tension_speed_feedforward_rad_per_N: float = 0.0  # its K_fft, speed command per N/s of T_ref's rate
 
     def __post_init__(self):
         _coerce(self, "controller", {
@@ -393,6 +398,9 @@ class Controller:
             "lqg_integral_deadband_N": v.nonnegative,
             "proximal_tension_proportional_gain_V_per_N": v.nonnegative,
             "proximal_tension_integral_gain_V_per_Ns": v.nonnegative,
+            "tension_to_speed_proportional_gain_rad_per_Ns": v.nonnegative,
+            "tension_to_speed_integral_gain_rad_per_Ns2": v.nonnegative,
+            "tension_speed_feedforward_rad_per_N": v.nonnegative,
         })
 
 

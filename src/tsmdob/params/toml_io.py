@@ -51,7 +51,9 @@ LATER_FIELDS = frozenset({f.name for f in fields(Friction) if f.default is not M
                           "speed_proportional_gain_Vs_per_rad", "speed_integral_gain_V_per_rad",
                           "speed_feedforward_rad_per_N", "lqg_integral_weight_per_N2s2", "lqg_voltage_weight_per_V2",
                           "lqg_process_noise_V", "lqg_capstan_ff_fraction", "lqg_integral_deadband_N",
-                          "proximal_tension_proportional_gain_V_per_N", "proximal_tension_integral_gain_V_per_Ns"})
+                          "proximal_tension_proportional_gain_V_per_N", "proximal_tension_integral_gain_V_per_Ns",
+                          "tension_to_speed_proportional_gain_rad_per_Ns", "tension_to_speed_integral_gain_rad_per_Ns2",
+                          "tension_speed_feedforward_rad_per_N"})
 
 
 class ConfigError(ValueError):
