@@ -79,3 +79,13 @@ def test_the_proximal_rig_runs_the_proximal_cascade_and_its_gains_round_trip(tmp
     assert back.params.controller == ctl
     loop = back.controllers()["proximal_cascade"]
     assert loop.gains == (0.006, 1.2, 8.8, 0.0) and loop.poles is None
+
+
+def test_analyze_gives_the_proximal_loops_no_certificate_and_does_not_stop():
+    # the distal force is outside their loops: nothing to certify on any design model (before, analyze
+    # stopped: "gives a loop on some design models only", and proximal_pi's loop() refused the settings)
+    from tsmdob.scenario.analysis import analyze_scenario
+
+    s = dataclasses.replace(load_scenario(PROXIMAL), controller=("proximal_cascade", "proximal_pi"))
+    res = analyze_scenario(s, limit_cycle=False)
+    assert res.nonlinear["certificates"] == {}

@@ -115,7 +115,7 @@ class ProximalTensionPI:
         raise ValueError("proximal_pi reads the proximal tension sensor: it runs in the sampled-data loop only "
                          "(give a [sampling] table, or call tsmdob.sim.simulate_sampled)")
 
-    def loop(self) -> None:
+    def loop(self, settings=None) -> None:
         """None: the distal force is outside the loop, so there is no force loop to certify."""
         return None
 

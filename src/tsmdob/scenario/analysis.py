@@ -35,11 +35,11 @@ def controller_certificate(s: Scenario, ctrl, model: str = "first_order",
 
     settings = s.sampling or SampledSettings()
     caps = capabilities_of(ctrl)
-    if not caps.force_only and model != "dynamic" and getattr(ctrl, "loop", None) is not None:
-        return not_applicable(model, caps.measurements)
     parts = loop_of(ctrl, settings)  # the controller says which loop it closes (None: nothing to certify)
     if parts is None:
-        return None
+        return None  # on every model (proximal_pi, proximal_cascade: the distal force is outside their loops)
+    if not caps.force_only and model != "dynamic":
+        return not_applicable(model, caps.measurements)
 
     margin = s.uncertainty_margin if margin is None else margin
     nominal = s.nominal or s.params
