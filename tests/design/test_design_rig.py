@@ -109,13 +109,21 @@ def test_a_cascade_design_runs_the_sampled_loop_and_reloads(rig_config, tmp_path
 
 
 @pytest.mark.slow
-def test_the_shipped_rig_lqg_design_is_stable_on_every_checked_plant():
+@pytest.mark.parametrize("name", ["rig_lqg", "rig_lqg_capstan"])
+def test_the_shipped_rig_lqg_design_is_stable_on_every_checked_plant(name):
     # docs/designs/rig_lqg: tsmdob design --structure lqg on docs/examples/rig_lqg_design.toml; the default
-    # weights are unstable at the box's high-gain corners, the tuned ones on none of the checked plants
-    folder = Path(__file__).parents[2] / "docs" / "designs" / "rig_lqg"
+    # weights are unstable at the box's high-gain corners, the tuned ones on none of the checked plants.
+    # docs/designs/rig_lqg_capstan: --structure lqg_capstan on rig_lqg_design_noise.toml, its tuned
+    # capstan fraction c in the reloaded controller
+    folder = Path(__file__).parents[2] / "docs" / "designs" / name
     s = load_scenario(folder / "tuned.toml")
+    report = json.loads((folder / "report.json").read_text())
+    assert s.controller_names == ("lqg",) and report["verified"]
+    for k, x in report["values"].items():
+        assert getattr(s.params.controller, k) == pytest.approx(x, rel=1e-12)
     cert = certify_scenario(s, "lqg", "dynamic", s.uncertainty_margin)
     assert cert.method == "sampled_check" and cert.conditions["stable_on_checked_plants"] and admitted(cert)
+    assert cert.largest_abs_z < 1.0
     default = load_scenario(RIG.parent / "rig_lqg_design.toml")
     assert not certify_scenario(default, "lqg", "dynamic", default.uncertainty_margin).conditions[
         "stable_on_checked_plants"]
