@@ -21,11 +21,11 @@ RIG = SampledSettings(sample_time_s=1e-4, encoder_counts_per_rev=4096, speed_fil
 
 
 def _closed_loop_poles(model, gains):
-    """python-control: the design model (v -> T_in, omega) under the tension PI and the speed P or PI."""
+    """python-control: the design model (v -> T_in, omega) under the tension P or PI and the speed P or PI."""
     kpt, kit, kpw, kiw = gains
     P = model.plant()
     P = control.ss(P.A, P.B, P.C, P.D, inputs=["v_m"], outputs=["T_in", "omega_l"], name="P")
-    outer = control.tf2ss(control.tf([kpt, kit], [1.0, 0.0]))
+    outer = control.tf2ss(control.tf([kpt, kit], [1.0, 0.0])) if kit else control.ss([], [], [], [[kpt]])
     inner = control.tf2ss(control.tf([kpw, kiw], [1.0, 0.0])) if kiw else control.ss([], [], [], [[kpw]])
     Co = control.ss(outer.A, outer.B, outer.C, outer.D, inputs=["e_T"], outputs=["w_ref"], name="Co")
     Ci = control.ss(inner.A, inner.B, inner.C, inner.D, inputs=["e_w"], outputs=["v_m"], name="Ci")
@@ -115,6 +115,11 @@ def test_the_current_mode_drive_runs_the_loop_it_was_placed_for():
     # gains the user set are used as given, on any drive
     own = ProximalCascade(*c.gains, c.tension_feedforward_rad_per_N, c.model)
     assert own.for_drive("current") is own
+    # a placement in another structure is placed again in that structure (p_pi: the outer loop a P)
+    pp = ProximalCascade.by_pole_placement(NOM, [-900 + 900j, -900 - 900j, -300.0], "p_pi").for_drive("current")
+    assert pp.tension_ki_rad_per_Ns2 == 0.0 and pp.speed_ki_V_per_rad > 0.0
+    np.testing.assert_allclose(_closed_loop_poles(proximal_shaft_model(NOM, "current"), pp.gains),
+                               np.sort_complex(np.array([-900 + 900j, -900 - 900j, -300.0])), rtol=1e-8)
 
 
 def test_bad_input_names_the_field():

@@ -96,6 +96,8 @@ class ProximalCascade:
         The poles the gains were placed at on the voltage drive (:meth:`by_pole_placement`);
         the sampled form places them again for a current-mode drive. None: the gains are
         the user's and are used as given.
+    structure : str, default :data:`DEFAULT_STRUCTURE`
+        The structure of that placement (:func:`~tsmdob.control.cascade.place_cascade_poles`).
 
     Raises
     ------
@@ -118,6 +120,7 @@ class ProximalCascade:
     tension_feedforward_rad_per_N: float
     model: HysteresisInverse
     poles: tuple | None = None
+    structure: str = DEFAULT_STRUCTURE
     kind = "proximal_cascade"
     #: the sampled loop only (it reads the proximal load cell and the encoder's speed); no
     #: certificate (the distal force is outside its loop) and no C export
@@ -151,7 +154,7 @@ class ProximalCascade:
         m = proximal_shaft_model(nominal, drive)
         kpt, kit, kpw, kiw = place_cascade_poles(m, poles, structure)
         return cls(kpt, kit, kpw, kiw, 1.0 / m.g if feedforward else 0.0, HysteresisInverse(nominal),
-                   tuple(complex(x) for x in poles) if drive == "voltage" else None)
+                   tuple(complex(x) for x in poles) if drive == "voltage" else None, structure)
 
     @classmethod
     def from_params(cls, p: TSMParams, q=None, **options) -> ProximalCascade:
@@ -181,7 +184,7 @@ class ProximalCascade:
         or when the gains are the user's."""
         if drive != "current" or self.poles is None:
             return self
-        return ProximalCascade.by_pole_placement(self.model.nominal, self.poles, DEFAULT_STRUCTURE, drive="current",
+        return ProximalCascade.by_pole_placement(self.model.nominal, self.poles, self.structure, drive="current",
                                                  feedforward=self.tension_feedforward_rad_per_N > 0.0)
 
     def sampled_controller(self, settings) -> ProximalCascadeSampled:
