@@ -48,7 +48,8 @@ source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
 exclude_patterns = ["_build", "make_*.py", "examples", "designs", "gallery_src", "controllers_table.md",
                     "rig_cascade_table.md", "rig_structures_table.md", "rig_compare_200.md", "rig_lqg_tuned_200.md",
-                    "rig_lqg_deadzone_200.md",
+                    "rig_lqg_deadzone_200.md", "rig_lqg_capstan_200.md", "proximal_cascade_table.md",
+                    "rig_proximal_compare_50.md",
                     "generated/gallery/*.ipynb", "generated/gallery/*.py", "generated/gallery/*.zip"]
 
 # MyST: heading anchors for [text](page.md#section) links, $...$ maths, ::: fences
