@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from tsmdob.cli import main
 from tsmdob.design import design
 from tsmdob.design.tune import STRUCTURES, admitted, certify_scenario
 from tsmdob.scenario import load_scenario
@@ -49,6 +50,17 @@ def test_the_rig_structures_are_design_structures(structure, rig_config):
     # the first-order model has no motor: not applicable, and the search's runs decide
     cert = certify_scenario(s, structure, "first_order", 0.1)
     assert cert.status == "not applicable" and admitted(cert)
+
+
+@pytest.mark.parametrize("structure", ["lqg", "lqg_capstan", "cascade_pi"])
+def test_a_rig_structure_without_sampling_is_refused_before_the_search(structure, tmp_path, capsys):
+    # the paper's scenario has no [sampling]: before, the refusal came out of scipy's differential_evolution
+    # as a RuntimeError about its map-like callable
+    with pytest.raises(ValueError, match=r"runs only in the sampled-data loop.*give the scenario a \[sampling\]"):
+        design(None, structure, samples=1, maxiter=1, popsize=1, echo=lambda *a: None, progress=None)
+    out = tmp_path / "d"
+    assert main(["design", "--structure", structure, "--samples", "1", "--out", str(out)]) != 0
+    assert "give the scenario a [sampling] table" in capsys.readouterr().err and not out.exists()
 
 
 def test_lqg_capstan_tunes_lqg_with_its_capstan_branch(rig_config):

@@ -67,7 +67,7 @@ from ..plant import plant_model
 from ..robust.certify import DESIGN_MODELS, Certificate
 from ..sim.chain_stability import chain_screen
 from ..sim.paths import reduced_coupling
-from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed
+from ..sweep.compare import COMPARE_DEFAULTS, compare_settings, evaluate_controller, noise_seed, uses_sampled_loop
 from ..sweep.runner import scenario_and_options, sweep_spec
 from ..sweep.sampling import draw_samples, sample_plant
 from ..sweep.summary import finite_stats
@@ -312,6 +312,9 @@ class SearchProblem:
         """Draw the plants and fix the bounds; refuses a structure that would tune a field
         its controller does not declare tunable."""
         base = candidate_scenario(scn, structure, {})
+        # a structure the continuous engine cannot run needs [sampling]: said here, before any work
+        # (inside the search the error reached the user through scipy's differential_evolution)
+        uses_sampled_loop(base, controller_of(base))
         names = list(STRUCTURES[structure].bounds)
         tunable = capabilities_of(controller_of(base)).tunable  # the controller says what may be tuned
         if set(names) - set(tunable):
