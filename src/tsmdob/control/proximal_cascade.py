@@ -44,8 +44,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from ..params import validate as v
 from ..params.groups import TSMParams
 from .cascade import CascadeSampled, ShaftModel, place_cascade_poles, reduced_shaft_model
@@ -226,5 +224,4 @@ class ProximalCascadeSampled:
         """One sample: (the voltage or current command, 0) from r and y = (T_in, omega_hat)."""
         t_ref = self.reference(float(r))
         self.last_tension_reference_N = t_ref
-        y = np.asarray(y, float)
-        return self.cascade.step(t_ref, (float(y[0]), float(y[1])))
+        return self.cascade.step(t_ref, y)

@@ -531,6 +531,12 @@ class GatePlants:
                       problem.settings, self.limits, problem.d, problem.nseed, _summary, self.chain)
 
 
+def decades_apart(x, values: dict) -> float:
+    """The largest difference, in decades, between the log10 search point ``x`` and the
+    tuned ``values`` (the gate's separation of candidates)."""
+    return float(np.max(np.abs(np.asarray(x, float) - np.log10(list(values.values())))))
+
+
 def start_fallback(problem: SearchProblem, candidates: list, history: list) -> dict | None:
     """The scenario's own gains (the search's start, clipped to the bounds) as the gate's
     last candidate, with ``gate_start``: when every searched candidate fails, the design is
@@ -541,9 +547,9 @@ def start_fallback(problem: SearchProblem, candidates: list, history: list) -> d
         return None
     x0 = problem.start()
     sep = max(problem.d["gate_separation_dex"], 1e-9)
-    if any(np.max(np.abs(x0 - np.log10(list(c.values())))) <= sep for c in candidates):
+    if any(decades_apart(x0, c) <= sep for c in candidates):
         return None
-    scored = [h for h in history if np.max(np.abs(x0 - np.log10(list(h["values"].values())))) <= 1e-9]
+    scored = [h for h in history if decades_apart(x0, h["values"]) <= 1e-9]
     if not scored or scored[0]["score"] >= UNCERTIFIED:
         return None
     return problem.values_at(x0)
@@ -728,7 +734,7 @@ def gate_candidates(best: dict, history: list, n: int, separation_dex: float = 0
 
     def far(vals):
         x = np.log10(list(vals.values()))
-        return all(np.max(np.abs(x - np.log10(list(o.values())))) > max(separation_dex, 1e-9) for o in out)
+        return all(decades_apart(x, o) > max(separation_dex, 1e-9) for o in out)
 
     scored = [h for h in history if h["score"] < UNCERTIFIED]
     for h in sorted(scored, key=lambda h: (h.get("screen_diverged") != 0, h["score"])):
